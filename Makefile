@@ -1,0 +1,32 @@
+# Two commands for a fresh clone with only Python 3.11+:
+#   make demo   set up .venv and run the main job
+#   make test   set up .venv and run the tests
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUT    ?= runs/demo
+
+.PHONY: demo test bench lint setup clean
+
+$(BIN)/pathfollow: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[dev]"
+	touch $(BIN)/pathfollow
+
+setup: $(BIN)/pathfollow
+
+demo: setup
+	$(BIN)/pathfollow demo --out $(OUT) --force
+
+test: setup
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy
+	$(BIN)/pytest -q
+
+bench: setup
+	$(BIN)/python benchmarks/run.py
+
+clean:
+	rm -rf $(VENV) runs

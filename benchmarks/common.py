@@ -1,0 +1,41 @@
+"""Timing helpers: medians over repeated batches, and a description of the machine."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+
+def median_seconds(call: Callable[[], object], batch: int = 1000, repeats: int = 21) -> float:
+    """Median over ``repeats`` batches of the time of one call [s]."""
+    call()  # warm (compilation, caches)
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(batch):
+            call()
+        samples.append((time.perf_counter() - start) / batch)
+    return statistics.median(samples)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def report(name: str, value: float, unit: str, limit: float | None = None) -> str:
+    mark = "" if limit is None else ("  ok" if value <= limit else f"  OVER {limit:g}")
+    line = f"{name:<58} {value:10.3f} {unit}{mark}"
+    print(line, flush=True)
+    return line

@@ -1,0 +1,24 @@
+"""Run every benchmark and print medians: ``make bench`` (or ``python benchmarks/run.py``)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import bench_path
+from common import machine
+
+SUITES = [bench_path]
+
+
+def main() -> None:
+    print(f"machine: {machine()}")
+    print("medians; limits from the issues, 'ok' when met\n")
+    for suite in SUITES:
+        suite.run()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,280 @@
+"""The ``Path`` facade: waypoints in, a spline with a moving frame and a chart out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import PathError
+from .chart import chart_kernel, frame_kernel, layout, output_size
+from .frames import FRAMES, FRENET, ROTATION_MINIMIZING, transported_normals
+from .projection import closest_point, coarse_samples
+from .spline import DEGREE, Spline, evaluate, fit_quintic
+
+FRAMING_TOLERANCE = 1e-4  # smallest allowed dimensionless curvature ‖ē_j‖ L^{j−1} / ‖σ'‖^j
+_FRAMING_SAMPLES_PER_SEGMENT = 8
+
+
+@dataclass(slots=True)
+class Chart:
+    """The path chart at one output point (see :mod:`pathfollow.path.chart`).
+
+    Attributes:
+        lam: λ*, the closest-point parameter (unwrapped on closed paths) [m].
+        eta: η1, arc length travelled along the path (eq. 15) [m].
+        eta_dot: η2, tangential speed [m/s].
+        xi: ξ1 (p−1,), transversal positions (eq. 17) [m].
+        xi_dot: ξ2 (p−1,), transversal velocities [m/s].
+        jacobian: Dφ(y) (p, p), derivative of (η1, ξ1) with respect to y.
+        drift: D²φ(y)[ẏ, ẏ] (p,), so that (η̈1, ξ̈1) = jacobian @ ÿ + drift.
+        in_tube: False where |κξ| >= 1 and the chart is singular.
+        tube_margin: D / ‖σ'‖², which is 1 − κξ¹ for the Frenet frame.
+    """
+
+    lam: float
+    eta: float
+    eta_dot: float
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    in_tube: bool
+    tube_margin: float
+
+
+class Path:
+    """A C⁴ quintic spline path in R^p with a moving frame and the chart around it.
+
+    Build it with :meth:`from_waypoints`. The parameter λ is (close to) arc length in metres.
+    """
+
+    def __init__(self, spline: Spline, frame: str, waypoints: np.ndarray):
+        self.spline = spline
+        self.frame_name = frame
+        self.waypoints = waypoints
+        self._mode = FRENET if frame == "frenet" else ROTATION_MINIMIZING
+        normals = transported_normals(spline) if self._mode == ROTATION_MINIMIZING else None
+        if normals is None:
+            self._nx, self._ncoeffs = spline.x, np.zeros((1, DEGREE + 1, 1))
+        else:
+            self._nx, self._ncoeffs = normals.x, normals.coeffs
+        self._layout = layout(spline.dim)
+        self._size = output_size(spline.dim)
+        self._samples = coarse_samples(spline)
+        if self._mode == FRENET:
+            self._check_framed()
+
+    # ----------------------------------------------------------------- construction
+
+    @classmethod
+    def from_waypoints(
+        cls, points: npt.ArrayLike, closed: bool = False, frame: str = "frenet"
+    ) -> Path:
+        """Fit the path through ``points`` (M, p), p >= 2, in metres.
+
+        Args:
+            points: waypoints, one per row. A closed path repeats the first one at the end.
+            closed: periodic spline (λ wraps, laps are counted).
+            frame: ``"frenet"`` (eq. 16, last vector by orientation) or
+                ``"rotation-minimizing"`` (needs only σ' ≠ 0: straight strokes are fine).
+
+        Raises:
+            PathError: wrong shape, too few or non-finite waypoints, repeated consecutive
+                waypoints, a closed path whose ends differ, an unknown frame, or a curve the
+                Frenet frame cannot describe.
+        """
+        pts = _check_waypoints(points, closed)
+        if frame not in FRAMES:
+            raise PathError(f"frame: got {frame!r}; valid frames are {', '.join(FRAMES)}")
+        if frame == "frenet" and pts.shape[1] > 4:
+            raise PathError(
+                f"frame: 'frenet' needs p <= 4 (the quintic has 5 derivatives), got p = "
+                f"{pts.shape[1]}; use frame='rotation-minimizing'"
+            )
+        return cls(fit_quintic(pts, closed), frame, pts)
+
+    def _check_framed(self) -> None:
+        """Assumption 3.1, as far as the frame uses it: σ', …, σ^(p−1) independent."""
+        p = self.dim
+        if p == 2:
+            return
+        x = self.spline.x
+        sub = np.linspace(0.0, 1.0, _FRAMING_SAMPLES_PER_SEGMENT + 1)[:-1]
+        lam = (x[:-1, None] + np.diff(x)[:, None] * sub[None, :]).ravel()
+        lam = np.concatenate((lam, x[-1:]))
+        derivs = [evaluate(self.spline, lam, k) for k in range(1, p)]
+        speed = np.linalg.norm(derivs[0], axis=1)
+        basis = [derivs[0] / speed[:, None]]
+        worst, where = np.inf, 0
+        for j in range(1, p - 1):
+            w = derivs[j].copy()
+            for b in basis:
+                w -= np.sum(w * b, axis=1, keepdims=True) * b
+            norm = np.linalg.norm(w, axis=1)
+            measure = norm * self.length**j / speed ** (j + 1)
+            e = w / np.maximum(norm, 1e-300)[:, None]
+            # a zero between two samples shows as e_j turning by more than 90° between them
+            flips = np.flatnonzero(np.sum(e[1:] * e[:-1], axis=1) < 0.0)
+            measure[flips] = 0.0
+            k = int(np.argmin(measure))
+            if measure[k] < worst:
+                worst, where = measure[k], k
+            basis.append(e)
+        if worst < FRAMING_TOLERANCE:
+            at = float(lam[where])
+            near = int(np.argmin(np.abs(x - at)))
+            raise PathError(
+                f"frame: 'frenet' needs a framed curve (Assumption 3.1), but σ', …, σ^({p - 1})"
+                f" are dependent at λ = {at:.4g} m, near waypoint {near} "
+                f"{np.array2string(self.waypoints[near], precision=4)} (a straight stretch "
+                f"or an inflection); use frame='rotation-minimizing'"
+            )
+
+    # ------------------------------------------------------------------- geometry
+
+    @property
+    def dim(self) -> int:
+        """p, the dimension of the output space."""
+        return self.spline.dim
+
+    @property
+    def length(self) -> float:
+        """Total arc length [m] (one lap for a closed path)."""
+        return self.spline.length
+
+    @property
+    def closed(self) -> bool:
+        return self.spline.period > 0.0
+
+    @property
+    def lam_range(self) -> tuple[float, float]:
+        """The parameter interval [λ_min, λ_max] of one pass (one lap) [m]."""
+        return float(self.spline.x[0]), float(self.spline.x[-1])
+
+    def point(self, lam: npt.ArrayLike, order: int = 0) -> np.ndarray:
+        """σ^(order)(λ), order 0..5 (the 5th is piecewise constant); λ scalar or array."""
+        if not 0 <= int(order) <= DEGREE:
+            raise PathError(f"order: got {order}; valid orders are 0..{DEGREE}")
+        return evaluate(self.spline, np.asarray(lam, dtype=float), int(order))
+
+    def frame(self, lam: float) -> np.ndarray:
+        """The frame at λ: (p, p), rows e_1 … e_p, orthonormal, e_1 the unit tangent."""
+        return self.frame_jet(lam)[:, 0, :].copy()
+
+    def frame_jet(self, lam: float) -> np.ndarray:
+        """(p, 3, p): ``[j, d]`` is the d-th λ-derivative of e_{j+1} at λ."""
+        E = np.empty((self.dim, 3, self.dim))
+        sp = self.spline
+        frame_kernel(sp.x, sp.coeffs, sp.period, self._mode, self._nx, self._ncoeffs, lam, E)
+        return E
+
+    def project(self, y: npt.ArrayLike, guess: float | None = None) -> float:
+        """λ*, the closest-point parameter of eq. (14).
+
+        Local Newton from ``guess`` (the previous λ*); a global coarse search first when no
+        guess is given. On closed paths the result is unwrapped: it stays continuous with the
+        guess across the seam, so laps are counted.
+        """
+        yv = self._vector(y, "y")
+        sp = self.spline
+        start = self._global_guess(yv) if guess is None else float(guess)
+        lam = closest_point(sp.x, sp.coeffs, sp.period, yv, start, np.empty((6, self.dim)))
+        return float(lam)
+
+    def chart(self, y: npt.ArrayLike, ydot: npt.ArrayLike, guess: float | None = None) -> Chart:
+        """The chart φ at output ``y`` [m] moving at ``ydot`` [m/s]; see :class:`Chart`."""
+        yv = self._vector(y, "y")
+        vv = self._vector(ydot, "ydot")
+        out = self.chart_array(yv, vv, self._global_guess(yv) if guess is None else guess)
+        lay, p = self._layout, self.dim
+        return Chart(
+            lam=float(out[0]),
+            eta=float(out[1]),
+            eta_dot=float(out[2]),
+            xi=out[lay["xi"]],
+            xi_dot=out[lay["xi_dot"]],
+            jacobian=out[lay["jacobian"]].reshape(p, p),
+            drift=out[lay["drift"]],
+            in_tube=bool(out[lay["in_tube"]][0]),
+            tube_margin=float(out[lay["tube_margin"]][0]),
+        )
+
+    def chart_array(self, y: np.ndarray, ydot: np.ndarray, guess: float) -> np.ndarray:
+        """The chart as one flat array (layout from :func:`pathfollow.path.chart.layout`)."""
+        sp = self.spline
+        out = np.empty(self._size)
+        chart_kernel(
+            sp.x, sp.coeffs, sp.arc, sp.period, self._mode, self._nx, self._ncoeffs,
+            y, ydot, float(guess), out,
+        )  # fmt: skip
+        return out
+
+    def kernel_args(self) -> tuple:
+        """The arrays :func:`chart_kernel` takes before (y, ydot, guess, out)."""
+        sp = self.spline
+        return (sp.x, sp.coeffs, sp.arc, sp.period, self._mode, self._nx, self._ncoeffs)
+
+    # ------------------------------------------------------------------- helpers
+
+    def _global_guess(self, y: np.ndarray) -> float:
+        lam, pts = self._samples
+        return float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
+
+    def _vector(self, v: npt.ArrayLike, name: str) -> np.ndarray:
+        arr = np.asarray(v, dtype=float)
+        if arr.shape != (self.dim,):
+            raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")
+        return np.ascontiguousarray(arr)
+
+    def __repr__(self) -> str:
+        kind = "closed" if self.closed else "open"
+        return (
+            f"Path({kind}, p={self.dim}, {len(self.waypoints)} waypoints, "
+            f"length={self.length:.4g} m, frame={self.frame_name!r})"
+        )
+
+
+def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
+    try:
+        pts = np.array(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PathError(
+            f"waypoints: cannot be read as an (M, p) array of numbers ({exc})"
+        ) from None
+    if pts.ndim != 2:
+        raise PathError(f"waypoints: expected an (M, p) array, got shape {pts.shape}")
+    m, p = pts.shape
+    if p < 2:
+        raise PathError(f"waypoints: need p >= 2 coordinates per waypoint, got p = {p}")
+    need = 4 if closed else 2
+    if m < need:
+        what = "a closed path needs at least 4 (3 distinct, then the first again)"
+        raise PathError(
+            f"waypoints: got {m} waypoint(s); "
+            + (what if closed else "an open path needs at least 2")
+        )
+    bad = np.argwhere(~np.isfinite(pts))
+    if len(bad):
+        i, j = (int(v) for v in bad[0])
+        raise PathError(f"waypoints[{i}][{j}]: got {pts[i, j]}; every coordinate must be finite")
+    step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    scale = max(float(np.max(np.abs(pts))), 1.0)
+    if closed and np.linalg.norm(pts[-1] - pts[0]) > 1e-9 * scale:
+        raise PathError(
+            f"waypoints: a closed path must end where it starts, but waypoints[0] = "
+            f"{pts[0].tolist()} and waypoints[{m - 1}] = {pts[-1].tolist()}"
+        )
+    if closed:
+        pts[-1] = pts[0]
+    rep = np.flatnonzero(step <= 1e-12 * scale)
+    if len(rep):
+        i = int(rep[0])
+        raise PathError(
+            f"waypoints[{i}] and waypoints[{i + 1}]: repeated consecutive waypoint "
+            f"{pts[i].tolist()}; remove one"
+        )
+    if closed and m - 1 < 3:
+        raise PathError("waypoints: a closed path needs at least 3 distinct waypoints")
+    return pts
