@@ -1,4 +1,4 @@
-"""The command line: ``pathfollow demo``, ``pathfollow scenarios``, ``pathfollow simulate``.
+"""The command line: ``pathfollow scenarios``, ``pathfollow simulate``, ``pathfollow demo``.
 
 Bad input prints one line naming the field, the value and what would be valid, and exits
 with code 2; no traceback.
@@ -9,33 +9,108 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-
-import numpy as np
+from pathlib import Path as FilePath
 
 from .errors import PathfollowError
-from .rundir import run_directory
+
+DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped")
+
+
+def _progress(label: str, quiet: bool):
+    if quiet:
+        return None
+    tty = sys.stderr.isatty()
+
+    def show(fraction: float) -> None:
+        pct = int(100 * fraction)
+        if tty:
+            print(f"\r{label}: {pct:3d} %", end="", file=sys.stderr, flush=True)
+        elif pct % 10 == 0:
+            print(f"{label}: {pct:3d} %", file=sys.stderr, flush=True)
+
+    return show
+
+
+def _finish_line(quiet: bool) -> None:
+    if not quiet and sys.stderr.isatty():
+        print(file=sys.stderr)
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from .scenarios import builtin_names, load_scenario
+
+    for name in builtin_names():
+        print(f"{name:<20} {load_scenario(name).top('description')}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .run import write_run
+    from .scenarios import load_scenario
+
+    scenario = load_scenario(args.scenario, args.set)
+    result = write_run(scenario, args.out, args.force, _progress(scenario.name, args.quiet))
+    _finish_line(args.quiet)
+    _report(result, args.out)
+    return 0
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .path import Path
-    from .plots import path_figure
+    from .plots.run_figures import write_figures
+    from .run import run_scenario
+    from .rundir import run_directory
+    from .scenarios import load_scenario
 
-    t = np.linspace(0.0, 2.0 * np.pi, 13)
-    pts = np.c_[2.0 * np.cos(t), 1.5 * np.sin(t), 0.4 + 0.2 * np.sin(2.0 * t)]
-    pts[-1] = pts[0]
-    path = Path.from_waypoints(pts, closed=True)
+    scenarios = [load_scenario(name) for name in DEMO_SCENARIOS]
     with run_directory(args.out, args.force) as stage:
-        path_figure(path).savefig(stage / "path.png", dpi=110)
-    print(f"wrote {args.out}/path.png")
+        for scenario in scenarios:
+            result = run_scenario(scenario, _progress(scenario.name, args.quiet))
+            _finish_line(args.quiet)
+            folder = stage / scenario.name
+            folder.mkdir()
+            result.write_summary(folder / "summary.json")
+            result.to_csv(folder / "trajectory.csv")
+            write_figures(result, folder, scenario.top("snapshot_interval"))
+            _report(result, FilePath(args.out) / scenario.name)
+    print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
+          "virtual_outputs.png")  # fmt: skip
     return 0
+
+
+def _report(result, out) -> None:
+    s = result.summary()
+
+    def mm(value: float | None) -> str:
+        return "n/a" if value is None else f"{1e3 * value:.3f}"
+
+    print(
+        f"{s['scenario']}: {s['termination']}; after {s['settle_s']:g} s cross-track max "
+        f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
+        f" {s['laps']:.2f} laps; wrote {out}/"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pathfollow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="run the main demonstration and write its figures")
+    sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(run=_scenarios)
+    sim = sub.add_parser("simulate", help="run one scenario and write its run directory")
+    sim.add_argument("scenario", help="a built-in name (see `pathfollow scenarios`) or a file")
+    sim.add_argument("--out", required=True, help="run directory to write")
+    sim.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, dotted for tables: controller.rho=-5",
+    )
+    sim.add_argument("--force", action="store_true", help="replace --out if it exists")
+    sim.add_argument("--quiet", action="store_true", help="no progress")
+    sim.set_defaults(run=_simulate)
+    demo = sub.add_parser("demo", help="run the paper's four scenarios and write their figures")
     demo.add_argument("--out", default="runs/demo", help="output directory")
     demo.add_argument("--force", action="store_true", help="replace --out if it exists")
+    demo.add_argument("--quiet", action="store_true", help="no progress")
     demo.set_defaults(run=_demo)
     return parser
 
@@ -47,6 +122,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PathfollowError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("pathfollow: interrupted; nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

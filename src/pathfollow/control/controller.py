@@ -1,0 +1,351 @@
+"""The path-following controller: one step reads as the paper's block diagram (Fig. 2).
+
+measurement → robot output kinematics (y, ẏ, a, B) → path chart (η, ξ, Dφ, drift) →
+linearization (α, β) → outer loops (v) → redundancy (u, eq. 33) → command.
+
+:class:`Controller` keeps the controller's own state: γ_b of the dynamic extension (eq. 8),
+the PI integral, the warm-start λ* (which also counts laps) and the time. A user calls
+``command = controller.step(measurement, dt)`` at the robot's rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import ScenarioError
+from ..path import Path
+from ..path.chart import chart_kernel
+from ..robot.model import MobileManipulator, RobotState, output_kinematics
+from .linearization import alpha_beta
+from .loops import gains_from_poles, tangential_reference
+from .redundancy import preferred_input, resolve
+
+
+@dataclass
+class ControllerConfig:
+    """Tuning of the controller. Angles in radians, speeds in m/s.
+
+    Attributes:
+        speed: η2ref [m/s], a constant, or a profile ``[[t0, v0], [t1, v1], …]`` (piecewise
+            linear in time [s]); in position mode its magnitude is the cruise speed.
+        target_eta: when set, position mode: stop at this arc length η1 [m].
+        transversal_poles: the two poles of every ξ chain [1/s] (PF1).
+        tangential_poles: the two poles of the PI speed loop [1/s] (PF2).
+        stop_gain: k_stop [1/s] of the brake onto a target or an open path's end.
+        rho: damping ρ of the dynamic extension (eq. 8), <= 0 [1/s].
+        weights: W of eq. (30): its diagonal (N + δb + δs,) or the full matrix.
+        joint_intervals: (N, 2) preferred joint intervals of eq. (31) [rad]; rows left None
+            take the arm's limits.
+        input_limits: u_max of eq. (31) per arm input (u_min = −u_max); default the
+            actuator's limits.
+        posture_damping: optional −k_d q̇ added to r(x) per joint (0 = the paper's eq. 31).
+        damping_threshold: ε, the damped inverse acts when λ_min(βW⁻¹βᵀ) < ε².
+    """
+
+    speed: float | list = 0.1
+    target_eta: float | None = None
+    transversal_poles: tuple[float, float] = (-2.0, -3.0)
+    tangential_poles: tuple[float, float] = (-2.0, -3.0)
+    stop_gain: float = 0.5
+    rho: float = -10.0
+    weights: npt.ArrayLike | None = None
+    joint_intervals: list | None = None
+    input_limits: npt.ArrayLike | None = None
+    posture_damping: npt.ArrayLike | None = None
+    damping_threshold: float = 1e-3
+    extras: dict = field(default_factory=dict)
+
+
+@dataclass
+class Measurement:
+    """What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad],
+    steering angles ψ [rad] (empty unless car-like)."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    base: np.ndarray
+    psi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class Command:
+    """One step's output: what to send, and the diagnostics of the step.
+
+    u_m goes to the arm, gamma_b to the base as its velocity command, gamma_s to the
+    steering. From :meth:`Controller.step`, gamma_b is the dynamic-extension state (eq. 8)
+    half a period ahead, so that held over the period it is the mean of the ideal ramp.
+    ``u`` = (u_m, u_b, γ_s) is eq. (33)'s input.
+    """
+
+    u_m: np.ndarray
+    gamma_b: np.ndarray
+    gamma_s: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    lam: float
+    eta: float
+    eta_dot: float
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    eta_ref: float
+    sigma_min_beta: float
+    in_tube: bool
+    tube_margin: float
+
+
+def diag_layout(p: int) -> dict[str, slice]:
+    m = p - 1
+    sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
+             ("sigma_min", 1), ("in_tube", 1), ("tube_margin", 1), ("eta_ref", 1),
+             ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p)]  # fmt: skip
+    out, start = {}, 0
+    for name, size in sizes:
+        out[name] = slice(start, start + size)
+        start += size
+    out["size"] = slice(start, start)
+    return out
+
+
+class Controller:
+    """Path-following controller for ``robot`` on ``path`` (paper Sec. 4)."""
+
+    def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig):
+        if path.dim != robot.p:
+            raise ScenarioError(
+                f"path.waypoints: have {path.dim} coordinates but robot.output_dim is {robot.p}"
+            )
+        self.robot, self.path, self.config = robot, path, config
+        n, ni = robot.n, robot.n_inputs
+        self.k1, self.k2 = gains_from_poles(config.transversal_poles, "transversal_poles")
+        ki, kp = gains_from_poles(config.tangential_poles, "tangential_poles")
+        self.kp, self.ki = kp, ki
+        if not config.rho <= 0.0:
+            raise ScenarioError(f"rho: got {config.rho}; the damping of eq. (8) must be <= 0")
+        self._prof_t, self._prof_v = _speed_profile(config.speed)
+        self._w_inv = np.linalg.inv(_weights(config.weights, ni))
+        self._q_min, self._q_max = _intervals(config.joint_intervals, robot)
+        lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
+        self._u_max = _vector(lim, n, "input_limits")
+        self._u_min = -self._u_max
+        kd = np.zeros(n) if config.posture_damping is None else config.posture_damping
+        self._kd = _vector(kd, n, "posture_damping")
+        if config.target_eta is not None:
+            target, mode = float(config.target_eta), 1
+        elif not path.closed:
+            target, mode = path.length, 2
+        else:
+            target, mode = 0.0, 0
+        self._par = np.array([config.rho, self.k1, self.k2, kp, ki, target, mode,
+                              config.stop_gain, config.damping_threshold**2])  # fmt: skip
+        self._chart_args = path.kernel_args()
+        self._layout = diag_layout(robot.p)
+        self._u = np.empty(ni)
+        self._diag = np.empty(self._layout["size"].start)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, gamma_b: npt.ArrayLike | None = None, t: float = 0.0) -> None:
+        """Forget the warm start; set γ_b (default zero), the PI integral to 0 and the time."""
+        db = self.robot.base.delta_b
+        self.gamma_b = np.zeros(db) if gamma_b is None else _vector(gamma_b, db, "gamma_b")
+        self.integral = 0.0
+        self.t = float(t)
+        self.lam: float | None = None
+
+    def step(self, measurement: Measurement, dt: float) -> Command:
+        """One control step of length dt [s]: compute u, then advance the controller's state."""
+        state = RobotState(measurement.q, measurement.dq, measurement.base, measurement.psi)
+        command = self.evaluate(state, self.gamma_b, self.integral, self.t, self.lam)
+        db = self.robot.base.delta_b
+        u_b = command.u[self.robot.n : self.robot.n + db]
+        # Send γ_b half a period ahead: held over the period, it then equals the mean of the
+        # ramp that eq. (8) asks for, and the hold's error drops from O(dt) to O(dt²).
+        command.gamma_b = self._extension(self.gamma_b, u_b, 0.5 * dt)
+        self.gamma_b = self._extension(self.gamma_b, u_b, dt)
+        self.integral += dt * (command.eta_dot - command.eta_ref)
+        self.t += dt
+        self.lam = command.lam
+        return command
+
+    def _extension(self, gamma_b: np.ndarray, u_b: np.ndarray, dt: float) -> np.ndarray:
+        """γ_b after dt [s] of eq. (8) with u_b held (exact)."""
+        rho = self.config.rho
+        decay = math.exp(rho * dt)
+        gain = (decay - 1.0) / rho if rho != 0.0 else dt
+        return decay * gamma_b + gain * u_b
+
+    def evaluate(
+        self,
+        state: RobotState,
+        gamma_b: np.ndarray,
+        integral: float,
+        t: float,
+        guess: float | None,
+    ) -> Command:
+        """The control law at one state, without touching the controller's own state."""
+        diag = self.evaluate_raw(state, gamma_b, integral, t, guess)
+        lay, n, db = self._layout, self.robot.n, self.robot.base.delta_b
+        u = self._u.copy()
+        return Command(
+            u_m=u[:n],
+            gamma_b=np.array(gamma_b, dtype=float),
+            gamma_s=u[n + db :],
+            u=u,
+            v=diag[lay["v"]].copy(),
+            lam=float(diag[0]),
+            eta=float(diag[1]),
+            eta_dot=float(diag[2]),
+            xi=diag[lay["xi"]].copy(),
+            xi_dot=diag[lay["xi_dot"]].copy(),
+            eta_ref=float(diag[lay["eta_ref"]][0]),
+            sigma_min_beta=float(diag[lay["sigma_min"]][0]),
+            in_tube=bool(diag[lay["in_tube"]][0]),
+            tube_margin=float(diag[lay["tube_margin"]][0]),
+        )
+
+    def evaluate_raw(self, state, gamma_b, integral, t, guess) -> np.ndarray:
+        """The control law into ``self._u`` and the flat diagnostics array (see diag_layout)."""
+        if guess is None:
+            guess = self.path.project(self.robot.output(state))
+        terms = self.robot.terms(state)
+        control_kernel(
+            *self._chart_args, *terms, state.q, gamma_b, float(integral), float(t), float(guess),
+            self._par, self._prof_t, self._prof_v, self._q_min, self._q_max, self._u_min,
+            self._u_max, self._kd, self._w_inv, self._u, self._diag,
+        )  # fmt: skip
+        return self._diag
+
+    @property
+    def layout(self) -> dict[str, slice]:
+        return self._layout
+
+
+@nb.njit(cache=True)
+def control_kernel(
+    px, pc, parc, pper, pmode, pnx, pnc,
+    h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
+    q, gamma_b, integral, t, guess,
+    par, prof_t, prof_v, q_min, q_max, u_min, u_max, kd, w_inv,
+    u, diag,
+):  # fmt: skip
+    """One evaluation of the control law; writes u (eq. 33) and the diagnostics."""
+    rho, k1, k2, kp, ki = par[0], par[1], par[2], par[3], par[4]
+    target, has_target, k_stop, eps2 = par[5], int(par[6]), par[7], par[8]
+    p = pc.shape[2]
+    m = p - 1
+    ni = u.shape[0]
+    y = np.empty(p)
+    yd = np.empty(p)
+    a = np.empty(p)
+    B = np.empty((p, ni))
+    output_kinematics(
+        h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
+        gamma_b, rho, y, yd, a, B,
+    )  # fmt: skip
+    ch = np.empty(3 + 2 * m + p * p + p + 2)
+    chart_kernel(px, pc, parc, pper, pmode, pnx, pnc, y, yd, guess, ch)
+    jac = ch[3 + 2 * m : 3 + 2 * m + p * p].reshape((p, p))
+    drift = ch[3 + 2 * m + p * p : 3 + 2 * m + p * p + p]
+    alpha, beta = alpha_beta(jac, drift, a, B)
+
+    eta, eta_dot = ch[1], ch[2]
+    ref, ref_dot = tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop)
+    err = eta_dot - ref
+    v = np.empty(p)
+    v[0] = ref_dot - kp * err - ki * integral
+    for j in range(m):
+        v[1 + j] = -k1 * ch[3 + j] - k2 * ch[3 + m + j]
+
+    r = np.empty(ni)
+    preferred_input(q, dq, q_min, q_max, u_min, u_max, kd, ni, r)
+    sigma_min, mu2 = resolve(beta, alpha, v, r, w_inv, eps2, u)
+
+    diag[0] = ch[0]
+    diag[1] = eta
+    diag[2] = eta_dot
+    for j in range(2 * m):
+        diag[3 + j] = ch[3 + j]
+    o = 3 + 2 * m
+    for j in range(p):
+        diag[o + j] = v[j]
+    o += p
+    diag[o] = sigma_min
+    diag[o + 1] = ch[3 + 2 * m + p * p + p]
+    diag[o + 2] = ch[3 + 2 * m + p * p + p + 1]
+    diag[o + 3] = ref
+    diag[o + 4] = err
+    diag[o + 5] = mu2
+    o += 6
+    for j in range(p):
+        diag[o + j] = y[j]
+        diag[o + p + j] = yd[j]
+        diag[o + 2 * p + j] = alpha[j]
+
+
+def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(speed, int | float):
+        value = float(speed)
+        if not math.isfinite(value):
+            raise ScenarioError(f"controller.speed: got {speed!r}; expected a finite speed [m/s]")
+        return np.array([0.0]), np.array([value])
+    arr = np.asarray(speed, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1 or not np.all(np.isfinite(arr)):
+        raise ScenarioError(
+            f"controller.speed: got {speed!r}; expected a speed [m/s] or [[t, v], ...] rows"
+        )
+    if np.any(np.diff(arr[:, 0]) <= 0.0):
+        raise ScenarioError("controller.speed: profile times must increase strictly")
+    return arr[:, 0].copy(), arr[:, 1].copy()
+
+
+def _weights(weights, n: int) -> np.ndarray:
+    if weights is None:
+        return np.eye(n)
+    W = np.asarray(weights, dtype=float)
+    if W.ndim == 1:
+        W = np.diag(W)
+    if W.shape != (n, n) or not np.all(np.isfinite(W)):
+        raise ScenarioError(
+            f"controller.W: got shape {W.shape}; expected ({n},) diagonal or ({n}, {n})"
+        )
+    if not np.allclose(W, W.T) or np.linalg.eigvalsh(0.5 * (W + W.T))[0] <= 0.0:
+        raise ScenarioError("controller.W: must be symmetric positive definite")
+    return W
+
+
+def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
+    if intervals is not None:
+        if len(intervals) != robot.n:
+            raise ScenarioError(
+                f"controller.joint_intervals: got {len(intervals)} rows; the arm has "
+                f"{robot.n} joints ({', '.join(robot.arm.joint_names)})"
+            )
+        for i, row in enumerate(intervals):
+            if row is None:
+                continue
+            a, b = (float(v) for v in row)
+            if not a < b:
+                raise ScenarioError(
+                    f"controller.joint_intervals[{i}]: got {list(row)}; need lower < upper"
+                )
+            lo[i], hi[i] = a, b
+    if not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi <= lo):
+        raise ScenarioError(
+            "controller.joint_intervals: the arm's limits are not finite; give an interval"
+            " for every joint"
+        )
+    return lo, hi
+
+
+def _vector(value, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).ravel()
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{name}: got {list(arr)}; expected {n} finite numbers")
+    return arr

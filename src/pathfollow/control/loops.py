@@ -1,0 +1,67 @@
+"""The outer loops on the linearized dynamics (paper Sec. 4): η̈1 = v_η, ξ̈1 = v_ξ.
+
+* Transversal (PF1): v_ξ = −k1 ξ1 − k2 ξ2 on every ξ chain, gains from two chosen poles.
+  In a nominal simulation the closed loop *is* ξ̈ + k2 ξ̇ + k1 ξ = 0.
+* Tangential (PF2): a PI loop on the speed, v_η = η̇2ref − kp e − ki ∫e with e = η2 − η2ref,
+  which is the experiment's loop (poles of s² + kp s + ki). The reference η2ref is
+  - a speed [m/s], constant or a piecewise-linear profile over time, or
+  - in position mode, ``clip(k_stop (η_target − η1), ±speed)``: the output cruises, then
+    brakes exponentially onto η_target and stops there (the paper's "desired position").
+  On an open path the end is always a target: η2ref = min(η2ref, k_stop (η_end − η1)), so
+  the end is reached gracefully.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ..errors import ScenarioError
+
+
+def gains_from_poles(poles, name: str) -> tuple[float, float]:
+    """(k1, k2) with s² + k2 s + k1 = (s − p1)(s − p2); both poles real and negative."""
+    arr = np.asarray(poles, dtype=float).ravel()
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
+        raise ScenarioError(
+            f"{name}: got {list(np.atleast_1d(poles))}; expected two negative real poles [1/s]"
+        )
+    return float(arr[0] * arr[1]), float(-(arr[0] + arr[1]))
+
+
+@nb.njit(cache=True)
+def speed_reference(t, prof_t, prof_v):
+    """Piecewise-linear speed profile at t: (η2ref [m/s], η̇2ref [m/s²]); held past its ends."""
+    n = prof_t.shape[0]
+    if n == 1 or t <= prof_t[0]:
+        return prof_v[0], 0.0
+    if t >= prof_t[n - 1]:
+        return prof_v[n - 1], 0.0
+    i = 0
+    while prof_t[i + 1] < t:
+        i += 1
+    slope = (prof_v[i + 1] - prof_v[i]) / (prof_t[i + 1] - prof_t[i])
+    return prof_v[i] + slope * (t - prof_t[i]), slope
+
+
+@nb.njit(cache=True)
+def tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop):
+    """η2ref and its time derivative, with the brake onto ``target`` when ``has_target``.
+
+    With ``has_target`` = 1 (position mode) the reference is clip(k_stop(target − η1), ±v);
+    with 2 (open path end) it is min(v, k_stop(target − η1)).
+    """
+    ref, ref_dot = speed_reference(t, prof_t, prof_v)
+    if has_target == 0:
+        return ref, ref_dot
+    brake = k_stop * (target - eta)
+    cruise = abs(ref)
+    if has_target == 1:
+        if brake > cruise:
+            return cruise, 0.0
+        if brake < -cruise:
+            return -cruise, 0.0
+        return brake, -k_stop * eta_dot
+    if brake < ref:
+        return brake, -k_stop * eta_dot
+    return ref, ref_dot

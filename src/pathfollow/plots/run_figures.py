@@ -1,0 +1,202 @@
+"""Figures of a run, after the paper's: top view with base snapshots (Figs. 4, 7, 10), 3-D
+view (Fig. 6), joint positions (Fig. 8) and virtual outputs (Fig. 9)."""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from ..sim.result import Result
+
+LAP_COLORS = ["tab:blue", "tab:purple", "tab:orange", "tab:green"]
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _snapshots(result: Result, interval: float) -> np.ndarray:
+    t = result.t
+    marks = np.arange(0.0, t[-1] + 1e-9, interval)
+    return np.unique(np.searchsorted(t, marks).clip(0, len(t) - 1))
+
+
+def _lap_index(result: Result, k: int) -> int:
+    path = result.controller.path
+    return max(int(result["eta1"][k] // path.length), 0) if path.closed else 0
+
+
+def _arm_world(result: Result, k: int) -> np.ndarray:
+    robot = result.robot
+    q = result.block("q")[k]
+    links = robot.arm.link_positions(q) @ robot.mount.rotation().T + robot.mount.translation()
+    links = np.vstack((np.array([robot.mount.x, robot.mount.y, 0.0]), links))
+    th = result["base_theta"][k]
+    c, s = np.cos(th), np.sin(th)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return links @ R.T + np.array([result["base_x"][k], result["base_y"][k], 0.0])
+
+
+def _footprint(result: Result, k: int) -> np.ndarray:
+    length, width = result.robot.base.footprint
+    x, y, th = result["base_x"][k], result["base_y"][k], result["base_theta"][k]
+    corners = np.array([[length / 2, width / 2], [length / 2, -width / 2],
+                        [-length / 2, -width / 2], [-length / 2, width / 2],
+                        [length / 2, width / 2]])  # fmt: skip
+    c, s = np.cos(th), np.sin(th)
+    return corners @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def top_view(result: Result, interval: float = 2.0) -> Any:
+    """Path, end-effector trace and base snapshots every ``interval`` s, coloured by lap."""
+    plt = _plt()
+    path = result.controller.path
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    lam = np.linspace(*path.lam_range, 800)
+    pts = path.point(lam)
+    ax.plot(pts[:, 0], pts[:, 1], color="0.15", lw=2.2, label="path", zorder=3)
+    y = result.block("y")
+    ax.plot(y[:, 0], y[:, 1], color="tab:red", lw=1.0, label="end-effector", zorder=4)
+    ax.plot(result["base_x"], result["base_y"], color="0.55", lw=0.8, ls="--", label="base origin")
+    for k in _snapshots(result, interval):
+        color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
+        fp = _footprint(result, k)
+        ax.fill(fp[:, 0], fp[:, 1], color=color, alpha=0.08)
+        ax.plot(fp[:, 0], fp[:, 1], color=color, lw=0.8)
+        x, yb, th = result["base_x"][k], result["base_y"][k], result["base_theta"][k]
+        length = result.robot.base.footprint[0]
+        ax.plot([x, x + 0.5 * length * np.cos(th)], [yb, yb + 0.5 * length * np.sin(th)],
+                color=color, lw=1.2)  # fmt: skip
+        arm = _arm_world(result, k)
+        ax.plot(arm[:, 0], arm[:, 1], color=color, lw=1.6, alpha=0.9)
+        ax.plot(arm[-1, 0], arm[-1, 1], "o", color=color, ms=3)
+    laps = {_lap_index(result, k) for k in range(len(result.t))}
+    for lap in sorted(laps):
+        ax.plot([], [], color=LAP_COLORS[lap % len(LAP_COLORS)], label=f"base, lap {lap + 1}")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{result.name}: top view, base every {interval:g} s", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def view_3d(result: Result, interval: float = 4.0) -> Any:
+    """Path and end-effector in 3-D, with the arm drawn at snapshots."""
+    plt = _plt()
+    path = result.controller.path
+    fig = plt.figure(figsize=(8, 6.5))
+    ax: Any = fig.add_subplot(projection="3d")
+    lam = np.linspace(*path.lam_range, 800)
+    pts = path.point(lam)
+    z = pts[:, 2] if path.dim == 3 else np.zeros(len(pts))
+    ax.plot(pts[:, 0], pts[:, 1], z, color="0.15", lw=2.0, label="path")
+    y = result.block("y")
+    yz = y[:, 2] if y.shape[1] == 3 else np.zeros(len(y))
+    ax.plot(y[:, 0], y[:, 1], yz, color="tab:red", lw=1.0, label="end-effector")
+    ax.plot(result["base_x"], result["base_y"], 0 * result["base_x"], color="0.55", lw=0.8,
+            ls="--", label="base origin")  # fmt: skip
+    for k in _snapshots(result, interval):
+        color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
+        arm = _arm_world(result, k)
+        ax.plot(arm[:, 0], arm[:, 1], arm[:, 2], color=color, lw=1.5, alpha=0.8)
+        fp = _footprint(result, k)
+        ax.plot(fp[:, 0], fp[:, 1], np.zeros(len(fp)), color=color, lw=0.6, alpha=0.6)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    span = np.ptp(np.vstack((pts[:, :2], np.c_[result["base_x"], result["base_y"]])), axis=0)
+    ax.set_box_aspect((span[0], span[1], max(float(np.max(yz)), 0.5)))
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"{result.name}: 3-D view, arm every {interval:g} s", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def joints(result: Result) -> Any:
+    """Joint positions over time [°], with the preferred intervals and the joint limits."""
+    plt = _plt()
+    robot, ctrl = result.robot, result.controller
+    q = np.degrees(result.block("q"))
+    t = result.t
+    fig, axes = plt.subplots(robot.n, 1, figsize=(8, 1.9 * robot.n + 0.6), sharex=True)
+    for i, ax in enumerate(np.atleast_1d(axes)):
+        ax.axhspan(np.degrees(ctrl._q_min[i]), np.degrees(ctrl._q_max[i]), color="tab:green",
+                   alpha=0.15, label="preferred interval")  # fmt: skip
+        for lim in (robot.arm.lower[i], robot.arm.upper[i]):
+            ax.axhline(np.degrees(lim), color="tab:red", ls=":", lw=1)
+        ax.plot(t, q[:, i], color="tab:blue", lw=1.2)
+        ax.set_ylabel(f"{robot.arm.joint_names[i]} [°]")
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8)
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{result.name}: joint positions (limits dotted)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def virtual_outputs(result: Result) -> Any:
+    """η1, η2 (with its reference), ξ1 [mm] and ξ2 [mm/s] over time."""
+    plt = _plt()
+    t = result.t
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True)
+    axes[0].plot(t, result["eta1"], color="tab:blue")
+    axes[0].set_ylabel("η1 [m]")
+    path = result.controller.path
+    if path.closed:
+        for lap in range(1, int(result["eta1"].max() // path.length) + 1):
+            axes[0].axhline(lap * path.length, color="0.6", ls=":", lw=1)
+    axes[1].plot(t, result["eta2"], color="tab:blue", label="η2")
+    axes[1].plot(t, result["eta2_ref"], color="k", ls="--", lw=1, label="η2 ref")
+    axes[1].set_ylabel("η2 [m/s]")
+    axes[1].legend(fontsize=8)
+    xi1, xi2 = result.block("xi1") * 1e3, result.block("xi2") * 1e3
+    for j in range(xi1.shape[1]):
+        axes[2].plot(t, xi1[:, j], label=f"ξ1^{j + 1}")
+        axes[3].plot(t, xi2[:, j], label=f"ξ2^{j + 1}")
+    axes[2].set_ylabel("ξ1 [mm]")
+    axes[3].set_ylabel("ξ2 [mm/s]")
+    settle = result.steady_start()
+    for ax in axes[2:]:
+        ax.axvline(settle, color="0.5", ls=":", lw=1)
+        ax.legend(fontsize=8)
+        ax.set_yscale("symlog", linthresh=1.0)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{result.name}: virtual outputs (steady state from the dotted line)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = {
+    "top_view.png": "top view with base snapshots (paper Figs. 4, 7, 10)",
+    "view_3d.png": "3-D view with the arm (paper Fig. 6)",
+    "joints.png": "joint positions (paper Fig. 8)",
+    "virtual_outputs.png": "virtual outputs η and ξ (paper Fig. 9)",
+}
+
+
+def write_figures(result: Result, folder: FilePath, snapshot_interval: float) -> list[str]:
+    """Write every figure of :data:`FIGURES` into ``folder``; returns the file names."""
+    plt = _plt()
+    figs = {
+        "top_view.png": top_view(result, snapshot_interval),
+        "view_3d.png": view_3d(result, 2.0 * snapshot_interval),
+        "joints.png": joints(result),
+        "virtual_outputs.png": virtual_outputs(result),
+    }
+    for name, fig in figs.items():
+        fig.savefig(folder / name, dpi=110)
+        plt.close(fig)
+    return list(figs)

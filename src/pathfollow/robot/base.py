@@ -1,0 +1,88 @@
+"""Wheeled bases: the general kinematic model of eq. (3), (ẋ_b, θ̇) = R(θ) Σ(ψ) γ_b, ψ̇ = γ_s.
+
+γ_b are body-frame velocity inputs (made states by the dynamic extension of eq. 8), ψ the
+steering angles (the paper's σ; σ is the path here). δb = dim γ_b, δs = dim ψ.
+
+=============  ==  ==  =========================================  ======================
+kind           δb  δs  Σ(ψ)                                       γ_b
+=============  ==  ==  =========================================  ======================
+diff-drive      2   0  [[1, 0], [0, 0], [0, 1]]  (eqs. 34-36)      forward speed, yaw rate
+omni            3   0  I₃                                          v_x, v_y (body), yaw rate
+car-like        1   1  [1, 0, tan ψ / L]ᵀ (rear-axle reference)    forward speed
+fixed           0   0  (none: the arm alone)                       —
+=============  ==  ==  =========================================  ======================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..errors import RobotError
+
+FIXED, DIFF_DRIVE, OMNI, CAR_LIKE = 0, 1, 2, 3
+KINDS = {"fixed": FIXED, "diff-drive": DIFF_DRIVE, "omni": OMNI, "car-like": CAR_LIKE}
+_DIMS = {FIXED: (0, 0), DIFF_DRIVE: (2, 0), OMNI: (3, 0), CAR_LIKE: (1, 1)}
+
+
+@dataclass(frozen=True)
+class Base:
+    """A base of one of :data:`KINDS`.
+
+    Attributes:
+        kind: ``"diff-drive"``, ``"omni"``, ``"car-like"`` or ``"fixed"``.
+        wheelbase: L [m], car-like only.
+        footprint: (length, width) [m], for drawing.
+        steering_limit: |ψ| bound [rad], car-like only.
+    """
+
+    kind: str = "diff-drive"
+    wheelbase: float = 0.0
+    footprint: tuple[float, float] = (0.99, 0.67)
+    steering_limit: float = 0.6
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise RobotError(f"base: got {self.kind!r}; valid bases are {', '.join(KINDS)}")
+        if self.kind == "car-like" and not self.wheelbase > 0.0:
+            raise RobotError(f"base.wheelbase: got {self.wheelbase}; a car-like base needs > 0")
+
+    @property
+    def code(self) -> int:
+        return KINDS[self.kind]
+
+    @property
+    def delta_b(self) -> int:
+        """Degree of mobility δb = dim γ_b."""
+        return _DIMS[self.code][0]
+
+    @property
+    def delta_s(self) -> int:
+        """Degree of steerability δs = dim ψ."""
+        return _DIMS[self.code][1]
+
+    def sigma(self, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Σ(ψ) (3, δb) and ∂Σ/∂ψ (δs, 3, δb)."""
+        S = np.zeros((3, self.delta_b))
+        dS = np.zeros((self.delta_s, 3, self.delta_b))
+        sigma_matrix(self.code, self.wheelbase, np.asarray(psi, float), S, dS)
+        return S, dS
+
+
+@nb.njit(cache=True)
+def sigma_matrix(kind, wheelbase, psi, S, dS):
+    """Fill Σ(ψ) and ∂Σ/∂ψ for base ``kind`` (see the table above)."""
+    if kind == DIFF_DRIVE:
+        S[0, 0] = 1.0
+        S[2, 1] = 1.0
+    elif kind == OMNI:
+        S[0, 0] = 1.0
+        S[1, 1] = 1.0
+        S[2, 2] = 1.0
+    elif kind == CAR_LIKE:
+        c = np.cos(psi[0])
+        S[0, 0] = 1.0
+        S[2, 0] = np.tan(psi[0]) / wheelbase
+        dS[0, 2, 0] = 1.0 / (wheelbase * c * c)

@@ -1,0 +1,179 @@
+"""The mobile manipulator: the output of eq. (6) and its second derivative ÿ = a(x) + B(x) u.
+
+State x = (q, q̇, x_b, θ, γ_b, ψ) (eqs. 9-12), input u = (u_m, u_b, γ_s), where
+γ̇_b = ρ γ_b + u_b is the damped dynamic extension of eq. (8). With h the end-effector in the
+base frame and R̃ = diag(R₂(θ), 1):
+
+    y  = R̃ h + (x_b, 0)                                                            (eq. 6)
+    ẏ  = R̃ J q̇ + θ̇ R̃' h + (ẋ_b, 0)
+    ÿ  = R̃ (J q̈ + J̇q̇) + 2 θ̇ R̃' J q̇ + θ̈ R̃' h + θ̇² R̃'' h + (ẍ_b, 0)
+    q̈  = M⁻¹(A u_m − Cq̇ − G − D q̇)                                               (eq. 1)
+    (ẍ_b, θ̈) = θ̇ R'(θ) Σ γ_b + R(θ) ∂Σ/∂ψ[γ_s] γ_b + R(θ) Σ (ρ γ_b + u_b)         (eqs. 3, 8)
+
+``a`` collects what does not depend on u, ``B`` the coefficients of (u_m, u_b, γ_s).
+For p = 2 the output is the planar position; for p = 3 the position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..errors import RobotError
+from .arm import Arm
+from .base import Base, sigma_matrix
+
+
+@dataclass(frozen=True)
+class Mount:
+    """Pose of the arm's root in the base frame: position [m] and yaw [rad]."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    yaw: float = 0.0
+
+    def rotation(self) -> np.ndarray:
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def translation(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z])
+
+
+@dataclass
+class RobotState:
+    """Joint angles q [rad], rates dq [rad/s], base pose (x [m], y [m], θ [rad]), steering ψ."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    base: np.ndarray
+    psi: np.ndarray
+
+    def copy(self) -> RobotState:
+        return RobotState(self.q.copy(), self.dq.copy(), self.base.copy(), self.psi.copy())
+
+
+class MobileManipulator:
+    """An :class:`Arm` on a :class:`Base` at a :class:`Mount`, with a p-dimensional output."""
+
+    def __init__(self, arm: Arm, base: Base, mount: Mount, output_dim: int = 3, name: str = ""):
+        if output_dim not in (2, 3):
+            raise RobotError(f"output_dim: got {output_dim}; valid values are 2, 3")
+        if arm.n + base.delta_b < output_dim:
+            raise RobotError(
+                f"output_dim: {output_dim} outputs need N + δb >= {output_dim} (Assumption 2.1)"
+                f", but the arm has N = {arm.n} joints and the base δb = {base.delta_b}"
+            )
+        self.arm, self.base, self.mount, self.p, self.name = arm, base, mount, output_dim, name
+        self.n = arm.n
+        self.n_inputs = arm.n + base.delta_b + base.delta_s
+        self._mount_R = mount.rotation()
+        self._mount_t = mount.translation()
+
+    def output(self, state: RobotState) -> np.ndarray:
+        """y of eq. (6) [m]."""
+        h = self._mount_R @ self.arm.position(state.q) + self._mount_t
+        c, s = np.cos(state.base[2]), np.sin(state.base[2])
+        y = np.array(
+            [c * h[0] - s * h[1] + state.base[0], s * h[0] + c * h[1] + state.base[1], h[2]]
+        )
+        return y[: self.p]
+
+    def ee_in_base(self, q: np.ndarray) -> np.ndarray:
+        """h(q), the end-effector position in the base frame [m]."""
+        return self._mount_R @ self.arm.position(q) + self._mount_t
+
+    def kinematics(
+        self, state: RobotState, gamma_b: np.ndarray, rho: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """y, ẏ, a and B at ``state`` with base inputs ``gamma_b`` and damping ρ."""
+        args = self.terms(state)
+        y, yd, a = np.empty(self.p), np.empty(self.p), np.empty(self.p)
+        B = np.empty((self.p, self.n_inputs))
+        output_kinematics(*args, np.asarray(gamma_b, float), float(rho), y, yd, a, B)
+        return y, yd, a, B
+
+    def terms(self, state: RobotState) -> tuple:
+        """Everything :func:`output_kinematics` needs before (γ_b, ρ, outputs)."""
+        h, J, jdq, minv, nle = self.arm.kinematics(state.q, state.dq)
+        S = np.zeros((3, self.base.delta_b))
+        dS = np.zeros((self.base.delta_s, 3, self.base.delta_b))
+        sigma_matrix(self.base.code, self.base.wheelbase, state.psi, S, dS)
+        act = self.arm.actuator
+        return (
+            h, J, jdq, minv, nle, act.gain, act.damping, state.dq,
+            self._mount_R, self._mount_t, state.base, S, dS,
+        )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def output_kinematics(
+    h_arm, J_arm, jdq_arm, minv_upper, nle, gain, damping, dq, mount_R, mount_t,
+    base, S, dS, gamma_b, rho, y, yd, a, B,
+):  # fmt: skip
+    """Write y, ẏ, a, B (p rows) for the formulas in the module docstring.
+
+    ``minv_upper`` is M⁻¹ as Pinocchio's ``computeMinverse`` leaves it (upper triangle).
+    """
+    p = y.shape[0]
+    n = dq.shape[0]
+    db = S.shape[1]
+    ds = dS.shape[0]
+    h = mount_R @ h_arm + mount_t
+    J = mount_R @ J_arm
+    jdq = mount_R @ jdq_arm
+    minv = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            minv[i, j] = minv_upper[i, j] if j >= i else minv_upper[j, i]
+    c = np.cos(base[2])
+    s = np.sin(base[2])
+
+    # base velocity and the drift of its acceleration
+    sg = S @ gamma_b  # body-frame (v_x, v_y, ω)
+    bvx = c * sg[0] - s * sg[1]
+    bvy = s * sg[0] + c * sg[1]
+    th_dot = sg[2]
+    sgr = S @ (rho * gamma_b)
+    b0x = th_dot * (-s * sg[0] - c * sg[1]) + c * sgr[0] - s * sgr[1]
+    b0y = th_dot * (c * sg[0] - s * sg[1]) + s * sgr[0] + c * sgr[1]
+    b0t = sgr[2]
+
+    # arm terms, rotated into the world
+    qdd0 = -(minv @ (nle + damping * dq))
+    jv = J @ dq
+    jq0 = J @ qdd0 + jdq
+    rph = np.array([-s * h[0] - c * h[1], c * h[0] - s * h[1], 0.0])
+    rpph = np.array([-c * h[0] + s * h[1], -s * h[0] - c * h[1], 0.0])
+    rpjv = np.array([-s * jv[0] - c * jv[1], c * jv[0] - s * jv[1], 0.0])
+    full_y = np.array([c * h[0] - s * h[1] + base[0], s * h[0] + c * h[1] + base[1], h[2]])
+    full_yd = (
+        np.array([c * jv[0] - s * jv[1] + bvx, s * jv[0] + c * jv[1] + bvy, jv[2]]) + th_dot * rph
+    )
+    full_a = np.array([c * jq0[0] - s * jq0[1] + b0x, s * jq0[0] + c * jq0[1] + b0y, jq0[2]])
+    full_a += 2.0 * th_dot * rpjv + th_dot * th_dot * rpph + b0t * rph
+    for r in range(p):
+        y[r] = full_y[r]
+        yd[r] = full_yd[r]
+        a[r] = full_a[r]
+
+    # B: arm inputs through M⁻¹A, base inputs through RΣ, steering through R ∂Σ/∂ψ γ_b
+    JM = J @ minv
+    for k in range(n):
+        bx = c * JM[0, k] - s * JM[1, k]
+        by = s * JM[0, k] + c * JM[1, k]
+        col = np.array([bx, by, JM[2, k]]) * gain[k]
+        for r in range(p):
+            B[r, k] = col[r]
+    for k in range(db + ds):
+        if k < db:
+            vx, vy, vt = S[0, k], S[1, k], S[2, k]
+        else:
+            v = dS[k - db] @ gamma_b
+            vx, vy, vt = v[0], v[1], v[2]
+        col = np.array([c * vx - s * vy, s * vx + c * vy, 0.0]) + vt * rph
+        for r in range(p):
+            B[r, n + k] = col[r]

@@ -1,0 +1,313 @@
+"""Scenario files (TOML): the validating loader, ``--set`` overrides, and the built-ins.
+
+Every key is declared once in :data:`SCHEMA` with its type, default and meaning; the
+reference page ``docs/scenarios.md`` documents the same keys (a test keeps the two in step).
+Unknown keys and wrong values raise :class:`ScenarioError` naming the key and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from ..control.controller import Controller, ControllerConfig
+from ..errors import PathfollowError, ScenarioError
+from ..path import Path
+from ..robot import MobileManipulator, Mount, RobotState, paper_robot
+from ..robot.paper import MOUNT
+
+# key -> (kind, default, meaning); kinds: number, positive, bool, string, list, table
+SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
+    "": {
+        "extends": ("string", None, "a built-in scenario (or file) whose keys this one overrides"),
+        "name": ("string", "scenario", "the scenario's name, written to summary.json"),
+        "description": ("string", "", "one line shown by `pathfollow scenarios`"),
+        "duration": ("positive", 30.0, "simulated time [s]"),
+        "control_rate": ("positive", 1000.0, "controller rate [Hz]"),
+        "log_rate": ("positive", 100.0, "rate of trajectory.csv [Hz]"),
+        "continuous_control": ("bool", False, "evaluate the law at every RK4 stage (analysis)"),
+        "settle_s": ("number", None, "start of the steady-state window [s] (default: see docs)"),
+        "snapshot_interval": ("positive", 2.0, "time between base snapshots in the top view [s]"),
+    },
+    "robot": {
+        "model": ("string", "paper", "the robot: 'paper' (the paper's 4-DOF arm on a Husky)"),
+        "output_dim": ("number", 3, "p: 2 (planar position) or 3 (position)"),
+        "mount": ("list", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
+    },
+    "path": {
+        "waypoints": ("list", None, "(M, p) waypoints [m]; closed paths repeat the first"),
+        "closed": ("bool", False, "periodic path, laps counted"),
+        "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
+    },
+    "controller": {
+        "speed": ("speed", 0.1, "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]"),
+        "target_eta": ("number", None, "position mode: stop at this arc length η1 [m]"),
+        "transversal_poles": ("list", [-4.0, -5.0], "two negative poles of each ξ chain [1/s]"),
+        "tangential_poles": ("list", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
+        "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
+        "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
+        "W": ("list", None, "weights of eq. (30): diagonal (N + δb + δs) or full matrix"),
+        "joint_intervals_deg": ("table", None, "preferred interval per joint name [°], eq. (31)"),
+        "input_limits": ("list", None, "u_max per arm input for eq. (31) (default: actuators)"),
+        "posture_damping": ("list", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
+        "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
+    },
+    "initial": {
+        "q_deg": ("list", None, "joint angles [°] (default: middle of each preferred interval)"),
+        "dq": ("list", None, "joint rates [rad/s] (default 0)"),
+        "base": ("list", None, "base pose [x, y, theta_deg] [m, m, °]"),
+        "ee_xy": ("list", None, "instead of base: place the base so the end-effector is here [m]"),
+        "heading_deg": ("number", 0.0, "base heading with ee_xy [°]"),
+        "gamma_b": ("list", None, "initial base velocity inputs γ_b (default 0)"),
+    },
+}
+ROBOTS = ("paper",)
+
+
+def builtin_names() -> list[str]:
+    folder = resources.files("pathfollow.scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def read_raw(source: str) -> dict[str, Any]:
+    """The scenario's tables, ``extends`` resolved, not yet validated."""
+    if source in builtin_names():
+        text = (resources.files("pathfollow.scenarios") / f"{source}.toml").read_text()
+        where = f"built-in {source!r}"
+    else:
+        file = FilePath(source)
+        if not file.is_file():
+            raise ScenarioError(
+                f"scenario: {source!r} is neither a built-in ({', '.join(builtin_names())}) "
+                "nor a file"
+            )
+        text, where = file.read_text(), str(file)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {where}: not valid TOML ({exc})") from None
+    parent = raw.pop("extends", None)
+    if parent is not None:
+        if not isinstance(parent, str):
+            raise ScenarioError(f"extends: got {parent!r}; expected a scenario name or file")
+        raw = _merge(read_raw(parent), raw)
+    return raw
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """``key=value`` with dotted keys for tables (``controller.rho=-5``); values are TOML."""
+    raw = copy.deepcopy(raw)
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError(f"--set: got {item!r}; expected key=value, e.g. controller.rho=-5")
+        key, text = item.split("=", 1)
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text
+        parts = key.strip().split(".")
+        node = raw
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ScenarioError(f"--set: {key!r}: {part!r} is not a table")
+        node[parts[-1]] = value
+    return raw
+
+
+@dataclass
+class Scenario:
+    """A validated scenario: every table filled with defaults."""
+
+    values: dict[str, dict[str, Any]]
+
+    @property
+    def name(self) -> str:
+        return str(self.values[""]["name"])
+
+    def top(self, key: str) -> Any:
+        return self.values[""][key]
+
+    def build_robot(self) -> MobileManipulator:
+        rob = self.values["robot"]
+        if rob["model"] not in ROBOTS:
+            raise ScenarioError(
+                f"robot.model: got {rob['model']!r}; valid robots are {', '.join(ROBOTS)}"
+            )
+        p = int(rob["output_dim"])
+        if p not in (2, 3) or p != rob["output_dim"]:
+            raise ScenarioError(f"robot.output_dim: got {rob['output_dim']!r}; valid are 2, 3")
+        mount = MOUNT
+        if rob["mount"] is not None:
+            m = _numbers(rob["mount"], "robot.mount", 4)
+            mount = Mount(m[0], m[1], m[2], math.radians(m[3]))
+        return paper_robot(output_dim=p, mount=mount)
+
+    def build_path(self) -> Path:
+        pth = self.values["path"]
+        if pth["waypoints"] is None:
+            raise ScenarioError("path.waypoints: missing; give an (M, p) list of waypoints [m]")
+        try:
+            return Path.from_waypoints(pth["waypoints"], closed=pth["closed"], frame=pth["frame"])
+        except PathfollowError as exc:
+            raise ScenarioError(f"path.{exc}") from None
+
+    def build_controller(self, robot: MobileManipulator, path: Path) -> Controller:
+        c = self.values["controller"]
+        intervals: list | None = None
+        if c["joint_intervals_deg"] is not None:
+            intervals = [None] * robot.n
+            for joint, rng in c["joint_intervals_deg"].items():
+                if joint not in robot.arm.joint_names:
+                    raise ScenarioError(
+                        f"controller.joint_intervals_deg.{joint}: no such joint; joints are "
+                        + ", ".join(robot.arm.joint_names)
+                    )
+                lo, hi = _numbers(rng, f"controller.joint_intervals_deg.{joint}", 2)
+                intervals[robot.arm.joint_names.index(joint)] = np.radians([lo, hi])
+        cfg = ControllerConfig(
+            speed=c["speed"],
+            target_eta=c["target_eta"],
+            transversal_poles=_pair(c["transversal_poles"], "controller.transversal_poles"),
+            tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
+            stop_gain=c["stop_gain"],
+            rho=c["rho"],
+            weights=c["W"],
+            joint_intervals=intervals,
+            input_limits=c["input_limits"],
+            posture_damping=c["posture_damping"],
+            damping_threshold=c["damping_threshold"],
+            extras={"continuous": self.top("continuous_control")},
+        )
+        try:
+            return Controller(robot, path, cfg)
+        except ScenarioError as exc:
+            msg = str(exc)
+            known = msg.startswith(("controller.", "path."))
+            raise ScenarioError(msg if known else f"controller.{msg}") from None
+
+    def initial_state(self, robot: MobileManipulator, controller: Controller) -> RobotState:
+        ini = self.values["initial"]
+        n = robot.n
+        if ini["q_deg"] is None:
+            q = 0.5 * (controller._q_min + controller._q_max)
+        else:
+            q = np.radians(_numbers(ini["q_deg"], "initial.q_deg", n))
+        dq = np.zeros(n) if ini["dq"] is None else np.array(_numbers(ini["dq"], "initial.dq", n))
+        if ini["base"] is not None and ini["ee_xy"] is not None:
+            raise ScenarioError("initial: give either base or ee_xy, not both")
+        if ini["base"] is not None:
+            x, y, th = _numbers(ini["base"], "initial.base", 3)
+            base = np.array([x, y, math.radians(th)])
+        elif ini["ee_xy"] is not None:
+            ex, ey = _numbers(ini["ee_xy"], "initial.ee_xy", 2)
+            th = math.radians(float(ini["heading_deg"]))
+            h = robot.ee_in_base(q)
+            c, s = math.cos(th), math.sin(th)
+            base = np.array([ex - (c * h[0] - s * h[1]), ey - (s * h[0] + c * h[1]), th])
+        else:
+            base = np.zeros(3)
+        return RobotState(q, dq, base, np.zeros(robot.base.delta_s))
+
+    def initial_gamma_b(self, robot: MobileManipulator) -> np.ndarray:
+        g = self.values["initial"]["gamma_b"]
+        db = robot.base.delta_b
+        return np.zeros(db) if g is None else np.array(_numbers(g, "initial.gamma_b", db))
+
+
+def load_scenario(source: str, overrides: list[str] | None = None) -> Scenario:
+    """Read a built-in name or a TOML file, apply ``--set`` overrides, validate every key."""
+    raw = apply_overrides(read_raw(source), overrides or [])
+    return Scenario(validate(raw))
+
+
+def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    values: dict[str, dict[str, Any]] = {t: {} for t in SCHEMA}
+    for key, value in raw.items():
+        if key in SCHEMA and key != "" and isinstance(value, dict):
+            for sub, v in value.items():
+                values[key][sub] = _check(key, sub, v)
+        elif key in SCHEMA[""]:
+            values[""][key] = _check("", key, value)
+        else:
+            valid = [k for k in SCHEMA[""] if k != "extends"] + [f"[{t}]" for t in SCHEMA if t]
+            hint = difflib.get_close_matches(key, [k.strip("[]") for k in valid], n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise ScenarioError(
+                f"scenario key {key!r}: unknown{extra}; valid keys are {', '.join(valid)}"
+            )
+    for table, keys in SCHEMA.items():
+        for key, (_, default, _) in keys.items():
+            values[table].setdefault(key, copy.deepcopy(default))
+    return values
+
+
+def _check(table: str, key: str, value: Any) -> Any:
+    full = f"{table}.{key}" if table else key
+    if key not in SCHEMA[table]:
+        valid = list(SCHEMA[table])
+        hint = difflib.get_close_matches(key, valid, n=1)
+        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise ScenarioError(f"{full}: unknown key{extra}; valid keys in [{table}] are "
+                            + ", ".join(valid))  # fmt: skip
+    kind = SCHEMA[table][key][0]
+    ok = {
+        "number": _is_number(value),
+        "positive": _is_number(value) and value > 0,
+        "bool": isinstance(value, bool),
+        "string": isinstance(value, str),
+        "list": isinstance(value, list),
+        "table": isinstance(value, dict),
+        "speed": _is_number(value) or isinstance(value, list),
+    }[kind]
+    if not ok:
+        what = {
+            "number": "a finite number", "positive": "a positive number", "bool": "true or false",
+            "string": "a string", "list": "a list", "table": "a table",
+            "speed": "a speed [m/s] or a list of [t, v] rows",
+        }[kind]  # fmt: skip
+        raise ScenarioError(f"{full}: got {value!r}; expected {what}")
+    return value
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _numbers(value: Any, name: str, count: int) -> list[float]:
+    if (
+        not isinstance(value, list | tuple | np.ndarray)
+        or len(value) != count
+        or not all(_is_number(v) for v in value)
+    ):
+        raise ScenarioError(f"{name}: got {_show(value)}; expected {count} finite numbers")
+    return [float(v) for v in value]
+
+
+def _pair(value: Any, name: str) -> tuple[float, float]:
+    a, b = _numbers(value, name, 2)
+    return a, b
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return repr(value.tolist())
+    return repr(value)
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out

@@ -1,0 +1,129 @@
+"""A simulation's result: named signals, the summary of the run, CSV and figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..robot.model import MobileManipulator
+
+if TYPE_CHECKING:
+    from ..control.controller import Controller
+
+
+def column_names(robot: MobileManipulator) -> list[str]:
+    """Columns of the log, in order (see :func:`pathfollow.control.controller.diag_layout`)."""
+    p, n = robot.p, robot.n
+    m = p - 1
+
+    def idx(prefix: str, k: int) -> list[str]:
+        return [f"{prefix}_{i + 1}" for i in range(k)]
+
+    return [
+        "t", "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
+        "sigma_min_beta", "in_tube", "tube_margin", "eta2_ref", "speed_error", "mu2",
+        *idx("y", p), *idx("ydot", p), *idx("alpha", p),
+        *idx("q", n), *idx("dq", n), "base_x", "base_y", "base_theta",
+        *idx("psi", robot.base.delta_s), *idx("gamma", robot.base.delta_b),
+        *idx("u", robot.n_inputs),
+    ]  # fmt: skip
+
+
+@dataclass
+class Result:
+    """Signals of one run, one row per logged instant; ``result["xi1_1"]`` is a column."""
+
+    name: str
+    columns: list[str]
+    data: np.ndarray
+    controller: Controller
+    control_rate: float
+    duration: float
+    termination: str
+    base_yaw_total_variation: float
+    step_seconds: np.ndarray
+    settle_s: float | None = None
+    wall_s: float = 0.0
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        try:
+            return self.data[:, self.columns.index(column)]
+        except ValueError:
+            raise KeyError(f"no signal {column!r}; signals are {', '.join(self.columns)}") from None
+
+    def block(self, prefix: str) -> np.ndarray:
+        """All columns ``prefix_1 … prefix_k`` as one (T, k) array."""
+        cols = [i for i, c in enumerate(self.columns) if c.rsplit("_", 1)[0] == prefix
+                and c.rsplit("_", 1)[-1].isdigit()]  # fmt: skip
+        return self.data[:, cols]
+
+    @property
+    def robot(self) -> MobileManipulator:
+        return self.controller.robot
+
+    @property
+    def t(self) -> np.ndarray:
+        return self["t"]
+
+    def steady_start(self) -> float:
+        """Start of the steady-state window [s]: ``settle_s`` if set, else the later of
+        10 time constants of the slowest outer-loop pole and a fifth of the duration."""
+        if self.settle_s is not None:
+            return float(self.settle_s)
+        cfg = self.controller.config
+        slowest = min(abs(v) for v in (*cfg.transversal_poles, *cfg.tangential_poles))
+        return float(min(max(10.0 / slowest, 0.2 * self.duration), 0.9 * self.duration))
+
+    def summary(self) -> dict[str, Any]:
+        """The numbers of the run (see docs/scenarios.md for each field)."""
+        ctrl = self.controller
+        path, arm = ctrl.path, self.robot.arm
+        t = self.t
+        settle = self.steady_start()
+        ss = t >= settle
+        xi = self.block("xi1")
+        cross = np.linalg.norm(xi, axis=1)
+        speed_err = self["speed_error"]
+        q = self.block("q")
+        violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
+        eta_end = float(self["eta1"][-1])
+        ref = ctrl.config.speed
+        return {
+            "scenario": self.name,
+            "termination": self.termination,
+            "duration_s": self.duration,
+            "simulated_s": float(t[-1]) if len(t) else 0.0,
+            "control_rate_hz": self.control_rate,
+            "continuous_control": bool(self.controller.config.extras.get("continuous", False)),
+            "settle_s": settle,
+            "cross_track_max_ss": float(cross[ss].max()) if ss.any() else None,
+            "cross_track_rms_ss": float(np.sqrt(np.mean(cross[ss] ** 2))) if ss.any() else None,
+            "speed_ref": ref
+            if isinstance(ref, int | float)
+            else [[float(v) for v in r] for r in ref],
+            "speed_error_rms_ss": float(np.sqrt(np.mean(speed_err[ss] ** 2))) if ss.any() else None,
+            "base_yaw_total_variation": float(self.base_yaw_total_variation),
+            "joint_limit_violation_max": float(max(violation, 0.0)),
+            "sigma_min_beta_min": float(self["sigma_min_beta"].min()),
+            "left_tube": bool(np.any(self["in_tube"] < 0.5)) or "left the tube" in self.termination,
+            "laps": float(eta_end / path.length) if path.closed else 0.0,
+            "eta1_final": eta_end,
+            "path_length": path.length,
+            "wall_s": float(self.wall_s),
+            "controller_step_us_median": float(np.median(self.step_seconds) * 1e6),
+        }
+
+    def to_csv(self, file: str | FilePath) -> None:
+        with open(file, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(self.columns)
+            for row in self.data:
+                writer.writerow([f"{v:.10g}" for v in row])
+
+    def write_summary(self, file: str | FilePath) -> None:
+        FilePath(file).write_text(json.dumps(self.summary(), indent=2) + "\n")

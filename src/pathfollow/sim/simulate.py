@@ -1,0 +1,133 @@
+"""The simulation loop: controller and plant, with a zero-order hold or continuous control.
+
+* Hold (``continuous=False``, as on a robot): the controller runs every 1/control_rate s; its
+  u_m, γ_b and γ_s are held while the plant is integrated over the period by RK4.
+* Continuous (``continuous=True``, for analysis): the control law is evaluated at every RK4
+  stage and its own states (γ_b of eq. 8, the PI integral) are integrated with the plant's.
+  In a nominal simulation the transversal and tangential dynamics are then exactly linear,
+  to integration accuracy.
+
+A run stops early, with its reason recorded, when the output leaves the chart's tube or a
+state stops being finite; everything logged until then is kept.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..control.controller import Controller, Measurement
+from ..robot.model import RobotState
+from .plant import NominalPlant
+from .result import Result, column_names
+
+
+def simulate(
+    controller: Controller,
+    initial: RobotState,
+    duration: float,
+    control_rate: float = 1000.0,
+    log_rate: float = 100.0,
+    continuous: bool = False,
+    gamma_b0: np.ndarray | None = None,
+    plant: NominalPlant | None = None,
+    progress: Callable[[float], None] | None = None,
+    name: str = "",
+) -> Result:
+    """Run ``controller`` on ``plant`` (the nominal model by default) for ``duration`` s."""
+    robot = controller.robot
+    plant = plant or NominalPlant(robot)
+    dt = 1.0 / control_rate
+    steps = round(duration * control_rate)
+    log_every = max(1, round(control_rate / log_rate))
+    n, db = robot.n, robot.base.delta_b
+    lay = controller.layout
+    controller.reset(gamma_b0)
+    X = plant.pack(initial)
+    nx = len(X)
+    rho = controller.config.rho
+    columns = column_names(robot)
+    rows: list[np.ndarray] = []
+    step_times: list[float] = []
+    reason = "completed"
+    yaw_variation = 0.0
+    t = 0.0
+    last_report = -1
+
+    Z = np.concatenate((X, controller.gamma_b, [0.0]))
+
+    def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
+        state = _state(Zs, n, nx)
+        diag = controller.evaluate_raw(state, Zs[nx : nx + db], Zs[-1], ts, guess)
+        u = controller._u
+        dZ = np.empty_like(Zs)
+        dZ[:nx] = plant.derivative(Zs[:nx], u[:n], Zs[nx : nx + db], u[n + db :])
+        dZ[nx : nx + db] = rho * Zs[nx : nx + db] + u[n : n + db]
+        dZ[-1] = diag[lay["integral_rate"]][0]
+        return dZ, diag
+
+    for k in range(steps + 1):
+        t = k * dt
+        if continuous:
+            start = time.perf_counter()
+            guess = controller.lam
+            k1, diag = stage(Z, t, guess)
+            step_times.append(time.perf_counter() - start)
+            diag = diag.copy()
+            u = controller._u.copy()
+            gamma_b = Z[nx : nx + db].copy()
+            controller.lam = float(diag[0])
+            X = Z[:nx]
+        else:
+            state = _state(X, n, nx)
+            meas = Measurement(state.q, state.dq, state.base, state.psi)
+            gamma_b = controller.gamma_b.copy()
+            start = time.perf_counter()
+            command = controller.step(meas, dt)
+            step_times.append(time.perf_counter() - start)
+            diag = controller._diag.copy()
+            u = command.u
+        if k % log_every == 0:
+            rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+        if not bool(diag[lay["in_tube"]][0]):
+            reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[lay['tube_margin']][0]:.3g})"
+            break
+        if k == steps:
+            break
+        theta_before = X[2 * n + 2]
+        if continuous:
+            guess = controller.lam
+            k2, _ = stage(Z + 0.5 * dt * k1, t + 0.5 * dt, guess)
+            k3, _ = stage(Z + 0.5 * dt * k2, t + 0.5 * dt, guess)
+            k4, _ = stage(Z + dt * k3, t + dt, guess)
+            Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            X = Z[:nx]
+        else:
+            X = plant.rk4(X, dt, command.u_m, command.gamma_b, command.gamma_s)
+        yaw_variation += abs(X[2 * n + 2] - theta_before)
+        if not np.all(np.isfinite(X)):
+            reason = f"state not finite at t = {t + dt:.3f} s"
+            break
+        if progress is not None:
+            pct = int(100 * k / steps)
+            if pct != last_report:
+                progress(k / steps)
+                last_report = pct
+    data = np.array(rows)
+    return Result(
+        name=name,
+        columns=columns,
+        data=data,
+        controller=controller,
+        control_rate=control_rate,
+        duration=duration,
+        termination=reason,
+        base_yaw_total_variation=yaw_variation,
+        step_seconds=np.array(step_times),
+    )
+
+
+def _state(X: np.ndarray, n: int, nx: int) -> RobotState:
+    return RobotState(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 : nx])
