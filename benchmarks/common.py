@@ -34,8 +34,16 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
-def report(name: str, value: float, unit: str, limit: float | None = None) -> str:
-    mark = "" if limit is None else ("  ok" if value <= limit else f"  OVER {limit:g}")
+def report(
+    name: str, value: float, unit: str, limit: float | None = None, at_least: bool = False
+) -> str:
+    """Print one median; ``limit`` is a ceiling, or a floor when ``at_least``."""
+    if limit is None:
+        mark = ""
+    elif at_least:
+        mark = "  ok" if value >= limit else f"  UNDER {limit:g}"
+    else:
+        mark = "  ok" if value <= limit else f"  OVER {limit:g}"
     line = f"{name:<58} {value:10.3f} {unit}{mark}"
     print(line, flush=True)
     return line

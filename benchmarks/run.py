@@ -7,10 +7,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+import bench_controller
 import bench_path
 from common import machine
 
-SUITES = [bench_path]
+SUITES = [bench_path, bench_controller]
 
 
 def main() -> None:

@@ -61,15 +61,9 @@ class ControllerConfig:
     extras: dict = field(default_factory=dict)
 
 
-@dataclass
-class Measurement:
-    """What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad],
-    steering angles ψ [rad] (empty unless car-like)."""
-
-    q: np.ndarray
-    dq: np.ndarray
-    base: np.ndarray
-    psi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+#: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
+#: the steering angles ψ [rad] (empty unless car-like); the same record as the robot state.
+Measurement = RobotState
 
 
 @dataclass
@@ -126,7 +120,7 @@ class Controller:
         self.kp, self.ki = kp, ki
         if not config.rho <= 0.0:
             raise ScenarioError(f"rho: got {config.rho}; the damping of eq. (8) must be <= 0")
-        self._prof_t, self._prof_v = _speed_profile(config.speed)
+        self._profile = np.vstack(_speed_profile(config.speed))  # rows: t [s], η2ref [m/s]
         self._w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._q_min, self._q_max = _intervals(config.joint_intervals, robot)
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
@@ -134,6 +128,8 @@ class Controller:
         self._u_min = -self._u_max
         kd = np.zeros(n) if config.posture_damping is None else config.posture_damping
         self._kd = _vector(kd, n, "posture_damping")
+        # rows: q_min, q_max, u_min, u_max, k_d (eq. 31)
+        self._limits = np.vstack((self._q_min, self._q_max, self._u_min, self._u_max, self._kd))
         if config.target_eta is not None:
             target, mode = float(config.target_eta), 1
         elif not path.closed:
@@ -146,6 +142,8 @@ class Controller:
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
         self._diag = np.empty(self._layout["size"].start)
+        self._factors_dt = -1.0
+        self._factors = ((1.0, 0.0), (1.0, 0.0))
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -160,25 +158,30 @@ class Controller:
 
     def step(self, measurement: Measurement, dt: float) -> Command:
         """One control step of length dt [s]: compute u, then advance the controller's state."""
-        state = RobotState(measurement.q, measurement.dq, measurement.base, measurement.psi)
-        command = self.evaluate(state, self.gamma_b, self.integral, self.t, self.lam)
-        db = self.robot.base.delta_b
-        u_b = command.u[self.robot.n : self.robot.n + db]
+        command = self.evaluate(measurement, self.gamma_b, self.integral, self.t, self.lam)
+        u_b = command.u[self.robot.n : self.robot.n + self.robot.base.delta_b]
         # Send γ_b half a period ahead: held over the period, it then equals the mean of the
         # ramp that eq. (8) asks for, and the hold's error drops from O(dt) to O(dt²).
-        command.gamma_b = self._extension(self.gamma_b, u_b, 0.5 * dt)
-        self.gamma_b = self._extension(self.gamma_b, u_b, dt)
+        half, full = self._extension_factors(dt)
+        command.gamma_b = half[0] * self.gamma_b + half[1] * u_b
+        self.gamma_b = full[0] * self.gamma_b + full[1] * u_b
         self.integral += dt * (command.eta_dot - command.eta_ref)
         self.t += dt
         self.lam = command.lam
         return command
 
-    def _extension(self, gamma_b: np.ndarray, u_b: np.ndarray, dt: float) -> np.ndarray:
-        """γ_b after dt [s] of eq. (8) with u_b held (exact)."""
-        rho = self.config.rho
-        decay = math.exp(rho * dt)
-        gain = (decay - 1.0) / rho if rho != 0.0 else dt
-        return decay * gamma_b + gain * u_b
+    def _extension_factors(self, dt: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Eq. (8) with u_b held, solved exactly: γ_b(t + τ) = a γ_b(t) + b u_b, for τ = dt/2
+        and τ = dt."""
+        if self._factors_dt != dt:
+            rho = self.config.rho
+            pairs = []
+            for tau in (0.5 * dt, dt):
+                decay = math.exp(rho * tau)
+                pairs.append((decay, (decay - 1.0) / rho if rho != 0.0 else tau))
+            self._factors = (pairs[0], pairs[1])
+            self._factors_dt = dt
+        return self._factors
 
     def evaluate(
         self,
@@ -189,25 +192,15 @@ class Controller:
         guess: float | None,
     ) -> Command:
         """The control law at one state, without touching the controller's own state."""
-        diag = self.evaluate_raw(state, gamma_b, integral, t, guess)
+        diag = self.evaluate_raw(state, gamma_b, integral, t, guess).copy()
         lay, n, db = self._layout, self.robot.n, self.robot.base.delta_b
         u = self._u.copy()
         return Command(
-            u_m=u[:n],
-            gamma_b=np.array(gamma_b, dtype=float),
-            gamma_s=u[n + db :],
-            u=u,
-            v=diag[lay["v"]].copy(),
-            lam=float(diag[0]),
-            eta=float(diag[1]),
-            eta_dot=float(diag[2]),
-            xi=diag[lay["xi"]].copy(),
-            xi_dot=diag[lay["xi_dot"]].copy(),
-            eta_ref=float(diag[lay["eta_ref"]][0]),
-            sigma_min_beta=float(diag[lay["sigma_min"]][0]),
-            in_tube=bool(diag[lay["in_tube"]][0]),
-            tube_margin=float(diag[lay["tube_margin"]][0]),
-        )
+            u[:n], gamma_b, u[n + db :], u, diag[lay["v"]], diag[0], diag[1], diag[2],
+            diag[lay["xi"]], diag[lay["xi_dot"]], diag[lay["eta_ref"]][0],
+            diag[lay["sigma_min"]][0], diag[lay["in_tube"]][0] > 0.5,
+            diag[lay["tube_margin"]][0],
+        )  # fmt: skip
 
     def evaluate_raw(self, state, gamma_b, integral, t, guess) -> np.ndarray:
         """The control law into ``self._u`` and the flat diagnostics array (see diag_layout)."""
@@ -216,8 +209,7 @@ class Controller:
         terms = self.robot.terms(state)
         control_kernel(
             *self._chart_args, *terms, state.q, gamma_b, float(integral), float(t), float(guess),
-            self._par, self._prof_t, self._prof_v, self._q_min, self._q_max, self._u_min,
-            self._u_max, self._kd, self._w_inv, self._u, self._diag,
+            self._par, self._profile, self._limits, self._w_inv, self._u, self._diag,
         )  # fmt: skip
         return self._diag
 
@@ -231,8 +223,7 @@ def control_kernel(
     px, pc, parc, pper, pmode, pnx, pnc,
     h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
     q, gamma_b, integral, t, guess,
-    par, prof_t, prof_v, q_min, q_max, u_min, u_max, kd, w_inv,
-    u, diag,
+    par, profile, limits, w_inv, u, diag,
 ):  # fmt: skip
     """One evaluation of the control law; writes u (eq. 33) and the diagnostics."""
     rho, k1, k2, kp, ki = par[0], par[1], par[2], par[3], par[4]
@@ -255,7 +246,9 @@ def control_kernel(
     alpha, beta = alpha_beta(jac, drift, a, B)
 
     eta, eta_dot = ch[1], ch[2]
-    ref, ref_dot = tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop)
+    ref, ref_dot = tangential_reference(
+        t, eta, eta_dot, profile[0], profile[1], target, has_target, k_stop
+    )
     err = eta_dot - ref
     v = np.empty(p)
     v[0] = ref_dot - kp * err - ki * integral
@@ -263,7 +256,7 @@ def control_kernel(
         v[1 + j] = -k1 * ch[3 + j] - k2 * ch[3 + m + j]
 
     r = np.empty(ni)
-    preferred_input(q, dq, q_min, q_max, u_min, u_max, kd, ni, r)
+    preferred_input(q, dq, limits[0], limits[1], limits[2], limits[3], limits[4], ni, r)
     sigma_min, mu2 = resolve(beta, alpha, v, r, w_inv, eps2, u)
 
     diag[0] = ch[0]

@@ -27,17 +27,43 @@ def preferred_input(q, dq, q_min, q_max, u_min, u_max, posture_damping, n_inputs
 
 
 @nb.njit(cache=True)
+def smallest_eigenvalue(S):
+    """λ_min of a symmetric matrix: closed form for 2×2 and 3×3, LAPACK otherwise."""
+    p = S.shape[0]
+    if p == 2:
+        mean = 0.5 * (S[0, 0] + S[1, 1])
+        half = 0.5 * (S[0, 0] - S[1, 1])
+        return mean - np.sqrt(half * half + S[0, 1] * S[0, 1])
+    if p == 3:
+        # trigonometric solution of the characteristic cubic (Smith 1961)
+        off = S[0, 1] ** 2 + S[0, 2] ** 2 + S[1, 2] ** 2
+        mean = (S[0, 0] + S[1, 1] + S[2, 2]) / 3.0
+        d0, d1, d2 = S[0, 0] - mean, S[1, 1] - mean, S[2, 2] - mean
+        spread = np.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off) / 6.0)
+        if spread < 1e-300:
+            return mean
+        b00, b11, b22 = d0 / spread, d1 / spread, d2 / spread
+        b01, b02, b12 = S[0, 1] / spread, S[0, 2] / spread, S[1, 2] / spread
+        det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+        det += b02 * (b01 * b12 - b11 * b02)
+        half_det = min(max(0.5 * det, -1.0), 1.0)
+        phi = np.arccos(half_det) / 3.0
+        return mean + 2.0 * spread * np.cos(phi + 2.0 * np.pi / 3.0)
+    return np.linalg.eigvalsh(S)[0]
+
+
+@nb.njit(cache=True)
 def resolve(beta, alpha, v, r, w_inv, eps2, u):
     """Eq. (33) with damping; writes u and returns (σ_min(β), μ²)."""
     p = beta.shape[0]
     bw = beta @ w_inv  # βW⁻¹
     S = bw @ beta.T
-    lam_min = np.linalg.eigvalsh(S)[0]
+    lam_min = smallest_eigenvalue(S)
     mu2 = eps2 - lam_min if lam_min < eps2 else 0.0
     for i in range(p):
         S[i, i] += mu2
     rhs = v - alpha - beta @ r
     lagrange = np.linalg.solve(S, rhs)
     u[:] = r + bw.T @ lagrange
-    sig2 = np.linalg.eigvalsh(beta @ beta.T)[0]
+    sig2 = smallest_eigenvalue(beta @ beta.T)
     return np.sqrt(max(sig2, 0.0)), mu2

@@ -1,8 +1,10 @@
 """The arm (paper eqs. 1-2): M(q)q̈ + C(q, q̇)q̇ + G(q) = A u_m, end-effector position h(q).
 
-Every rigid-body term comes from Pinocchio on a URDF: ``computeMinverse`` (M⁻¹),
-``nonLinearEffects`` (Cq̇ + G), the frame Jacobian in ``LOCAL_WORLD_ALIGNED`` and
-J̇q̇ as the frame's *classical* acceleration after ``forwardKinematics(q, q̇, 0)``.
+Every rigid-body term comes from Pinocchio on a URDF, in one ``computeAllTerms(q, q̇)`` pass:
+M (``crba``, with the actuators' reflected inertia as armature), Cq̇ + G
+(``nonLinearEffects``), the frame Jacobian in ``LOCAL_WORLD_ALIGNED``, and J̇q̇ as the frame's
+*classical* acceleration at q̈ = 0 (the pass leaves the joint accelerations of q̈ = 0, the same
+as ``forwardKinematics(q, q̇, 0)``; a test checks it).
 
 The input map is an :class:`Actuator`: torque (A = I, the default for any URDF arm) or a
 DC motor with gearbox driven by voltage, inductance neglected:
@@ -102,15 +104,14 @@ class Arm:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def kinematics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, ...]:
-        """h(q) [m], J(q) (3, N), J̇q̇ [m/s²], M⁻¹ (N, N) and Cq̇ + G [N·m], in the arm root."""
-        pin, model, data = self._pin, self.model, self.data
-        pin.forwardKinematics(model, data, q, dq, self._zero)
-        jdq = pin.getFrameClassicalAcceleration(model, data, self.frame_id, self._lwa).linear
-        jac = pin.computeFrameJacobian(model, data, q, self.frame_id, self._lwa)[:3]
-        h = pin.updateFramePlacement(model, data, self.frame_id).translation
-        minv = pin.computeMinverse(model, data, q)
-        nle = pin.nonLinearEffects(model, data, q, dq)
-        return h, jac, jdq, minv, nle
+        """h(q) [m], J(q) (3, N), J̇q̇ [m/s²], M(q) (N, N, upper triangle) and Cq̇ + G [N·m],
+        in the arm root."""
+        pin, model, data, fid = self._pin, self.model, self.data, self.frame_id
+        pin.computeAllTerms(model, data, q, dq)
+        h = pin.updateFramePlacement(model, data, fid).translation
+        jac = pin.getFrameJacobian(model, data, fid, self._lwa)[:3]
+        jdq = pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).linear
+        return h, jac, jdq, data.M, data.nle
 
     def accel(self, q: np.ndarray, dq: np.ndarray, u_m: np.ndarray) -> np.ndarray:
         """q̈ of eq. (1) for input u_m (articulated-body algorithm)."""

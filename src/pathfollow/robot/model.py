@@ -16,7 +16,7 @@ For p = 2 the output is the planar position; for p = 3 the position.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -50,7 +50,7 @@ class RobotState:
     q: np.ndarray
     dq: np.ndarray
     base: np.ndarray
-    psi: np.ndarray
+    psi: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def copy(self) -> RobotState:
         return RobotState(self.q.copy(), self.dq.copy(), self.base.copy(), self.psi.copy())
@@ -72,6 +72,9 @@ class MobileManipulator:
         self.n_inputs = arm.n + base.delta_b + base.delta_s
         self._mount_R = mount.rotation()
         self._mount_t = mount.translation()
+        self._S = np.zeros((3, base.delta_b))
+        self._dS = np.zeros((base.delta_s, 3, base.delta_b))
+        sigma_matrix(base.code, base.wheelbase, np.zeros(base.delta_s), self._S, self._dS)
 
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6) [m]."""
@@ -99,9 +102,10 @@ class MobileManipulator:
     def terms(self, state: RobotState) -> tuple:
         """Everything :func:`output_kinematics` needs before (γ_b, ρ, outputs)."""
         h, J, jdq, minv, nle = self.arm.kinematics(state.q, state.dq)
-        S = np.zeros((3, self.base.delta_b))
-        dS = np.zeros((self.base.delta_s, 3, self.base.delta_b))
-        sigma_matrix(self.base.code, self.base.wheelbase, state.psi, S, dS)
+        S, dS = self._S, self._dS
+        if self.base.delta_s:  # Σ(ψ) changes with steering; otherwise it is constant
+            S, dS = np.zeros_like(S), np.zeros_like(dS)
+            sigma_matrix(self.base.code, self.base.wheelbase, state.psi, S, dS)
         act = self.arm.actuator
         return (
             h, J, jdq, minv, nle, act.gain, act.damping, state.dq,
@@ -111,12 +115,12 @@ class MobileManipulator:
 
 @nb.njit(cache=True)
 def output_kinematics(
-    h_arm, J_arm, jdq_arm, minv_upper, nle, gain, damping, dq, mount_R, mount_t,
+    h_arm, J_arm, jdq_arm, m_upper, nle, gain, damping, dq, mount_R, mount_t,
     base, S, dS, gamma_b, rho, y, yd, a, B,
 ):  # fmt: skip
     """Write y, ẏ, a, B (p rows) for the formulas in the module docstring.
 
-    ``minv_upper`` is M⁻¹ as Pinocchio's ``computeMinverse`` leaves it (upper triangle).
+    ``m_upper`` is M as Pinocchio's ``crba`` leaves it (upper triangle filled).
     """
     p = y.shape[0]
     n = dq.shape[0]
@@ -125,10 +129,10 @@ def output_kinematics(
     h = mount_R @ h_arm + mount_t
     J = mount_R @ J_arm
     jdq = mount_R @ jdq_arm
-    minv = np.empty((n, n))
+    mass = np.empty((n, n))
     for i in range(n):
         for j in range(n):
-            minv[i, j] = minv_upper[i, j] if j >= i else minv_upper[j, i]
+            mass[i, j] = m_upper[i, j] if j >= i else m_upper[j, i]
     c = np.cos(base[2])
     s = np.sin(base[2])
 
@@ -142,8 +146,14 @@ def output_kinematics(
     b0y = th_dot * (c * sg[0] - s * sg[1]) + s * sgr[0] + c * sgr[1]
     b0t = sgr[2]
 
-    # arm terms, rotated into the world
-    qdd0 = -(minv @ (nle + damping * dq))
+    # arm terms, rotated into the world: one solve gives M⁻¹(Cq̇ + G + Dq̇) and M⁻¹Jᵀ
+    rhs = np.empty((n, 4))
+    for i in range(n):
+        rhs[i, 0] = nle[i] + damping[i] * dq[i]
+        for r in range(3):
+            rhs[i, 1 + r] = J[r, i]
+    sol = np.linalg.solve(mass, rhs)
+    qdd0 = -sol[:, 0]
     jv = J @ dq
     jq0 = J @ qdd0 + jdq
     rph = np.array([-s * h[0] - c * h[1], c * h[0] - s * h[1], 0.0])
@@ -161,7 +171,7 @@ def output_kinematics(
         a[r] = full_a[r]
 
     # B: arm inputs through M⁻¹A, base inputs through RΣ, steering through R ∂Σ/∂ψ γ_b
-    JM = J @ minv
+    JM = sol[:, 1:].T  # J M⁻¹ (M symmetric)
     for k in range(n):
         bx = c * JM[0, k] - s * JM[1, k]
         by = s * JM[0, k] + c * JM[1, k]

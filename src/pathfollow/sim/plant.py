@@ -28,6 +28,7 @@ class NominalPlant:
         self._kind, self._wheelbase = base.code, base.wheelbase
         self._S = np.zeros((3, base.delta_b))
         self._dS = np.zeros((base.delta_s, 3, base.delta_b))
+        sigma_matrix(self._kind, self._wheelbase, np.zeros(base.delta_s), self._S, self._dS)
 
     def pack(self, state: RobotState) -> np.ndarray:
         return np.concatenate((state.q, state.dq, state.base, state.psi))
@@ -40,28 +41,38 @@ class NominalPlant:
     def derivative(self, X, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Ẋ for held inputs."""
         n = self.n
-        q, dq = X[:n], X[n : 2 * n]
-        tau = self._gain * u_m - self._damping * dq
-        ddq = self._pin.aba(self._model, self._data, q, dq, tau)
+        self._update_sigma(X)
+        drive = self._gain * u_m
+        ddq = self._pin.aba(self._model, self._data, X[:n], X[n : 2 * n],
+                            drive - self._damping * X[n : 2 * n])  # fmt: skip
         out = np.empty_like(X)
-        sigma_matrix(self._kind, self._wheelbase, X[2 * n + 3 :], self._S, self._dS)
-        base_rates(X, n, self._S, gamma_b, gamma_s, dq, ddq, out)
+        base_rates(X, n, self._S, gamma_b, gamma_s, ddq, out)
         return out
 
     def rk4(self, X, dt, u_m, gamma_b, gamma_s) -> np.ndarray:
         """One classical Runge-Kutta step of dt [s] with the inputs held."""
-        k1 = self.derivative(X, u_m, gamma_b, gamma_s)
-        k2 = self.derivative(X + 0.5 * dt * k1, u_m, gamma_b, gamma_s)
-        k3 = self.derivative(X + 0.5 * dt * k2, u_m, gamma_b, gamma_s)
-        k4 = self.derivative(X + dt * k3, u_m, gamma_b, gamma_s)
-        return X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        n = self.n
+        held = np.concatenate((self._gain * u_m, self._damping, gamma_b, gamma_s))
+        k = np.empty((4, len(X)))
+        tau = held[:n] - self._damping * X[n : 2 * n]
+        stage = X
+        aba, model, data = self._pin.aba, self._model, self._data
+        for i in range(4):
+            ddq = aba(model, data, stage[:n], stage[n : 2 * n], tau)
+            stage = rk4_advance(X, stage, ddq, k, i, dt, self._kind, self._wheelbase, held, tau)
+        return stage
+
+    def _update_sigma(self, X) -> None:
+        if self.ds:  # Σ depends on the steering angles; otherwise it is constant
+            n = self.n
+            sigma_matrix(self._kind, self._wheelbase, X[2 * n + 3 :], self._S, self._dS)
 
 
 @nb.njit(cache=True)
-def base_rates(X, n, S, gamma_b, gamma_s, dq, ddq, out):
+def base_rates(X, n, S, gamma_b, gamma_s, ddq, out):
     """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ γ_b (eq. 3), ψ̇ = γ_s (eq. 4)."""
     for i in range(n):
-        out[i] = dq[i]
+        out[i] = X[n + i]
         out[n + i] = ddq[i]
     th = X[2 * n + 2]
     c, s = np.cos(th), np.sin(th)
@@ -71,3 +82,25 @@ def base_rates(X, n, S, gamma_b, gamma_s, dq, ddq, out):
     out[2 * n + 2] = sg[2]
     for i in range(gamma_s.shape[0]):
         out[2 * n + 3 + i] = gamma_s[i]
+
+
+@nb.njit(cache=True)
+def rk4_advance(X, stage, ddq, k, i, dt, kind, wheelbase, held, tau):
+    """k[i] from the stage state and its q̈; returns the next stage state (or, after k[3], the
+    step's result) and writes the joint torque for the next stage into ``tau``.
+
+    ``held`` packs the inputs held over the step: A u_m, the back-EMF damping, γ_b, γ_s.
+    """
+    n = ddq.shape[0]
+    ds = stage.shape[0] - 2 * n - 3
+    db = held.shape[0] - 2 * n - ds
+    S = np.zeros((3, db))
+    dS = np.zeros((ds, 3, db))
+    sigma_matrix(kind, wheelbase, stage[2 * n + 3 :], S, dS)
+    base_rates(stage, n, S, held[2 * n : 2 * n + db], held[2 * n + db :], ddq, k[i])
+    if i == 3:
+        return X + (dt / 6.0) * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+    nxt = X + (dt if i == 2 else 0.5 * dt) * k[i]
+    for j in range(n):
+        tau[j] = held[j] - held[n + j] * nxt[n + j]
+    return nxt

@@ -54,7 +54,8 @@ def simulate(
     reason = "completed"
     yaw_variation = 0.0
     t = 0.0
-    last_report = -1
+    report_every = max(1, steps // 100)
+    in_tube = lay["in_tube"].start
 
     Z = np.concatenate((X, controller.gamma_b, [0.0]))
 
@@ -81,18 +82,19 @@ def simulate(
             controller.lam = float(diag[0])
             X = Z[:nx]
         else:
-            state = _state(X, n, nx)
-            meas = Measurement(state.q, state.dq, state.base, state.psi)
-            gamma_b = controller.gamma_b.copy()
+            meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
+            gamma_b = controller.gamma_b
             start = time.perf_counter()
             command = controller.step(meas, dt)
             step_times.append(time.perf_counter() - start)
-            diag = controller._diag.copy()
+            diag = controller._diag
             u = command.u
-        if k % log_every == 0:
+        logging = k % log_every == 0
+        if logging:
             rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-        if not bool(diag[lay["in_tube"]][0]):
-            reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[lay['tube_margin']][0]:.3g})"
+        if diag[in_tube] < 0.5:
+            margin = diag[lay["tube_margin"]][0]
+            reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
             break
         if k == steps:
             break
@@ -107,14 +109,11 @@ def simulate(
         else:
             X = plant.rk4(X, dt, command.u_m, command.gamma_b, command.gamma_s)
         yaw_variation += abs(X[2 * n + 2] - theta_before)
-        if not np.all(np.isfinite(X)):
+        if logging and not np.all(np.isfinite(X)):
             reason = f"state not finite at t = {t + dt:.3f} s"
             break
-        if progress is not None:
-            pct = int(100 * k / steps)
-            if pct != last_report:
-                progress(k / steps)
-                last_report = pct
+        if progress is not None and k % report_every == 0:
+            progress(k / steps)
     data = np.array(rows)
     return Result(
         name=name,

@@ -1,0 +1,30 @@
+"""Controller benchmarks: one warm ``controller.step`` of the 4-DOF robot; example1 at 1 kHz."""
+
+from __future__ import annotations
+
+from common import median_seconds, report
+
+from pathfollow.control import Measurement
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+
+
+def run() -> None:
+    scenario = load_scenario("example1")
+    robot = scenario.build_robot()
+    path = scenario.build_path()
+    controller = scenario.build_controller(robot, path)
+    state = scenario.initial_state(robot, controller)
+    meas = Measurement(state.q, state.dq, state.base, state.psi)
+    controller.step(meas, 1e-3)  # warm start: λ* known from here on
+
+    def call():
+        controller.step(meas, 1e-3)
+
+    report("controller.step, warm, 4-DOF paper robot", median_seconds(call) * 1e6, "µs", 30.0)
+    run_scenario(load_scenario("example1", ["duration=1.0"]))  # load the compiled code
+    result = run_scenario(load_scenario("example1"))
+    speedup = result.duration / result.wall_s
+    report("example1 (60 s at 1 kHz): times faster than real time", speedup, "x", 20.0, True)
+    report("  controller step inside the simulation (median)",
+           result.summary()["controller_step_us_median"], "µs")  # fmt: skip

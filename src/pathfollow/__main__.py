@@ -1,0 +1,7 @@
+"""``python -m pathfollow`` is the ``pathfollow`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,108 @@
+"""The command line: what a user types, and what happens on bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pathfollow.scenarios import SCHEMA, builtin_names, load_scenario
+
+
+def cli(*args, cwd=None):
+    proc = subprocess.run(
+        [sys.executable, "-m", "pathfollow", *args], capture_output=True, text=True, cwd=cwd
+    )
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def test_scenarios_lists_the_builtins():
+    code, out, _ = cli("scenarios")
+    assert code == 0
+    for name in ("example1", "example1-undamped", "experiment-90", "experiment-160"):
+        assert name in out
+
+
+def test_simulate_writes_the_run_directory(tmp_path):
+    out = tmp_path / "run"
+    code, stdout, err = cli("simulate", "example1", "--out", str(out), "--quiet",
+                            "--set", "duration=2.0", "--set", "controller.rho=-5")  # fmt: skip
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("scenario", "duration_s", "control_rate_hz", "settle_s", "cross_track_max_ss",
+                "cross_track_rms_ss", "speed_ref", "speed_error_rms_ss",
+                "base_yaw_total_variation", "joint_limit_violation_max", "sigma_min_beta_min",
+                "left_tube", "laps", "wall_s", "controller_step_us_median"):  # fmt: skip
+        assert key in summary
+    assert summary["duration_s"] == 2.0
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    for col in ("t", "y_1", "y_3", "eta1", "eta2", "xi1_1", "xi1_2", "xi2_2", "v_eta",
+                "v_xi_1", "q_4", "dq_1", "base_x", "base_y", "base_theta", "gamma_2", "u_6",
+                "sigma_min_beta"):  # fmt: skip
+        assert col in header
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) == 1 + 201  # 100 Hz for 2 s, both ends
+    for fig in ("top_view.png", "view_3d.png", "joints.png", "virtual_outputs.png"):
+        assert (out / fig).stat().st_size > 10_000
+    # an existing run directory is not overwritten without --force
+    code, _, err = cli("simulate", "example1", "--out", str(out), "--quiet")
+    assert code == 2 and "already exists" in err and "--force" in err
+    assert json.loads((out / "summary.json").read_text())["duration_s"] == 2.0
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--set", "controler.rho=-5"], "'controler': unknown (did you mean 'controller'?)"),
+        (["--set", "controller.rhoo=-5"], "controller.rhoo: unknown key (did you mean 'rho'?)"),
+        (["--set", "controller.rho=5"], "controller.rho: got 5; the damping of eq. (8) must be <= 0"),
+        (["--set", "controller.rho=abc"], "controller.rho: got 'abc'; expected a finite number"),
+        (["--set", "duration=-1"], "duration: got -1; expected a positive number"),
+        (["--set", "path.waypoints=[[0.0, 0.0, 0.6], [1.0, nan, 0.6], [2.0, 0.0, 0.6]]",
+          "--set", "path.closed=false"], "path.waypoints[1][1]: got nan"),
+        (["--set", "path.waypoints=[[0.0, 0.0, 0.6]]", "--set", "path.closed=false"],
+         "path.waypoints: got 1 waypoint(s)"),
+        (["--set", "robot.model='husky-ur5'"], "robot.model: got 'husky-ur5'; valid robots are"),
+        (["--set", "controller.joint_intervals_deg.wrest=[0.0, 1.0]"],
+         "joint_intervals_deg.wrest: no such joint; joints are waist, shoulder, elbow, wrist"),
+        (["--set", "controller.W=[1.0, 2.0]"], "controller.W: got shape (2, 2)"),
+        (["--set", "path.frame='bishop'"], "path.frame: got 'bishop'; valid frames are"),
+        (["--set", "controller.transversal_poles=[1.0, -2.0]"], "transversal_poles: got"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
+    out = tmp_path / "run"
+    code, stdout, err = cli("simulate", "example1", "--out", str(out), "--quiet", *args)
+    assert code == 2
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert needle in err, err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # no half-written staging directory either
+
+
+def test_unknown_scenario_lists_the_builtins(tmp_path):
+    code, _, err = cli("simulate", "example2", "--out", str(tmp_path / "x"))
+    assert code == 2 and "example1" in err and "neither a built-in" in err
+
+
+def test_scenario_file_with_extends(tmp_path):
+    file = tmp_path / "mine.toml"
+    file.write_text('extends = "example1"\nname = "mine"\nduration = 1.0\n')
+    code, _, err = cli("simulate", str(file), "--out", str(tmp_path / "run"), "--quiet")
+    assert code == 0, err
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["scenario"] == "mine"
+
+
+def test_every_schema_key_is_documented():
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[1] / "docs" / "scenarios.md").read_text()
+    for table, keys in SCHEMA.items():
+        for key in keys:
+            assert f"`{key}`" in doc, f"{table}.{key} is not in docs/scenarios.md"
+
+
+def test_builtins_load():
+    for name in builtin_names():
+        load_scenario(name)

@@ -1,0 +1,140 @@
+"""Closed-loop claims of the paper, on the nominal plant: exact linearization, PF1, PF2, PF3."""
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+
+
+def run(name, *overrides):
+    return run_scenario(load_scenario(name, list(overrides)))
+
+
+def linear_deviation(result):
+    """Largest distance of the logged ξ1 and η2 from the linear closed loops they must obey,
+    relative to their largest values: ξ̈ + k2 ξ̇ + k1 ξ = 0 and the PI loop on η2 − η2ref."""
+    ctrl = result.controller
+    t = result.t
+    xi, xi_dot = result.block("xi1"), result.block("xi2")
+    A = np.array([[0.0, 1.0], [-ctrl.k1, -ctrl.k2]])
+    worst = 0.0
+    for j in range(xi.shape[1]):
+        x0 = np.array([xi[0, j], xi_dot[0, j]])
+        model = np.array([expm(A * tk) @ x0 for tk in t])[:, 0]
+        worst = max(worst, np.abs(xi[:, j] - model).max() / np.abs(xi[:, j]).max())
+    err = result["speed_error"]
+    P = np.array([[-ctrl.kp, -ctrl.ki], [1.0, 0.0]])  # (e, ∫e), constant reference
+    model = np.array([expm(P * tk) @ np.array([err[0], 0.0]) for tk in t])[:, 0]
+    return max(worst, np.abs(err - model).max() / np.abs(err).max())
+
+
+def test_linearization_is_exact_with_continuous_control():
+    """ξ and η obey their linear closed loops to integration accuracy, from 0.25 m off the path."""
+    result = run("example1", "continuous_control=true", "duration=6.0", "log_rate=1000.0")
+    assert np.abs(result.block("xi1")[0]).max() > 0.2  # the transient is really far out
+    assert linear_deviation(result) < 1e-6
+
+
+def test_hold_error_shrinks_in_proportion_to_the_control_period():
+    devs = []
+    for rate in (250.0, 500.0, 1000.0):
+        result = run("example1", f"control_rate={rate}", "duration=6.0", f"log_rate={rate}")
+        devs.append(linear_deviation(result))
+    for coarse, fine in zip(devs, devs[1:], strict=False):
+        assert 1.8 < coarse / fine < 2.3, devs  # first order in the period
+
+
+@pytest.fixture(scope="module")
+def example1():
+    return run("example1")
+
+
+@pytest.fixture(scope="module")
+def example1_undamped():
+    return run("example1-undamped")
+
+
+def test_example1_pf1_pf2_and_the_preferred_waist(example1):
+    s = example1.summary()
+    assert s["termination"] == "completed"
+    assert s["cross_track_max_ss"] <= 1e-3
+    assert s["speed_error_rms_ss"] <= 1e-3
+    assert s["joint_limit_violation_max"] == 0.0
+    ss = example1.t >= s["settle_s"]
+    waist = np.degrees(example1["q_1"][ss])
+    assert np.abs(waist - 10.0).max() < 2.0
+
+
+def test_example1_undamped_keeps_pf1_pf2_but_the_base_orbits(example1, example1_undamped):
+    s0, s1 = example1.summary(), example1_undamped.summary()
+    assert s1["termination"] == "completed"
+    assert s1["cross_track_max_ss"] <= 1e-3
+    assert s1["speed_error_rms_ss"] <= 1e-3
+    assert s1["base_yaw_total_variation"] >= 3.0 * s0["base_yaw_total_variation"]
+
+
+def test_pf3_internal_dynamics_stay_bounded_with_damping(example1):
+    """ρ < 0: the base stays near the end-effector and its velocity inputs stay bounded."""
+    y = example1.block("y")
+    base = np.c_[example1["base_x"], example1["base_y"]]
+    assert np.linalg.norm(y[:, :2] - base, axis=1).max() < 1.2
+    late = example1.t > 0.5 * example1.t[-1]
+    assert np.abs(example1.block("gamma")[late]).max() < 0.5
+
+
+def _lateral_side(result):
+    """Signed planar distance of the base origin from the path (left of the path positive)."""
+    path = result.controller.path
+    out = []
+    for x, y, lam in zip(result["base_x"], result["base_y"], result["lam"], strict=True):
+        point, tangent = path.point(lam)[:2], path.point(lam, 1)[:2]
+        left = np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
+        out.append(left @ (np.array([x, y]) - point))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name,preferred", [("experiment-90", 90.0), ("experiment-160", 160.0)])
+def test_experiments_settle_at_the_preferred_waist_angle(name, preferred):
+    result = run(name, "duration=60.0")
+    s = result.summary()
+    assert s["cross_track_max_ss"] <= 1e-3 and s["speed_error_rms_ss"] <= 1e-3
+    assert s["joint_limit_violation_max"] == 0.0
+    ss = result.t >= s["settle_s"]
+    assert np.abs(np.degrees(result["q_1"][ss]) - preferred).max() < 5.0
+    if preferred == 160.0:
+        # the arm reaches to the vehicle's left, so the base keeps to the right of the path
+        assert np.all(_lateral_side(result)[ss] < -0.3)
+
+
+def test_experiments_take_different_routes():
+    a, b = run("experiment-90", "duration=40.0"), run("experiment-160", "duration=40.0")
+    ss = a.t > 10.0
+    gap = np.hypot(a["base_x"] - b["base_x"], a["base_y"] - b["base_y"])[ss]
+    assert gap.mean() > 0.5
+
+
+def test_speed_profile_is_tracked():
+    profile = "[[0.0, 0.05], [10.0, 0.05], [20.0, 0.15], [30.0, 0.15]]"
+    result = run("example1", f"controller.speed={profile}", "duration=30.0")
+    ss = result.t > 5.0
+    assert np.abs(result["speed_error"][ss]).max() < 1e-3
+    assert result["eta2"][-1] == pytest.approx(0.15, abs=1e-3)
+
+
+def test_position_mode_stops_at_the_target():
+    result = run("example1", "controller.target_eta=1.2", "duration=40.0")
+    assert result["eta1"][-1] == pytest.approx(1.2, abs=1e-3)
+    assert abs(result["eta2"][-1]) < 1e-3
+    assert result["eta1"].max() < 1.2 + 1e-3
+
+
+def test_open_path_end_is_reached_gracefully():
+    waypoints = "[[1.5, 0.0, 0.65], [1.3, 0.5, 0.7], [0.75, 0.87, 0.7], [0.0, 1.0, 0.65]]"
+    result = run("example1", f"path.waypoints={waypoints}", "path.closed=false",
+                 "duration=40.0")  # fmt: skip
+    length = result.controller.path.length
+    assert result["eta1"][-1] == pytest.approx(length, abs=2e-3)
+    assert result["eta1"].max() < length + 1e-3
+    assert abs(result["eta2"][-1]) < 2e-3

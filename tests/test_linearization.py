@@ -1,0 +1,67 @@
+"""α and β (eqs. 23-24) against finite differences of the virtual outputs along the flow."""
+
+import numpy as np
+from curves import loop3d
+from robots import along, flow, random_state, robot_on
+
+from pathfollow import Path
+from pathfollow.control import Controller, ControllerConfig
+from pathfollow.control.linearization import alpha_beta
+
+H = 1e-5
+
+
+def virtual_rates(robot, path, state, gamma_b, rho, guess):
+    _, yd, _, _ = robot.kinematics(state, gamma_b, rho)
+    c = path.chart(robot.output(state), yd, guess=guess)
+    return np.concatenate(([c.eta_dot], c.xi_dot))
+
+
+def test_alpha_beta_match_finite_differences_off_the_path():
+    robot = robot_on("diff-drive")
+    path = Path.from_waypoints(loop3d() * [1.0, 1.0, 0.3] + [0.0, 0.0, 0.6], closed=True)
+    rng = np.random.default_rng(21)
+    rho = -10.0
+    checked = 0
+    while checked < 40:
+        state, gamma_b = random_state(robot, rng)
+        y = robot.output(state)
+        lam = path.project(y)
+        E = path.frame(lam)
+        # move the base so the end-effector sits 0.05-0.3 m off the path
+        offset = E[1:].T @ rng.uniform(-0.3, 0.3, size=2)
+        state.base[:2] += (path.point(lam) + offset - y)[:2]
+        y = robot.output(state)
+        _, yd, a, B = robot.kinematics(state, gamma_b, rho)
+        c = path.chart(y, yd, guess=lam)
+        if not c.tube_margin > 0.3:
+            continue
+        alpha, beta = alpha_beta(c.jacobian, c.drift, a, B)
+        u = rng.normal(size=robot.n_inputs) * 2.0
+        rates = flow(robot, state, gamma_b, u, rho)
+        fd = along(
+            lambda s, g, c=c: virtual_rates(robot, path, s, g, rho, c.lam),
+            state, gamma_b, rates, H,
+        )  # fmt: skip
+        np.testing.assert_allclose(alpha + beta @ u, fd, atol=2e-6 * (1 + np.abs(fd).max()))
+        checked += 1
+
+
+def test_controller_kernel_reports_the_same_alpha():
+    robot = robot_on("diff-drive")
+    path = Path.from_waypoints(loop3d() * [1.0, 1.0, 0.3] + [0.0, 0.0, 0.6], closed=True)
+    ctrl = Controller(robot, path, ControllerConfig(rho=-10.0))
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        state, gamma_b = random_state(robot, rng)
+        y = robot.output(state)
+        lam = path.project(y)
+        diag = ctrl.evaluate_raw(state, gamma_b, 0.0, 0.0, lam)
+        _, yd, a, B = robot.kinematics(state, gamma_b, -10.0)
+        c = path.chart(y, yd, guess=lam)
+        alpha, beta = alpha_beta(c.jacobian, c.drift, a, B)
+        np.testing.assert_allclose(diag[ctrl.layout["alpha"]], alpha, rtol=1e-12, atol=1e-12)
+        # and the input it returns realizes v: β u + α = v (eq. 29), where β is well conditioned
+        v = diag[ctrl.layout["v"]]
+        if diag[ctrl.layout["mu2"]][0] == 0.0:
+            np.testing.assert_allclose(beta @ ctrl._u + alpha, v, atol=1e-9 * (1 + abs(v).max()))

@@ -1,0 +1,58 @@
+"""Finite-difference checks of the robot's output kinematics: y, ẏ and ÿ = a + B u."""
+
+import numpy as np
+import pytest
+from robots import along, flow, random_state, robot_on
+
+H = 1e-5
+
+
+@pytest.mark.parametrize("p", [2, 3])
+@pytest.mark.parametrize("kind", ["diff-drive", "omni", "car-like", "fixed"])
+def test_a_and_b_match_finite_differences(kind, p):
+    robot = robot_on(kind, p)
+    rng = np.random.default_rng(11 + p)
+    rho = -3.0
+    for _ in range(40):
+        state, gamma_b = random_state(robot, rng)
+        y, yd, a, B = robot.kinematics(state, gamma_b, rho)
+        np.testing.assert_allclose(y, robot.output(state), atol=1e-12)
+        u = rng.normal(size=robot.n_inputs) * 3.0
+        rates = flow(robot, state, gamma_b, u, rho)
+        fd_y = along(lambda s, g: robot.output(s), state, gamma_b, rates, H)
+        np.testing.assert_allclose(yd, fd_y, rtol=1e-7, atol=1e-7)
+        fd_yd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
+        scale = 1.0 + np.abs(fd_yd).max()
+        np.testing.assert_allclose(a + B @ u, fd_yd, atol=1e-6 * scale)
+
+
+def test_b_columns_separately():
+    """Each input's column of B, by differencing ÿ between inputs."""
+    robot = robot_on("car-like")
+    rng = np.random.default_rng(5)
+    state, gamma_b = random_state(robot, rng)
+    rho = -1.0
+    _, _, a, B = robot.kinematics(state, gamma_b, rho)
+    for k in range(robot.n_inputs):
+        u = np.zeros(robot.n_inputs)
+        u[k] = 1.0
+        rates = flow(robot, state, gamma_b, u, rho)
+        fd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
+        np.testing.assert_allclose(a + B[:, k], fd, atol=1e-6 * (1 + np.abs(fd).max()))
+
+
+def test_steering_cannot_move_the_output_at_rest():
+    robot = robot_on("car-like")
+    state, _ = random_state(robot, np.random.default_rng(2))
+    _, _, _, B = robot.kinematics(state, np.zeros(1), -1.0)
+    assert np.abs(B[:, -1]).max() == 0.0
+
+
+def test_waist_convention_of_the_paper():
+    """q1 = 0 points to the vehicle's right, 90° straight ahead, 180° to its left."""
+    robot = robot_on("diff-drive")
+    for deg, direction in [(0, (0, -1)), (90, (1, 0)), (180, (0, 1))]:
+        q = np.radians([deg, 45.0, -80.0, 0.0])
+        h = robot.ee_in_base(q) - robot.mount.translation()
+        planar = h[:2] / np.linalg.norm(h[:2])
+        np.testing.assert_allclose(planar, direction, atol=1e-9)
