@@ -55,16 +55,30 @@ def test_simulate_writes_the_run_directory(tmp_path):
     [
         (["--set", "controler.rho=-5"], "'controler': unknown (did you mean 'controller'?)"),
         (["--set", "controller.rhoo=-5"], "controller.rhoo: unknown key (did you mean 'rho'?)"),
-        (["--set", "controller.rho=5"], "controller.rho: got 5; the damping of eq. (8) must be <= 0"),
+        (
+            ["--set", "controller.rho=5"],
+            "controller.rho: got 5; the damping of eq. (8) must be <= 0",
+        ),
         (["--set", "controller.rho=abc"], "controller.rho: got 'abc'; expected a finite number"),
         (["--set", "duration=-1"], "duration: got -1; expected a positive number"),
-        (["--set", "path.waypoints=[[0.0, 0.0, 0.6], [1.0, nan, 0.6], [2.0, 0.0, 0.6]]",
-          "--set", "path.closed=false"], "path.waypoints[1][1]: got nan"),
-        (["--set", "path.waypoints=[[0.0, 0.0, 0.6]]", "--set", "path.closed=false"],
-         "path.waypoints: got 1 waypoint(s)"),
+        (
+            [
+                "--set",
+                "path.waypoints=[[0.0, 0.0, 0.6], [1.0, nan, 0.6], [2.0, 0.0, 0.6]]",
+                "--set",
+                "path.closed=false",
+            ],
+            "path.waypoints[1][1]: got nan",
+        ),
+        (
+            ["--set", "path.waypoints=[[0.0, 0.0, 0.6]]", "--set", "path.closed=false"],
+            "path.waypoints: got 1 waypoint(s)",
+        ),
         (["--set", "robot.model='husky-ur5'"], "robot.model: got 'husky-ur5'; valid robots are"),
-        (["--set", "controller.joint_intervals_deg.wrest=[0.0, 1.0]"],
-         "joint_intervals_deg.wrest: no such joint; joints are waist, shoulder, elbow, wrist"),
+        (
+            ["--set", "controller.joint_intervals_deg.wrest=[0.0, 1.0]"],
+            "joint_intervals_deg.wrest: no such joint; joints are waist, shoulder, elbow, wrist",
+        ),
         (["--set", "controller.W=[1.0, 2.0]"], "controller.W: got shape (2, 2)"),
         (["--set", "path.frame='bishop'"], "path.frame: got 'bishop'; valid frames are"),
         (["--set", "controller.transversal_poles=[1.0, -2.0]"], "transversal_poles: got"),

@@ -66,37 +66,92 @@ class ControllerConfig:
 Measurement = RobotState
 
 
-@dataclass
 class Command:
     """One step's output: what to send, and the diagnostics of the step.
 
-    u_m goes to the arm, gamma_b to the base as its velocity command, gamma_s to the
-    steering. From :meth:`Controller.step`, gamma_b is the dynamic-extension state (eq. 8)
-    half a period ahead, so that held over the period it is the mean of the ideal ramp.
-    ``u`` = (u_m, u_b, γ_s) is eq. (33)'s input.
+    ``u_m`` goes to the arm, ``gamma_b`` to the base as its velocity command, ``gamma_s`` to
+    the steering; ``u`` = (u_m, u_b, γ_s) is eq. (33)'s input. From :meth:`Controller.step`,
+    ``gamma_b`` is the dynamic-extension state (eq. 8) half a period ahead, so that held over
+    the period it equals the mean of the ramp eq. (8) asks for (the hold's error in the base
+    velocity drops from O(dt) to O(dt²)).
+
+    Diagnostics: ``lam`` (λ*), ``eta`` [m], ``eta_dot`` [m/s], ``xi`` [m], ``xi_dot`` [m/s],
+    ``v`` (the outer loops' v), ``eta_ref`` [m/s], ``sigma_min_beta``, ``in_tube``,
+    ``tube_margin`` (1 − κξ for the Frenet frame); ``diagnostics`` is the flat array behind
+    them (layout: :func:`diag_layout`).
     """
 
-    u_m: np.ndarray
-    gamma_b: np.ndarray
-    gamma_s: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    lam: float
-    eta: float
-    eta_dot: float
-    xi: np.ndarray
-    xi_dot: np.ndarray
-    eta_ref: float
-    sigma_min_beta: float
-    in_tube: bool
-    tube_margin: float
+    __slots__ = ("_db", "_lay", "_n", "diagnostics", "gamma_b", "u")
+
+    def __init__(self, u, gamma_b, diagnostics, layout, n, db):
+        self.u, self.gamma_b, self.diagnostics = u, gamma_b, diagnostics
+        self._lay, self._n, self._db = layout, n, db
+
+    def _get(self, name: str) -> np.ndarray:
+        return self.diagnostics[self._lay[name]]
+
+    @property
+    def u_m(self) -> np.ndarray:
+        return self.u[: self._n]
+
+    @property
+    def gamma_s(self) -> np.ndarray:
+        return self.u[self._n + self._db :]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._get("v")
+
+    @property
+    def xi(self) -> np.ndarray:
+        return self._get("xi")
+
+    @property
+    def xi_dot(self) -> np.ndarray:
+        return self._get("xi_dot")
+
+    @property
+    def lam(self) -> float:
+        return float(self.diagnostics[0])
+
+    @property
+    def eta(self) -> float:
+        return float(self.diagnostics[1])
+
+    @property
+    def eta_dot(self) -> float:
+        return float(self.diagnostics[2])
+
+    @property
+    def eta_ref(self) -> float:
+        return float(self._get("eta_ref")[0])
+
+    @property
+    def sigma_min_beta(self) -> float:
+        return float(self._get("sigma_min")[0])
+
+    @property
+    def in_tube(self) -> bool:
+        return bool(self._get("in_tube")[0] > 0.5)
+
+    @property
+    def tube_margin(self) -> float:
+        return float(self._get("tube_margin")[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Command(u={np.array2string(self.u, precision=4)}, "
+            f"gamma_b={np.array2string(self.gamma_b, precision=4)}, eta={self.eta:.4f}, "
+            f"xi={np.array2string(self.xi, precision=5)}, in_tube={self.in_tube})"
+        )
 
 
 def diag_layout(p: int) -> dict[str, slice]:
     m = p - 1
     sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
              ("sigma_min", 1), ("in_tube", 1), ("tube_margin", 1), ("eta_ref", 1),
-             ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p)]  # fmt: skip
+             ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p),
+             ("integral_next", 1)]  # fmt: skip
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -142,8 +197,10 @@ class Controller:
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
         self._diag = np.empty(self._layout["size"].start)
-        self._factors_dt = -1.0
-        self._factors = ((1.0, 0.0), (1.0, 0.0))
+        self._gamma_out = np.empty((2, robot.base.delta_b))
+        self._ext = np.array([1.0, 0.0, 1.0, 0.0, -1.0])
+        self._no_extension = np.array([1.0, 0.0, 1.0, 0.0, 0.0])
+        self._i_next = self._layout["integral_next"].start
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -157,31 +214,31 @@ class Controller:
         self.lam: float | None = None
 
     def step(self, measurement: Measurement, dt: float) -> Command:
-        """One control step of length dt [s]: compute u, then advance the controller's state."""
-        command = self.evaluate(measurement, self.gamma_b, self.integral, self.t, self.lam)
-        u_b = command.u[self.robot.n : self.robot.n + self.robot.base.delta_b]
-        # Send γ_b half a period ahead: held over the period, it then equals the mean of the
-        # ramp that eq. (8) asks for, and the hold's error drops from O(dt) to O(dt²).
-        half, full = self._extension_factors(dt)
-        command.gamma_b = half[0] * self.gamma_b + half[1] * u_b
-        self.gamma_b = full[0] * self.gamma_b + full[1] * u_b
-        self.integral += dt * (command.eta_dot - command.eta_ref)
+        """One control step of length dt [s]: compute u, then advance the controller's state
+        (γ_b by eq. 8 with u_b held, exactly; the PI integral; the warm start; the time)."""
+        diag = self.evaluate_raw(
+            measurement, self.gamma_b, self.integral, self.t, self.lam, self._extension(dt)
+        )
+        out = self._gamma_out
+        command = Command(self._u.copy(), out[0].copy(), diag.copy(), self._layout,
+                          self.robot.n, self.robot.base.delta_b)  # fmt: skip
+        self.gamma_b = out[1].copy()
+        self.integral = float(diag[self._i_next])
         self.t += dt
-        self.lam = command.lam
+        self.lam = float(diag[0])
         return command
 
-    def _extension_factors(self, dt: float) -> tuple[tuple[float, float], tuple[float, float]]:
-        """Eq. (8) with u_b held, solved exactly: γ_b(t + τ) = a γ_b(t) + b u_b, for τ = dt/2
-        and τ = dt."""
-        if self._factors_dt != dt:
+    def _extension(self, dt: float) -> np.ndarray:
+        """[a, b] for τ = dt/2 and τ = dt, with γ_b(t + τ) = a γ_b(t) + b u_b the exact solution
+        of eq. (8) for u_b held; then dt."""
+        if self._ext[4] != dt:
             rho = self.config.rho
-            pairs = []
-            for tau in (0.5 * dt, dt):
+            for i, tau in enumerate((0.5 * dt, dt)):
                 decay = math.exp(rho * tau)
-                pairs.append((decay, (decay - 1.0) / rho if rho != 0.0 else tau))
-            self._factors = (pairs[0], pairs[1])
-            self._factors_dt = dt
-        return self._factors
+                self._ext[2 * i] = decay
+                self._ext[2 * i + 1] = (decay - 1.0) / rho if rho != 0.0 else tau
+            self._ext[4] = dt
+        return self._ext
 
     def evaluate(
         self,
@@ -192,24 +249,25 @@ class Controller:
         guess: float | None,
     ) -> Command:
         """The control law at one state, without touching the controller's own state."""
-        diag = self.evaluate_raw(state, gamma_b, integral, t, guess).copy()
-        lay, n, db = self._layout, self.robot.n, self.robot.base.delta_b
-        u = self._u.copy()
-        return Command(
-            u[:n], gamma_b, u[n + db :], u, diag[lay["v"]], diag[0], diag[1], diag[2],
-            diag[lay["xi"]], diag[lay["xi_dot"]], diag[lay["eta_ref"]][0],
-            diag[lay["sigma_min"]][0], diag[lay["in_tube"]][0] > 0.5,
-            diag[lay["tube_margin"]][0],
-        )  # fmt: skip
+        diag = self.evaluate_raw(state, gamma_b, integral, t, guess)
+        return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
+                       self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
 
-    def evaluate_raw(self, state, gamma_b, integral, t, guess) -> np.ndarray:
-        """The control law into ``self._u`` and the flat diagnostics array (see diag_layout)."""
+    def evaluate_raw(self, state, gamma_b, integral, t, guess, extension=None) -> np.ndarray:
+        """The control law into ``self._u`` and the flat diagnostics array (see diag_layout).
+
+        With ``extension`` (from :meth:`_extension`), also the controller's next states:
+        ``self._gamma_out`` rows (γ_b to send, γ_b after the step), the integral in the
+        diagnostics.
+        """
         if guess is None:
             guess = self.path.project(self.robot.output(state))
         terms = self.robot.terms(state)
         control_kernel(
             *self._chart_args, *terms, state.q, gamma_b, float(integral), float(t), float(guess),
-            self._par, self._profile, self._limits, self._w_inv, self._u, self._diag,
+            self._par, self._profile, self._limits, self._w_inv,
+            self._no_extension if extension is None else extension,
+            self._u, self._diag, self._gamma_out,
         )  # fmt: skip
         return self._diag
 
@@ -223,9 +281,11 @@ def control_kernel(
     px, pc, parc, pper, pmode, pnx, pnc,
     h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
     q, gamma_b, integral, t, guess,
-    par, profile, limits, w_inv, u, diag,
+    par, profile, limits, w_inv, ext, u, diag, gamma_out,
 ):  # fmt: skip
-    """One evaluation of the control law; writes u (eq. 33) and the diagnostics."""
+    """One evaluation of the control law; writes u (eq. 33), the diagnostics, and the
+    controller's states after ext[4] seconds: γ_b to send (half a period ahead) and γ_b next
+    into ``gamma_out``, the integral into the diagnostics."""
     rho, k1, k2, kp, ki = par[0], par[1], par[2], par[3], par[4]
     target, has_target, k_stop, eps2 = par[5], int(par[6]), par[7], par[8]
     p = pc.shape[2]
@@ -279,6 +339,11 @@ def control_kernel(
         diag[o + j] = y[j]
         diag[o + p + j] = yd[j]
         diag[o + 2 * p + j] = alpha[j]
+    diag[o + 3 * p] = integral + ext[4] * err
+    n = q.shape[0]
+    for j in range(gamma_b.shape[0]):
+        gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]
+        gamma_out[1, j] = ext[2] * gamma_b[j] + ext[3] * u[n + j]
 
 
 def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:

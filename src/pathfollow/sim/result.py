@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..control.controller import diag_layout
 from ..robot.model import MobileManipulator
 
 if TYPE_CHECKING:
@@ -24,10 +25,14 @@ def column_names(robot: MobileManipulator) -> list[str]:
     def idx(prefix: str, k: int) -> list[str]:
         return [f"{prefix}_{i + 1}" for i in range(k)]
 
-    return [
-        "t", "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
+    diagnostics = [
+        "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
         "sigma_min_beta", "in_tube", "tube_margin", "eta2_ref", "speed_error", "mu2",
-        *idx("y", p), *idx("ydot", p), *idx("alpha", p),
+        *idx("y", p), *idx("ydot", p), *idx("alpha", p), "speed_integral",
+    ]  # fmt: skip
+    assert len(diagnostics) == diag_layout(p)["size"].start
+    return [
+        "t", *diagnostics,
         *idx("q", n), *idx("dq", n), "base_x", "base_y", "base_theta",
         *idx("psi", robot.base.delta_s), *idx("gamma", robot.base.delta_b),
         *idx("u", robot.n_inputs),
