@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from common import median_seconds, report
-
 from pathfollow.control import Measurement
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario

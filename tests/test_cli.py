@@ -25,7 +25,7 @@ def test_scenarios_lists_the_builtins():
 
 def test_simulate_writes_the_run_directory(tmp_path):
     out = tmp_path / "run"
-    code, stdout, err = cli("simulate", "example1", "--out", str(out), "--quiet",
+    code, _, err = cli("simulate", "example1", "--out", str(out), "--quiet",
                             "--set", "duration=2.0", "--set", "controller.rho=-5")  # fmt: skip
     assert code == 0, err
     summary = json.loads((out / "summary.json").read_text())
@@ -86,7 +86,7 @@ def test_simulate_writes_the_run_directory(tmp_path):
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
     out = tmp_path / "run"
-    code, stdout, err = cli("simulate", "example1", "--out", str(out), "--quiet", *args)
+    code, _, err = cli("simulate", "example1", "--out", str(out), "--quiet", *args)
     assert code == 2
     assert "Traceback" not in err
     assert len(err.strip().splitlines()) == 1

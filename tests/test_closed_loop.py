@@ -1,5 +1,7 @@
 """Closed-loop claims of the paper, on the nominal plant: exact linearization, PF1, PF2, PF3."""
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -42,7 +44,7 @@ def test_hold_error_shrinks_in_proportion_to_the_control_period():
     for rate in (250.0, 500.0, 1000.0):
         result = run("example1", f"control_rate={rate}", "duration=6.0", f"log_rate={rate}")
         devs.append(linear_deviation(result))
-    for coarse, fine in zip(devs, devs[1:], strict=False):
+    for coarse, fine in itertools.pairwise(devs):
         assert 1.8 < coarse / fine < 2.3, devs  # first order in the period
 
 

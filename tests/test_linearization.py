@@ -1,12 +1,12 @@
 """α and β (eqs. 23-24) against finite differences of the virtual outputs along the flow."""
 
 import numpy as np
-from curves import loop3d
-from robots import along, flow, random_state, robot_on
 
+from curves import loop3d
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig
 from pathfollow.control.linearization import alpha_beta
+from robots import along, flow, random_state, robot_on
 
 H = 1e-5
 

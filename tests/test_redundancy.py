@@ -13,8 +13,9 @@ def test_smallest_eigenvalue_matches_lapack(p):
     for _ in range(200):
         A = rng.normal(size=(p, p + 2)) * rng.uniform(1e-4, 1e2)
         S = A @ A.T
-        assert smallest_eigenvalue(S) == pytest.approx(np.linalg.eigvalsh(S)[0],
-                                                       rel=1e-7, abs=1e-10 * np.abs(S).max())  # fmt: skip
+        expected = np.linalg.eigvalsh(S)[0]
+        assert smallest_eigenvalue(S) == pytest.approx(expected, rel=1e-7,
+                                                       abs=1e-10 * np.abs(S).max())  # fmt: skip
 
 
 def test_resolve_is_the_constrained_minimum_of_eq30():
@@ -26,9 +27,12 @@ def test_resolve_is_the_constrained_minimum_of_eq30():
         u = np.empty(6)
         resolve(beta, alpha, v, r, np.linalg.inv(W), 0.0, u)
         np.testing.assert_allclose(beta @ u + alpha, v, atol=1e-10)  # eq. (29)
-        res = minimize(lambda x: (x - r) @ W @ (x - r), np.zeros(6), method="SLSQP",
-                       constraints={"type": "eq", "fun": lambda x: beta @ x + alpha - v},
-                       options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
+        res = minimize(
+            lambda x, r=r, W=W: (x - r) @ W @ (x - r), np.zeros(6), method="SLSQP",
+            constraints={"type": "eq",
+                         "fun": lambda x, b=beta, a=alpha, v=v: b @ x + a - v},
+            options={"ftol": 1e-14, "maxiter": 500},
+        )  # fmt: skip
         np.testing.assert_allclose(u, res.x, atol=1e-5)
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from robots import along, flow, random_state, robot_on
 
 H = 1e-5
