@@ -120,3 +120,14 @@ def test_every_schema_key_is_documented():
 def test_builtins_load():
     for name in builtin_names():
         load_scenario(name)
+
+
+def test_the_example_runs_and_follows_the_path():
+    from pathlib import Path
+
+    example = Path(__file__).parents[1] / "examples" / "follow_loop.py"
+    proc = subprocess.run([sys.executable, str(example)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    last = proc.stdout.strip().splitlines()[-1]
+    cross_mm = float(last.split("|ξ1| = ")[1].split(" mm")[0])
+    assert cross_mm < 1.0
