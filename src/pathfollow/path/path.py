@@ -62,7 +62,13 @@ class Path:
             self._nx, self._ncoeffs = normals.x, normals.coeffs
         self._layout = layout(spline.dim)
         self._size = output_size(spline.dim)
+        lay = self._layout
+        self._slices = (lay["xi"], lay["xi_dot"], lay["jacobian"], lay["drift"],
+                        lay["in_tube"].start)  # fmt: skip
+        self._jac_shape = (spline.dim, spline.dim)
         self._samples = coarse_samples(spline)
+        self._kernel_args = (spline.x, spline.coeffs, spline.arc, spline.period, self._mode,
+                             self._nx, self._ncoeffs)  # fmt: skip
         if self._mode == FRENET:
             self._check_framed()
 
@@ -188,33 +194,22 @@ class Path:
         yv = self._vector(y, "y")
         vv = self._vector(ydot, "ydot")
         out = self.chart_array(yv, vv, self._global_guess(yv) if guess is None else guess)
-        lay, p = self._layout, self.dim
+        s = self._slices
         return Chart(
-            lam=float(out[0]),
-            eta=float(out[1]),
-            eta_dot=float(out[2]),
-            xi=out[lay["xi"]],
-            xi_dot=out[lay["xi_dot"]],
-            jacobian=out[lay["jacobian"]].reshape(p, p),
-            drift=out[lay["drift"]],
-            in_tube=bool(out[lay["in_tube"]][0]),
-            tube_margin=float(out[lay["tube_margin"]][0]),
-        )
+            float(out[0]), float(out[1]), float(out[2]), out[s[0]], out[s[1]],
+            out[s[2]].reshape(self._jac_shape), out[s[3]], bool(out[s[4]] > 0.5),
+            float(out[s[4] + 1]),
+        )  # fmt: skip
 
     def chart_array(self, y: np.ndarray, ydot: np.ndarray, guess: float) -> np.ndarray:
         """The chart as one flat array (layout from :func:`pathfollow.path.chart.layout`)."""
-        sp = self.spline
         out = np.empty(self._size)
-        chart_kernel(
-            sp.x, sp.coeffs, sp.arc, sp.period, self._mode, self._nx, self._ncoeffs,
-            y, ydot, float(guess), out,
-        )  # fmt: skip
+        chart_kernel(*self._kernel_args, y, ydot, float(guess), out)
         return out
 
     def kernel_args(self) -> tuple:
         """The arrays :func:`chart_kernel` takes before (y, ydot, guess, out)."""
-        sp = self.spline
-        return (sp.x, sp.coeffs, sp.arc, sp.period, self._mode, self._nx, self._ncoeffs)
+        return self._kernel_args
 
     # ------------------------------------------------------------------- helpers
 
@@ -223,6 +218,8 @@ class Path:
         return float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
 
     def _vector(self, v: npt.ArrayLike, name: str) -> np.ndarray:
+        if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (self.dim,):
+            return v if v.flags.c_contiguous else np.ascontiguousarray(v)
         arr = np.asarray(v, dtype=float)
         if arr.shape != (self.dim,):
             raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")

@@ -123,6 +123,31 @@ class Result:
             "controller_step_us_median": float(np.median(self.step_seconds) * 1e6),
         }
 
+    # figures (matplotlib): each returns the figure it drew
+    def top_view(self, interval: float = 2.0) -> Any:
+        """Top view with base snapshots every ``interval`` s (paper Figs. 4, 7, 10)."""
+        from ..plots.run_figures import top_view
+
+        return top_view(self, interval)
+
+    def view_3d(self, interval: float = 4.0) -> Any:
+        """3-D view with the arm drawn every ``interval`` s (paper Fig. 6)."""
+        from ..plots.run_figures import view_3d
+
+        return view_3d(self, interval)
+
+    def joints(self) -> Any:
+        """Joint positions with the preferred intervals and the limits (paper Fig. 8)."""
+        from ..plots.run_figures import joints
+
+        return joints(self)
+
+    def virtual_outputs(self) -> Any:
+        """η1, η2, ξ1, ξ2 over time (paper Fig. 9)."""
+        from ..plots.run_figures import virtual_outputs
+
+        return virtual_outputs(self)
+
     def to_csv(self, file: str | FilePath) -> None:
         with open(file, "w", newline="") as f:
             writer = csv.writer(f)
