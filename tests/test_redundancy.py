@@ -46,7 +46,10 @@ def test_damped_inverse_near_rank_loss_stays_finite_and_reports_it():
 
 def test_preferred_input_of_eq31_and_32():
     q = np.array([0.0, 0.5, 1.0])
-    r = np.empty(5)
-    preferred_input(q, np.zeros(3), np.zeros(3), np.ones(3), -np.full(3, 24.0),
-                    np.full(3, 24.0), np.zeros(3), 5, r)  # fmt: skip
-    np.testing.assert_allclose(r, [24.0, 0.0, -24.0, 0.0, 0.0])  # max at q_min, 0 mid, min at q_max
+    r = np.empty(6)
+    limit = np.full(3, 24.0)
+    steer = np.array([0.5, 1.0])
+    preferred_input(q, np.zeros(3), np.zeros(3), np.ones(3), -limit, limit, np.zeros(3),
+                    np.array([0.2]), steer, r)  # fmt: skip
+    # max at q_min, 0 mid, min at q_max; base 0; steering pushed back toward ψ = 0
+    np.testing.assert_allclose(r, [24.0, 0.0, -24.0, 0.0, 0.0, -0.4])

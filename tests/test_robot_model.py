@@ -57,3 +57,29 @@ def test_waist_convention_of_the_paper():
         h = robot.ee_in_base(q) - robot.mount.translation()
         planar = h[:2] / np.linalg.norm(h[:2])
         np.testing.assert_allclose(planar, direction, atol=1e-9)
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+@pytest.mark.parametrize("kind", ["diff-drive", "omni", "car-like", "fixed"])
+def test_pitch_output_p4_matches_finite_differences(kind, axis):
+    """p = 4: the pitch of an end-effector axis over the ground, its rate and ÿ_4 = a_4 + B_4 u."""
+    from pathfollow.robot import MobileManipulator
+
+    base_robot = robot_on(kind, 3)
+    robot = MobileManipulator(base_robot.arm, base_robot.base, base_robot.mount, 4,
+                              pitch_axis=axis)  # fmt: skip
+    rng = np.random.default_rng(17)
+    rho = -2.0
+    for _ in range(30):
+        state, gamma_b = random_state(robot, rng)
+        y, yd, a, B = robot.kinematics(state, gamma_b, rho)
+        if abs(np.cos(y[3])) < 0.2:
+            continue  # near a vertical axis the pitch is singular
+        np.testing.assert_allclose(y, robot.output(state), atol=1e-12)
+        u = rng.normal(size=robot.n_inputs) * 3.0
+        rates = flow(robot, state, gamma_b, u, rho)
+        fd_y = along(lambda s, g: robot.output(s), state, gamma_b, rates, H)
+        np.testing.assert_allclose(yd, fd_y, rtol=1e-7, atol=1e-7)
+        fd_yd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
+        np.testing.assert_allclose(a + B @ u, fd_yd, atol=1e-6 * (1.0 + np.abs(fd_yd).max()))
+        assert np.all(B[3, robot.n :] == 0.0)  # the base cannot tilt the tool

@@ -23,7 +23,7 @@ from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
 from .linearization import alpha_beta
 from .loops import gains_from_poles, tangential_reference
-from .redundancy import preferred_input, resolve
+from .redundancy import base_sigma_min, preferred_input, resolve
 
 
 @dataclass
@@ -151,7 +151,7 @@ def diag_layout(p: int) -> dict[str, slice]:
     sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
              ("sigma_min", 1), ("in_tube", 1), ("tube_margin", 1), ("eta_ref", 1),
              ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p),
-             ("integral_next", 1)]  # fmt: skip
+             ("integral_next", 1), ("sigma_min_base", 1)]  # fmt: skip
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -181,8 +181,10 @@ class Controller:
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
         self._u_max = _vector(lim, n, "input_limits")
         self._u_min = -self._u_max
-        kd = np.zeros(n) if config.posture_damping is None else config.posture_damping
-        self._kd = _vector(kd, n, "posture_damping")
+        if config.posture_damping is None:
+            self._kd = _default_posture_damping(robot, self._q_min, self._q_max, self._u_max)
+        else:
+            self._kd = _vector(config.posture_damping, n, "posture_damping")
         # rows: q_min, q_max, u_min, u_max, k_d (eq. 31)
         self._limits = np.vstack((self._q_min, self._q_max, self._u_min, self._u_max, self._kd))
         if config.target_eta is not None:
@@ -191,8 +193,10 @@ class Controller:
             target, mode = path.length, 2
         else:
             target, mode = 0.0, 0
+        base = robot.base
         self._par = np.array([config.rho, self.k1, self.k2, kp, ki, target, mode,
-                              config.stop_gain, config.damping_threshold**2])  # fmt: skip
+                              config.stop_gain, config.damping_threshold**2,
+                              base.steering_limit, base.steering_rate_limit])  # fmt: skip
         self._chart_args = path.kernel_args()
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
@@ -264,7 +268,8 @@ class Controller:
             guess = self.path.project(self.robot.output(state))
         terms = self.robot.terms(state)
         control_kernel(
-            *self._chart_args, *terms, state.q, gamma_b, float(integral), float(t), float(guess),
+            *self._chart_args, *terms, state.q, state.psi, gamma_b, float(integral), float(t),
+            float(guess),
             self._par, self._profile, self._limits, self._w_inv,
             self._no_extension if extension is None else extension,
             self._u, self._diag, self._gamma_out,
@@ -279,8 +284,8 @@ class Controller:
 @nb.njit(cache=True)
 def control_kernel(
     px, pc, parc, pper, pmode, pnx, pnc,
-    h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
-    q, gamma_b, integral, t, guess,
+    h, rot, axis, J, jdq, mass, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
+    q, psi, gamma_b, integral, t, guess,
     par, profile, limits, w_inv, ext, u, diag, gamma_out,
 ):  # fmt: skip
     """One evaluation of the control law; writes u (eq. 33), the diagnostics, and the
@@ -296,7 +301,7 @@ def control_kernel(
     a = np.empty(p)
     B = np.empty((p, ni))
     output_kinematics(
-        h, J, jdq, minv, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
+        h, rot, axis, J, jdq, mass, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
         gamma_b, rho, y, yd, a, B,
     )  # fmt: skip
     ch = np.empty(3 + 2 * m + p * p + p + 2)
@@ -316,8 +321,10 @@ def control_kernel(
         v[1 + j] = -k1 * ch[3 + j] - k2 * ch[3 + m + j]
 
     r = np.empty(ni)
-    preferred_input(q, dq, limits[0], limits[1], limits[2], limits[3], limits[4], ni, r)
+    steer = par[9:11]
+    preferred_input(q, dq, limits[0], limits[1], limits[2], limits[3], limits[4], psi, steer, r)
     sigma_min, mu2 = resolve(beta, alpha, v, r, w_inv, eps2, u)
+    sigma_base = base_sigma_min(beta, q.shape[0])
 
     diag[0] = ch[0]
     diag[1] = eta
@@ -340,10 +347,30 @@ def control_kernel(
         diag[o + p + j] = yd[j]
         diag[o + 2 * p + j] = alpha[j]
     diag[o + 3 * p] = integral + ext[4] * err
+    diag[o + 3 * p + 1] = sigma_base
     n = q.shape[0]
     for j in range(gamma_b.shape[0]):
         gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]
         gamma_out[1, j] = ext[2] * gamma_b[j] + ext[3] * u[n + j]
+
+
+def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:
+    """Critical damping of eq. (31)'s pull toward the preferred posture, for torque inputs.
+
+    With torque inputs and no joint friction, eq. (31) alone acts in the null space as an
+    undamped spring of stiffness k = 2 u_max / (q_max − q_min) (the paper's reference [9]
+    relies on viscous friction); k_d = 2 √(k M_ii) at the middle posture damps it. Voltage
+    inputs are damped by the motors' back-EMF already: 0 there.
+    """
+    act = robot.arm.actuator
+    if act.unit != "N·m":
+        return np.zeros(robot.n)
+    import pinocchio as pin
+
+    arm = robot.arm
+    mass = pin.crba(arm.model, arm.model.createData(), 0.5 * (q_min + q_max))
+    stiffness = 2.0 * u_max / (q_max - q_min)
+    return 2.0 * np.sqrt(stiffness * np.diag(mass))
 
 
 def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:

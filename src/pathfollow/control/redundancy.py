@@ -5,7 +5,9 @@ Among all u with β u + α = v, take the one nearest r(x) in the W-norm:
     u = β†(v − α) + (I − β†β) r = r + β†(v − α − β r),   β† = W⁻¹βᵀ(βW⁻¹βᵀ)⁻¹      (eq. 33)
 
 r(x) biases each arm input toward the middle of its (possibly artificial) joint interval
-(eq. 31) and is zero for the base inputs (eq. 32). Near rank loss of β the inverse is damped:
+(eq. 31) and is zero for the base inputs (eq. 32). A steering rate γ_s is biased the same way
+toward the middle of the steering range, as the paper suggests for steering limits:
+r = −(γ_s,max / ψ_max) ψ. Near rank loss of β the inverse is damped:
 βW⁻¹βᵀ + μ²I with μ² = max(0, ε² − λ_min(βW⁻¹βᵀ)), exact whenever λ_min >= ε².
 """
 
@@ -16,14 +18,18 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def preferred_input(q, dq, q_min, q_max, u_min, u_max, posture_damping, n_inputs, r):
-    """r(x) of eqs. (31)-(32), plus an optional joint-rate term −k_d q̇ (0 by default)."""
+def preferred_input(q, dq, q_min, q_max, u_min, u_max, posture_damping, psi, steer, r):
+    """r(x) of eqs. (31)-(32), plus an optional joint-rate term −k_d q̇; the steering entries
+    biased toward ψ = 0 with ``steer`` = (ψ_max [rad], γ_s,max [rad/s])."""
     n = q.shape[0]
     for i in range(n):
         slope = (u_max[i] - u_min[i]) / (q_max[i] - q_min[i])
         r[i] = -slope * (q[i] - q_min[i]) + u_max[i] - posture_damping[i] * dq[i]
-    for i in range(n, n_inputs):
+    ds = psi.shape[0]
+    for i in range(n, r.shape[0] - ds):
         r[i] = 0.0
+    for i in range(ds):
+        r[r.shape[0] - ds + i] = -(steer[1] / steer[0]) * psi[i]
 
 
 @nb.njit(cache=True)
@@ -50,6 +56,21 @@ def smallest_eigenvalue(S):
         phi = np.arccos(half_det) / 3.0
         return mean + 2.0 * spread * np.cos(phi + 2.0 * np.pi / 3.0)
     return np.linalg.eigvalsh(S)[0]
+
+
+@nb.njit(cache=True)
+def base_sigma_min(beta, n):
+    """Smallest singular value of β's base and steering columns (0 without a base): zero
+    when the base alone cannot move the output in every direction it has, e.g. a car-like
+    base at rest, whose steering column vanishes."""
+    k = beta.shape[1] - n
+    if k == 0:
+        return 0.0
+    cols = beta[:, n:]
+    gram = cols.T @ cols
+    if k == 1:
+        return np.sqrt(gram[0, 0])
+    return np.sqrt(max(smallest_eigenvalue(gram), 0.0))
 
 
 @nb.njit(cache=True)

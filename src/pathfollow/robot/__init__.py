@@ -1,7 +1,8 @@
 """Robot models: the arm from a URDF (Pinocchio), the wheeled base (eq. 3), the output (eq. 6)."""
 
-from .arm import Actuator, Arm
+from .arm import Actuator, Arm, example_robot_names
 from .base import KINDS, Base
+from .factory import make_robot
 from .model import MobileManipulator, Mount, RobotState, output_kinematics
 from .paper import paper_robot
 
@@ -13,6 +14,8 @@ __all__ = [
     "MobileManipulator",
     "Mount",
     "RobotState",
+    "example_robot_names",
+    "make_robot",
     "output_kinematics",
     "paper_robot",
 ]

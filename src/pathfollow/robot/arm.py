@@ -38,9 +38,12 @@ class Actuator:
     armature: np.ndarray
 
     @classmethod
-    def torque(cls, limit: np.ndarray) -> Actuator:
+    def torque(cls, limit: np.ndarray, armature: np.ndarray | None = None) -> Actuator:
+        """Torque (or force) inputs, |u| <= limit; ``armature`` [kg·m²] adds reflected rotor
+        inertia to M's diagonal (0 by default)."""
         n = len(limit)
-        return cls(np.ones(n), np.zeros(n), np.asarray(limit, float), "N·m", np.zeros(n))
+        arm = np.zeros(n) if armature is None else np.asarray(armature, float)
+        return cls(np.ones(n), np.zeros(n), np.asarray(limit, float), "N·m", arm)
 
     @classmethod
     def dc_motor(
@@ -58,34 +61,74 @@ class Actuator:
         )
 
 
+def example_robot_names() -> list[str]:
+    """Robots that example-robot-data ships (empty when it is not installed)."""
+    try:
+        import example_robot_data as erd
+    except ImportError:
+        return []
+    return sorted(erd.ROBOTS)
+
+
 class Arm:
-    """A fully actuated serial arm from a URDF, seen from its root (the mount on the base).
+    """A fully actuated serial arm, seen from its root (the mount on the base).
+
+    Build it with :meth:`from_urdf` or :meth:`from_example_robot_data`: both keep only the
+    joints on the chain from the root to ``ee_frame`` and lock every other joint (fingers,
+    head, wheels) at its neutral position.
 
     Args:
-        urdf: path to the URDF file.
+        model: a Pinocchio model whose every joint is a plain angle or distance.
         ee_frame: name of the end-effector frame.
-        actuator: the input map; torque inputs with the URDF's effort limits by default.
+        actuator: the input map; torque inputs with the model's effort limits by default.
     """
 
-    def __init__(self, urdf: str | FilePath, ee_frame: str, actuator: Actuator | None = None):
+    @classmethod
+    def from_urdf(
+        cls, urdf: str | FilePath, ee_frame: str, actuator: Actuator | None = None,
+        locked: list[str] | tuple[str, ...] = (),
+    ) -> Arm:  # fmt: skip
+        """The arm of a URDF file, reduced to the chain from its root to ``ee_frame``; the
+        joints named in ``locked`` are held at their neutral position too."""
+        import pinocchio as pin
+
+        if not FilePath(urdf).is_file():
+            raise RobotError(f"urdf: no file {str(urdf)!r}")
+        try:
+            model = pin.buildModelFromUrdf(str(urdf))
+        except (ValueError, RuntimeError, OSError) as exc:
+            raise RobotError(f"urdf: cannot load {str(urdf)!r} ({exc})") from None
+        return cls(_chain_model(model, ee_frame, FilePath(urdf).name, locked), ee_frame, actuator)
+
+    @classmethod
+    def from_example_robot_data(
+        cls, name: str, ee_frame: str, actuator: Actuator | None = None,
+        locked: list[str] | tuple[str, ...] = (),
+    ) -> Arm:  # fmt: skip
+        """A robot shipped by example-robot-data (no download), reduced to its arm."""
+        names = example_robot_names()
+        if not names:
+            raise RobotError(
+                "arm: example-robot-data is not installed; pip install example-robot-data-loaders"
+            )
+        if name not in names:
+            raise RobotError(f"arm: no robot {name!r} in example-robot-data; robots are "
+                             + ", ".join(names))  # fmt: skip
+        import example_robot_data as erd
+
+        model = erd.load(name).model
+        return cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
+
+    def __init__(self, model, ee_frame: str, actuator: Actuator | None = None):
         import pinocchio as pin
 
         self._pin = pin
-        try:
-            self.model = pin.buildModelFromUrdf(str(urdf))
-        except (ValueError, RuntimeError, OSError) as exc:
-            raise RobotError(f"urdf: cannot load {str(urdf)!r} ({exc})") from None
-        if not self.model.existFrame(ee_frame):
-            names = [f.name for f in self.model.frames if f.name != "universe"]
+        self.model = model
+        _check_frame(model, ee_frame, "the model")
+        if model.nq != model.nv:
             raise RobotError(
-                f"ee_frame: no frame {ee_frame!r} in {FilePath(urdf).name}; frames are "
-                + ", ".join(names)
-            )
-        if self.model.nq != self.model.nv:
-            raise RobotError(
-                f"urdf: {FilePath(urdf).name} has joints whose configuration is not a plain "
-                f"angle (nq = {self.model.nq}, nv = {self.model.nv}); only revolute and "
-                "prismatic joints are supported"
+                f"arm: a joint's configuration is not a plain angle or distance "
+                f"(nq = {model.nq}, nv = {model.nv}); only revolute and prismatic joints"
             )
         self.data = self.model.createData()
         self.ee_frame = ee_frame
@@ -94,7 +137,15 @@ class Arm:
         self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         self.lower = np.array(self.model.lowerPositionLimit, float)
         self.upper = np.array(self.model.upperPositionLimit, float)
-        self.actuator = actuator or Actuator.torque(np.array(self.model.effortLimit, float))
+        if actuator is None:
+            limit = np.array(self.model.effortLimit, float)
+            if not np.all(np.isfinite(limit) & (limit > 0.0)):
+                raise RobotError(
+                    f"arm: the model's effort limits are not all positive ({limit.tolist()});"
+                    " give input_limits"
+                )
+            actuator = Actuator.torque(limit)
+        self.actuator = actuator
         if len(self.actuator.gain) != self.n:
             raise RobotError(
                 f"actuator: {len(self.actuator.gain)} entries for an arm of {self.n} joints"
@@ -104,14 +155,15 @@ class Arm:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def kinematics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, ...]:
-        """h(q) [m], J(q) (3, N), J̇q̇ [m/s²], M(q) (N, N, upper triangle) and Cq̇ + G [N·m],
-        in the arm root."""
+        """In the arm root: the end-effector's position h(q) [m] and rotation (3, 3), its
+        Jacobian (6, N) (linear rows, then angular), J̇q̇ (6,) [m/s², rad/s²],
+        M(q) (N, N, upper triangle) and Cq̇ + G [N·m]."""
         pin, model, data, fid = self._pin, self.model, self.data, self.frame_id
         pin.computeAllTerms(model, data, q, dq)
-        h = pin.updateFramePlacement(model, data, fid).translation
-        jac = pin.getFrameJacobian(model, data, fid, self._lwa)[:3]
-        jdq = pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).linear
-        return h, jac, jdq, data.M, data.nle
+        pose = pin.updateFramePlacement(model, data, fid)
+        jac = pin.getFrameJacobian(model, data, fid, self._lwa)
+        jdq = pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).vector
+        return pose.translation, pose.rotation, jac, jdq, data.M, data.nle
 
     def accel(self, q: np.ndarray, dq: np.ndarray, u_m: np.ndarray) -> np.ndarray:
         """q̈ of eq. (1) for input u_m (articulated-body algorithm)."""
@@ -121,9 +173,14 @@ class Arm:
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the arm root [m]."""
+        return self.pose(q)[0]
+
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The end-effector's position [m] and rotation matrix in the arm root."""
         pin = self._pin
         pin.framesForwardKinematics(self.model, self.data, q)
-        return np.array(self.data.oMf[self.frame_id].translation)
+        placement = self.data.oMf[self.frame_id]
+        return np.array(placement.translation), np.array(placement.rotation)
 
     def link_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of every joint and of the end-effector in the arm root, for drawing."""
@@ -132,3 +189,41 @@ class Arm:
         pts = [self.data.oMi[i].translation for i in range(1, self.model.njoints)]
         pts.append(self.data.oMf[self.frame_id].translation)
         return np.array(pts)
+
+
+def _check_frame(model, ee_frame: str, where: str) -> None:
+    if not model.existFrame(ee_frame):
+        names = [f.name for f in model.frames if f.name != "universe"]
+        raise RobotError(f"ee_frame: no frame {ee_frame!r} in {where}; frames are "
+                         + ", ".join(names))  # fmt: skip
+
+
+def _chain_model(model, ee_frame: str, where: str, locked_names=()):
+    """``model`` with every joint off the root-to-``ee_frame`` chain, and every joint named
+    in ``locked_names``, locked at neutral."""
+    import pinocchio as pin
+
+    _check_frame(model, ee_frame, where)
+    names = [model.names[j] for j in range(1, model.njoints)]
+    for name in locked_names:
+        if name not in names:
+            raise RobotError(f"locked_joints: no joint {name!r} in {where}; joints are "
+                             + ", ".join(names))  # fmt: skip
+    joint = model.frames[model.getFrameId(ee_frame)].parentJoint
+    chain = set()
+    while joint > 0:
+        chain.add(joint)
+        joint = model.parents[joint]
+    if not chain:
+        raise RobotError(f"ee_frame: {ee_frame!r} is not moved by any joint of {where}")
+    for j in sorted(chain):
+        if model.joints[j].nq != model.joints[j].nv:
+            raise RobotError(
+                f"arm: joint {model.names[j]!r} of {where} is continuous or spherical; only "
+                "revolute and prismatic joints with limits are supported"
+            )
+    locked = [j for j in range(1, model.njoints)
+              if j not in chain or model.names[j] in locked_names]  # fmt: skip
+    if not locked:
+        return model
+    return pin.buildReducedModel(model, locked, pin.neutral(model))

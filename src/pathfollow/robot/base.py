@@ -35,19 +35,26 @@ class Base:
         kind: ``"diff-drive"``, ``"omni"``, ``"car-like"`` or ``"fixed"``.
         wheelbase: L [m], car-like only.
         footprint: (length, width) [m], for drawing.
-        steering_limit: |ψ| bound [rad], car-like only.
+        steering_limit: |ψ| bound [rad], car-like only (the bias of eq. 31 keeps ψ inside).
+        steering_rate_limit: |γ_s| scale of that bias [rad/s], car-like only.
     """
 
     kind: str = "diff-drive"
     wheelbase: float = 0.0
     footprint: tuple[float, float] = (0.99, 0.67)
     steering_limit: float = 0.6
+    steering_rate_limit: float = 1.0
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise RobotError(f"base: got {self.kind!r}; valid bases are {', '.join(KINDS)}")
         if self.kind == "car-like" and not self.wheelbase > 0.0:
-            raise RobotError(f"base.wheelbase: got {self.wheelbase}; a car-like base needs > 0")
+            raise RobotError(f"wheelbase: got {self.wheelbase}; a car-like base needs > 0 [m]")
+        if not (0.0 < self.steering_limit < np.pi / 2 and self.steering_rate_limit > 0.0):
+            raise RobotError(
+                f"steering_limit_deg: got {np.degrees(self.steering_limit):.4g}° with rate "
+                f"limit {self.steering_rate_limit} rad/s; need 0 < ψ_max < 90° and a rate > 0"
+            )
 
     @property
     def code(self) -> int:

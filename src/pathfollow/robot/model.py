@@ -11,7 +11,15 @@ base frame and R̃ = diag(R₂(θ), 1):
     (ẍ_b, θ̈) = θ̇ R'(θ) Σ γ_b + R(θ) ∂Σ/∂ψ[γ_s] γ_b + R(θ) Σ (ρ γ_b + u_b)         (eqs. 3, 8)
 
 ``a`` collects what does not depend on u, ``B`` the coefficients of (u_m, u_b, γ_s).
-For p = 2 the output is the planar position; for p = 3 the position.
+For p = 2 the output is the planar position; for p = 3 the position; for p = 4 the position
+and the pitch φ of one end-effector axis a over the horizontal ground plane (the paper's example
+for P > 3): y_4 = φ = asin(a_z). A rotation of the base about the vertical leaves φ unchanged,
+so with ω the end-effector's angular velocity in the base frame:
+
+    φ̇ = (ω × a)_z / cos φ,    φ̈ = [(ω̇ × a)_z + (ω × (ω × a))_z] / cos φ + tan φ φ̇²,
+    ω = J_ω q̇,  ω̇ = J_ω q̈ + (J̇q̇)_ω.
+
+φ is singular where the axis is vertical (cos φ = 0).
 """
 
 from __future__ import annotations
@@ -59,9 +67,16 @@ class RobotState:
 class MobileManipulator:
     """An :class:`Arm` on a :class:`Base` at a :class:`Mount`, with a p-dimensional output."""
 
-    def __init__(self, arm: Arm, base: Base, mount: Mount, output_dim: int = 3, name: str = ""):
-        if output_dim not in (2, 3):
-            raise RobotError(f"output_dim: got {output_dim}; valid values are 2, 3")
+    def __init__(
+        self, arm: Arm, base: Base, mount: Mount, output_dim: int = 3, name: str = "",
+        pitch_axis: str = "z",
+    ):  # fmt: skip
+        if output_dim not in (2, 3, 4):
+            raise RobotError(f"output_dim: got {output_dim}; valid values are 2, 3, 4")
+        if pitch_axis not in AXES:
+            raise RobotError(f"pitch_axis: got {pitch_axis!r}; valid axes are x, y, z")
+        self.pitch_axis = pitch_axis
+        self._axis = AXES.index(pitch_axis)
         if arm.n + base.delta_b < output_dim:
             raise RobotError(
                 f"output_dim: {output_dim} outputs need N + δb >= {output_dim} (Assumption 2.1)"
@@ -77,12 +92,16 @@ class MobileManipulator:
         sigma_matrix(base.code, base.wheelbase, np.zeros(base.delta_s), self._S, self._dS)
 
     def output(self, state: RobotState) -> np.ndarray:
-        """y of eq. (6) [m]."""
-        h = self._mount_R @ self.arm.position(state.q) + self._mount_t
+        """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
+        position, rotation = self.arm.pose(state.q)
+        h = self._mount_R @ position + self._mount_t
         c, s = np.cos(state.base[2]), np.sin(state.base[2])
         y = np.array(
             [c * h[0] - s * h[1] + state.base[0], s * h[0] + c * h[1] + state.base[1], h[2]]
         )
+        if self.p == 4:
+            axis = self._mount_R @ rotation[:, self._axis]
+            return np.append(y, np.arcsin(np.clip(axis[2], -1.0, 1.0)))
         return y[: self.p]
 
     def ee_in_base(self, q: np.ndarray) -> np.ndarray:
@@ -101,21 +120,44 @@ class MobileManipulator:
 
     def terms(self, state: RobotState) -> tuple:
         """Everything :func:`output_kinematics` needs before (γ_b, ρ, outputs)."""
-        h, J, jdq, minv, nle = self.arm.kinematics(state.q, state.dq)
+        h, rot, J, jdq, mass, nle = self.arm.kinematics(state.q, state.dq)
         S, dS = self._S, self._dS
         if self.base.delta_s:  # Σ(ψ) changes with steering; otherwise it is constant
             S, dS = np.zeros_like(S), np.zeros_like(dS)
             sigma_matrix(self.base.code, self.base.wheelbase, state.psi, S, dS)
         act = self.arm.actuator
         return (
-            h, J, jdq, minv, nle, act.gain, act.damping, state.dq,
+            h, rot, self._axis, J, jdq, mass, nle, act.gain, act.damping, state.dq,
             self._mount_R, self._mount_t, state.base, S, dS,
         )  # fmt: skip
 
 
+AXES = ("x", "y", "z")
+
+
+@nb.njit(cache=True)
+def _pitch_rows(rot_arm, axis, mount_R, Jw, jdq_arm, dq, qdd0, JwM, gain, y, yd, a, B):
+    """Row 4 (p = 4): the pitch φ of the end-effector axis over the ground (module docstring)."""
+    ax = mount_R @ rot_arm[:, axis]
+    w = Jw @ dq
+    wdot0 = Jw @ qdd0 + mount_R @ jdq_arm[3:]
+    cphi = np.sqrt(max(1.0 - ax[2] * ax[2], 1e-300))
+    y[3] = np.arcsin(min(max(ax[2], -1.0), 1.0))
+    yd[3] = (w[0] * ax[1] - w[1] * ax[0]) / cphi
+    wxa = np.array([w[1] * ax[2] - w[2] * ax[1], w[2] * ax[0] - w[0] * ax[2],
+                    w[0] * ax[1] - w[1] * ax[0]])  # fmt: skip
+    wwxa_z = w[0] * wxa[1] - w[1] * wxa[0]
+    a[3] = (wdot0[0] * ax[1] - wdot0[1] * ax[0] + wwxa_z) / cphi + (ax[2] / cphi) * yd[3] * yd[3]
+    n = dq.shape[0]
+    for k in range(n):
+        B[3, k] = gain[k] * (JwM[0, k] * ax[1] - JwM[1, k] * ax[0]) / cphi
+    for k in range(n, B.shape[1]):
+        B[3, k] = 0.0
+
+
 @nb.njit(cache=True)
 def output_kinematics(
-    h_arm, J_arm, jdq_arm, m_upper, nle, gain, damping, dq, mount_R, mount_t,
+    h_arm, rot_arm, axis, J_arm, jdq_arm, m_upper, nle, gain, damping, dq, mount_R, mount_t,
     base, S, dS, gamma_b, rho, y, yd, a, B,
 ):  # fmt: skip
     """Write y, ẏ, a, B (p rows) for the formulas in the module docstring.
@@ -123,12 +165,14 @@ def output_kinematics(
     ``m_upper`` is M as Pinocchio's ``crba`` leaves it (upper triangle filled).
     """
     p = y.shape[0]
+    pp = min(p, 3)  # position rows
     n = dq.shape[0]
     db = S.shape[1]
     ds = dS.shape[0]
     h = mount_R @ h_arm + mount_t
-    J = mount_R @ J_arm
-    jdq = mount_R @ jdq_arm
+    J = mount_R @ J_arm[:3]
+    Jw = mount_R @ J_arm[3:]
+    jdq = mount_R @ jdq_arm[:3]
     mass = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -147,11 +191,12 @@ def output_kinematics(
     b0t = sgr[2]
 
     # arm terms, rotated into the world: one solve gives M⁻¹(Cq̇ + G + Dq̇) and M⁻¹Jᵀ
-    rhs = np.empty((n, 4))
+    rhs = np.empty((n, 7))
     for i in range(n):
         rhs[i, 0] = nle[i] + damping[i] * dq[i]
         for r in range(3):
             rhs[i, 1 + r] = J[r, i]
+            rhs[i, 4 + r] = Jw[r, i]
     sol = np.linalg.solve(mass, rhs)
     qdd0 = -sol[:, 0]
     jv = J @ dq
@@ -165,18 +210,18 @@ def output_kinematics(
     )
     full_a = np.array([c * jq0[0] - s * jq0[1] + b0x, s * jq0[0] + c * jq0[1] + b0y, jq0[2]])
     full_a += 2.0 * th_dot * rpjv + th_dot * th_dot * rpph + b0t * rph
-    for r in range(p):
+    for r in range(pp):
         y[r] = full_y[r]
         yd[r] = full_yd[r]
         a[r] = full_a[r]
 
     # B: arm inputs through M⁻¹A, base inputs through RΣ, steering through R ∂Σ/∂ψ γ_b
-    JM = sol[:, 1:].T  # J M⁻¹ (M symmetric)
+    JM = sol[:, 1:4].T  # J M⁻¹ (M symmetric)
     for k in range(n):
         bx = c * JM[0, k] - s * JM[1, k]
         by = s * JM[0, k] + c * JM[1, k]
         col = np.array([bx, by, JM[2, k]]) * gain[k]
-        for r in range(p):
+        for r in range(pp):
             B[r, k] = col[r]
     for k in range(db + ds):
         if k < db:
@@ -185,5 +230,7 @@ def output_kinematics(
             v = dS[k - db] @ gamma_b
             vx, vy, vt = v[0], v[1], v[2]
         col = np.array([c * vx - s * vy, s * vx + c * vy, 0.0]) + vt * rph
-        for r in range(p):
+        for r in range(pp):
             B[r, n + k] = col[r]
+    if p == 4:
+        _pitch_rows(rot_arm, axis, mount_R, Jw, jdq_arm, dq, qdd0, sol[:, 4:].T, gain, y, yd, a, B)

@@ -34,11 +34,15 @@ def urdf_path() -> str:
     return str(resources.files("pathfollow.robot") / "models" / "paper_arm.urdf")
 
 
-def paper_robot(output_dim: int = 3, mount: Mount = MOUNT) -> MobileManipulator:
-    """The experiment's mobile manipulator: N = 4, δb = 2, δs = 0 (eqs. 34-36)."""
+def paper_arm() -> Arm:
+    """The experiment's 4-DOF arm with its voltage-driven motors."""
     actuator = Actuator.dc_motor(
         GEAR_RATIO, TORQUE_CONSTANT, BACK_EMF_CONSTANT, RESISTANCE, ROTOR_INERTIA, VOLTAGE_LIMIT
     )
-    arm = Arm(urdf_path(), "tool", actuator)
+    return Arm.from_urdf(urdf_path(), "tool", actuator)
+
+
+def paper_robot(output_dim: int = 3, mount: Mount = MOUNT) -> MobileManipulator:
+    """The experiment's mobile manipulator: N = 4, δb = 2, δs = 0 (eqs. 34-36)."""
     base = Base("diff-drive", footprint=FOOTPRINT)
-    return MobileManipulator(arm, base, mount, output_dim, name="paper")
+    return MobileManipulator(paper_arm(), base, mount, output_dim, name="paper")

@@ -21,8 +21,7 @@ import numpy as np
 from ..control.controller import Controller, ControllerConfig
 from ..errors import PathfollowError, ScenarioError
 from ..path import Path
-from ..robot import MobileManipulator, Mount, RobotState, paper_robot
-from ..robot.paper import MOUNT
+from ..robot import MobileManipulator, Mount, RobotState, make_robot
 
 # key -> (kind, default, meaning); kinds: number, positive, bool, string, list, table
 SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
@@ -38,9 +37,24 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "snapshot_interval": ("positive", 2.0, "time between base snapshots in the top view [s]"),
     },
     "robot": {
-        "model": ("string", "paper", "the robot: 'paper' (the paper's 4-DOF arm on a Husky)"),
-        "output_dim": ("number", 3, "p: 2 (planar position) or 3 (position)"),
+        "model": ("string", None, "'paper': the paper's 4-DOF voltage arm (default w/o arm, urdf)"),
+        "arm": ("string", None, "an example-robot-data robot by name, e.g. 'panda', 'ur5'"),
+        "urdf": ("string", None, "a URDF file (relative to the scenario file)"),
+        "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
+        "locked_joints": ("list", None, "joints on the chain to hold at neutral, by name"),
+        "armature": ("list", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
+        "base": ("string", "diff-drive", "'diff-drive', 'omni', 'car-like' or 'fixed'"),
+        "wheelbase": ("positive", 0.8, "car-like: rear axle to front axle [m]"),
+        "steering_limit_deg": ("positive", 35.0, "car-like: |ψ| the steering bias keeps [°]"),
+        "steering_rate_limit": (
+            "positive",
+            1.0,
+            "car-like: γ_s scale of the steering bias [rad/s]",
+        ),
         "mount": ("list", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
+        "footprint": ("list", None, "base length and width for drawing [m]"),
+        "output_dim": ("number", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
+        "pitch_axis": ("string", "z", "p = 4: the end-effector axis whose pitch is y_4"),
     },
     "path": {
         "waypoints": ("list", None, "(M, p) waypoints [m]; closed paths repeat the first"),
@@ -54,7 +68,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "tangential_poles": ("list", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
         "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
         "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
-        "W": ("list", None, "weights of eq. (30): diagonal (N + δb + δs) or full matrix"),
+        "W": ("weights", None, "weights of eq. (30): diagonal, full matrix, or {arm, base}"),
         "joint_intervals_deg": ("table", None, "preferred interval per joint name [°], eq. (31)"),
         "input_limits": ("list", None, "u_max per arm input for eq. (31) (default: actuators)"),
         "posture_damping": ("list", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
@@ -67,6 +81,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "ee_xy": ("list", None, "instead of base: place the base so the end-effector is here [m]"),
         "heading_deg": ("number", 0.0, "base heading with ee_xy [°]"),
         "gamma_b": ("list", None, "initial base velocity inputs γ_b (default 0)"),
+        "psi_deg": ("list", None, "car-like: initial steering angle [°] (default 0)"),
     },
 }
 ROBOTS = ("paper",)
@@ -94,6 +109,11 @@ def read_raw(source: str) -> dict[str, Any]:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {where}: not valid TOML ({exc})") from None
+    robot = raw.get("robot")
+    if source not in builtin_names() and isinstance(robot, dict):
+        urdf = robot.get("urdf")
+        if isinstance(urdf, str) and not FilePath(urdf).is_absolute():
+            robot["urdf"] = str(FilePath(source).parent / urdf)
     parent = raw.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
@@ -138,18 +158,36 @@ class Scenario:
 
     def build_robot(self) -> MobileManipulator:
         rob = self.values["robot"]
-        if rob["model"] not in ROBOTS:
-            raise ScenarioError(
-                f"robot.model: got {rob['model']!r}; valid robots are {', '.join(ROBOTS)}"
-            )
+        if rob["model"] is not None:
+            if rob["model"] not in ROBOTS:
+                raise ScenarioError(
+                    f"robot.model: got {rob['model']!r}; valid robots are {', '.join(ROBOTS)}"
+                    " (or give robot.arm or robot.urdf)"
+                )
+            if rob["arm"] is not None or rob["urdf"] is not None:
+                raise ScenarioError("robot.model: give model, arm or urdf, not several")
         p = int(rob["output_dim"])
-        if p not in (2, 3) or p != rob["output_dim"]:
-            raise ScenarioError(f"robot.output_dim: got {rob['output_dim']!r}; valid are 2, 3")
-        mount = MOUNT
+        if p not in (2, 3, 4) or p != rob["output_dim"]:
+            raise ScenarioError(f"robot.output_dim: got {rob['output_dim']!r}; valid are 2, 3, 4")
+        mount = None
         if rob["mount"] is not None:
             m = _numbers(rob["mount"], "robot.mount", 4)
             mount = Mount(m[0], m[1], m[2], math.radians(m[3]))
-        return paper_robot(output_dim=p, mount=mount)
+        footprint = None
+        if rob["footprint"] is not None:
+            footprint = _pair(rob["footprint"], "robot.footprint")
+        try:
+            return make_robot(
+                arm=rob["arm"], urdf=rob["urdf"], ee_frame=rob["ee_frame"], base=rob["base"],
+                mount=mount, output_dim=p, pitch_axis=rob["pitch_axis"],
+                wheelbase=rob["wheelbase"],
+                steering_limit=math.radians(rob["steering_limit_deg"]),
+                steering_rate_limit=rob["steering_rate_limit"], footprint=footprint,
+                locked_joints=tuple(str(j) for j in rob["locked_joints"] or ()),
+                armature=rob["armature"],
+            )  # fmt: skip
+        except PathfollowError as exc:
+            raise ScenarioError(f"robot.{exc}") from None
 
     def build_path(self) -> Path:
         pth = self.values["path"]
@@ -180,7 +218,7 @@ class Scenario:
             tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
             stop_gain=c["stop_gain"],
             rho=c["rho"],
-            weights=c["W"],
+            weights=_weights(c["W"], robot),
             joint_intervals=intervals,
             input_limits=c["input_limits"],
             posture_damping=c["posture_damping"],
@@ -215,7 +253,11 @@ class Scenario:
             base = np.array([ex - (c * h[0] - s * h[1]), ey - (s * h[0] + c * h[1]), th])
         else:
             base = np.zeros(3)
-        return RobotState(q, dq, base, np.zeros(robot.base.delta_s))
+        ds = robot.base.delta_s
+        psi = np.zeros(ds)
+        if ini["psi_deg"] is not None:
+            psi = np.radians(_numbers(ini["psi_deg"], "initial.psi_deg", ds))
+        return RobotState(q, dq, base, psi)
 
     def initial_gamma_b(self, robot: MobileManipulator) -> np.ndarray:
         g = self.values["initial"]["gamma_b"]
@@ -267,12 +309,14 @@ def _check(table: str, key: str, value: Any) -> Any:
         "list": isinstance(value, list),
         "table": isinstance(value, dict),
         "speed": _is_number(value) or isinstance(value, list),
+        "weights": isinstance(value, list | dict),
     }[kind]
     if not ok:
         what = {
             "number": "a finite number", "positive": "a positive number", "bool": "true or false",
             "string": "a string", "list": "a list", "table": "a table",
             "speed": "a speed [m/s] or a list of [t, v] rows",
+            "weights": "a list, a matrix, or a table {arm = ..., base = ...}",
         }[kind]  # fmt: skip
         raise ScenarioError(f"{full}: got {value!r}; expected {what}")
     return value
@@ -290,6 +334,23 @@ def _numbers(value: Any, name: str, count: int) -> list[float]:
     ):
         raise ScenarioError(f"{name}: got {_show(value)}; expected {count} finite numbers")
     return [float(v) for v in value]
+
+
+def _weights(value: Any, robot: MobileManipulator) -> Any:
+    """W as given, or from a table: ``arm`` (one number or N) and ``base`` (one number or
+    δb + δs), so that a scenario keeps its weights when its base changes."""
+    if not isinstance(value, dict):
+        return value
+    unknown = set(value) - {"arm", "base"}
+    if unknown:
+        raise ScenarioError(f"controller.W.{sorted(unknown)[0]}: unknown; valid keys are arm, base")
+    parts = []
+    for key, count in (("arm", robot.n), ("base", robot.n_inputs - robot.n)):
+        part = value.get(key, 1.0)
+        if _is_number(part):
+            part = [part] * count
+        parts.extend(_numbers(part, f"controller.W.{key}", count))
+    return parts
 
 
 def _pair(value: Any, name: str) -> tuple[float, float]:

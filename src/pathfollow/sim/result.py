@@ -28,7 +28,7 @@ def column_names(robot: MobileManipulator) -> list[str]:
     diagnostics = [
         "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
         "sigma_min_beta", "in_tube", "tube_margin", "eta2_ref", "speed_error", "mu2",
-        *idx("y", p), *idx("ydot", p), *idx("alpha", p), "speed_integral",
+        *idx("y", p), *idx("ydot", p), *idx("alpha", p), "speed_integral", "sigma_min_base",
     ]  # fmt: skip
     assert len(diagnostics) == diag_layout(p)["size"].start
     return [

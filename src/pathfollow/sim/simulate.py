@@ -69,51 +69,54 @@ def simulate(
         dZ[-1] = diag[lay["integral_rate"]][0]
         return dZ, diag
 
-    for k in range(steps + 1):
-        t = k * dt
-        if continuous:
-            start = time.perf_counter()
-            guess = controller.lam
-            k1, diag = stage(Z, t, guess)
-            step_times.append(time.perf_counter() - start)
-            diag = diag.copy()
-            u = controller._u.copy()
-            gamma_b = Z[nx : nx + db].copy()
-            controller.lam = float(diag[0])
-            X = Z[:nx]
-        else:
-            meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
-            gamma_b = controller.gamma_b
-            start = time.perf_counter()
-            command = controller.step(meas, dt)
-            step_times.append(time.perf_counter() - start)
-            diag = controller._diag
-            u = command.u
-        logging = k % log_every == 0
-        if logging:
-            rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-        if diag[in_tube] < 0.5:
-            margin = diag[lay["tube_margin"]][0]
-            reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
-            break
-        if k == steps:
-            break
-        theta_before = X[2 * n + 2]
-        if continuous:
-            guess = controller.lam
-            k2, _ = stage(Z + 0.5 * dt * k1, t + 0.5 * dt, guess)
-            k3, _ = stage(Z + 0.5 * dt * k2, t + 0.5 * dt, guess)
-            k4, _ = stage(Z + dt * k3, t + dt, guess)
-            Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            X = Z[:nx]
-        else:
-            X = plant.rk4(X, dt, command.u_m, command.gamma_b, command.gamma_s)
-        yaw_variation += abs(X[2 * n + 2] - theta_before)
-        if logging and not np.all(np.isfinite(X)):
-            reason = f"state not finite at t = {t + dt:.3f} s"
-            break
-        if progress is not None and k % report_every == 0:
-            progress(k / steps)
+    try:
+        for k in range(steps + 1):
+            t = k * dt
+            if continuous:
+                start = time.perf_counter()
+                guess = controller.lam
+                k1, diag = stage(Z, t, guess)
+                step_times.append(time.perf_counter() - start)
+                diag = diag.copy()
+                u = controller._u.copy()
+                gamma_b = Z[nx : nx + db].copy()
+                controller.lam = float(diag[0])
+                X = Z[:nx]
+            else:
+                meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
+                gamma_b = controller.gamma_b
+                start = time.perf_counter()
+                command = controller.step(meas, dt)
+                step_times.append(time.perf_counter() - start)
+                diag = controller._diag
+                u = command.u
+            logging = k % log_every == 0
+            if logging:
+                rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+            if diag[in_tube] < 0.5:
+                margin = diag[lay["tube_margin"]][0]
+                reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
+                break
+            if k == steps:
+                break
+            theta_before = X[2 * n + 2]
+            if continuous:
+                guess = controller.lam
+                k2, _ = stage(Z + 0.5 * dt * k1, t + 0.5 * dt, guess)
+                k3, _ = stage(Z + 0.5 * dt * k2, t + 0.5 * dt, guess)
+                k4, _ = stage(Z + dt * k3, t + dt, guess)
+                Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                X = Z[:nx]
+            else:
+                X = plant.rk4(X, dt, command.u_m, command.gamma_b, command.gamma_s)
+            yaw_variation += abs(X[2 * n + 2] - theta_before)
+            if logging and not np.all(np.isfinite(X)):
+                reason = f"state not finite at t = {t + dt:.3f} s"
+                break
+            if progress is not None and k % report_every == 0:
+                progress(k / steps)
+    except np.linalg.LinAlgError:  # a state gone non-finite reaches the solver
+        reason = f"state not finite at t = {t:.3f} s (the control law cannot be solved)"
     data = np.array(rows)
     return Result(
         name=name,

@@ -1,0 +1,80 @@
+"""Build a mobile manipulator from names: an arm (example-robot-data, a URDF, or the paper's),
+a base kind, a mount and an output."""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from ..errors import RobotError
+from .arm import Actuator, Arm
+from .base import Base
+from .model import MobileManipulator, Mount
+from .paper import FOOTPRINT, MOUNT, paper_arm
+
+FOOTPRINTS = {"diff-drive": FOOTPRINT, "omni": (0.8, 0.6), "car-like": (1.0, 0.6),
+              "fixed": (0.4, 0.4)}  # fmt: skip
+
+
+def make_robot(
+    arm: str | None = None,
+    urdf: str | FilePath | None = None,
+    ee_frame: str | None = None,
+    base: str = "diff-drive",
+    mount: Mount | None = None,
+    output_dim: int = 3,
+    pitch_axis: str = "z",
+    wheelbase: float = 0.0,
+    steering_limit: float = 0.6,
+    steering_rate_limit: float = 1.0,
+    footprint: tuple[float, float] | None = None,
+    locked_joints: list[str] | tuple[str, ...] = (),
+    armature: list[float] | None = None,
+) -> MobileManipulator:
+    """A robot from an example-robot-data name (``arm``) or a URDF file (``urdf``), or the
+    paper's voltage-driven 4-DOF arm when neither is given; torque inputs for the others.
+
+    ``mount`` defaults to the arm root at the base origin (the paper's mount for its arm).
+    ``armature`` adds reflected rotor inertia [kg·m²] per joint to a torque-driven arm (URDFs
+    rarely carry it; a link with almost no inertia otherwise makes the dynamics stiff).
+    """
+    if arm is not None and urdf is not None:
+        raise RobotError(f"arm: give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
+    if arm is None and urdf is None:
+        if ee_frame not in (None, "tool"):
+            raise RobotError(f"ee_frame: got {ee_frame!r}; the paper's arm has only 'tool'")
+        chain, name, default_mount = paper_arm(), "paper", MOUNT
+    else:
+        if not ee_frame:
+            raise RobotError("ee_frame: missing; name the end-effector frame of the arm")
+        if arm is not None:
+            chain, name = Arm.from_example_robot_data(arm, ee_frame, locked=locked_joints), arm
+        else:
+            chain = Arm.from_urdf(str(urdf), ee_frame, locked=locked_joints)
+            name = FilePath(str(urdf)).stem
+        default_mount = Mount()
+        if armature is not None:
+            chain = _with_armature(chain, armature)
+    if base not in FOOTPRINTS:
+        raise RobotError(f"base: got {base!r}; valid bases are {', '.join(FOOTPRINTS)}")
+    vehicle = Base(
+        base, wheelbase=wheelbase if base == "car-like" else 0.0,
+        footprint=footprint or FOOTPRINTS[base], steering_limit=steering_limit,
+        steering_rate_limit=steering_rate_limit,
+    )  # fmt: skip
+    return MobileManipulator(chain, vehicle, mount or default_mount, output_dim,
+                             name=f"{name}-{base}", pitch_axis=pitch_axis)  # fmt: skip
+
+
+def _with_armature(arm: Arm, armature: list[float]) -> Arm:
+    values = np.asarray(armature, dtype=float)
+    if values.shape != (arm.n,) or not np.all(np.isfinite(values) & (values >= 0.0)):
+        raise RobotError(
+            f"armature: got {list(armature)}; expected {arm.n} non-negative numbers [kg·m²]"
+            f" for {', '.join(arm.joint_names)}"
+        )
+    actuator = Actuator.torque(arm.actuator.limit, values)
+    model = arm.model.copy()
+    model.armature = np.array(model.armature) - arm.actuator.armature
+    return Arm(model, arm.ee_frame, actuator)
