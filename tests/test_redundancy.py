@@ -53,3 +53,14 @@ def test_preferred_input_of_eq31_and_32():
                     np.array([0.2]), steer, r)  # fmt: skip
     # max at q_min, 0 mid, min at q_max; base 0; steering pushed back toward ψ = 0
     np.testing.assert_allclose(r, [24.0, 0.0, -24.0, 0.0, 0.0, -0.4])
+
+
+def test_steering_weight_rises_toward_the_limit():
+    from pathfollow.control.redundancy import steering_weights
+
+    w_inv = np.diag([1.0, 2.0, 4.0])
+    free = steering_weights(w_inv, np.array([0.0]), 0.5)
+    near = steering_weights(w_inv, np.array([0.45]), 0.5)
+    np.testing.assert_allclose(free, w_inv)
+    assert near[2, 2] == pytest.approx(4.0 * (1 - 0.9**2))  # W⁻¹ shrinks: steering costs more
+    np.testing.assert_allclose(near[:2, :2], w_inv[:2, :2])

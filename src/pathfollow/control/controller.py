@@ -23,7 +23,7 @@ from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
 from .linearization import alpha_beta
 from .loops import gains_from_poles, tangential_reference
-from .redundancy import base_sigma_min, preferred_input, resolve
+from .redundancy import base_sigma_min, preferred_input, resolve, steering_weights
 
 
 @dataclass
@@ -323,6 +323,8 @@ def control_kernel(
     r = np.empty(ni)
     steer = par[9:11]
     preferred_input(q, dq, limits[0], limits[1], limits[2], limits[3], limits[4], psi, steer, r)
+    if psi.shape[0] > 0:
+        w_inv = steering_weights(w_inv, psi, steer[0])
     sigma_min, mu2 = resolve(beta, alpha, v, r, w_inv, eps2, u)
     sigma_base = base_sigma_min(beta, q.shape[0])
 

@@ -59,6 +59,28 @@ def smallest_eigenvalue(S):
 
 
 @nb.njit(cache=True)
+def steering_weights(w_inv, psi, psi_max):
+    """W⁻¹ with each steering rate's weight raised as its angle nears ±ψ_max: its weight is
+    divided by 1 − (ψ/ψ_max)² (floored at 1e-3), so steering further costs more and more.
+
+    The paper's bias (eq. 31 applied to ψ) alone does not keep ψ inside its limits once the
+    output needs steering; this barrier does (a test checks it on a car-like base).
+    """
+    out = w_inv.copy()
+    ni = w_inv.shape[0]
+    ds = psi.shape[0]
+    for i in range(ds):
+        frac = psi[i] / psi_max
+        f = max(1.0 - frac * frac, 1e-3)
+        k = ni - ds + i
+        s = np.sqrt(f)
+        for j in range(ni):
+            out[k, j] *= s
+            out[j, k] *= s
+    return out
+
+
+@nb.njit(cache=True)
 def base_sigma_min(beta, n):
     """Smallest singular value of β's base and steering columns (0 without a base): zero
     when the base alone cannot move the output in every direction it has, e.g. a car-like
@@ -66,7 +88,7 @@ def base_sigma_min(beta, n):
     k = beta.shape[1] - n
     if k == 0:
         return 0.0
-    cols = beta[:, n:]
+    cols = np.ascontiguousarray(beta[:, n:])
     gram = cols.T @ cols
     if k == 1:
         return np.sqrt(gram[0, 0])

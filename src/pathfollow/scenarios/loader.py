@@ -346,6 +346,8 @@ def _weights(value: Any, robot: MobileManipulator) -> Any:
         raise ScenarioError(f"controller.W.{sorted(unknown)[0]}: unknown; valid keys are arm, base")
     parts = []
     for key, count in (("arm", robot.n), ("base", robot.n_inputs - robot.n)):
+        if count == 0:
+            continue  # a fixed base has no base inputs to weigh
         part = value.get(key, 1.0)
         if _is_number(part):
             part = [part] * count
@@ -364,11 +366,19 @@ def _show(value: Any) -> str:
     return repr(value)
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+#: keys that replace each other: a child setting one drops what its parent set of the other
+ALTERNATIVES = {"base": ("ee_xy", "heading_deg"), "ee_xy": ("base",)}
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any], table: str = "") -> dict[str, Any]:
     out = copy.deepcopy(base)
+    if table == "initial":
+        for key in over:
+            for other in ALTERNATIVES.get(key, ()):
+                out.pop(other, None)
     for key, value in over.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
+            out[key] = _merge(out[key], value, key)
         else:
             out[key] = copy.deepcopy(value)
     return out

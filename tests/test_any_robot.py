@@ -1,0 +1,121 @@
+"""Any arm on any base (eq. 3): real arms from example-robot-data, every base type."""
+
+import numpy as np
+import pytest
+
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+from test_cli import cli
+
+UR5_FIXED = """
+extends = "ur5-car"
+name = "ur5-fixed"
+duration = 30.0
+[robot]
+base = "fixed"
+[path]
+waypoints = [[0.95, 0.21, 0.5], [0.95, 0.11, 0.6], [0.95, 0.01, 0.5], [0.95, 0.11, 0.4],
+             [0.95, 0.21, 0.5]]
+[controller]
+speed = 0.05
+[initial]
+base = [0.0, 0.0, 0.0]
+"""
+
+PANDA_CAR = """
+extends = "panda-omni"
+name = "panda-car"
+[robot]
+base = "car-like"
+wheelbase = 0.8
+mount = [0.3, 0.0, 0.35, 0.0]
+[path]
+waypoints = [[1.500, 0.000, 0.850], [1.299, 0.600, 0.893], [0.750, 1.039, 0.893], [0.000, 1.200, 0.850], [-0.750, 1.039, 0.807], [-1.299, 0.600, 0.807], [-1.500, 0.000, 0.850], [-1.299, -0.600, 0.893], [-0.750, -1.039, 0.893], [-0.000, -1.200, 0.850], [0.750, -1.039, 0.807], [1.299, -0.600, 0.807], [1.500, 0.000, 0.850]]
+[initial]
+ee_xy = [1.75, 0.0]
+"""
+
+CASES = {
+    "diff-drive/paper": ("example1", []),
+    "diff-drive/tiago": ("tiago", []),
+    "omni/panda": ("panda-omni", []),
+    "omni/ur5": ("ur5-car", ["robot.base='omni'", "controller.W.base=0.1"]),
+    "car-like/ur5": ("ur5-car", []),
+    "car-like/panda": (PANDA_CAR, []),
+    "fixed/panda": ("panda-fixed", []),
+    "fixed/ur5": (UR5_FIXED, []),
+}
+
+
+def run_case(name, tmp_path):
+    source, overrides = CASES[name]
+    if "\n" in source:
+        file = tmp_path / "case.toml"
+        file.write_text(source)
+        source = str(file)
+    return run_scenario(load_scenario(source, [*overrides, "duration=30.0"]))
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_pf1_pf2_from_an_offset_on_every_base(name, tmp_path):
+    result = run_case(name, tmp_path)
+    s = result.summary()
+    assert s["termination"] == "completed"
+    assert np.linalg.norm(result.block("xi1")[0]) >= 0.2  # starts at least 0.2 m off the path
+    assert s["cross_track_max_ss"] <= 1e-3
+    assert s["speed_error_rms_ss"] <= 1e-3
+    assert s["joint_limit_violation_max"] == 0.0
+
+
+def test_car_like_base_starts_at_rest_and_the_rank_monitor_says_so():
+    result = run_scenario(load_scenario("ur5-car", ["duration=20.0"]))
+    assert np.all(result.block("gamma")[0] == 0.0)
+    assert result["sigma_min_base"][0] == 0.0  # steering alone cannot move the output
+    assert result["sigma_min_base"][-1] > 0.01  # once rolling, it can
+    assert np.all(np.isfinite(result.data))
+    s = result.summary()
+    assert s["termination"] == "completed" and s["cross_track_max_ss"] <= 1e-3
+    steering = np.degrees(np.abs(result["psi_1"]))
+    assert steering.max() < 35.0  # the steering bias keeps ψ inside its limit
+
+
+def test_pitch_output_p4_closed_loop():
+    """p = 4: position and the pitch of the tool's z axis over the ground, followed together."""
+    t = np.linspace(0.0, 2.0 * np.pi, 13)
+    pts = np.c_[1.2 * np.cos(t), 0.8 * np.sin(t), 0.85 + 0.05 * np.sin(2 * t),
+                -1.2 + 0.15 * np.sin(t)]  # fmt: skip
+    pts[-1] = pts[0]
+    waypoints = "[" + ", ".join("[" + ", ".join(f"{v:.6f}" for v in row) + "]" for row in pts) + "]"
+    result = run_scenario(load_scenario("panda-omni", [
+        "robot.output_dim=4", f"path.waypoints={waypoints}", "path.frame='rotation-minimizing'",
+        "duration=30.0",
+    ]))  # fmt: skip
+    s = result.summary()
+    assert s["termination"] == "completed"
+    assert s["cross_track_max_ss"] <= 1e-3 and s["speed_error_rms_ss"] <= 1e-3
+    ss = result.t > s["settle_s"]
+    pitch = result["y_4"][ss]
+    lam = result["lam"][ss]
+    np.testing.assert_allclose(pitch, result.controller.path.point(lam)[:, 3], atol=1e-3)
+
+
+def test_wrong_ee_frame_lists_the_frames(tmp_path):
+    code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
+                       "--set", "robot.ee_frame='hand'")  # fmt: skip
+    assert code == 2 and "Traceback" not in err
+    assert "robot.ee_frame: no frame 'hand' in panda; frames are" in err
+    assert "panda_hand_tcp" in err
+
+
+def test_unknown_arm_lists_the_robots(tmp_path):
+    code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
+                       "--set", "robot.arm='pandas'")  # fmt: skip
+    assert code == 2 and "Traceback" not in err
+    assert "robot.arm: no robot 'pandas' in example-robot-data; robots are" in err
+    assert "ur5" in err and "tiago" in err
+
+
+def test_unknown_base_lists_the_kinds(tmp_path):
+    code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
+                       "--set", "robot.base='tank'")  # fmt: skip
+    assert code == 2 and "robot.base: got 'tank'; valid bases are diff-drive, omni" in err
