@@ -9,9 +9,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import bench_controller
 import bench_path
+import bench_robots
 from common import machine
 
-SUITES = [bench_path, bench_controller]
+SUITES = [bench_path, bench_controller, bench_robots]
 
 
 def main() -> None:

@@ -126,16 +126,18 @@ def joints(result: Result) -> Any:
     """Joint positions over time [°], with the preferred intervals and the joint limits."""
     plt = _plt()
     robot, ctrl = result.robot, result.controller
-    q = np.degrees(result.block("q"))
+    q = result.block("q")
     t = result.t
     fig, axes = plt.subplots(robot.n, 1, figsize=(8, 1.9 * robot.n + 0.6), sharex=True)
     for i, ax in enumerate(np.atleast_1d(axes)):
-        ax.axhspan(np.degrees(ctrl._q_min[i]), np.degrees(ctrl._q_max[i]), color="tab:green",
+        linear = robot.arm.prismatic[i]
+        scale, unit = (1.0, "m") if linear else (180.0 / np.pi, "°")
+        ax.axhspan(scale * ctrl._q_min[i], scale * ctrl._q_max[i], color="tab:green",
                    alpha=0.15, label="preferred interval")  # fmt: skip
         for lim in (robot.arm.lower[i], robot.arm.upper[i]):
-            ax.axhline(np.degrees(lim), color="tab:red", ls=":", lw=1)
-        ax.plot(t, q[:, i], color="tab:blue", lw=1.2)
-        ax.set_ylabel(f"{robot.arm.joint_names[i]} [°]")
+            ax.axhline(scale * lim, color="tab:red", ls=":", lw=1)
+        ax.plot(t, scale * q[:, i], color="tab:blue", lw=1.2)
+        ax.set_ylabel(f"{robot.arm.joint_names[i]} [{unit}]", fontsize=8)
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8)
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")

@@ -135,6 +135,12 @@ class Arm:
         self.frame_id = self.model.getFrameId(ee_frame)
         self.n = self.model.nv
         self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
+        #: True for prismatic joints (positions in m, inputs in N), False for revolute
+        self.prismatic = [
+            "Prismatic" in self.model.joints[i].shortname()
+            or self.model.joints[i].shortname().startswith("JointModelP")
+            for i in range(1, self.model.njoints)
+        ]
         self.lower = np.array(self.model.lowerPositionLimit, float)
         self.upper = np.array(self.model.upperPositionLimit, float)
         if actuator is None:

@@ -1,0 +1,81 @@
+"""Step time on real arms: a 7-DOF Panda on an omnidirectional base, and how the step grows
+with the number of joints (4: the paper's arm, 7: Panda, 12: a generated serial chain)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from common import median_seconds, report
+from pathfollow import Path
+from pathfollow.control import Controller, ControllerConfig, Measurement
+from pathfollow.robot import make_robot
+from pathfollow.scenarios import load_scenario
+
+
+def chain_urdf(joints: int) -> str:
+    """A serial arm of ``joints`` revolute joints, alternating yaw and pitch, 0.12 m links."""
+    parts = ['<?xml version="1.0"?>\n<robot name="chain">\n<link name="l0"/>\n']
+    for i in range(joints):
+        axis = "0 0 1" if i % 2 == 0 else "0 1 0"
+        parts.append(
+            f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+            f'<origin xyz="0 0 {0.12 if i else 0.0}"/><axis xyz="{axis}"/>'
+            f'<limit lower="-2.5" upper="2.5" effort="50" velocity="2"/></joint>\n'
+            f'<link name="l{i + 1}"><inertial><origin xyz="0 0 0.06"/><mass value="0.8"/>'
+            f'<inertia ixx="0.002" iyy="0.002" izz="0.001" ixy="0" ixz="0" iyz="0"/>'
+            f"</inertial></link>\n"
+        )
+    parts.append(f'<joint name="tip" type="fixed"><parent link="l{joints}"/>'
+                 '<child link="tool"/><origin xyz="0 0 0.12"/></joint>\n'
+                 '<link name="tool"/>\n</robot>\n')  # fmt: skip
+    return "".join(parts)
+
+
+def stepper(robot, path: Path):
+    """A call of one warm ``controller.step`` on a frozen measurement."""
+    controller = Controller(robot, path, ControllerConfig(rho=-10.0))
+    q = 0.5 * (robot.arm.lower + robot.arm.upper)
+    meas = Measurement(q, np.zeros(robot.n), np.zeros(3), np.zeros(robot.base.delta_s))
+    controller.step(meas, 1e-3)  # warm start
+    gamma_b, lam = controller.gamma_b, controller.lam
+
+    def call():
+        # the measurement is frozen: put the controller's own states back after each step
+        controller.step(meas, 1e-3)
+        controller.gamma_b, controller.integral, controller.lam = gamma_b, 0.0, lam
+
+    return call
+
+
+def interleaved_us(calls: dict, rounds: int = 3) -> dict:
+    """Median step time of each call [µs], measured in turns; the best round of each, so that a
+    burst of load on this shared machine does not land on one of them only."""
+    best = {name: float("inf") for name in calls}
+    for _ in range(rounds):
+        for name, call in calls.items():
+            best[name] = min(best[name], median_seconds(call) * 1e6)
+    return best
+
+
+def run() -> None:
+    scenario = load_scenario("panda-omni")
+    panda = scenario.build_robot()
+    path = scenario.build_path()
+    with tempfile.TemporaryDirectory() as folder:
+        urdf = FilePath(folder) / "chain12.urdf"
+        urdf.write_text(chain_urdf(12))
+        calls = {
+            "panda-omni": stepper(panda, path),
+            4: stepper(load_scenario("example1").build_robot(), path),
+            7: stepper(make_robot(arm="panda", ee_frame="panda_hand_tcp"), path),
+            12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
+        }
+        t = interleaved_us(calls)
+    report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 40.0)
+    for joints in (4, 7, 12):
+        report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
+    report("  ratio 7 / 4 joints", t[7] / t[4], "x")
+    report("  ratio 12 / 4 joints", t[12] / t[4], "x")
