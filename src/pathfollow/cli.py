@@ -40,7 +40,7 @@ def _scenarios(args: argparse.Namespace) -> int:
     from .scenarios import builtin_names, load_scenario
 
     for name in builtin_names():
-        print(f"{name:<20} {load_scenario(name).top('description')}")
+        print(f"{name:<22} {load_scenario(name).top('description')}")
     return 0
 
 
@@ -88,6 +88,8 @@ def _report(result, out) -> None:
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
         f" {s['laps']:.2f} laps; wrote {out}/"
     )
+    for line in s["diagnosis"]:
+        print(f"  {s['scenario']}: {line}")
 
 
 def build_parser() -> argparse.ArgumentParser:

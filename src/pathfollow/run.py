@@ -17,6 +17,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     path = scenario.build_path()
     controller = scenario.build_controller(robot, path)
     initial = scenario.initial_state(robot, controller)
+    plant, sensing = scenario.build_plant(robot)
     start = time.perf_counter()
     result = simulate(
         controller,
@@ -28,6 +29,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         gamma_b0=scenario.initial_gamma_b(robot),
         progress=progress,
         name=scenario.name,
+        plant=plant,
+        sensing=sensing,
     )
     result.wall_s = time.perf_counter() - start
     result.settle_s = scenario.top("settle_s")

@@ -24,6 +24,7 @@ from ..robot.model import MobileManipulator, RobotState, output_kinematics
 from .linearization import alpha_beta
 from .loops import gains_from_poles, tangential_reference
 from .redundancy import base_sigma_min, preferred_input, resolve, steering_weights
+from .robust import lyapunov_redesign, robust_parameters
 
 
 @dataclass
@@ -45,6 +46,9 @@ class ControllerConfig:
             actuator's limits.
         posture_damping: optional −k_d q̇ added to r(x) per joint (0 = the paper's eq. 31).
         damping_threshold: ε, the damped inverse acts when λ_min(βW⁻¹βᵀ) < ε².
+        robust_bound: ϱ of the Lyapunov-redesign term on the transversal loop [m/s²]
+            (0 = off; :mod:`pathfollow.control.robust`).
+        boundary_layer: ε_b of that term, where it turns from unit vector to linear.
     """
 
     speed: float | list = 0.1
@@ -58,6 +62,8 @@ class ControllerConfig:
     input_limits: npt.ArrayLike | None = None
     posture_damping: npt.ArrayLike | None = None
     damping_threshold: float = 1e-3
+    robust_bound: float = 0.0
+    boundary_layer: float = 0.01
     extras: dict = field(default_factory=dict)
 
 
@@ -196,7 +202,9 @@ class Controller:
         base = robot.base
         self._par = np.array([config.rho, self.k1, self.k2, kp, ki, target, mode,
                               config.stop_gain, config.damping_threshold**2,
-                              base.steering_limit, base.steering_rate_limit])  # fmt: skip
+                              base.steering_limit, base.steering_rate_limit,
+                              *robust_parameters(config.robust_bound, config.boundary_layer,
+                                                 self.k1, self.k2)])  # fmt: skip
         self._chart_args = path.kernel_args()
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
@@ -319,6 +327,8 @@ def control_kernel(
     v[0] = ref_dot - kp * err - ki * integral
     for j in range(m):
         v[1 + j] = -k1 * ch[3 + j] - k2 * ch[3 + m + j]
+    if par[11] > 0.0:
+        lyapunov_redesign(ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:15], v[1:])
 
     r = np.empty(ni)
     steer = par[9:11]

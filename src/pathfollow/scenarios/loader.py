@@ -73,6 +73,22 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "input_limits": ("list", None, "u_max per arm input for eq. (31) (default: actuators)"),
         "posture_damping": ("list", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
         "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
+        "robust_bound": ("number", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
+        "boundary_layer": ("positive", 0.01, "ε_b of the Lyapunov-redesign term"),
+    },
+    "plant": {
+        "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
+        "mass_scale": ("positive", 1.0, "factor on the arm's link masses (model error)"),
+        "inertia_scale": ("positive", 1.0, "further factor on their rotational inertias"),
+        "friction_scale": ("positive", 1.0, "factor on wheel-ground friction (mujoco)"),
+        "timestep": ("positive", 0.0005, "MuJoCo's step [s]"),
+    },
+    "sensing": {
+        "encoder_counts_per_rev": ("number", 0.0, "joint encoder counts per revolution (0: exact)"),
+        "odometry_noise": ("number", 0.0, "σ of the odometry random walk [m/√s] (0: exact)"),
+        "latency_s": ("number", 0.0, "age of every measurement [s]"),
+        "seed": ("number", 0, "seed of the noise"),
+        "velocity_filter_hz": ("positive", 30.0, "low-pass on differentiated encoders [Hz]"),
     },
     "initial": {
         "q_deg": ("list", None, "joint angles [°] (default: middle of each preferred interval)"),
@@ -223,6 +239,8 @@ class Scenario:
             input_limits=c["input_limits"],
             posture_damping=c["posture_damping"],
             damping_threshold=c["damping_threshold"],
+            robust_bound=c["robust_bound"],
+            boundary_layer=c["boundary_layer"],
             extras={"continuous": self.top("continuous_control")},
         )
         try:
@@ -259,10 +277,37 @@ class Scenario:
             psi = np.radians(_numbers(ini["psi_deg"], "initial.psi_deg", ds))
         return RobotState(q, dq, base, psi)
 
+    def build_plant(self, robot: MobileManipulator) -> tuple[Any, Any]:
+        """(plant, sensing config) of ``[plant]`` and ``[sensing]``."""
+        return _plant_and_sensing(self, robot)
+
     def initial_gamma_b(self, robot: MobileManipulator) -> np.ndarray:
         g = self.values["initial"]["gamma_b"]
         db = robot.base.delta_b
         return np.zeros(db) if g is None else np.array(_numbers(g, "initial.gamma_b", db))
+
+
+def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[Any, Any]:
+    """The plant (nominal or MuJoCo, with its model error) and the sensing of a scenario."""
+    from ..sim.mujoco_plant import MujocoPlant, PlantConfig
+    from ..sim.plant import NominalPlant
+    from ..sim.sensing import SensingConfig
+
+    pl, se = scenario.values["plant"], scenario.values["sensing"]
+    engines = ("model", "mujoco")
+    if pl["engine"] not in engines:
+        raise ScenarioError(f"plant.engine: got {pl['engine']!r}; valid engines are model, mujoco")
+    for key in ("encoder_counts_per_rev", "odometry_noise", "latency_s"):
+        if se[key] < 0:
+            raise ScenarioError(f"sensing.{key}: got {se[key]}; expected >= 0")
+    sensing = SensingConfig(float(se["encoder_counts_per_rev"]), float(se["odometry_noise"]),
+                            float(se["latency_s"]), int(se["seed"]),
+                            float(se["velocity_filter_hz"]))  # fmt: skip
+    if pl["engine"] == "mujoco":
+        config = PlantConfig(pl["mass_scale"], pl["inertia_scale"], pl["friction_scale"],
+                             pl["timestep"])  # fmt: skip
+        return MujocoPlant(robot, config), sensing
+    return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
 
 
 def load_scenario(source: str, overrides: list[str] | None = None) -> Scenario:

@@ -14,21 +14,42 @@ from ..robot.model import MobileManipulator, RobotState
 
 
 class NominalPlant:
-    """The mobile manipulator exactly as the controller models it."""
+    """The mobile manipulator as the controller models it, or with its arm's link masses and
+    rotational inertias scaled (model error the controller does not know of).
 
-    def __init__(self, robot: MobileManipulator):
+    Args:
+        robot: the controller's model.
+        mass_scale: factor on every link mass (and so on its rotational inertia).
+        inertia_scale: a further factor on every link's rotational inertia.
+    """
+
+    def __init__(self, robot: MobileManipulator, mass_scale: float = 1.0,
+                 inertia_scale: float = 1.0):  # fmt: skip
         self.robot = robot
         self.n = robot.n
         self.ds = robot.base.delta_s
         self.size = 2 * self.n + 3 + self.ds
         arm = robot.arm
-        self._pin, self._model, self._data = arm._pin, arm.model, arm.model.createData()
+        model = arm.model
+        if mass_scale != 1.0 or inertia_scale != 1.0:
+            model = scaled_model(arm.model, mass_scale, inertia_scale)
+        self._pin, self._model, self._data = arm._pin, model, model.createData()
         self._gain, self._damping = arm.actuator.gain, arm.actuator.damping
         base = robot.base
         self._kind, self._wheelbase = base.code, base.wheelbase
         self._S = np.zeros((3, base.delta_b))
         self._dS = np.zeros((base.delta_s, 3, base.delta_b))
         sigma_matrix(self._kind, self._wheelbase, np.zeros(base.delta_s), self._S, self._dS)
+
+    def reset(self, state: RobotState) -> np.ndarray:
+        """Start from ``state``; returns the state vector X."""
+        self._X = self.pack(state)
+        return self._X
+
+    def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
+        """Hold the inputs for dt [s] (one RK4 step); returns X."""
+        self._X = self.rk4(self._X, dt, u_m, gamma_b, gamma_s)
+        return self._X
 
     def pack(self, state: RobotState) -> np.ndarray:
         return np.concatenate((state.q, state.dq, state.base, state.psi))
@@ -66,6 +87,20 @@ class NominalPlant:
         if self.ds:  # Σ depends on the steering angles; otherwise it is constant
             n = self.n
             sigma_matrix(self._kind, self._wheelbase, X[2 * n + 3 :], self._S, self._dS)
+
+
+def scaled_model(model, mass_scale: float, inertia_scale: float):
+    """A copy of a Pinocchio model with every link's mass × ``mass_scale`` and its rotational
+    inertia × ``mass_scale · inertia_scale`` (centres of mass unchanged)."""
+    import pinocchio as pin
+
+    out = model.copy()
+    for i in range(1, out.njoints):
+        body = out.inertias[i]
+        out.inertias[i] = pin.Inertia(
+            body.mass * mass_scale, body.lever, body.inertia * mass_scale * inertia_scale
+        )
+    return out
 
 
 @nb.njit(cache=True)

@@ -120,8 +120,47 @@ class Result:
             "eta1_final": eta_end,
             "path_length": path.length,
             "wall_s": float(self.wall_s),
-            "controller_step_us_median": float(np.median(self.step_seconds) * 1e6),
+            "controller_step_us_median": float(np.median(self.step_seconds) * 1e6)
+            if len(self.step_seconds)
+            else None,
+            "input_saturation_fraction": self._saturation()[0],
+            "diagnosis": self.diagnosis(),
         }
+
+    def _saturation(self) -> tuple[float, float | None]:
+        """Fraction of logged instants where an arm input exceeds its limit, and the first."""
+        n = self.robot.n
+        if not len(self.t):
+            return 0.0, None
+        u_m = self.block("u")[:, :n]
+        over = np.any(np.abs(u_m) > self.robot.arm.actuator.limit * (1 + 1e-9), axis=1)
+        first = float(self.t[np.argmax(over)]) if over.any() else None
+        return float(np.mean(over)), first
+
+    def diagnosis(self) -> list[str]:
+        """What went wrong, with when: leaving the tube, a non-finite state, rank loss of β,
+        arm inputs beyond their limits, a cross-track error that never settled."""
+        out = []
+        if self.termination != "completed":
+            out.append(f"stopped early: {self.termination}")
+        if not len(self.t):
+            return out
+        sigma = self["sigma_min_beta"]
+        low = sigma < self.controller.config.damping_threshold
+        if low.any():
+            out.append(f"rank loss of β (σ_min < damping threshold) from t = "
+                       f"{self.t[np.argmax(low)]:.3f} s")  # fmt: skip
+        fraction, first = self._saturation()
+        if first is not None:
+            out.append(f"arm inputs beyond their limits in {100 * fraction:.0f} % of the logged "
+                       f"instants, first at t = {first:.3f} s (the nominal plant does not clip "
+                       "them; MuJoCo's actuators do)")  # fmt: skip
+        cross = np.linalg.norm(self.block("xi1"), axis=1)
+        ss = self.t >= self.steady_start()
+        if ss.any() and cross[ss].max() > 0.015:
+            out.append(f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "
+                       f"most after {self.steady_start():g} s")  # fmt: skip
+        return out
 
     # figures (matplotlib): each returns the figure it drew
     def top_view(self, interval: float = 2.0) -> Any:

@@ -19,9 +19,12 @@ from collections.abc import Callable
 import numpy as np
 
 from ..control.controller import Controller, Measurement
+from ..errors import ScenarioError
 from ..robot.model import RobotState
+from .mujoco_plant import MujocoPlant
 from .plant import NominalPlant
 from .result import Result, column_names
+from .sensing import SensingConfig, Sensors
 
 
 def simulate(
@@ -32,11 +35,16 @@ def simulate(
     log_rate: float = 100.0,
     continuous: bool = False,
     gamma_b0: np.ndarray | None = None,
-    plant: NominalPlant | None = None,
+    plant: NominalPlant | MujocoPlant | None = None,
     progress: Callable[[float], None] | None = None,
     name: str = "",
+    sensing: SensingConfig | None = None,
 ) -> Result:
-    """Run ``controller`` on ``plant`` (the nominal model by default) for ``duration`` s."""
+    """Run ``controller`` on ``plant`` (the nominal model by default) for ``duration`` s.
+
+    ``sensing`` (hold mode only) makes the controller see encoder counts, differentiated
+    rates, drifting odometry and a latency instead of the true state.
+    """
     robot = controller.robot
     plant = plant or NominalPlant(robot)
     dt = 1.0 / control_rate
@@ -45,7 +53,13 @@ def simulate(
     n, db = robot.n, robot.base.delta_b
     lay = controller.layout
     controller.reset(gamma_b0)
-    X = plant.pack(initial)
+    nominal = plant if isinstance(plant, NominalPlant) else None
+    if continuous and nominal is None:
+        raise ScenarioError(
+            "continuous_control: true integrates the law with the plant, which needs the "
+            "nominal model (plant.engine = 'model')"
+        )
+    X = plant.reset(initial)
     nx = len(X)
     rho = controller.config.rho
     columns = column_names(robot)
@@ -58,13 +72,22 @@ def simulate(
     in_tube = lay["in_tube"].start
 
     Z = np.concatenate((X, controller.gamma_b, [0.0]))
+    sensors = None
+    if sensing is not None and not sensing.exact:
+        if continuous:
+            raise ScenarioError(
+                "continuous_control: true evaluates the law on the exact state; it cannot be "
+                "combined with [sensing]"
+            )
+        sensors = Sensors(sensing, dt)
 
     def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
         state = _state(Zs, n, nx)
         diag = controller.evaluate_raw(state, Zs[nx : nx + db], Zs[-1], ts, guess)
         u = controller._u
         dZ = np.empty_like(Zs)
-        dZ[:nx] = plant.derivative(Zs[:nx], u[:n], Zs[nx : nx + db], u[n + db :])
+        assert nominal is not None
+        dZ[:nx] = nominal.derivative(Zs[:nx], u[:n], Zs[nx : nx + db], u[n + db :])
         dZ[nx : nx + db] = rho * Zs[nx : nx + db] + u[n : n + db]
         dZ[-1] = diag[lay["integral_rate"]][0]
         return dZ, diag
@@ -84,6 +107,8 @@ def simulate(
                 X = Z[:nx]
             else:
                 meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
+                if sensors is not None:
+                    meas = sensors.measure(meas)
                 gamma_b = controller.gamma_b
                 start = time.perf_counter()
                 command = controller.step(meas, dt)
@@ -108,7 +133,7 @@ def simulate(
                 Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 X = Z[:nx]
             else:
-                X = plant.rk4(X, dt, command.u_m, command.gamma_b, command.gamma_s)
+                X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
             yaw_variation += abs(X[2 * n + 2] - theta_before)
             if logging and not np.all(np.isfinite(X)):
                 reason = f"state not finite at t = {t + dt:.3f} s"

@@ -1,0 +1,50 @@
+"""The robust term of the paper's experiment (Sec. 5, its reference [8]): a Lyapunov redesign
+of the transversal loop against model error (Khalil, *Nonlinear Systems*, §14.2).
+
+Each ξ chain closes as ẋ = A x + B(v + δ), x = (ξ1, ξ2), A = [[0, 1], [−k1, −k2]], B = (0, 1),
+with δ the mismatch a wrong model leaves. With P from AᵀP + PA = −I, w = 2BᵀPx
+(= 2(P12 ξ1 + P22 ξ2) per chain, stacked over the p − 1 chains), the term added to v_ξ is
+
+    −ϱ w / ‖w‖   where ϱ‖w‖ >= ε_b,    −ϱ² w / ε_b   inside the boundary layer,
+
+which makes V = xᵀPx decrease whenever ‖δ‖ <= ϱ, outside a layer of size ε_b. ϱ is the bound
+on the mismatch [m/s²] (``robust_bound``), ε_b the boundary layer (``boundary_layer``); ϱ = 0
+turns the term off. It is not the damping ρ of eq. (8).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
+
+from ..errors import ScenarioError
+
+
+def robust_parameters(bound: float, layer: float, k1: float, k2: float) -> list[float]:
+    """[ϱ, ε_b, P12, P22] for the kernel."""
+    if not (bound >= 0.0 and layer > 0.0):
+        raise ScenarioError(
+            f"controller.robust_bound: got ϱ = {bound}, ε_b = {layer}; need ϱ >= 0 and ε_b > 0"
+        )
+    A = np.array([[0.0, 1.0], [-k1, -k2]])
+    P = solve_continuous_lyapunov(A.T, -np.eye(2))
+    return [float(bound), float(layer), float(P[0, 1]), float(P[1, 1])]
+
+
+@nb.njit(cache=True)
+def lyapunov_redesign(xi, xi_dot, par, v_xi):
+    """Add the robust term to ``v_xi`` in place; ``par`` = (ϱ, ε_b, P12, P22)."""
+    bound, layer, p12, p22 = par[0], par[1], par[2], par[3]
+    m = xi.shape[0]
+    w = np.empty(m)
+    norm2 = 0.0
+    for j in range(m):
+        w[j] = 2.0 * (p12 * xi[j] + p22 * xi_dot[j])
+        norm2 += w[j] * w[j]
+    norm = np.sqrt(norm2)
+    for j in range(m):
+        if bound * norm >= layer:
+            v_xi[j] -= bound * w[j] / norm
+        else:
+            v_xi[j] -= bound * bound * w[j] / layer

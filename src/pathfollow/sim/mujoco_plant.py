@@ -1,0 +1,216 @@
+"""An independent physics plant: MuJoCo simulating the robot on real wheels.
+
+The controller keeps its nominal model; this plant is built from the same arm description but
+integrated by MuJoCo, with what the nominal model leaves out:
+
+* the base is a rigid body on four wheels with ground contact and friction (a skid-steered
+  Husky: 50 kg, 0.512 m wheelbase, 0.555 m track, 0.165 m wheels), not a kinematic unicycle;
+* the base runs its own low-level loop, as the Husky does: γ_b = (speed, yaw rate) is a
+  command that a PI loop on the measured body velocity turns into wheel-speed targets for
+  velocity-servoed wheel motors (torque-limited);
+* the arm's motors are MuJoCo actuators: torque = A u_m − D q̇ (the same DC-motor model, with
+  the rotor inertia as joint armature) for the paper's arm, or torque for torque arms;
+* settable model error: link masses and inertias (``mass_scale``, ``inertia_scale``) and
+  the wheels' friction (``friction_scale``).
+
+Only differential-drive bases are modelled on wheels (the paper's experiment).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..robot.model import MobileManipulator, RobotState
+
+WHEEL_RADIUS = 0.165  # [m]
+WHEELBASE = 0.512  # front to rear axle [m]
+TRACK = 0.555  # left to right wheel [m]
+BASE_MASS = 50.0  # [kg]
+BASE_HEIGHT = 0.25  # chassis box height [m]
+WHEEL_TORQUE_LIMIT = 100.0  # [N·m]
+WHEEL_FRICTION = 0.7  # wheel-ground friction coefficient (before friction_scale)
+LOOP_GAINS = (3.0, 20.0)  # P and I gains of the base's own speed and yaw-rate loop
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Where the plant differs from the controller's model (1 = no difference).
+
+    Attributes:
+        mass_scale: factor on the arm's link masses (and rotational inertias).
+        inertia_scale: a further factor on their rotational inertias.
+        friction_scale: factor on the wheel-ground friction (MuJoCo plant only).
+        timestep: MuJoCo's step [s].
+    """
+
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    friction_scale: float = 1.0
+    timestep: float = 0.0005
+
+
+class MujocoPlant:
+    """The robot in MuJoCo; ``reset`` places it, ``advance`` holds the inputs for dt."""
+
+    def __init__(self, robot: MobileManipulator, config: PlantConfig | None = None):
+        import mujoco
+
+        if robot.base.kind != "diff-drive":
+            raise ScenarioError(
+                f"plant.engine: 'mujoco' models a differential-drive base on wheels; the "
+                f"robot's base is {robot.base.kind!r} (use engine = 'model')"
+            )
+        self._mj = mujoco
+        self.robot = robot
+        self.config = config or PlantConfig()
+        self.n = robot.n
+        self.model = mujoco.MjModel.from_xml_string(mjcf(robot, self.config))
+        self.data = mujoco.MjData(self.model)
+        self._arm_q = np.array(
+            [self.model.joint(name).qposadr[0] for name in robot.arm.joint_names]
+        )
+        self._arm_v = np.array([self.model.joint(name).dofadr[0] for name in robot.arm.joint_names])
+        self._substeps = 1
+        self._integral = np.zeros(2)
+        self._wheel_sign = np.array([1.0, 1.0, -1.0, -1.0])  # left, left, right, right
+
+    def reset(self, state: RobotState) -> np.ndarray:
+        """Place the robot at ``state`` (base on the ground, at rest), return the state."""
+        mj, d = self._mj, self.data
+        mj.mj_resetData(self.model, d)
+        x, y, th = state.base
+        d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
+        d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
+        d.qpos[self._arm_q] = state.q
+        d.qvel[self._arm_v] = state.dq
+        self._integral[:] = 0.0
+        mj.mj_forward(self.model, d)
+        # let the chassis settle on its wheels, arm held by its motors at rest
+        for _ in range(int(0.2 / self.model.opt.timestep)):
+            d.qpos[self._arm_q] = state.q
+            d.qvel[self._arm_v] = 0.0
+            d.ctrl[:] = 0.0
+            mj.mj_step(self.model, d)
+        d.qvel[:] = 0.0
+        d.qpos[:2] = (x, y)
+        return self.state()
+
+    def state(self) -> np.ndarray:
+        """(q, q̇, x_b, y_b, θ) as the nominal plant orders it."""
+        d = self.data
+        w, qx, qy, qz = d.qpos[3:7]
+        yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        return np.concatenate((d.qpos[self._arm_q], d.qvel[self._arm_v], d.qpos[:2], [yaw]))
+
+    def body_velocity(self) -> tuple[float, float]:
+        """Forward speed [m/s] and yaw rate [rad/s] of the chassis."""
+        d = self.data
+        w, qx, qy, qz = d.qpos[3:7]
+        yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        speed = np.cos(yaw) * d.qvel[0] + np.sin(yaw) * d.qvel[1]
+        return float(speed), float(d.qvel[5])
+
+    def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
+        """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]."""
+        mj, m, d = self._mj, self.model, self.data
+        steps = max(1, round(dt / m.opt.timestep))
+        n = self.n
+        d.ctrl[4 : 4 + n] = u_m
+        for _ in range(steps):
+            speed, yaw_rate = self.body_velocity()
+            error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
+            self._integral += error * m.opt.timestep
+            command = np.asarray(gamma_b) + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral
+            left = (command[0] - 0.5 * TRACK * command[1]) / WHEEL_RADIUS
+            right = (command[0] + 0.5 * TRACK * command[1]) / WHEEL_RADIUS
+            d.ctrl[:4] = (left, left, right, right)
+            mj.mj_step(m, d)
+        return self.state()
+
+
+def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
+    """The MJCF of the robot: chassis, four wheels, and the arm from its Pinocchio model."""
+    import pinocchio as pin
+
+    arm = robot.arm
+    model = arm.model
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    mount = robot.mount
+    fs = config.friction_scale
+    root = (mount.x, mount.y, mount.z - WHEEL_RADIUS)
+    body = [f'<body name="arm_root" pos="{_v(root)}" euler="0 0 {mount.yaw:.6f}">']
+    depth = 1
+    for i in range(1, model.njoints):
+        if model.parents[i] != i - 1:
+            raise ScenarioError("plant.engine: the MuJoCo plant needs a serial arm")
+        placement = model.jointPlacements[i]
+        quat = pin.Quaternion(placement.rotation)
+        inertia = model.inertias[i]
+        rot = inertia.inertia * config.mass_scale * config.inertia_scale
+        S = np.array(data.joints[i].S).ravel()
+        prismatic = arm.prismatic[i - 1]
+        axis = S[:3] if prismatic else S[3:]
+        kind = "slide" if prismatic else "hinge"
+        lo, hi = arm.lower[i - 1], arm.upper[i - 1]
+        body.append(
+            f'<body name="{model.names[i]}_link" pos="{_v(placement.translation)}" '
+            f'quat="{quat.w:.9f} {quat.x:.9f} {quat.y:.9f} {quat.z:.9f}">'
+            f'<joint name="{model.names[i]}" type="{kind}" axis="{_v(axis)}" '
+            f'range="{lo:.6f} {hi:.6f}" limited="true" armature="{model.armature[i - 1]:.6g}"/>'
+            f'<inertial pos="{_v(inertia.lever)}" mass="{inertia.mass * config.mass_scale:.6g}" '
+            f'fullinertia="{rot[0, 0]:.6g} {rot[1, 1]:.6g} {rot[2, 2]:.6g} {rot[0, 1]:.6g} '
+            f'{rot[0, 2]:.6g} {rot[1, 2]:.6g}"/>'
+        )
+        depth += 1
+    tool = model.frames[arm.frame_id].placement.translation
+    body.append(f'<site name="tool" pos="{_v(tool)}" size="0.01"/>')
+    body.append("</body>" * depth)
+    wheels = []
+    for name, (x, y) in (("fl", (0.5, 0.5)), ("rl", (-0.5, 0.5)), ("fr", (0.5, -0.5)),
+                         ("rr", (-0.5, -0.5))):  # fmt: skip
+        wheels.append(
+            f'<body name="wheel_{name}" pos="{x * WHEELBASE:.4f} {y * TRACK:.4f} 0">'
+            f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.05"/>'
+            f'<geom type="cylinder" size="{WHEEL_RADIUS} 0.05" euler="1.5707963 0 0" mass="2.5" '
+            f'friction="{WHEEL_FRICTION * fs:.4g} 0.005 0.0001" condim="3"/></body>'
+        )
+    act = robot.arm.actuator
+    arm_actuators = "".join(
+        f'<general joint="{jn}" gaintype="fixed" biastype="affine" '
+        f'gainprm="{act.gain[k]:.9g}" biasprm="0 0 {-act.damping[k]:.9g}" '
+        f'ctrlrange="{-act.limit[k]:.9g} {act.limit[k]:.9g}" ctrllimited="true"/>'
+        for k, jn in enumerate(robot.arm.joint_names)
+    )
+    wheel_actuators = "".join(
+        f'<velocity joint="wheel_{name}" kv="20" forcerange="{-WHEEL_TORQUE_LIMIT} '
+        f'{WHEEL_TORQUE_LIMIT}" forcelimited="true"/>'
+        for name in ("fl", "rl", "fr", "rr")
+    )
+    length, width = robot.base.footprint
+    return f"""<mujoco model="pathfollow">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{config.timestep}" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <default><geom contype="1" conaffinity="1"/></default>
+  <worldbody>
+    <geom name="floor" type="plane" size="50 50 0.1"
+          friction="{WHEEL_FRICTION * fs:.4g} 0.005 0.0001"/>
+    <body name="base" pos="0 0 {WHEEL_RADIUS}">
+      <freejoint/>
+      <inertial pos="0 0 0.05" mass="{BASE_MASS}" diaginertia="2.2 4.5 5.5"/>
+      <geom type="box" size="{length / 2} {width / 2} {BASE_HEIGHT / 2}" pos="0 0 0.1"
+            contype="0" conaffinity="0" mass="0"/>
+      {"".join(wheels)}
+      {"".join(body)}
+    </body>
+  </worldbody>
+  <contact><exclude body1="base" body2="arm_root"/></contact>
+  <actuator>{wheel_actuators}{arm_actuators}</actuator>
+</mujoco>"""
+
+
+def _v(vec) -> str:
+    return " ".join(f"{float(x):.9g}" for x in vec)

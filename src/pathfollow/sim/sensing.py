@@ -1,0 +1,99 @@
+"""What the controller sees on a robot: encoder counts, numerically differentiated rates,
+odometry that drifts, and a latency. (Paper Sec. 5: joint angles from encoders, q̇ by
+numerical differentiation, the base pose from the Husky's odometry.)
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..robot.model import RobotState
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """Measurement model.
+
+    Attributes:
+        encoder_counts_per_rev: counts per joint revolution, a resolution of 2π/counts for
+            every joint (in metres for a prismatic one); 0 reads the exact angles and rates.
+        odometry_noise: σ of the odometry's random walk [m/√s] (position; the heading walks
+            with σ / 0.5 m [rad/√s]); 0 reads the exact pose.
+        latency_s: age of every measurement when the controller receives it [s].
+        seed: of the noise.
+        velocity_filter_hz: cutoff of the first-order low-pass on the differentiated encoder
+            angles [Hz] (a raw difference of counts at 1 kHz is mostly quantization noise).
+    """
+
+    encoder_counts_per_rev: float = 0.0
+    odometry_noise: float = 0.0
+    latency_s: float = 0.0
+    seed: int = 0
+    velocity_filter_hz: float = 30.0
+
+    @property
+    def exact(self) -> bool:
+        return (self.encoder_counts_per_rev == 0.0 and self.odometry_noise == 0.0
+                and self.latency_s == 0.0)  # fmt: skip
+
+
+class Sensors:
+    """Turns the plant's true state into the controller's measurement, once per control step."""
+
+    def __init__(self, config: SensingConfig, dt: float):
+        self.config, self.dt = config, dt
+        self._rng = np.random.default_rng(config.seed)
+        counts = config.encoder_counts_per_rev
+        self._res = 2.0 * np.pi / counts if counts else 0.0
+        self._delay = max(0, round(config.latency_s / dt))
+        self._queue: deque[RobotState] = deque()
+        self._q_prev: np.ndarray | None = None
+        self._dq: np.ndarray | None = None
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * config.velocity_filter_hz * dt)
+        self._true_prev: np.ndarray | None = None
+        self._odom: np.ndarray | None = None
+
+    def measure(self, truth: RobotState) -> RobotState:
+        """The measurement the controller gets now, of the state ``latency_s`` ago."""
+        self._queue.append(self._read(truth))
+        while len(self._queue) > self._delay + 1:
+            self._queue.popleft()
+        return self._queue[0]
+
+    def _read(self, truth: RobotState) -> RobotState:
+        q = truth.q
+        if self._res:
+            q = np.round(truth.q / self._res) * self._res
+            if self._q_prev is None or self._dq is None:
+                self._dq = np.zeros_like(q)
+            else:  # backward difference, low-passed
+                raw = (q - self._q_prev) / self.dt
+                self._dq = self._dq + self._alpha * (raw - self._dq)
+            self._q_prev = q
+            dq = self._dq
+        else:
+            dq = truth.dq
+        return RobotState(np.array(q), np.array(dq), self._odometry(truth.base), truth.psi.copy())
+
+    def _odometry(self, pose: np.ndarray) -> np.ndarray:
+        sigma = self.config.odometry_noise
+        if sigma == 0.0:
+            return pose.copy()
+        if self._odom is None or self._true_prev is None:
+            self._odom, self._true_prev = pose.copy(), pose.copy()
+            return pose.copy()
+        # the true motion over the step, in the body frame, plus a random walk
+        c, s = np.cos(self._true_prev[2]), np.sin(self._true_prev[2])
+        dx, dy = pose[0] - self._true_prev[0], pose[1] - self._true_prev[1]
+        forward, lateral = c * dx + s * dy, -s * dx + c * dy
+        turn = pose[2] - self._true_prev[2]
+        walk = self._rng.normal(scale=sigma * np.sqrt(self.dt), size=3) * np.array([1, 1, 2.0])
+        forward, lateral, turn = forward + walk[0], lateral + walk[1], turn + walk[2]
+        c, s = np.cos(self._odom[2]), np.sin(self._odom[2])
+        self._odom = self._odom + np.array([c * forward - s * lateral, s * forward + c * lateral,
+                                            turn])  # fmt: skip
+        self._true_prev = pose.copy()
+        return self._odom.copy()

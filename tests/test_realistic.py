@@ -1,0 +1,106 @@
+"""The realistic side: the MuJoCo plant, sensing, model error, the robust term, reports."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pathfollow.control.robust import lyapunov_redesign, robust_parameters
+from pathfollow.robot import RobotState
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+from pathfollow.sim.sensing import SensingConfig, Sensors
+from test_cli import cli
+
+
+def test_mujoco_plant_is_built_from_the_same_description():
+    import mujoco
+
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    scenario = load_scenario("experiment-90-mujoco")
+    robot = scenario.build_robot()
+    plant = MujocoPlant(robot)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q = rng.uniform(robot.arm.lower * 0.5, robot.arm.upper * 0.5)
+        state = RobotState(q, np.zeros(4), np.array([*rng.normal(size=2), rng.uniform(-3, 3)]))
+        X = plant.reset(state)
+        plant.data.qpos[plant._arm_q] = q
+        mujoco.mj_forward(plant.model, plant.data)
+        tool = plant.data.site_xpos[plant.model.site("tool").id]
+        settled = RobotState(X[:4], X[4:8], X[8:11])
+        np.testing.assert_allclose(tool, robot.output(settled), atol=2e-4)  # chassis sag
+
+
+def test_experiment_on_mujoco_with_sensing_follows_the_path():
+    result = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
+    s = result.summary()
+    assert s["termination"] == "completed", s["diagnosis"]
+    assert s["cross_track_max_ss"] < 0.015  # the paper's steady-state figure
+    assert s["joint_limit_violation_max"] == 0.0
+    # what the controller saw was not the truth: the odometry drifted from the true pose
+    assert s["speed_error_rms_ss"] < 0.02
+
+
+def test_encoders_quantize_and_rates_are_filtered_differences():
+    sensors = Sensors(SensingConfig(encoder_counts_per_rev=1000.0), dt=1e-3)
+    res = 2 * np.pi / 1000
+    rates = []
+    for k in range(1000):
+        q = np.array([0.5 * k * 1e-3])  # 0.5 rad/s
+        m = sensors.measure(RobotState(q, np.array([0.5]), np.zeros(3)))
+        assert abs(m.q[0] / res - round(m.q[0] / res)) < 1e-9
+        assert abs(m.q[0] - q[0]) <= 0.5 * res + 1e-12
+        rates.append(m.dq[0])
+    # counts arrive every 12.6 ms: the filtered rate ripples, but is right on average
+    assert np.mean(rates[500:]) == pytest.approx(0.5, rel=0.05)
+
+
+def test_odometry_drifts_like_a_random_walk_and_latency_delays():
+    drift = []
+    for seed in range(20):
+        sensors = Sensors(SensingConfig(odometry_noise=0.01, seed=seed), dt=1e-3)
+        for _ in range(1000):
+            m = sensors.measure(RobotState(np.zeros(1), np.zeros(1), np.zeros(3)))
+        drift.append(m.base[:2])
+    spread = np.std(np.array(drift), axis=0)
+    np.testing.assert_allclose(spread, 0.01 * np.sqrt(1.0), rtol=0.5)  # σ √t after 1 s
+    sensors = Sensors(SensingConfig(latency_s=0.01), dt=1e-3)
+    seen = [sensors.measure(RobotState(np.array([k]), np.zeros(1), np.zeros(3))).q[0]
+            for k in range(30)]  # fmt: skip
+    assert seen[-1] == 29 - 10
+
+
+def test_robust_term_shrinks_the_error_a_bounded_mismatch_leaves():
+    """ξ̈ = v + δ with |δ| <= ϱ: the Lyapunov redesign cuts the steady error of the PD loop."""
+    k1, k2, delta, dt = 20.0, 9.0, 0.8, 1e-3
+    finals, layer = [], 1e-3
+    for bound in (0.0, 1.0):
+        par = np.array(robust_parameters(bound, layer, k1, k2))
+        x = np.zeros((2, 1))
+        for _ in range(20000):
+            v = -k1 * x[0] - k2 * x[1]
+            if bound:
+                lyapunov_redesign(x[0], x[1], par, v)
+            x = x + dt * np.array([x[1], v + delta])
+        finals.append(abs(x[0, 0]))
+    assert finals[0] == pytest.approx(delta / k1, rel=1e-3)
+    # with the term, the state ends inside the boundary layer ϱ‖w‖ <= ε_b (Khalil §14.2)
+    _, _, p12, _ = robust_parameters(1.0, layer, k1, k2)
+    assert 1.0 * 2.0 * p12 * finals[1] <= layer
+    assert finals[1] < 0.5 * finals[0]
+
+
+def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path):
+    out = tmp_path / "run"
+    code, stdout, err = cli("simulate", "panda-omni", "--out", str(out), "--quiet",
+                            "--set", "robot.base='car-like'", "--set", "duration=20.0")  # fmt: skip
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"].startswith("state not finite at t = ")
+    assert any("stopped early" in line for line in summary["diagnosis"])
+    assert "stopped early" in stdout
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) > 100  # everything logged until then
+    assert (out / "top_view.png").exists()
