@@ -91,8 +91,7 @@ class Result:
         t = self.t
         settle = self.steady_start()
         ss = t >= settle
-        xi = self.block("xi1")
-        cross = np.linalg.norm(xi, axis=1)
+        cross = self.true_cross_track()
         speed_err = self["speed_error"]
         q = self.block("q")
         violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
@@ -108,6 +107,11 @@ class Result:
             "settle_s": settle,
             "cross_track_max_ss": float(cross[ss].max()) if ss.any() else None,
             "cross_track_rms_ss": float(np.sqrt(np.mean(cross[ss] ** 2))) if ss.any() else None,
+            "cross_track_max_ss_measured": float(
+                np.linalg.norm(self.block("xi1"), axis=1)[ss].max()
+            )
+            if ss.any()
+            else None,
             "speed_ref": ref
             if isinstance(ref, int | float)
             else [[float(v) for v in r] for r in ref],
@@ -126,6 +130,29 @@ class Result:
             "input_saturation_fraction": self._saturation()[0],
             "diagnosis": self.diagnosis(),
         }
+
+    def true_cross_track(self) -> np.ndarray:
+        """‖ξ1‖ of the true end-effector [m], from the plant's logged state. The logged
+        ``xi1_*`` are what the controller computed from its measurements; without [sensing]
+        the two agree."""
+        if self.controller.config.extras.get("sensing_exact", True):
+            return np.linalg.norm(self.block("xi1"), axis=1)
+        cached = self.__dict__.get("_true_cross")
+        if cached is not None and len(cached) == len(self.t):
+            return cached
+        from ..robot.model import RobotState
+
+        robot, path = self.robot, self.controller.path
+        q, dq = self.block("q"), self.block("dq")
+        base = np.c_[self["base_x"], self["base_y"], self["base_theta"]]
+        psi = self.block("psi") if robot.base.delta_s else np.zeros((len(q), 0))
+        zero = np.zeros(robot.p)
+        out = np.empty(len(q))
+        for k in range(len(q)):
+            y = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
+            out[k] = np.linalg.norm(path.chart(y, zero, guess=float(self["lam"][k])).xi)
+        self.__dict__["_true_cross"] = out
+        return out
 
     def _saturation(self) -> tuple[float, float | None]:
         """Fraction of logged instants where an arm input exceeds its limit, and the first."""
@@ -155,7 +182,7 @@ class Result:
             out.append(f"arm inputs beyond their limits in {100 * fraction:.0f} % of the logged "
                        f"instants, first at t = {first:.3f} s (the nominal plant does not clip "
                        "them; MuJoCo's actuators do)")  # fmt: skip
-        cross = np.linalg.norm(self.block("xi1"), axis=1)
+        cross = self.true_cross_track()
         ss = self.t >= self.steady_start()
         if ss.any() and cross[ss].max() > 0.015:
             out.append(f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "

@@ -80,6 +80,7 @@ def simulate(
                 "combined with [sensing]"
             )
         sensors = Sensors(sensing, dt)
+    controller.config.extras["sensing_exact"] = sensors is None
 
     def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
         state = _state(Zs, n, nx)
