@@ -124,3 +124,30 @@ def test_unknown_base_lists_the_kinds(tmp_path):
     code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
                        "--set", "robot.base='tank'")  # fmt: skip
     assert code == 2 and "robot.base: got 'tank'; valid bases are diff-drive, omni" in err
+
+
+def test_an_arm_from_a_urdf_file_relative_to_the_scenario(tmp_path):
+    """Any URDF: here the paper's arm file, torque-driven, on an omni base."""
+    import shutil
+
+    from pathfollow.robot.paper import urdf_path
+
+    shutil.copy(urdf_path(), tmp_path / "my_arm.urdf")
+    (tmp_path / "mine.toml").write_text(
+        'extends = "example1"\nname = "urdf-omni"\nduration = 20.0\n'
+        '[robot]\nurdf = "my_arm.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        "mount = [-0.12, 0.0, 0.38, 0.0]\n"
+        "[controller.W]\narm = 0.01\nbase = 0.1\n"
+    )
+    result = run_scenario(load_scenario(str(tmp_path / "mine.toml")))
+    assert result.robot.arm.actuator.unit == "N·m"  # torque inputs by default
+    np.testing.assert_allclose(result.robot.arm.actuator.limit, 180.0)  # the URDF's efforts
+    s = result.summary()
+    assert s["termination"] == "completed"
+    assert s["cross_track_max_ss"] <= 1e-3 and s["speed_error_rms_ss"] <= 1e-3
+
+
+def test_a_missing_urdf_is_one_line(tmp_path):
+    code, _, err = cli("simulate", "example1", "--out", str(tmp_path / "x"), "--set",
+                       "robot.urdf='nowhere.urdf'", "--set", "robot.ee_frame='tool'")  # fmt: skip
+    assert code == 2 and "robot.urdf: no file 'nowhere.urdf'" in err

@@ -12,6 +12,7 @@ CASES = {
     "2d-closed-frenet": (loop2d(), True, "frenet"),
     "2d-open-inflection-straight-rmf": (s_curve_2d(), False, "rotation-minimizing"),
     "2d-open-frenet": (s_curve_2d(), False, "frenet"),
+    "2d-closed-rmf": (loop2d(), True, "rotation-minimizing"),
     "3d-closed-torsion-sign-frenet": (loop3d(), True, "frenet"),
     "3d-closed-rmf": (loop3d(), True, "rotation-minimizing"),
     "3d-open-frenet": (helix_open(3), False, "frenet"),

@@ -16,15 +16,20 @@ def test_a_and_b_match_finite_differences(kind, p):
     rho = -3.0
     for _ in range(40):
         state, gamma_b = random_state(robot, rng)
-        y, yd, a, B = robot.kinematics(state, gamma_b, rho)
-        np.testing.assert_allclose(y, robot.output(state), atol=1e-12)
-        u = rng.normal(size=robot.n_inputs) * 3.0
-        rates = flow(robot, state, gamma_b, u, rho)
-        fd_y = along(lambda s, g: robot.output(s), state, gamma_b, rates, H)
-        np.testing.assert_allclose(yd, fd_y, rtol=1e-7, atol=1e-7)
-        fd_yd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
-        scale = 1.0 + np.abs(fd_yd).max()
-        np.testing.assert_allclose(a + B @ u, fd_yd, atol=1e-6 * scale)
+        check_output_derivatives(robot, state, gamma_b, rho, rng)
+
+
+def check_output_derivatives(robot, state, gamma_b, rho, rng):
+    """y = output, ẏ and a + B u against finite differences along the exact flow; returns B."""
+    y, yd, a, B = robot.kinematics(state, gamma_b, rho)
+    np.testing.assert_allclose(y, robot.output(state), atol=1e-12)
+    u = rng.normal(size=robot.n_inputs) * 3.0
+    rates = flow(robot, state, gamma_b, u, rho)
+    fd_y = along(lambda s, g: robot.output(s), state, gamma_b, rates, H)
+    np.testing.assert_allclose(yd, fd_y, rtol=1e-7, atol=1e-7)
+    fd_yd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
+    np.testing.assert_allclose(a + B @ u, fd_yd, atol=1e-6 * (1.0 + np.abs(fd_yd).max()))
+    return B
 
 
 def test_b_columns_separately():
@@ -72,14 +77,7 @@ def test_pitch_output_p4_matches_finite_differences(kind, axis):
     rho = -2.0
     for _ in range(30):
         state, gamma_b = random_state(robot, rng)
-        y, yd, a, B = robot.kinematics(state, gamma_b, rho)
-        if abs(np.cos(y[3])) < 0.2:
+        if abs(np.cos(robot.output(state)[3])) < 0.2:
             continue  # near a vertical axis the pitch is singular
-        np.testing.assert_allclose(y, robot.output(state), atol=1e-12)
-        u = rng.normal(size=robot.n_inputs) * 3.0
-        rates = flow(robot, state, gamma_b, u, rho)
-        fd_y = along(lambda s, g: robot.output(s), state, gamma_b, rates, H)
-        np.testing.assert_allclose(yd, fd_y, rtol=1e-7, atol=1e-7)
-        fd_yd = along(lambda s, g: robot.kinematics(s, g, rho)[1], state, gamma_b, rates, H)
-        np.testing.assert_allclose(a + B @ u, fd_yd, atol=1e-6 * (1.0 + np.abs(fd_yd).max()))
+        B = check_output_derivatives(robot, state, gamma_b, rho, rng)
         assert np.all(B[3, robot.n :] == 0.0)  # the base cannot tilt the tool

@@ -155,6 +155,9 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
                 raise ScenarioError(f"--set: {key!r}: {part!r} is not a table")
+        table = parts[0] if len(parts) == 2 else ""
+        for other in ALTERNATIVES.get(table, {}).get(parts[-1], ()):
+            node.pop(other, None)
         node[parts[-1]] = value
     return raw
 
@@ -411,16 +414,18 @@ def _show(value: Any) -> str:
     return repr(value)
 
 
-#: keys that replace each other: a child setting one drops what its parent set of the other
-ALTERNATIVES = {"base": ("ee_xy", "heading_deg"), "ee_xy": ("base",)}
+#: keys that replace each other: setting one (in a child file or by --set) drops the others
+ALTERNATIVES = {
+    "initial": {"base": ("ee_xy", "heading_deg"), "ee_xy": ("base",)},
+    "robot": {"model": ("arm", "urdf"), "arm": ("model", "urdf"), "urdf": ("model", "arm")},
+}
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any], table: str = "") -> dict[str, Any]:
     out = copy.deepcopy(base)
-    if table == "initial":
-        for key in over:
-            for other in ALTERNATIVES.get(key, ()):
-                out.pop(other, None)
+    for key in over:
+        for other in ALTERNATIVES.get(table, {}).get(key, ()):
+            out.pop(other, None)
     for key, value in over.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = _merge(out[key], value, key)
