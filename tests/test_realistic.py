@@ -104,3 +104,14 @@ def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path):
     rows = (out / "trajectory.csv").read_text().splitlines()
     assert len(rows) > 100  # everything logged until then
     assert (out / "top_view.png").exists()
+
+
+def test_animation_of_a_run(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    code, _, err = cli("simulate", "experiment-90", "--out", str(out), "--quiet", "--animate",
+                       "--set", "duration=5.0")  # fmt: skip
+    assert code == 0, err
+    with Image.open(out / "animation.gif") as gif:
+        assert gif.n_frames == 6  # one a second, both ends

@@ -49,7 +49,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
 
     scenario = load_scenario(args.scenario, args.set)
-    result = write_run(scenario, args.out, args.force, _progress(scenario.name, args.quiet))
+    result = write_run(scenario, args.out, args.force, _progress(scenario.name, args.quiet),
+                       animation=args.animate)  # fmt: skip
     _finish_line(args.quiet)
     _report(result, args.out)
     return 0
@@ -108,6 +109,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--force", action="store_true", help="replace --out if it exists")
     sim.add_argument("--quiet", action="store_true", help="no progress")
+    sim.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write animation.gif, the top view moving (a frame per second)",
+    )
     sim.set_defaults(run=_simulate)
     demo = sub.add_parser("demo", help="run the paper's four scenarios and write their figures")
     demo.add_argument("--out", default="runs/demo", help="output directory")

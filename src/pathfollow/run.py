@@ -43,6 +43,7 @@ def write_run(
     force: bool = False,
     progress: Callable[[float], None] | None = None,
     figures: bool = True,
+    animation: bool = False,
 ) -> Result:
     """Run ``scenario`` and write its directory ``out`` (all or nothing)."""
     from .plots.run_figures import write_figures
@@ -53,4 +54,8 @@ def write_run(
         result.to_csv(stage / "trajectory.csv")
         if figures:
             write_figures(result, stage, scenario.top("snapshot_interval"))
+        if animation:
+            from .plots.animation import animate_top_view
+
+            animate_top_view(result, stage / "animation.gif")
     return result

@@ -415,7 +415,7 @@ def _show(value: Any) -> str:
 
 
 #: keys that replace each other: setting one (in a child file or by --set) drops the others
-ALTERNATIVES = {
+ALTERNATIVES: dict[str, dict[str, tuple[str, ...]]] = {
     "initial": {"base": ("ee_xy", "heading_deg"), "ee_xy": ("base",)},
     "robot": {"model": ("arm", "urdf"), "arm": ("model", "urdf"), "urdf": ("model", "arm")},
 }
