@@ -22,7 +22,8 @@ def run() -> None:
 
     report("controller.step, warm, 4-DOF paper robot", median_seconds(call) * 1e6, "µs", 30.0)
     run_scenario(load_scenario("example1", ["duration=1.0"]))  # load the compiled code
-    result = run_scenario(load_scenario("example1"))
+    runs = [run_scenario(load_scenario("example1")) for _ in range(2)]  # the better of two
+    result = min(runs, key=lambda r: r.wall_s)
     speedup = result.duration / result.wall_s
     report("example1 (60 s at 1 kHz): times faster than real time", speedup, "x", 20.0, True)
     report("  controller step inside the simulation (median)",

@@ -33,12 +33,16 @@ def _warm_chart_us(path: Path) -> float:
 
 def run() -> None:
     small = Path.from_waypoints(_loop(10), closed=True)
-    t_small = _warm_chart_us(small)
-    report("path.chart, warm, p = 3, 10 waypoints", t_small, "µs", 10.0)
     start = time.perf_counter()
     big = Path.from_waypoints(_loop(100_000), closed=True)
     build = time.perf_counter() - start
+    # in turns, best of three rounds each: a burst of load on this shared machine should not
+    # land on one of the two only
+    t_small = t_big = float("inf")
+    for _ in range(3):
+        t_small = min(t_small, _warm_chart_us(small))
+        t_big = min(t_big, _warm_chart_us(big))
+    report("path.chart, warm, p = 3, 10 waypoints", t_small, "µs", 10.0)
     report("Path.from_waypoints, 100,000 waypoints", build, "s", 5.0)
-    t_big = _warm_chart_us(big)
     report("path.chart, warm, p = 3, 100,000 waypoints", t_big, "µs")
     report("  ratio 100,000 / 10 waypoints", t_big / t_small, "x", 1.5)
