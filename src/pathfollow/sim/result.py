@@ -93,6 +93,7 @@ class Result:
         ss = t >= settle
         cross = self.true_cross_track()
         speed_err = self["speed_error"]
+        true_speed = self.true_speed_error()
         q = self.block("q")
         violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
         eta_end = float(self["eta1"][-1])
@@ -115,7 +116,12 @@ class Result:
             "speed_ref": ref
             if isinstance(ref, int | float)
             else [[float(v) for v in r] for r in ref],
-            "speed_error_rms_ss": float(np.sqrt(np.mean(speed_err[ss] ** 2))) if ss.any() else None,
+            "speed_error_rms_ss": float(np.sqrt(np.mean(true_speed[ss] ** 2)))
+            if ss.any()
+            else None,
+            "speed_error_rms_ss_measured": float(np.sqrt(np.mean(speed_err[ss] ** 2)))
+            if ss.any()
+            else None,
             "base_yaw_total_variation": float(self.base_yaw_total_variation),
             "joint_limit_violation_max": float(max(violation, 0.0)),
             "sigma_min_beta_min": float(self["sigma_min_beta"].min()),
@@ -137,8 +143,20 @@ class Result:
         the two agree."""
         if self.controller.config.extras.get("sensing_exact", True):
             return np.linalg.norm(self.block("xi1"), axis=1)
-        cached = self.__dict__.get("_true_cross")
-        if cached is not None and len(cached) == len(self.t):
+        return self._true_chart()[0]
+
+    def true_speed_error(self) -> np.ndarray:
+        """η2 − η2ref of the true end-effector [m/s]: with [sensing], η2 is the central
+        difference of the true η1 at the log rate; without, the logged value."""
+        if self.controller.config.extras.get("sensing_exact", True):
+            return self["speed_error"]
+        eta = self._true_chart()[1]
+        return np.gradient(eta, self.t) - self["eta2_ref"]
+
+    def _true_chart(self) -> tuple[np.ndarray, np.ndarray]:
+        """(‖ξ1‖, η1) of the true end-effector at every logged instant (cached)."""
+        cached = self.__dict__.get("_true_chart_values")
+        if cached is not None and len(cached[0]) == len(self.t):
             return cached
         from ..robot.model import RobotState
 
@@ -147,12 +165,13 @@ class Result:
         base = np.c_[self["base_x"], self["base_y"], self["base_theta"]]
         psi = self.block("psi") if robot.base.delta_s else np.zeros((len(q), 0))
         zero = np.zeros(robot.p)
-        out = np.empty(len(q))
+        cross, eta = np.empty(len(q)), np.empty(len(q))
         for k in range(len(q)):
             y = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
-            out[k] = np.linalg.norm(path.chart(y, zero, guess=float(self["lam"][k])).xi)
-        self.__dict__["_true_cross"] = out
-        return out
+            chart = path.chart(y, zero, guess=float(self["lam"][k]))
+            cross[k], eta[k] = np.linalg.norm(chart.xi), chart.eta
+        self.__dict__["_true_chart_values"] = (cross, eta)
+        return cross, eta
 
     def _saturation(self) -> tuple[float, float | None]:
         """Fraction of logged instants where an arm input exceeds its limit, and the first."""
