@@ -11,7 +11,7 @@ the PI integral, the warm-start λ* (which also counts laps) and the time. A use
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -64,7 +64,6 @@ class ControllerConfig:
     damping_threshold: float = 1e-3
     robust_bound: float = 0.0
     boundary_layer: float = 0.01
-    extras: dict = field(default_factory=dict)
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and

@@ -244,7 +244,6 @@ class Scenario:
             damping_threshold=c["damping_threshold"],
             robust_bound=c["robust_bound"],
             boundary_layer=c["boundary_layer"],
-            extras={"continuous": self.top("continuous_control")},
         )
         try:
             return Controller(robot, path, cfg)

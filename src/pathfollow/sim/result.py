@@ -54,6 +54,8 @@ class Result:
     step_seconds: np.ndarray
     settle_s: float | None = None
     wall_s: float = 0.0
+    continuous: bool = False
+    sensing_exact: bool = True
 
     def __getitem__(self, column: str) -> np.ndarray:
         try:
@@ -104,7 +106,7 @@ class Result:
             "duration_s": self.duration,
             "simulated_s": float(t[-1]) if len(t) else 0.0,
             "control_rate_hz": self.control_rate,
-            "continuous_control": bool(self.controller.config.extras.get("continuous", False)),
+            "continuous_control": self.continuous,
             "settle_s": settle,
             "cross_track_max_ss": float(cross[ss].max()) if ss.any() else None,
             "cross_track_rms_ss": float(np.sqrt(np.mean(cross[ss] ** 2))) if ss.any() else None,
@@ -141,14 +143,14 @@ class Result:
         """‖ξ1‖ of the true end-effector [m], from the plant's logged state. The logged
         ``xi1_*`` are what the controller computed from its measurements; without [sensing]
         the two agree."""
-        if self.controller.config.extras.get("sensing_exact", True):
+        if self.sensing_exact:
             return np.linalg.norm(self.block("xi1"), axis=1)
         return self._true_chart()[0]
 
     def true_speed_error(self) -> np.ndarray:
         """η2 − η2ref of the true end-effector [m/s]: with [sensing], η2 is the central
         difference of the true η1 at the log rate; without, the logged value."""
-        if self.controller.config.extras.get("sensing_exact", True):
+        if self.sensing_exact:
             return self["speed_error"]
         eta = self._true_chart()[1]
         return np.gradient(eta, self.t) - self["eta2_ref"]

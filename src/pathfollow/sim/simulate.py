@@ -80,7 +80,6 @@ def simulate(
                 "combined with [sensing]"
             )
         sensors = Sensors(sensing, dt)
-    controller.config.extras["sensing_exact"] = sensors is None
 
     def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
         state = _state(Zs, n, nx)
@@ -154,6 +153,8 @@ def simulate(
         termination=reason,
         base_yaw_total_variation=yaw_variation,
         step_seconds=np.array(step_times),
+        continuous=continuous,
+        sensing_exact=sensors is None,
     )
 
 
