@@ -225,3 +225,14 @@ def test_chart_reports_leaving_the_tube():
         guess=lam,
     )
     assert not beyond.in_tube
+
+
+def test_path_figure_draws_the_path_and_its_frames(tmp_path):
+    from pathfollow.plots import path_figure
+
+    for path in (Path.from_waypoints(loop3d(), closed=True), Path.from_waypoints(s_curve_2d())):
+        fig = path_figure(path, frames=10)
+        fig.savefig(tmp_path / "path.png")
+        lines = fig.axes[0].get_lines()
+        assert len(lines) >= 2 + 10 * min(path.dim, 3)  # path, waypoints, a line per frame axis
+        assert (tmp_path / "path.png").stat().st_size > 5_000

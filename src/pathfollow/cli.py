@@ -57,8 +57,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .plots.run_figures import write_figures
-    from .run import run_scenario
+    from .run import run_scenario, write_result
     from .rundir import run_directory
     from .scenarios import load_scenario
 
@@ -69,9 +68,7 @@ def _demo(args: argparse.Namespace) -> int:
             _finish_line(args.quiet)
             folder = stage / scenario.name
             folder.mkdir()
-            result.write_summary(folder / "summary.json")
-            result.to_csv(folder / "trajectory.csv")
-            write_figures(result, folder, scenario.top("snapshot_interval"))
+            write_result(result, scenario, folder)
             _report(result, FilePath(args.out) / scenario.name)
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
           "virtual_outputs.png")  # fmt: skip

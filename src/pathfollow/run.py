@@ -46,16 +46,24 @@ def write_run(
     animation: bool = False,
 ) -> Result:
     """Run ``scenario`` and write its directory ``out`` (all or nothing)."""
-    from .plots.run_figures import write_figures
-
     with run_directory(out, force) as stage:
         result = run_scenario(scenario, progress)
-        result.write_summary(stage / "summary.json")
-        result.to_csv(stage / "trajectory.csv")
-        if figures:
-            write_figures(result, stage, scenario.top("snapshot_interval"))
-        if animation:
-            from .plots.animation import animate_top_view
-
-            animate_top_view(result, stage / "animation.gif")
+        write_result(result, scenario, stage, figures, animation)
     return result
+
+
+def write_result(
+    result: Result, scenario: Scenario, folder: FilePath, figures: bool = True,
+    animation: bool = False,
+) -> None:  # fmt: skip
+    """summary.json, trajectory.csv, the figures and optionally animation.gif into ``folder``."""
+    result.write_summary(folder / "summary.json")
+    result.to_csv(folder / "trajectory.csv")
+    if figures:
+        from .plots.run_figures import write_figures
+
+        write_figures(result, folder, scenario.top("snapshot_interval"))
+    if animation:
+        from .plots.animation import animate_top_view
+
+        animate_top_view(result, folder / "animation.gif")

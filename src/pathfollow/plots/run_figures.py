@@ -181,16 +181,9 @@ def virtual_outputs(result: Result) -> Any:
     return fig
 
 
-FIGURES = {
-    "top_view.png": "top view with base snapshots (paper Figs. 4, 7, 10)",
-    "view_3d.png": "3-D view with the arm (paper Fig. 6)",
-    "joints.png": "joint positions (paper Fig. 8)",
-    "virtual_outputs.png": "virtual outputs η and ξ (paper Fig. 9)",
-}
-
-
 def write_figures(result: Result, folder: FilePath, snapshot_interval: float) -> list[str]:
-    """Write every figure of :data:`FIGURES` into ``folder``; returns the file names."""
+    """Write the four figures into ``folder``: top view (paper Figs. 4, 7, 10), 3-D view
+    (Fig. 6), joints (Fig. 8), virtual outputs (Fig. 9); returns the file names."""
     plt = _plt()
     figs = {
         "top_view.png": top_view(result, snapshot_interval),

@@ -157,7 +157,6 @@ class Arm:
                 f"actuator: {len(self.actuator.gain)} entries for an arm of {self.n} joints"
             )
         self.model.armature = np.array(self.model.armature) + self.actuator.armature
-        self._zero = np.zeros(self.n)
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def kinematics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, ...]:

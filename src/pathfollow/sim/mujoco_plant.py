@@ -73,9 +73,7 @@ class MujocoPlant:
             [self.model.joint(name).qposadr[0] for name in robot.arm.joint_names]
         )
         self._arm_v = np.array([self.model.joint(name).dofadr[0] for name in robot.arm.joint_names])
-        self._substeps = 1
         self._integral = np.zeros(2)
-        self._wheel_sign = np.array([1.0, 1.0, -1.0, -1.0])  # left, left, right, right
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state`` (base on the ground, at rest), return the state."""
