@@ -33,6 +33,29 @@ def test_mujoco_plant_is_built_from_the_same_description():
         np.testing.assert_allclose(tool, robot.output(settled), atol=2e-4)  # chassis sag
 
 
+def test_mujoco_base_turns_without_judder_and_tracks_its_command():
+    """Skid-steering on rigid wheels judders at 30-60 Hz; the compliant tyres must not, and the
+    base's own loop must deliver the commanded speed and yaw rate."""
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    scenario = load_scenario("experiment-160-mujoco")
+    robot = scenario.build_robot()
+    plant = MujocoPlant(robot)
+    q0 = np.radians([160.0, 45.0, -80.0, 0.0])
+    plant.reset(RobotState(q0, np.zeros(4), np.zeros(3)))
+    dt, command = 1e-3, np.array([0.165, 0.083])  # as the 160° run on its outer loop
+    rates, body = [], []
+    for _ in range(6000):
+        X = plant.state()
+        hold = np.clip(50.0 * (q0 - X[:4]) - 5.0 * X[4:8], -24.0, 24.0)
+        X = plant.advance(dt, hold, command, np.zeros(0))
+        rates.append(X[4:8])
+        body.append(plant.body_velocity())
+    rates, body = np.array(rates[2000:]), np.array(body[2000:])
+    assert np.sqrt(np.mean(np.diff(rates, axis=0) ** 2)) / dt < 0.5  # joint accel [rad/s²]
+    np.testing.assert_allclose(body.mean(axis=0), command, rtol=0.02)
+
+
 def test_experiment_on_mujoco_with_sensing_follows_the_path():
     result = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
     s = result.summary()

@@ -5,6 +5,9 @@ integrated by MuJoCo, with what the nominal model leaves out:
 
 * the base is a rigid body on four wheels with ground contact and friction (a skid-steered
   Husky: 50 kg, 0.512 m wheelbase, 0.555 m track, 0.165 m wheels), not a kinematic unicycle;
+  each tyre is laterally compliant (a damped spring between hub and contact, as a pneumatic
+  tyre's sidewall): with rigid wheels a skid-steered base judders at 30-60 Hz when it turns,
+  which no tyre does (docs/realistic.md);
 * the base runs its own low-level loop, as the Husky does: γ_b = (speed, yaw rate) is a
   command that a PI loop on the measured body velocity turns into wheel-speed targets for
   velocity-servoed wheel motors (torque-limited);
@@ -32,6 +35,9 @@ BASE_MASS = 50.0  # [kg]
 BASE_HEIGHT = 0.25  # chassis box height [m]
 WHEEL_TORQUE_LIMIT = 100.0  # [N·m]
 WHEEL_FRICTION = 0.7  # wheel-ground friction coefficient (before friction_scale)
+WHEEL_SERVO_GAIN = 200.0  # wheel velocity servo [N·m per rad/s]
+TYRE_LATERAL_STIFFNESS = 2.0e4  # [N/m]
+TYRE_LATERAL_DAMPING = 500.0  # [N·s/m]; with a 2.5 kg wheel, 14 Hz, damping ratio 1.1
 LOOP_GAINS = (3.0, 20.0)  # P and I gains of the base's own speed and yaw-rate loop
 
 
@@ -172,8 +178,11 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
                          ("rr", (-0.5, -0.5))):  # fmt: skip
         wheels.append(
             f'<body name="wheel_{name}" pos="{x * WHEELBASE:.4f} {y * TRACK:.4f} 0">'
+            f'<joint name="tyre_{name}" type="slide" axis="0 1 0" '
+            f'stiffness="{TYRE_LATERAL_STIFFNESS}" damping="{TYRE_LATERAL_DAMPING}"/>'
             f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.05"/>'
-            f'<geom type="cylinder" size="{WHEEL_RADIUS} 0.05" euler="1.5707963 0 0" mass="2.5" '
+            # the tyre touches the ground at one point: a sphere of the wheel's radius
+            f'<geom type="sphere" size="{WHEEL_RADIUS}" mass="2.5" '
             f'friction="{WHEEL_FRICTION * fs:.4g} 0.005 0.0001" condim="3"/></body>'
         )
     act = robot.arm.actuator
@@ -184,7 +193,7 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
         for k, jn in enumerate(robot.arm.joint_names)
     )
     wheel_actuators = "".join(
-        f'<velocity joint="wheel_{name}" kv="20" forcerange="{-WHEEL_TORQUE_LIMIT} '
+        f'<velocity joint="wheel_{name}" kv="{WHEEL_SERVO_GAIN}" forcerange="{-WHEEL_TORQUE_LIMIT} '
         f'{WHEEL_TORQUE_LIMIT}" forcelimited="true"/>'
         for name in ("fl", "rl", "fr", "rr")
     )
