@@ -4,6 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
+from scipy.integrate import cumulative_trapezoid
 from scipy.linalg import expm
 
 from pathfollow.run import run_scenario
@@ -16,15 +17,17 @@ def run(name, *overrides):
 
 def linear_deviation(result):
     """Largest distance of the logged ξ1 and η2 from the linear closed loops they must obey,
-    relative to their largest values: ξ̈ + k2 ξ̇ + k1 ξ = 0 and the PI loop on η2 − η2ref."""
+    relative to their largest values: ξ̈ + k2 ξ̇ + k1 ξ (+ k0 ∫ξ) = 0 and the PI loop on
+    η2 − η2ref."""
     ctrl = result.controller
     t = result.t
     xi, xi_dot = result.block("xi1"), result.block("xi2")
-    A = np.array([[0.0, 1.0], [-ctrl.k1, -ctrl.k2]])
+    # (∫ξ, ξ, ξ̇): with two poles k0 = 0 and ∫ξ does not act
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ctrl.k0, -ctrl.k1, -ctrl.k2]])
     worst = 0.0
     for j in range(xi.shape[1]):
-        x0 = np.array([xi[0, j], xi_dot[0, j]])
-        model = np.array([expm(A * tk) @ x0 for tk in t])[:, 0]
+        x0 = np.array([0.0, xi[0, j], xi_dot[0, j]])
+        model = np.array([expm(A * tk) @ x0 for tk in t])[:, 1]
         worst = max(worst, np.abs(xi[:, j] - model).max() / np.abs(xi[:, j]).max())
     err = result["speed_error"]
     P = np.array([[-ctrl.kp, -ctrl.ki], [1.0, 0.0]])  # (e, ∫e), constant reference
@@ -32,11 +35,30 @@ def linear_deviation(result):
     return max(worst, np.abs(err - model).max() / np.abs(err).max())
 
 
-def test_linearization_is_exact_with_continuous_control():
-    """ξ and η obey their linear closed loops to integration accuracy, from 0.25 m off the path."""
-    result = run("example1", "continuous_control=true", "duration=6.0", "log_rate=1000.0")
+@pytest.mark.parametrize("poles", ["[-4.0, -5.0]", "[-2.0, -4.0, -5.0]"], ids=["PD", "PID"])
+def test_linearization_is_exact_with_continuous_control(poles):
+    """ξ and η obey their linear closed loops to integration accuracy, from 0.25 m off the path,
+    with or without integral action on ξ."""
+    result = run("example1", "continuous_control=true", "duration=6.0", "log_rate=1000.0",
+                 f"controller.transversal_poles={poles}")  # fmt: skip
     assert np.abs(result.block("xi1")[0]).max() > 0.2  # the transient is really far out
     assert linear_deviation(result) < 1e-6
+    if result.controller.k0:
+        np.testing.assert_allclose(result.block("xi_integral"),
+                                   cumulative_trapezoid(result.block("xi1"), result.t, axis=0,
+                                                        initial=0.0), atol=1e-6)  # fmt: skip
+
+
+def test_integral_action_removes_the_steady_error_of_a_mass_error():
+    """The arm 20 % heavier than the model: the PD loop keeps an error, the PID does not."""
+    errors = []
+    for poles in ("[-4.0, -5.0]", "[-2.0, -4.0, -5.0]"):
+        result = run("experiment-90", "duration=40.0", "plant.mass_scale=1.2",
+                     f"controller.transversal_poles={poles}")  # fmt: skip
+        cross = result.true_cross_track()
+        errors.append(cross[result.t > 30.0].max())
+    assert errors[0] > 2e-3, errors  # the mismatch is felt
+    assert errors[1] < 0.2 * errors[0], errors
 
 
 def test_hold_error_shrinks_in_proportion_to_the_control_period():

@@ -22,7 +22,7 @@ from ..path import Path
 from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
 from .linearization import alpha_beta
-from .loops import gains_from_poles, tangential_reference
+from .loops import gains_from_poles, tangential_reference, transversal_gains
 from .redundancy import base_sigma_min, preferred_input, resolve, steering_weights
 from .robust import lyapunov_redesign, robust_parameters
 
@@ -35,7 +35,8 @@ class ControllerConfig:
         speed: η2ref [m/s], a constant, or a profile ``[[t0, v0], [t1, v1], …]`` (piecewise
             linear in time [s]); in position mode its magnitude is the cruise speed.
         target_eta: when set, position mode: stop at this arc length η1 [m].
-        transversal_poles: the two poles of every ξ chain [1/s] (PF1).
+        transversal_poles: the two poles of every ξ chain [1/s] (PF1); three poles add
+            integral action on ξ (:mod:`pathfollow.control.loops`).
         tangential_poles: the two poles of the PI speed loop [1/s] (PF2).
         stop_gain: k_stop [1/s] of the brake onto a target or an open path's end.
         rho: damping ρ of the dynamic extension (eq. 8), <= 0 [1/s].
@@ -53,7 +54,7 @@ class ControllerConfig:
 
     speed: float | list = 0.1
     target_eta: float | None = None
-    transversal_poles: tuple[float, float] = (-2.0, -3.0)
+    transversal_poles: tuple[float, ...] = (-2.0, -3.0)
     tangential_poles: tuple[float, float] = (-2.0, -3.0)
     stop_gain: float = 0.5
     rho: float = -10.0
@@ -156,7 +157,7 @@ def diag_layout(p: int) -> dict[str, slice]:
     sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
              ("sigma_min", 1), ("in_tube", 1), ("tube_margin", 1), ("eta_ref", 1),
              ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p),
-             ("integral_next", 1), ("sigma_min_base", 1)]  # fmt: skip
+             ("integral_next", 1), ("sigma_min_base", 1), ("xi_integral", m)]  # fmt: skip
     out, start = {}, 0
     for name, size in sizes:
         out[name] = slice(start, start + size)
@@ -175,7 +176,8 @@ class Controller:
             )
         self.robot, self.path, self.config = robot, path, config
         n, ni = robot.n, robot.n_inputs
-        self.k1, self.k2 = gains_from_poles(config.transversal_poles, "transversal_poles")
+        self.k0, self.k1, self.k2 = transversal_gains(config.transversal_poles,
+                                                      "transversal_poles")  # fmt: skip
         ki, kp = gains_from_poles(config.tangential_poles, "tangential_poles")
         self.kp, self.ki = kp, ki
         if not config.rho <= 0.0:
@@ -203,38 +205,49 @@ class Controller:
                               config.stop_gain, config.damping_threshold**2,
                               base.steering_limit, base.steering_rate_limit,
                               *robust_parameters(config.robust_bound, config.boundary_layer,
-                                                 self.k1, self.k2)])  # fmt: skip
+                                                 self.k1, self.k2, self.k0),
+                              self.k0])  # fmt: skip
         self._chart_args = path.kernel_args()
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
         self._diag = np.empty(self._layout["size"].start)
         self._gamma_out = np.empty((2, robot.base.delta_b))
         self._ext = np.array([1.0, 0.0, 1.0, 0.0, -1.0])
+        self._no_xi_integral = np.zeros(robot.p - 1)
         self._no_extension = np.array([1.0, 0.0, 1.0, 0.0, 0.0])
         self._i_next = self._layout["integral_next"].start
+        self._xi_int_next = self._layout["xi_integral"]
         self.reset()
 
     # ------------------------------------------------------------------ state
 
     def reset(self, gamma_b: npt.ArrayLike | None = None, t: float = 0.0) -> None:
-        """Forget the warm start; set γ_b (default zero), the PI integral to 0 and the time."""
+        """Forget the warm start; set γ_b (default zero), the integrals to 0 and the time."""
         db = self.robot.base.delta_b
         self.gamma_b = np.zeros(db) if gamma_b is None else _vector(gamma_b, db, "gamma_b")
         self.integral = 0.0
+        self.xi_integral = np.zeros(self.robot.p - 1)
         self.t = float(t)
         self.lam: float | None = None
 
     def step(self, measurement: Measurement, dt: float) -> Command:
         """One control step of length dt [s]: compute u, then advance the controller's state
-        (γ_b by eq. 8 with u_b held, exactly; the PI integral; the warm start; the time)."""
+        (γ_b by eq. 8 with u_b held, exactly; the integrals; the warm start; the time)."""
         diag = self.evaluate_raw(
-            measurement, self.gamma_b, self.integral, self.t, self.lam, self._extension(dt)
+            measurement,
+            self.gamma_b,
+            self.integral,
+            self.t,
+            self.lam,
+            self._extension(dt),
+            self.xi_integral,
         )
         out = self._gamma_out
         command = Command(self._u.copy(), out[0].copy(), diag.copy(), self._layout,
                           self.robot.n, self.robot.base.delta_b)  # fmt: skip
         self.gamma_b = out[1].copy()
         self.integral = float(diag[self._i_next])
+        self.xi_integral = diag[self._xi_int_next].copy()
         self.t += dt
         self.lam = float(diag[0])
         return command
@@ -258,25 +271,32 @@ class Controller:
         integral: float,
         t: float,
         guess: float | None,
+        xi_integral: np.ndarray | None = None,
     ) -> Command:
         """The control law at one state, without touching the controller's own state."""
-        diag = self.evaluate_raw(state, gamma_b, integral, t, guess)
+        diag = self.evaluate_raw(state, gamma_b, integral, t, guess, None, xi_integral)
         return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
                        self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
 
-    def evaluate_raw(self, state, gamma_b, integral, t, guess, extension=None) -> np.ndarray:
+    def evaluate_raw(
+        self, state, gamma_b, integral, t, guess, extension=None, xi_integral=None
+    ) -> np.ndarray:
         """The control law into ``self._u`` and the flat diagnostics array (see diag_layout).
 
-        With ``extension`` (from :meth:`_extension`), also the controller's next states:
-        ``self._gamma_out`` rows (γ_b to send, γ_b after the step), the integral in the
+        ``integral`` is the speed loop's ∫(η2 − η2ref), ``xi_integral`` the ∫ξ1 of the
+        transversal chains (zeros if None; used with three transversal poles). With
+        ``extension`` (from :meth:`_extension`), also the controller's next states:
+        ``self._gamma_out`` rows (γ_b to send, γ_b after the step), the integrals in the
         diagnostics.
         """
+        if xi_integral is None:
+            xi_integral = self._no_xi_integral
         if guess is None:
             guess = self.path.project(self.robot.output(state))
         terms = self.robot.terms(state)
         control_kernel(
-            *self._chart_args, *terms, state.q, state.psi, gamma_b, float(integral), float(t),
-            float(guess),
+            *self._chart_args, *terms, state.q, state.psi, gamma_b, float(integral), xi_integral,
+            float(t), float(guess),
             self._par, self._profile, self._limits, self._w_inv,
             self._no_extension if extension is None else extension,
             self._u, self._diag, self._gamma_out,
@@ -292,12 +312,12 @@ class Controller:
 def control_kernel(
     px, pc, parc, pper, pmode, pnx, pnc,
     h, rot, axis, J, jdq, mass, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
-    q, psi, gamma_b, integral, t, guess,
+    q, psi, gamma_b, integral, xi_int, t, guess,
     par, profile, limits, w_inv, ext, u, diag, gamma_out,
 ):  # fmt: skip
     """One evaluation of the control law; writes u (eq. 33), the diagnostics, and the
     controller's states after ext[4] seconds: γ_b to send (half a period ahead) and γ_b next
-    into ``gamma_out``, the integral into the diagnostics."""
+    into ``gamma_out``, the integrals into the diagnostics."""
     rho, k1, k2, kp, ki = par[0], par[1], par[2], par[3], par[4]
     target, has_target, k_stop, eps2 = par[5], int(par[6]), par[7], par[8]
     p = pc.shape[2]
@@ -324,10 +344,11 @@ def control_kernel(
     err = eta_dot - ref
     v = np.empty(p)
     v[0] = ref_dot - kp * err - ki * integral
+    k0 = par[16]
     for j in range(m):
-        v[1 + j] = -k1 * ch[3 + j] - k2 * ch[3 + m + j]
+        v[1 + j] = -k0 * xi_int[j] - k1 * ch[3 + j] - k2 * ch[3 + m + j]
     if par[11] > 0.0:
-        lyapunov_redesign(ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:15], v[1:])
+        lyapunov_redesign(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:16], v[1:])
 
     r = np.empty(ni)
     steer = par[9:11]
@@ -359,6 +380,8 @@ def control_kernel(
         diag[o + 2 * p + j] = alpha[j]
     diag[o + 3 * p] = integral + ext[4] * err
     diag[o + 3 * p + 1] = sigma_base
+    for j in range(m):
+        diag[o + 3 * p + 2 + j] = xi_int[j] + ext[4] * ch[3 + j]
     n = q.shape[0]
     for j in range(gamma_b.shape[0]):
         gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]

@@ -1,7 +1,9 @@
 """The outer loops on the linearized dynamics (paper Sec. 4): η̈1 = v_η, ξ̈1 = v_ξ.
 
-* Transversal (PF1): v_ξ = −k1 ξ1 − k2 ξ2 on every ξ chain, gains from two chosen poles.
-  In a nominal simulation the closed loop *is* ξ̈ + k2 ξ̇ + k1 ξ = 0.
+* Transversal (PF1): v_ξ = −k1 ξ1 − k2 ξ2 on every ξ chain, gains from two chosen poles;
+  with three poles, integral action too: v_ξ = −k0 ∫ξ1 − k1 ξ1 − k2 ξ2. In a nominal
+  simulation the closed loop *is* ξ̈ + k2 ξ̇ + k1 ξ (+ k0 ∫ξ) = 0. The integral removes the
+  steady error a constant mismatch δ leaves (δ/k1 with the PD alone).
 * Tangential (PF2): a PI loop on the speed, v_η = η̇2ref − kp e − ki ∫e with e = η2 − η2ref,
   which is the experiment's loop (poles of s² + kp s + ki). The reference η2ref is
   - a speed [m/s], constant or a piecewise-linear profile over time, or
@@ -27,6 +29,21 @@ def gains_from_poles(poles, name: str) -> tuple[float, float]:
             f"{name}: got {list(np.atleast_1d(poles))}; expected two negative real poles [1/s]"
         )
     return float(arr[0] * arr[1]), float(-(arr[0] + arr[1]))
+
+
+def transversal_gains(poles, name: str) -> tuple[float, float, float]:
+    """(k0, k1, k2) with s³ + k2 s² + k1 s + k0 = (s − p1)(s − p2)(s − p3) for three poles,
+    or k0 = 0 and s² + k2 s + k1 = (s − p1)(s − p2) for two; all real and negative."""
+    arr = np.asarray(poles, dtype=float).ravel()
+    if arr.shape not in ((2,), (3,)) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
+        raise ScenarioError(
+            f"{name}: got {list(np.atleast_1d(poles))}; expected two negative real poles [1/s]"
+            " (a PD loop) or three (with integral action)"
+        )
+    coeffs = np.poly(arr)  # monic, highest power first
+    if len(arr) == 2:
+        return 0.0, float(coeffs[2]), float(coeffs[1])
+    return float(coeffs[3]), float(coeffs[2]), float(coeffs[1])
 
 
 @nb.njit(cache=True)

@@ -2,8 +2,9 @@
 of the transversal loop against model error (Khalil, *Nonlinear Systems*, §14.2).
 
 Each ξ chain closes as ẋ = A x + B(v + δ), x = (ξ1, ξ2), A = [[0, 1], [−k1, −k2]], B = (0, 1),
-with δ the mismatch a wrong model leaves. With P from AᵀP + PA = −I, w = 2BᵀPx
-(= 2(P12 ξ1 + P22 ξ2) per chain, stacked over the p − 1 chains), the term added to v_ξ is
+with δ the mismatch a wrong model leaves (with integral action x = (∫ξ1, ξ1, ξ2) and A the
+companion matrix of s³ + k2 s² + k1 s + k0). With P from AᵀP + PA = −I, w = 2BᵀPx
+(= 2 P[-1] · x per chain, stacked over the p − 1 chains), the term added to v_ξ is
 
     −ϱ w / ‖w‖   where ϱ‖w‖ >= ε_b,    −ϱ² w / ε_b   inside the boundary layer,
 
@@ -21,26 +22,33 @@ from scipy.linalg import solve_continuous_lyapunov
 from ..errors import ScenarioError
 
 
-def robust_parameters(bound: float, layer: float, k1: float, k2: float) -> list[float]:
-    """[ϱ, ε_b, P12, P22] for the kernel."""
+def robust_parameters(
+    bound: float, layer: float, k1: float, k2: float, k0: float = 0.0
+) -> list[float]:
+    """[ϱ, ε_b, P_∫, P_ξ, P_ξ̇] for the kernel: the last row of P (P_∫ = 0 without the
+    integral)."""
     if not (bound >= 0.0 and layer > 0.0):
         raise ScenarioError(
             f"controller.robust_bound: got ϱ = {bound}, ε_b = {layer}; need ϱ >= 0 and ε_b > 0"
         )
-    A = np.array([[0.0, 1.0], [-k1, -k2]])
-    P = solve_continuous_lyapunov(A.T, -np.eye(2))
-    return [float(bound), float(layer), float(P[0, 1]), float(P[1, 1])]
+    if k0 == 0.0:
+        A = np.array([[0.0, 1.0], [-k1, -k2]])
+        P = solve_continuous_lyapunov(A.T, -np.eye(2))
+        return [float(bound), float(layer), 0.0, float(P[0, 1]), float(P[1, 1])]
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k0, -k1, -k2]])
+    P = solve_continuous_lyapunov(A.T, -np.eye(3))
+    return [float(bound), float(layer), float(P[2, 0]), float(P[2, 1]), float(P[2, 2])]
 
 
 @nb.njit(cache=True)
-def lyapunov_redesign(xi, xi_dot, par, v_xi):
-    """Add the robust term to ``v_xi`` in place; ``par`` = (ϱ, ε_b, P12, P22)."""
-    bound, layer, p12, p22 = par[0], par[1], par[2], par[3]
+def lyapunov_redesign(xi_int, xi, xi_dot, par, v_xi):
+    """Add the robust term to ``v_xi`` in place; ``par`` = (ϱ, ε_b, P_∫, P_ξ, P_ξ̇)."""
+    bound, layer, p_int, p12, p22 = par[0], par[1], par[2], par[3], par[4]
     m = xi.shape[0]
     w = np.empty(m)
     norm2 = 0.0
     for j in range(m):
-        w[j] = 2.0 * (p12 * xi[j] + p22 * xi_dot[j])
+        w[j] = 2.0 * (p_int * xi_int[j] + p12 * xi[j] + p22 * xi_dot[j])
         norm2 += w[j] * w[j]
     norm = np.sqrt(norm2)
     for j in range(m):

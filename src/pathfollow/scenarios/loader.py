@@ -64,7 +64,11 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     "controller": {
         "speed": ("speed", 0.1, "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]"),
         "target_eta": ("number", None, "position mode: stop at this arc length η1 [m]"),
-        "transversal_poles": ("list", [-4.0, -5.0], "two negative poles of each ξ chain [1/s]"),
+        "transversal_poles": (
+            "list",
+            [-4.0, -5.0],
+            "two negative poles of each ξ chain [1/s]; three add ∫ξ action",
+        ),
         "tangential_poles": ("list", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
         "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
         "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
@@ -233,7 +237,7 @@ class Scenario:
         cfg = ControllerConfig(
             speed=c["speed"],
             target_eta=c["target_eta"],
-            transversal_poles=_pair(c["transversal_poles"], "controller.transversal_poles"),
+            transversal_poles=_poles(c["transversal_poles"], "controller.transversal_poles"),
             tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
             stop_gain=c["stop_gain"],
             rho=c["rho"],
@@ -405,6 +409,13 @@ def _weights(value: Any, robot: MobileManipulator) -> Any:
 def _pair(value: Any, name: str) -> tuple[float, float]:
     a, b = _numbers(value, name, 2)
     return a, b
+
+
+def _poles(value: Any, name: str) -> tuple[float, ...]:
+    """Two poles (a PD loop) or three (with integral action)."""
+    if isinstance(value, list | tuple) and len(value) in (2, 3):
+        return tuple(_numbers(value, name, len(value)))
+    raise ScenarioError(f"{name}: got {_show(value)}; expected 2 or 3 finite numbers")
 
 
 def _show(value: Any) -> str:

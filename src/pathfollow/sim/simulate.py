@@ -71,7 +71,10 @@ def simulate(
     report_every = max(1, steps // 100)
     in_tube = lay["in_tube"].start
 
-    Z = np.concatenate((X, controller.gamma_b, [0.0]))
+    m = robot.p - 1
+    # continuous mode's state: the plant's, γ_b, the speed loop's integral, then ∫ξ1
+    Z = np.concatenate((X, controller.gamma_b, [0.0], np.zeros(m)))
+    i_int = nx + db
     sensors = None
     if sensing is not None and not sensing.exact:
         if continuous:
@@ -83,13 +86,15 @@ def simulate(
 
     def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
         state = _state(Zs, n, nx)
-        diag = controller.evaluate_raw(state, Zs[nx : nx + db], Zs[-1], ts, guess)
+        diag = controller.evaluate_raw(state, Zs[nx:i_int], Zs[i_int], ts, guess, None,
+                                       Zs[i_int + 1 :])  # fmt: skip
         u = controller._u
         dZ = np.empty_like(Zs)
         assert nominal is not None
         dZ[:nx] = nominal.derivative(Zs[:nx], u[:n], Zs[nx : nx + db], u[n + db :])
         dZ[nx : nx + db] = rho * Zs[nx : nx + db] + u[n : n + db]
-        dZ[-1] = diag[lay["integral_rate"]][0]
+        dZ[i_int] = diag[lay["integral_rate"]][0]
+        dZ[i_int + 1 :] = diag[lay["xi"]]
         return dZ, diag
 
     try:
