@@ -16,7 +16,7 @@ from test_cli import cli
 def test_mujoco_plant_is_built_from_the_same_description():
     import mujoco
 
-    from pathfollow.sim.mujoco_plant import MujocoPlant
+    from pathfollow.sim.mujoco_plant import WHEEL_RADIUS, MujocoPlant
 
     scenario = load_scenario("experiment-90-mujoco")
     robot = scenario.build_robot()
@@ -30,7 +30,11 @@ def test_mujoco_plant_is_built_from_the_same_description():
         mujoco.mj_forward(plant.model, plant.data)
         tool = plant.data.site_xpos[plant.model.site("tool").id]
         settled = RobotState(X[:4], X[4:8], X[8:11])
-        np.testing.assert_allclose(tool, robot.output(settled), atol=2e-4)  # chassis sag
+        sag = WHEEL_RADIUS - plant.data.qpos[2]  # the tyres' contacts give a little
+        assert 0.0 <= sag < 1e-3
+        # what remains is the chassis tilting on its tyres (tens of µm at the tool)
+        lifted = tool + np.array([0.0, 0.0, sag])
+        np.testing.assert_allclose(lifted, robot.output(settled), atol=5e-5)
 
 
 def test_mujoco_base_turns_without_judder_and_tracks_its_command():
@@ -62,8 +66,13 @@ def test_experiment_on_mujoco_with_sensing_follows_the_path():
     assert s["termination"] == "completed", s["diagnosis"]
     assert s["cross_track_max_ss"] < 0.015  # the paper's steady-state figure
     assert s["joint_limit_violation_max"] == 0.0
-    # what the controller saw was not the truth: the odometry drifted from the true pose
-    assert s["speed_error_rms_ss"] < 0.02
+    assert s["speed_error_rms_ss"] < 0.005
+    # what the controller saw was not the truth: the odometry drifted from the true pose; the
+    # true error is bounded by the measured one plus how far off the estimate was
+    assert 0.0 < s["estimate_error_max_ss"] < 0.015
+    assert s["cross_track_max_ss_measured"] < 0.005
+    assert s["cross_track_max_ss"] <= (s["cross_track_max_ss_measured"]
+                                       + s["estimate_error_max_ss"] + 1e-4)  # fmt: skip
 
 
 def test_encoders_quantize_and_rates_are_filtered_differences():
@@ -105,14 +114,28 @@ def test_robust_term_shrinks_the_error_a_bounded_mismatch_leaves():
         for _ in range(20000):
             v = -k1 * x[0] - k2 * x[1]
             if bound:
-                lyapunov_redesign(x[0], x[1], par, v)
+                lyapunov_redesign(np.zeros(1), x[0], x[1], par, v)
             x = x + dt * np.array([x[1], v + delta])
         finals.append(abs(x[0, 0]))
     assert finals[0] == pytest.approx(delta / k1, rel=1e-3)
     # with the term, the state ends inside the boundary layer ϱ‖w‖ <= ε_b (Khalil §14.2)
-    _, _, p12, _ = robust_parameters(1.0, layer, k1, k2)
+    _, _, _, p12, _ = robust_parameters(1.0, layer, k1, k2)
     assert 1.0 * 2.0 * p12 * finals[1] <= layer
     assert finals[1] < 0.5 * finals[0]
+
+
+def test_with_integral_action_a_constant_mismatch_leaves_no_error_and_the_term_keeps_it():
+    k0, k1, k2 = 40.0, 38.0, 11.0  # poles -2, -4, -5
+    delta, dt = 0.8, 1e-3
+    for bound in (0.0, 0.3):
+        par = np.array(robust_parameters(bound, 0.01, k1, k2, k0))
+        x = np.zeros(3)  # ∫ξ, ξ, ξ̇
+        for _ in range(20000):
+            v = np.array([-k0 * x[0] - k1 * x[1] - k2 * x[2]])
+            if bound:
+                lyapunov_redesign(x[:1], x[1:2], x[2:], par, v)
+            x = x + dt * np.array([x[1], x[2], v[0] + delta])
+        assert abs(x[1]) < 1e-6, (bound, x)
 
 
 def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path):

@@ -13,7 +13,9 @@ from pathlib import Path as FilePath
 
 from .errors import PathfollowError
 
-DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped")
+DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped",
+                  "experiment-90-mujoco", "experiment-160-mujoco")  # fmt: skip
+DEMO_ANIMATED = ("experiment-90-mujoco",)  # animation.gif too
 
 
 def _progress(label: str, quiet: bool):
@@ -68,10 +70,11 @@ def _demo(args: argparse.Namespace) -> int:
             _finish_line(args.quiet)
             folder = stage / scenario.name
             folder.mkdir()
-            write_result(result, scenario, folder)
+            write_result(result, scenario, folder,
+                         animation=scenario.name in DEMO_ANIMATED)  # fmt: skip
             _report(result, FilePath(args.out) / scenario.name)
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
-          "virtual_outputs.png")  # fmt: skip
+          f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif")  # fmt: skip
     return 0
 
 
@@ -86,6 +89,12 @@ def _report(result, out) -> None:
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
         f" {s['laps']:.2f} laps; wrote {out}/"
     )
+    if not result.sensing_exact:
+        print(
+            f"  {s['scenario']}: as the controller measured it: cross-track max "
+            f"{mm(s['cross_track_max_ss_measured'])} mm; its estimate of the end-effector was "
+            f"off by up to {mm(s['estimate_error_max_ss'])} mm (odometry, encoders, latency)"
+        )
     for line in s["diagnosis"]:
         print(f"  {s['scenario']}: {line}")
 

@@ -22,7 +22,7 @@ def animate_top_view(result: Result, file: str | FilePath, frame_every: float = 
     frames = np.unique(np.searchsorted(t, np.arange(0.0, t[-1] + 1e-9, frame_every)))
     frames = frames.clip(0, len(t) - 1)
     pts = path.point(np.linspace(*path.lam_range, 600))
-    y = result.block("y")
+    y = result.true_output()
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.plot(pts[:, 0], pts[:, 1], color="0.15", lw=2)
     span = np.vstack((pts[:, :2], np.c_[result["base_x"], result["base_y"]]))

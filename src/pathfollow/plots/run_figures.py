@@ -62,8 +62,12 @@ def top_view(result: Result, interval: float = 2.0) -> Any:
     lam = np.linspace(*path.lam_range, 800)
     pts = path.point(lam)
     ax.plot(pts[:, 0], pts[:, 1], color="0.15", lw=2.2, label="path", zorder=3)
-    y = result.block("y")
+    y = result.true_output()
     ax.plot(y[:, 0], y[:, 1], color="tab:red", lw=1.0, label="end-effector", zorder=4)
+    if not result.sensing_exact:
+        seen = result.block("y")
+        ax.plot(seen[:, 0], seen[:, 1], color="tab:green", lw=0.8, ls="--", zorder=4,
+                label="end-effector, as measured")  # fmt: skip
     ax.plot(result["base_x"], result["base_y"], color="0.55", lw=0.8, ls="--", label="base origin")
     for k in _snapshots(result, interval):
         color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
@@ -100,8 +104,8 @@ def view_3d(result: Result, interval: float = 4.0) -> Any:
     pts = path.point(lam)
     z = pts[:, 2] if path.dim == 3 else np.zeros(len(pts))
     ax.plot(pts[:, 0], pts[:, 1], z, color="0.15", lw=2.0, label="path")
-    y = result.block("y")
-    yz = y[:, 2] if y.shape[1] == 3 else np.zeros(len(y))
+    y = result.true_output()
+    yz = y[:, 2] if y.shape[1] >= 3 else np.zeros(len(y))
     ax.plot(y[:, 0], y[:, 1], yz, color="tab:red", lw=1.0, label="end-effector")
     ax.plot(result["base_x"], result["base_y"], 0 * result["base_x"], color="0.55", lw=0.8,
             ls="--", label="base origin")  # fmt: skip
@@ -147,7 +151,8 @@ def joints(result: Result) -> Any:
 
 
 def virtual_outputs(result: Result) -> Any:
-    """η1, η2 (with its reference), ξ1 [mm] and ξ2 [mm/s] over time."""
+    """η1, η2 (with its reference), ξ1 [mm] and ξ2 [mm/s] over time, as the controller
+    measured them; with [sensing], also the true end-effector's ‖ξ1‖."""
     plt = _plt()
     t = result.t
     fig, axes = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True)
@@ -158,6 +163,9 @@ def virtual_outputs(result: Result) -> Any:
         for lap in range(1, int(result["eta1"].max() // path.length) + 1):
             axes[0].axhline(lap * path.length, color="0.6", ls=":", lw=1)
     axes[1].plot(t, result["eta2"], color="tab:blue", label="η2")
+    if not result.sensing_exact:
+        true_eta2 = result.true_speed_error() + result["eta2_ref"]
+        axes[1].plot(t, true_eta2, color="tab:red", lw=0.8, label="η2 of the true end-effector")
     axes[1].plot(t, result["eta2_ref"], color="k", ls="--", lw=1, label="η2 ref")
     axes[1].set_ylabel("η2 [m/s]")
     axes[1].legend(fontsize=8)
@@ -165,6 +173,9 @@ def virtual_outputs(result: Result) -> Any:
     for j in range(xi1.shape[1]):
         axes[2].plot(t, xi1[:, j], label=f"ξ1^{j + 1}")
         axes[3].plot(t, xi2[:, j], label=f"ξ2^{j + 1}")
+    if not result.sensing_exact:
+        axes[2].plot(t, result.true_cross_track() * 1e3, color="k", lw=0.8,
+                     label="‖ξ1‖ of the true end-effector")  # fmt: skip
     axes[2].set_ylabel("ξ1 [mm]")
     axes[3].set_ylabel("ξ2 [mm/s]")
     settle = result.steady_start()

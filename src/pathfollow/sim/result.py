@@ -29,6 +29,7 @@ def column_names(robot: MobileManipulator) -> list[str]:
         "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
         "sigma_min_beta", "in_tube", "tube_margin", "eta2_ref", "speed_error", "mu2",
         *idx("y", p), *idx("ydot", p), *idx("alpha", p), "speed_integral", "sigma_min_base",
+        *idx("xi_integral", m),
     ]  # fmt: skip
     assert len(diagnostics) == diag_layout(p)["size"].start
     return [
@@ -115,6 +116,7 @@ class Result:
             )
             if ss.any()
             else None,
+            "estimate_error_max_ss": float(self.estimate_error()[ss].max()) if ss.any() else None,
             "speed_ref": ref
             if isinstance(ref, int | float)
             else [[float(v) for v in r] for r in ref],
@@ -155,8 +157,23 @@ class Result:
         eta = self._true_chart()[1]
         return np.gradient(eta, self.t) - self["eta2_ref"]
 
-    def _true_chart(self) -> tuple[np.ndarray, np.ndarray]:
-        """(‖ξ1‖, η1) of the true end-effector at every logged instant (cached)."""
+    def true_output(self) -> np.ndarray:
+        """y of the true end-effector, (T, p), from the plant's logged state; the logged
+        ``y_*`` are where the controller put it from its measurements."""
+        if self.sensing_exact:
+            return self.block("y")
+        return self._true_chart()[3]
+
+    def estimate_error(self) -> np.ndarray:
+        """‖y − ŷ‖ [m]: how far the true end-effector is from where the controller, from its
+        measurements, put it (odometry drift, encoder resolution, latency). The true
+        cross-track error is at most the measured one plus this."""
+        if self.sensing_exact:
+            return np.zeros(len(self.t))
+        return self._true_chart()[2]
+
+    def _true_chart(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(‖ξ1‖, η1, ‖y − ŷ‖, y) of the true end-effector at every logged instant (cached)."""
         cached = self.__dict__.get("_true_chart_values")
         if cached is not None and len(cached[0]) == len(self.t):
             return cached
@@ -168,12 +185,14 @@ class Result:
         psi = self.block("psi") if robot.base.delta_s else np.zeros((len(q), 0))
         zero = np.zeros(robot.p)
         cross, eta = np.empty(len(q)), np.empty(len(q))
+        y_true = np.empty((len(q), robot.p))
         for k in range(len(q)):
-            y = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
-            chart = path.chart(y, zero, guess=float(self["lam"][k]))
+            y_true[k] = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
+            chart = path.chart(y_true[k], zero, guess=float(self["lam"][k]))
             cross[k], eta[k] = np.linalg.norm(chart.xi), chart.eta
-        self.__dict__["_true_chart_values"] = (cross, eta)
-        return cross, eta
+        estimate = np.linalg.norm((y_true - self.block("y"))[:, :3], axis=1)  # position only
+        self.__dict__["_true_chart_values"] = (cross, eta, estimate, y_true)
+        return cross, eta, estimate, y_true
 
     def _saturation(self) -> tuple[float, float | None]:
         """Fraction of logged instants where an arm input exceeds its limit, and the first."""
@@ -206,8 +225,15 @@ class Result:
         cross = self.true_cross_track()
         ss = self.t >= self.steady_start()
         if ss.any() and cross[ss].max() > 0.015:
-            out.append(f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "
-                       f"most after {self.steady_start():g} s")  # fmt: skip
+            line = (f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "
+                    f"most after {self.steady_start():g} s")  # fmt: skip
+            measured = np.linalg.norm(self.block("xi1"), axis=1)[ss].max()
+            if not self.sensing_exact and measured <= 0.015:
+                off = 1e3 * self.estimate_error()[ss].max()
+                line += (f"; as measured, {1e3 * measured:.1f} mm: the rest is the estimate of "
+                         f"the end-effector, off by up to {off:.1f} mm (odometry drift, "
+                         "encoders, latency)")  # fmt: skip
+            out.append(line)
         return out
 
     # figures (matplotlib): each returns the figure it drew
