@@ -55,6 +55,11 @@ def test_simulate_writes_the_run_directory(tmp_path):
     [
         (["--set", "controler.rho=-5"], "'controler': unknown (did you mean 'controller'?)"),
         (["--set", "controller.rhoo=-5"], "controller.rhoo: unknown key (did you mean 'rho'?)"),
+        (["--set", "sensing.control_rate=500"], "(control_rate is a top-level key)"),
+        (
+            ["--set", "controller.transversal_poles=[-1, -2, -3, -4]"],
+            "controller.transversal_poles: got [-1, -2, -3, -4]; expected 2 or 3 finite numbers",
+        ),
         (
             ["--set", "controller.rho=5"],
             "controller.rho: got 5; the damping of eq. (8) must be <= 0",

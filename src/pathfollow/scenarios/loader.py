@@ -349,6 +349,10 @@ def _check(table: str, key: str, value: Any) -> Any:
         valid = list(SCHEMA[table])
         hint = difflib.get_close_matches(key, valid, n=1)
         extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+        elsewhere = [t for t in SCHEMA if t != table and key in SCHEMA[t]]
+        if elsewhere:  # e.g. sensing.control_rate: the control rate is a top-level key
+            where = "a top-level key" if elsewhere[0] == "" else f"a key of [{elsewhere[0]}]"
+            extra = f" ({key} is {where})"
         raise ScenarioError(f"{full}: unknown key{extra}; valid keys in [{table}] are "
                             + ", ".join(valid))  # fmt: skip
     kind = SCHEMA[table][key][0]
