@@ -1,4 +1,5 @@
-"""Controller benchmarks: one warm ``controller.step`` of the 4-DOF robot; example1 at 1 kHz."""
+"""Controller benchmarks: one warm ``controller.step`` of the 4-DOF robot; example1 at 1 kHz;
+the experiment on the MuJoCo plant with sensing."""
 
 from __future__ import annotations
 
@@ -28,3 +29,8 @@ def run() -> None:
     report("example1 (60 s at 1 kHz): times faster than real time", speedup, "x", 20.0, True)
     report("  controller step inside the simulation (median)",
            result.summary()["controller_step_us_median"], "µs")  # fmt: skip
+    mujoco_run = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
+    report("experiment-90-mujoco (20 s, MuJoCo, sensing): times faster than real time",
+           mujoco_run.duration / mujoco_run.wall_s, "x")  # fmt: skip
+    report("  controller step inside it (median, PID and robust term)",
+           mujoco_run.summary()["controller_step_us_median"], "µs")  # fmt: skip
