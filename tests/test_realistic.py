@@ -60,6 +60,19 @@ def test_mujoco_base_turns_without_judder_and_tracks_its_command():
     np.testing.assert_allclose(body.mean(axis=0), command, rtol=0.02)
 
 
+def test_mujoco_plant_refuses_an_absurd_command_instead_of_stepping():
+    import mujoco
+
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    robot = load_scenario("experiment-90-mujoco").build_robot()
+    plant = MujocoPlant(robot)
+    plant.reset(RobotState(np.radians([90.0, 45.0, -80.0, 0.0]), np.zeros(4), np.zeros(3)))
+    X = plant.advance(1e-3, np.zeros(4), np.array([np.nan, 0.0]), np.zeros(0))
+    assert np.all(np.isnan(X))  # the simulation loop then stops: "state not finite"
+    assert plant.data.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number == 0
+
+
 def test_experiment_on_mujoco_with_sensing_follows_the_path():
     result = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
     s = result.summary()
@@ -150,6 +163,19 @@ def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path):
     rows = (out / "trajectory.csv").read_text().splitlines()
     assert len(rows) > 100  # everything logged until then
     assert (out / "top_view.png").exists()
+
+
+def test_a_mujoco_run_that_diverges_says_when_and_why(tmp_path):
+    """From the nominal 0.25 m the real base's transient saturates the arm and the physics
+    blows up: the run stops at the step it did, says so, names the saturation, keeps its log."""
+    out = tmp_path / "run"
+    code, _, err = cli("simulate", "experiment-160-mujoco", "--out", str(out), "--quiet",
+                       "--set", "initial.ee_xy=[1.75, 0.0]", "--set", "duration=5.0")  # fmt: skip
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"].startswith("state not finite at t = ")
+    assert any(line.startswith("arm inputs beyond their limits") for line in summary["diagnosis"])
+    assert len((out / "trajectory.csv").read_text().splitlines()) > 100
 
 
 def test_animation_of_a_run(tmp_path):

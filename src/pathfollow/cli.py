@@ -89,7 +89,7 @@ def _report(result, out) -> None:
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
         f" {s['laps']:.2f} laps; wrote {out}/"
     )
-    if not result.sensing_exact:
+    if not result.sensing_exact and s["estimate_error_max_ss"] is not None:
         print(
             f"  {s['scenario']}: as the controller measured it: cross-track max "
             f"{mm(s['cross_track_max_ss_measured'])} mm; its estimate of the end-effector was "

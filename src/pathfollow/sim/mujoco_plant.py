@@ -123,6 +123,7 @@ class MujocoPlant:
         steps = max(1, round(dt / m.opt.timestep))
         n = self.n
         d.ctrl[4 : 4 + n] = u_m
+        unstable = mj.mjtWarning.mjWARN_BADQACC
         for _ in range(steps):
             speed, yaw_rate = self.body_velocity()
             error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
@@ -131,7 +132,11 @@ class MujocoPlant:
             left = (command[0] - 0.5 * TRACK * command[1]) / WHEEL_RADIUS
             right = (command[0] + 0.5 * TRACK * command[1]) / WHEEL_RADIUS
             d.ctrl[:4] = (left, left, right, right)
+            if not np.all(np.abs(d.ctrl) < 1e6):  # NaN or absurd: the run has diverged
+                return np.full(len(self.state()), np.nan)
             mj.mj_step(m, d)
+            if d.warning[unstable].number:  # MuJoCo reset the model: the run has diverged
+                return np.full(len(self.state()), np.nan)
         return self.state()
 
 

@@ -234,6 +234,10 @@ class Result:
                          f"the end-effector, off by up to {off:.1f} mm (odometry drift, "
                          "encoders, latency)")  # fmt: skip
             out.append(line)
+        speed = self.true_speed_error()
+        if ss.any() and np.sqrt(np.mean(speed[ss] ** 2)) > 0.01:
+            out.append(f"the speed error stays large: {1e3 * np.sqrt(np.mean(speed[ss] ** 2)):.1f}"
+                       f" mm/s rms after {self.steady_start():g} s")  # fmt: skip
         return out
 
     # figures (matplotlib): each returns the figure it drew

@@ -123,6 +123,11 @@ def simulate(
             logging = k % log_every == 0
             if logging:
                 rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+            if not np.all(np.isfinite(u)):
+                if not logging:  # keep the step that failed
+                    rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+                reason = f"the control law gave a non-finite input at t = {t:.3f} s"
+                break
             if diag[in_tube] < 0.5:
                 margin = diag[lay["tube_margin"]][0]
                 reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
