@@ -73,6 +73,29 @@ def test_mujoco_plant_refuses_an_absurd_command_instead_of_stepping():
     assert plant.data.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number == 0
 
 
+@pytest.mark.parametrize(
+    "name,overrides,settled_s,bound",
+    [
+        ("panda-fixed", ["duration=10.0"], 5.0, 2e-4),
+        (
+            "panda-omni",
+            ["duration=20.0", "controller.transversal_poles=[-2.0, -4.0, -5.0]"],
+            15.0,
+            5e-4,
+        ),
+    ],
+    ids=["fixed", "omni"],
+)
+def test_a_torque_arm_on_mujoco_follows_the_path(name, overrides, settled_s, bound):
+    """A 7-DOF Panda whose dynamics MuJoCo integrates (the controller's are Pinocchio's)."""
+    result = run_scenario(load_scenario(name, ["plant.engine='mujoco'", *overrides]))
+    assert result.termination == "completed", result.summary()["diagnosis"]
+    late = result.t >= settled_s
+    assert result.true_cross_track()[late].max() < bound
+    assert np.sqrt(np.mean(result.true_speed_error()[late] ** 2)) < 1e-3
+    assert result.summary()["joint_limit_violation_max"] == 0.0
+
+
 def test_experiment_on_mujoco_with_sensing_follows_the_path():
     result = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
     s = result.summary()

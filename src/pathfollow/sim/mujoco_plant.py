@@ -1,4 +1,4 @@
-"""An independent physics plant: MuJoCo simulating the robot on real wheels.
+"""An independent physics plant: MuJoCo simulating the robot, a diff-drive base on real wheels.
 
 The controller keeps its nominal model; this plant is built from the same arm description but
 integrated by MuJoCo, with what the nominal model leaves out:
@@ -16,7 +16,10 @@ integrated by MuJoCo, with what the nominal model leaves out:
 * settable model error: link masses and inertias (``mass_scale``, ``inertia_scale``) and
   the wheels' friction (``friction_scale``).
 
-Only differential-drive bases are modelled on wheels (the paper's experiment).
+Differential-drive bases are modelled on wheels (the paper's experiment). An omnidirectional
+base is a 50 kg body on planar joints (x, y, yaw) whose own velocity servo tracks γ_b, force-
+and torque-limited, so the arm's reactions push it (mecanum rollers are not modelled); a fixed
+base holds the arm's root still. Car-like bases are not modelled.
 """
 
 from __future__ import annotations
@@ -39,6 +42,10 @@ WHEEL_SERVO_GAIN = 200.0  # wheel velocity servo [N·m per rad/s]
 TYRE_LATERAL_STIFFNESS = 2.0e4  # [N/m]
 TYRE_LATERAL_DAMPING = 500.0  # [N·s/m]; with a 2.5 kg wheel, 14 Hz, damping ratio 1.1
 LOOP_GAINS = (3.0, 20.0)  # P and I gains of the base's own speed and yaw-rate loop
+OMNI_SERVO_BANDWIDTH = 20.0  # omni base velocity servo: kv = mass (inertia) × this [1/s]
+OMNI_FORCE_LIMIT = (400.0, 400.0, 150.0)  # [N, N, N·m]
+OMNI_YAW_INERTIA = 5.5  # [kg·m²]
+BASE_ACTUATORS = {"diff-drive": 4, "omni": 3, "fixed": 0}
 
 
 @dataclass(frozen=True)
@@ -64,32 +71,47 @@ class MujocoPlant:
     def __init__(self, robot: MobileManipulator, config: PlantConfig | None = None):
         import mujoco
 
-        if robot.base.kind != "diff-drive":
+        self.kind = robot.base.kind
+        if self.kind not in BASE_ACTUATORS:
             raise ScenarioError(
-                f"plant.engine: 'mujoco' models a differential-drive base on wheels; the "
-                f"robot's base is {robot.base.kind!r} (use engine = 'model')"
+                f"plant.engine: 'mujoco' models diff-drive, omni and fixed bases; the robot's "
+                f"base is {self.kind!r} (use engine = 'model')"
             )
         self._mj = mujoco
         self.robot = robot
         self.config = config or PlantConfig()
         self.n = robot.n
-        self.model = mujoco.MjModel.from_xml_string(mjcf(robot, self.config))
+        try:
+            self.model = mujoco.MjModel.from_xml_string(mjcf(robot, self.config))
+        except ValueError as err:  # MuJoCo's compiler refused the model
+            reason = " ".join(str(err).split())
+            raise ScenarioError(f"plant.engine: MuJoCo cannot build this robot: {reason}") from None
         self.data = mujoco.MjData(self.model)
         self._arm_q = np.array(
             [self.model.joint(name).qposadr[0] for name in robot.arm.joint_names]
         )
         self._arm_v = np.array([self.model.joint(name).dofadr[0] for name in robot.arm.joint_names])
         self._integral = np.zeros(2)
+        self._nb = BASE_ACTUATORS[self.kind]
+        self._base_id = self.model.body("base").id
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state`` (base on the ground, at rest), return the state."""
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
         x, y, th = state.base
-        d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
-        d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         d.qpos[self._arm_q] = state.q
         d.qvel[self._arm_v] = state.dq
+        if self.kind == "fixed":
+            self.model.body_pos[self._base_id] = (x, y, 0.0)
+            self.model.body_quat[self._base_id] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
+        elif self.kind == "omni":
+            d.qpos[:3] = (x, y, th)
+        if self.kind != "diff-drive":
+            mj.mj_forward(self.model, d)
+            return self.state()
+        d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
+        d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         self._integral[:] = 0.0
         mj.mj_forward(self.model, d)
         # let the chassis settle on its wheels, arm held by its motors at rest
@@ -105,12 +127,18 @@ class MujocoPlant:
     def state(self) -> np.ndarray:
         """(q, q̇, x_b, y_b, θ) as the nominal plant orders it."""
         d = self.data
+        arm = (d.qpos[self._arm_q], d.qvel[self._arm_v])
+        if self.kind == "omni":
+            return np.concatenate((*arm, d.qpos[:3]))
+        if self.kind == "fixed":
+            pos, quat = self.model.body_pos[self._base_id], self.model.body_quat[self._base_id]
+            return np.concatenate((*arm, pos[:2], [2.0 * np.arctan2(quat[3], quat[0])]))
         w, qx, qy, qz = d.qpos[3:7]
         yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        return np.concatenate((d.qpos[self._arm_q], d.qvel[self._arm_v], d.qpos[:2], [yaw]))
+        return np.concatenate((*arm, d.qpos[:2], [yaw]))
 
     def body_velocity(self) -> tuple[float, float]:
-        """Forward speed [m/s] and yaw rate [rad/s] of the chassis."""
+        """Forward speed [m/s] and yaw rate [rad/s] of the chassis (diff-drive)."""
         d = self.data
         w, qx, qy, qz = d.qpos[3:7]
         yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
@@ -121,10 +149,21 @@ class MujocoPlant:
         """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]."""
         mj, m, d = self._mj, self.model, self.data
         steps = max(1, round(dt / m.opt.timestep))
-        n = self.n
-        d.ctrl[4 : 4 + n] = u_m
+        n, nb = self.n, self._nb
+        d.ctrl[nb : nb + n] = u_m
         unstable = mj.mjtWarning.mjWARN_BADQACC
         for _ in range(steps):
+            if self.kind != "diff-drive":
+                if self.kind == "omni":  # the servo's targets: γ_b turned into the world
+                    c, s = np.cos(d.qpos[2]), np.sin(d.qpos[2])
+                    vx, vy, w = gamma_b
+                    d.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)
+                if not np.all(np.abs(d.ctrl) < 1e6):
+                    return np.full(len(self.state()), np.nan)
+                mj.mj_step(m, d)
+                if d.warning[unstable].number:
+                    return np.full(len(self.state()), np.nan)
+                continue
             speed, yaw_rate = self.body_velocity()
             error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
             self._integral += error * m.opt.timestep
@@ -141,7 +180,8 @@ class MujocoPlant:
 
 
 def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
-    """The MJCF of the robot: chassis, four wheels, and the arm from its Pinocchio model."""
+    """The MJCF of the robot: the base (chassis on four wheels, planar body or none) and the
+    arm from its Pinocchio model."""
     import pinocchio as pin
 
     arm = robot.arm
@@ -150,7 +190,8 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
     pin.computeJointJacobians(model, data, pin.neutral(model))
     mount = robot.mount
     fs = config.friction_scale
-    root = (mount.x, mount.y, mount.z - WHEEL_RADIUS)
+    kind = robot.base.kind
+    root = (mount.x, mount.y, mount.z - (WHEEL_RADIUS if kind == "diff-drive" else 0.0))
     body = [f'<body name="arm_root" pos="{_v(root)}" euler="0 0 {mount.yaw:.6f}">']
     depth = 1
     for i in range(1, model.njoints):
@@ -163,12 +204,12 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
         S = np.array(data.joints[i].S).ravel()
         prismatic = arm.prismatic[i - 1]
         axis = S[:3] if prismatic else S[3:]
-        kind = "slide" if prismatic else "hinge"
+        joint = "slide" if prismatic else "hinge"
         lo, hi = arm.lower[i - 1], arm.upper[i - 1]
         body.append(
             f'<body name="{model.names[i]}_link" pos="{_v(placement.translation)}" '
             f'quat="{quat.w:.9f} {quat.x:.9f} {quat.y:.9f} {quat.z:.9f}">'
-            f'<joint name="{model.names[i]}" type="{kind}" axis="{_v(axis)}" '
+            f'<joint name="{model.names[i]}" type="{joint}" axis="{_v(axis)}" '
             f'range="{lo:.6f} {hi:.6f}" limited="true" armature="{model.armature[i - 1]:.6g}"/>'
             f'<inertial pos="{_v(inertia.lever)}" mass="{inertia.mass * config.mass_scale:.6g}" '
             f'fullinertia="{rot[0, 0]:.6g} {rot[1, 1]:.6g} {rot[2, 2]:.6g} {rot[0, 1]:.6g} '
@@ -203,24 +244,44 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
         for name in ("fl", "rl", "fr", "rr")
     )
     length, width = robot.base.footprint
-    return f"""<mujoco model="pathfollow">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{config.timestep}" integrator="implicitfast" gravity="0 0 -9.81"/>
-  <default><geom contype="1" conaffinity="1"/></default>
-  <worldbody>
-    <geom name="floor" type="plane" size="50 50 0.1"
-          friction="{WHEEL_FRICTION * fs:.4g} 0.005 0.0001"/>
-    <body name="base" pos="0 0 {WHEEL_RADIUS}">
+    if kind == "diff-drive":
+        base = f"""<body name="base" pos="0 0 {WHEEL_RADIUS}">
       <freejoint/>
       <inertial pos="0 0 0.05" mass="{BASE_MASS}" diaginertia="2.2 4.5 5.5"/>
       <geom type="box" size="{length / 2} {width / 2} {BASE_HEIGHT / 2}" pos="0 0 0.1"
             contype="0" conaffinity="0" mass="0"/>
       {"".join(wheels)}
       {"".join(body)}
-    </body>
+    </body>"""
+        base_actuators = wheel_actuators
+    elif kind == "omni":
+        axes = (("base_x", "slide", "1 0 0"), ("base_y", "slide", "0 1 0"),
+                ("base_yaw", "hinge", "0 0 1"))  # fmt: skip
+        joints = "".join(f'<joint name="{nm}" type="{tp}" axis="{ax}"/>' for nm, tp, ax in axes)
+        base = f"""<body name="base" pos="0 0 0">{joints}
+      <inertial pos="0 0 0.2" mass="{BASE_MASS}" diaginertia="2.2 4.5 {OMNI_YAW_INERTIA}"/>
+      {"".join(body)}
+    </body>"""
+        gains = (BASE_MASS, BASE_MASS, OMNI_YAW_INERTIA)
+        base_actuators = "".join(
+            f'<velocity joint="{nm}" kv="{g * OMNI_SERVO_BANDWIDTH:.6g}" '
+            f'forcerange="{-f} {f}" forcelimited="true"/>'
+            for (nm, _, _), g, f in zip(axes, gains, OMNI_FORCE_LIMIT, strict=True)
+        )
+    else:  # fixed: placed at reset
+        base = f"""<body name="base" pos="0 0 0">{"".join(body)}</body>"""
+        base_actuators = ""
+    return f"""<mujoco model="pathfollow">
+  <compiler angle="radian" autolimits="true" balanceinertia="true"/>
+  <option timestep="{config.timestep}" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <default><geom contype="1" conaffinity="1"/></default>
+  <worldbody>
+    <geom name="floor" type="plane" size="50 50 0.1"
+          friction="{WHEEL_FRICTION * fs:.4g} 0.005 0.0001"/>
+    {base}
   </worldbody>
   <contact><exclude body1="base" body2="arm_root"/></contact>
-  <actuator>{wheel_actuators}{arm_actuators}</actuator>
+  <actuator>{base_actuators}{arm_actuators}</actuator>
 </mujoco>"""
 
 
