@@ -174,31 +174,34 @@ def test_with_integral_action_a_constant_mismatch_leaves_no_error_and_the_term_k
         assert abs(x[1]) < 1e-6, (bound, x)
 
 
-def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path):
+@pytest.mark.parametrize(
+    "name,overrides,cause",
+    [
+        # the car-like Panda reaches its workspace edge on a tight loop
+        ("panda-omni", ["robot.base='car-like'", "duration=20.0"], "stopped early"),
+        # from the nominal 0.25 m the real base's transient saturates the arm and the physics
+        # blows up
+        (
+            "experiment-160-mujoco",
+            ["initial.ee_xy=[1.75, 0.0]", "duration=5.0"],
+            "arm inputs beyond their limits",
+        ),
+    ],
+    ids=["nominal", "mujoco"],
+)
+def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path, name, overrides, cause):
     out = tmp_path / "run"
-    code, stdout, err = cli("simulate", "panda-omni", "--out", str(out), "--quiet",
-                            "--set", "robot.base='car-like'", "--set", "duration=20.0")  # fmt: skip
+    sets = [arg for key in overrides for arg in ("--set", key)]
+    code, stdout, err = cli("simulate", name, "--out", str(out), "--quiet", *sets)
     assert code == 0, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"].startswith("state not finite at t = ")
     assert any("stopped early" in line for line in summary["diagnosis"])
+    assert any(line.startswith(cause) for line in summary["diagnosis"])
     assert "stopped early" in stdout
     rows = (out / "trajectory.csv").read_text().splitlines()
     assert len(rows) > 100  # everything logged until then
     assert (out / "top_view.png").exists()
-
-
-def test_a_mujoco_run_that_diverges_says_when_and_why(tmp_path):
-    """From the nominal 0.25 m the real base's transient saturates the arm and the physics
-    blows up: the run stops at the step it did, says so, names the saturation, keeps its log."""
-    out = tmp_path / "run"
-    code, _, err = cli("simulate", "experiment-160-mujoco", "--out", str(out), "--quiet",
-                       "--set", "initial.ee_xy=[1.75, 0.0]", "--set", "duration=5.0")  # fmt: skip
-    assert code == 0, err
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["termination"].startswith("state not finite at t = ")
-    assert any(line.startswith("arm inputs beyond their limits") for line in summary["diagnosis"])
-    assert len((out / "trajectory.csv").read_text().splitlines()) > 100
 
 
 def test_animation_of_a_run(tmp_path):
