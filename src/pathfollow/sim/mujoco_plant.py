@@ -146,37 +146,37 @@ class MujocoPlant:
         return float(speed), float(d.qvel[5])
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
-        """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]."""
+        """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]; a
+        state of NaN once the run has diverged (MuJoCo is never handed an absurd command)."""
         mj, m, d = self._mj, self.model, self.data
         steps = max(1, round(dt / m.opt.timestep))
-        n, nb = self.n, self._nb
-        d.ctrl[nb : nb + n] = u_m
+        d.ctrl[self._nb : self._nb + self.n] = u_m
         unstable = mj.mjtWarning.mjWARN_BADQACC
         for _ in range(steps):
-            if self.kind != "diff-drive":
-                if self.kind == "omni":  # the servo's targets: γ_b turned into the world
-                    c, s = np.cos(d.qpos[2]), np.sin(d.qpos[2])
-                    vx, vy, w = gamma_b
-                    d.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)
-                if not np.all(np.abs(d.ctrl) < 1e6):
-                    return np.full(len(self.state()), np.nan)
-                mj.mj_step(m, d)
-                if d.warning[unstable].number:
-                    return np.full(len(self.state()), np.nan)
-                continue
+            self._drive_base(gamma_b, m.opt.timestep)
+            if not np.all(np.abs(d.ctrl) < 1e6):  # NaN or absurd
+                return np.full(len(self.state()), np.nan)
+            mj.mj_step(m, d)
+            if d.warning[unstable].number:  # MuJoCo would reset the model
+                return np.full(len(self.state()), np.nan)
+        return self.state()
+
+    def _drive_base(self, gamma_b, step: float) -> None:
+        """The base's own loop, once per MuJoCo step: wheel-speed targets from a PI loop on
+        the body velocity (diff-drive), or the servo's world-frame targets (omni)."""
+        d = self.data
+        if self.kind == "diff-drive":
             speed, yaw_rate = self.body_velocity()
             error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
-            self._integral += error * m.opt.timestep
+            self._integral += error * step
             command = np.asarray(gamma_b) + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral
             left = (command[0] - 0.5 * TRACK * command[1]) / WHEEL_RADIUS
             right = (command[0] + 0.5 * TRACK * command[1]) / WHEEL_RADIUS
             d.ctrl[:4] = (left, left, right, right)
-            if not np.all(np.abs(d.ctrl) < 1e6):  # NaN or absurd: the run has diverged
-                return np.full(len(self.state()), np.nan)
-            mj.mj_step(m, d)
-            if d.warning[unstable].number:  # MuJoCo reset the model: the run has diverged
-                return np.full(len(self.state()), np.nan)
-        return self.state()
+        elif self.kind == "omni":
+            c, s = np.cos(d.qpos[2]), np.sin(d.qpos[2])
+            vx, vy, w = gamma_b
+            d.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)
 
 
 def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
