@@ -6,7 +6,7 @@ import csv
 import json
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -15,6 +15,15 @@ from ..robot.model import MobileManipulator
 
 if TYPE_CHECKING:
     from ..control.controller import Controller
+
+
+class _Truth(NamedTuple):
+    """The true end-effector at every logged instant, against the path and the estimate."""
+
+    cross: np.ndarray  # ‖ξ1‖ [m]
+    eta: np.ndarray  # η1 [m]
+    estimate: np.ndarray  # ‖y − ŷ‖, position only [m]
+    y: np.ndarray  # (T, p)
 
 
 def column_names(robot: MobileManipulator) -> list[str]:
@@ -147,14 +156,14 @@ class Result:
         the two agree."""
         if self.sensing_exact:
             return np.linalg.norm(self.block("xi1"), axis=1)
-        return self._true_chart()[0]
+        return self._truth().cross
 
     def true_speed_error(self) -> np.ndarray:
         """η2 − η2ref of the true end-effector [m/s]: with [sensing], η2 is the central
         difference of the true η1 at the log rate; without, the logged value."""
         if self.sensing_exact:
             return self["speed_error"]
-        eta = self._true_chart()[1]
+        eta = self._truth().eta
         return np.gradient(eta, self.t) - self["eta2_ref"]
 
     def true_output(self) -> np.ndarray:
@@ -162,7 +171,7 @@ class Result:
         ``y_*`` are where the controller put it from its measurements."""
         if self.sensing_exact:
             return self.block("y")
-        return self._true_chart()[3]
+        return self._truth().y
 
     def estimate_error(self) -> np.ndarray:
         """‖y − ŷ‖ [m]: how far the true end-effector is from where the controller, from its
@@ -170,12 +179,12 @@ class Result:
         cross-track error is at most the measured one plus this."""
         if self.sensing_exact:
             return np.zeros(len(self.t))
-        return self._true_chart()[2]
+        return self._truth().estimate
 
-    def _true_chart(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(‖ξ1‖, η1, ‖y − ŷ‖, y) of the true end-effector at every logged instant (cached)."""
-        cached = self.__dict__.get("_true_chart_values")
-        if cached is not None and len(cached[0]) == len(self.t):
+    def _truth(self) -> _Truth:
+        """The true end-effector from the plant's logged state (computed once)."""
+        cached = self.__dict__.get("_truth_values")
+        if cached is not None and len(cached.cross) == len(self.t):
             return cached
         from ..robot.model import RobotState
 
@@ -190,9 +199,10 @@ class Result:
             y_true[k] = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
             chart = path.chart(y_true[k], zero, guess=float(self["lam"][k]))
             cross[k], eta[k] = np.linalg.norm(chart.xi), chart.eta
-        estimate = np.linalg.norm((y_true - self.block("y"))[:, :3], axis=1)  # position only
-        self.__dict__["_true_chart_values"] = (cross, eta, estimate, y_true)
-        return cross, eta, estimate, y_true
+        estimate = np.linalg.norm((y_true - self.block("y"))[:, :3], axis=1)
+        truth = _Truth(cross, eta, estimate, y_true)
+        self.__dict__["_truth_values"] = truth
+        return truth
 
     def _saturation(self) -> tuple[float, float | None]:
         """Fraction of logged instants where an arm input exceeds its limit, and the first."""
