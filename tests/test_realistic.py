@@ -140,6 +140,22 @@ def test_odometry_drifts_like_a_random_walk_and_latency_delays():
     assert seen[-1] == 29 - 10
 
 
+def test_pose_fixes_bound_the_odometry_drift():
+    """Odometry alone drifts as σ√t; fixes at 10 Hz pulled in over 1 s keep the estimate near."""
+    finals = {0.0: [], 0.005: []}
+    for fix_sigma, found in finals.items():
+        for seed in range(10):
+            config = SensingConfig(odometry_noise=0.01, localization_noise=fix_sigma, seed=seed)
+            sensors = Sensors(config, dt=1e-2)
+            for k in range(10000):  # 100 s, driving a circle of 1 m
+                pose = np.array([np.cos(0.1 * k * 1e-2), np.sin(0.1 * k * 1e-2), 0.0])
+                pose[2] = 0.1 * k * 1e-2 + np.pi / 2
+                m = sensors.measure(RobotState(np.zeros(1), np.zeros(1), pose))
+            found.append(np.linalg.norm(m.base[:2] - pose[:2]))
+    assert np.sqrt(np.mean(np.square(finals[0.0]))) > 0.05  # σ√t = 0.1 m, and the heading
+    assert np.sqrt(np.mean(np.square(finals[0.005]))) < 0.02
+
+
 def test_robust_term_shrinks_the_error_a_bounded_mismatch_leaves():
     """ξ̈ = v + δ with |δ| <= ϱ: the Lyapunov redesign cuts the steady error of the PD loop."""
     k1, k2, delta, dt = 20.0, 9.0, 0.8, 1e-3

@@ -93,6 +93,9 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "latency_s": ("number", 0.0, "age of every measurement [s]"),
         "seed": ("number", 0, "seed of the noise"),
         "velocity_filter_hz": ("positive", 30.0, "low-pass on differentiated encoders [Hz]"),
+        "localization_noise": ("number", 0.0, "σ of absolute pose fixes [m] (0: odometry alone)"),
+        "localization_rate_hz": ("positive", 10.0, "rate of the pose fixes [Hz]"),
+        "localization_blend_s": ("positive", 1.0, "time constant of the pull to the fixes [s]"),
     },
     "initial": {
         "q_deg": ("list", None, "joint angles [°] (default: middle of each preferred interval)"),
@@ -303,12 +306,14 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
     engines = ("model", "mujoco")
     if pl["engine"] not in engines:
         raise ScenarioError(f"plant.engine: got {pl['engine']!r}; valid engines are model, mujoco")
-    for key in ("encoder_counts_per_rev", "odometry_noise", "latency_s"):
+    for key in ("encoder_counts_per_rev", "odometry_noise", "latency_s", "localization_noise"):
         if se[key] < 0:
             raise ScenarioError(f"sensing.{key}: got {se[key]}; expected >= 0")
     sensing = SensingConfig(float(se["encoder_counts_per_rev"]), float(se["odometry_noise"]),
                             float(se["latency_s"]), int(se["seed"]),
-                            float(se["velocity_filter_hz"]))  # fmt: skip
+                            float(se["velocity_filter_hz"]), float(se["localization_noise"]),
+                            float(se["localization_rate_hz"]),
+                            float(se["localization_blend_s"]))  # fmt: skip
     if pl["engine"] == "mujoco":
         config = PlantConfig(pl["mass_scale"], pl["inertia_scale"], pl["friction_scale"],
                              pl["timestep"])  # fmt: skip

@@ -1,6 +1,11 @@
 """What the controller sees on a robot: encoder counts, numerically differentiated rates,
-odometry that drifts, and a latency. (Paper Sec. 5: joint angles from encoders, q̇ by
-numerical differentiation, the base pose from the Husky's odometry.)
+odometry that drifts, optional absolute pose fixes, and a latency. (Paper Sec. 5: joint angles
+from encoders, q̇ by numerical differentiation, the base pose from the Husky's odometry.)
+
+Odometry integrates the true motion plus a random walk, so its error grows as √t. A
+localization source (motion capture, a laser scan matched to a map) gives noisy absolute
+fixes of the pose at a rate; the estimate is pulled toward each fix by a complementary
+filter of time constant ``localization_blend_s``, which bounds the drift.
 """
 
 from __future__ import annotations
@@ -26,6 +31,10 @@ class SensingConfig:
         seed: of the noise.
         velocity_filter_hz: cutoff of the first-order low-pass on the differentiated encoder
             angles [Hz] (a raw difference of counts at 1 kHz is mostly quantization noise).
+        localization_noise: σ of absolute pose fixes [m] (heading σ / 0.5 m [rad]); 0 = no
+            fixes, odometry alone.
+        localization_rate_hz: how often a fix arrives [Hz].
+        localization_blend_s: time constant of the pull toward the fixes [s].
     """
 
     encoder_counts_per_rev: float = 0.0
@@ -33,11 +42,14 @@ class SensingConfig:
     latency_s: float = 0.0
     seed: int = 0
     velocity_filter_hz: float = 30.0
+    localization_noise: float = 0.0
+    localization_rate_hz: float = 10.0
+    localization_blend_s: float = 1.0
 
     @property
     def exact(self) -> bool:
         return (self.encoder_counts_per_rev == 0.0 and self.odometry_noise == 0.0
-                and self.latency_s == 0.0)  # fmt: skip
+                and self.latency_s == 0.0 and self.localization_noise == 0.0)  # fmt: skip
 
 
 class Sensors:
@@ -55,6 +67,9 @@ class Sensors:
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * config.velocity_filter_hz * dt)
         self._true_prev: np.ndarray | None = None
         self._odom: np.ndarray | None = None
+        self._fix_every = max(1, round(1.0 / (config.localization_rate_hz * dt)))
+        self._fix_gain = 1.0 - np.exp(-self._fix_every * dt / config.localization_blend_s)
+        self._steps = 0
 
     def measure(self, truth: RobotState) -> RobotState:
         """The measurement the controller gets now, of the state ``latency_s`` ago."""
@@ -79,8 +94,8 @@ class Sensors:
         return RobotState(np.array(q), np.array(dq), self._odometry(truth.base), truth.psi.copy())
 
     def _odometry(self, pose: np.ndarray) -> np.ndarray:
-        sigma = self.config.odometry_noise
-        if sigma == 0.0:
+        sigma, fix_sigma = self.config.odometry_noise, self.config.localization_noise
+        if sigma == 0.0 and fix_sigma == 0.0:
             return pose.copy()
         if self._odom is None or self._true_prev is None:
             self._odom, self._true_prev = pose.copy(), pose.copy()
@@ -96,4 +111,10 @@ class Sensors:
         self._odom = self._odom + np.array([c * forward - s * lateral, s * forward + c * lateral,
                                             turn])  # fmt: skip
         self._true_prev = pose.copy()
+        self._steps += 1
+        if fix_sigma > 0.0 and self._steps % self._fix_every == 0:
+            fix = pose + self._rng.normal(scale=fix_sigma, size=3) * np.array([1, 1, 2.0])
+            gap = fix - self._odom
+            gap[2] = (gap[2] + np.pi) % (2.0 * np.pi) - np.pi
+            self._odom = self._odom + self._fix_gain * gap
         return self._odom.copy()
