@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from pathfollow.control.robust import lyapunov_redesign, robust_parameters
+from pathfollow.errors import ScenarioError
 from pathfollow.robot import RobotState
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -83,17 +84,39 @@ def test_mujoco_plant_refuses_an_absurd_command_instead_of_stepping():
             15.0,
             5e-4,
         ),
+        (
+            "ur5-car",
+            ["duration=30.0", "controller.transversal_poles=[-2.0, -4.0, -5.0]"],
+            15.0,
+            5e-4,
+        ),
     ],
-    ids=["fixed", "omni"],
+    ids=["fixed", "omni", "car-like"],
 )
 def test_a_torque_arm_on_mujoco_follows_the_path(name, overrides, settled_s, bound):
-    """A 7-DOF Panda whose dynamics MuJoCo integrates (the controller's are Pinocchio's)."""
+    """A torque arm whose dynamics MuJoCo integrates (the controller's are Pinocchio's): the
+    Panda fixed and on an omni base, the UR5 on a car-like base on steered, tyred wheels."""
     result = run_scenario(load_scenario(name, ["plant.engine='mujoco'", *overrides]))
     assert result.termination == "completed", result.summary()["diagnosis"]
     late = result.t >= settled_s
     assert result.true_cross_track()[late].max() < bound
     assert np.sqrt(np.mean(result.true_speed_error()[late] ** 2)) < 1e-3
     assert result.summary()["joint_limit_violation_max"] == 0.0
+
+
+def test_ackermann_wheels_turn_about_one_point_and_give_back_the_steering_angle():
+    from pathfollow.sim.mujoco_plant import TRACK, ackermann
+
+    wheelbase = 0.8
+    for psi in np.radians([-30.0, -5.0, 0.5, 20.0, 34.0]):
+        left, right = ackermann(psi, wheelbase)
+        radius = wheelbase / np.tan(psi)  # of the rear axle's middle
+        assert wheelbase / np.tan(left) == pytest.approx(radius - 0.5 * TRACK)
+        assert wheelbase / np.tan(right) == pytest.approx(radius + 0.5 * TRACK)
+        tl, tr = np.tan(left), np.tan(right)
+        assert np.arctan(2 * tl * tr / (tl + tr)) == pytest.approx(psi)
+    with pytest.raises(ScenarioError, match="inner wheel past 90°"):
+        ackermann(np.radians(80.0), 0.3)
 
 
 def test_experiment_on_mujoco_with_sensing_follows_the_path():

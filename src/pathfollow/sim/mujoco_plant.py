@@ -1,4 +1,4 @@
-"""An independent physics plant: MuJoCo simulating the robot, a diff-drive base on real wheels.
+"""An independent physics plant: MuJoCo simulating the robot, wheeled bases on real wheels.
 
 The controller keeps its nominal model; this plant is built from the same arm description but
 integrated by MuJoCo, with what the nominal model leaves out:
@@ -16,10 +16,13 @@ integrated by MuJoCo, with what the nominal model leaves out:
 * settable model error: link masses and inertias (``mass_scale``, ``inertia_scale``) and
   the wheels' friction (``friction_scale``).
 
-Differential-drive bases are modelled on wheels (the paper's experiment). An omnidirectional
+That is the paper's experiment, a differential-drive base. An omnidirectional
 base is a 50 kg body on planar joints (x, y, yaw) whose own velocity servo tracks γ_b, force-
 and torque-limited, so the arm's reactions push it (mecanum rollers are not modelled); a fixed
-base holds the arm's root still. Car-like bases are not modelled.
+base holds the arm's root still. A car-like base runs on four tyred wheels too: the rear pair
+driven by the same speed loop, the front pair steered by position servos to the Ackermann angles
+of the steering angle ψ the controller's γ_s integrates to (ψ is the bicycle-equivalent angle
+of the two, tan ψ = 2 tan ψ_l tan ψ_r / (tan ψ_l + tan ψ_r)).
 """
 
 from __future__ import annotations
@@ -45,7 +48,10 @@ LOOP_GAINS = (3.0, 20.0)  # P and I gains of the base's own speed and yaw-rate l
 OMNI_SERVO_BANDWIDTH = 20.0  # omni base velocity servo: kv = mass (inertia) × this [1/s]
 OMNI_FORCE_LIMIT = (400.0, 400.0, 150.0)  # [N, N, N·m]
 OMNI_YAW_INERTIA = 5.5  # [kg·m²]
-BASE_ACTUATORS = {"diff-drive": 4, "omni": 3, "fixed": 0}
+STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N·m·s/rad]
+STEERING_TORQUE_LIMIT = 50.0  # [N·m]
+BASE_ACTUATORS = {"diff-drive": 4, "car-like": 4, "omni": 3, "fixed": 0}
+WHEELED = ("diff-drive", "car-like")
 
 
 @dataclass(frozen=True)
@@ -72,11 +78,6 @@ class MujocoPlant:
         import mujoco
 
         self.kind = robot.base.kind
-        if self.kind not in BASE_ACTUATORS:
-            raise ScenarioError(
-                f"plant.engine: 'mujoco' models diff-drive, omni and fixed bases; the robot's "
-                f"base is {self.kind!r} (use engine = 'model')"
-            )
         self._mj = mujoco
         self.robot = robot
         self.config = config or PlantConfig()
@@ -93,6 +94,10 @@ class MujocoPlant:
         self._arm_v = np.array([self.model.joint(name).dofadr[0] for name in robot.arm.joint_names])
         self._integral = np.zeros(2)
         self._nb = BASE_ACTUATORS[self.kind]
+        self._psi_ref = 0.0
+        if self.kind == "car-like":
+            self._steer_q = np.array([self.model.joint(f"steer_{side}").qposadr[0]
+                                      for side in ("fl", "fr")])  # fmt: skip
         self._base_id = self.model.body("base").id
 
     def reset(self, state: RobotState) -> np.ndarray:
@@ -107,25 +112,30 @@ class MujocoPlant:
             self.model.body_quat[self._base_id] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         elif self.kind == "omni":
             d.qpos[:3] = (x, y, th)
-        if self.kind != "diff-drive":
+        if self.kind not in WHEELED:
             mj.mj_forward(self.model, d)
             return self.state()
         d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
         d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         self._integral[:] = 0.0
+        if self.kind == "car-like":
+            self._psi_ref = float(state.psi[0])
+            d.qpos[self._steer_q] = ackermann(self._psi_ref, self.robot.base.wheelbase)
         mj.mj_forward(self.model, d)
         # let the chassis settle on its wheels, arm held by its motors at rest
         for _ in range(int(0.2 / self.model.opt.timestep)):
             d.qpos[self._arm_q] = state.q
             d.qvel[self._arm_v] = 0.0
             d.ctrl[:] = 0.0
+            if self.kind == "car-like":
+                d.ctrl[2:4] = ackermann(self._psi_ref, self.robot.base.wheelbase)
             mj.mj_step(self.model, d)
         d.qvel[:] = 0.0
         d.qpos[:2] = (x, y)
         return self.state()
 
     def state(self) -> np.ndarray:
-        """(q, q̇, x_b, y_b, θ) as the nominal plant orders it."""
+        """(q, q̇, x_b, y_b, θ, ψ) as the nominal plant orders it (ψ for car-like only)."""
         d = self.data
         arm = (d.qpos[self._arm_q], d.qvel[self._arm_v])
         if self.kind == "omni":
@@ -135,10 +145,12 @@ class MujocoPlant:
             return np.concatenate((*arm, pos[:2], [2.0 * np.arctan2(quat[3], quat[0])]))
         w, qx, qy, qz = d.qpos[3:7]
         yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if self.kind == "car-like":
+            return np.concatenate((*arm, d.qpos[:2], [yaw, self._bicycle_angle()]))
         return np.concatenate((*arm, d.qpos[:2], [yaw]))
 
     def body_velocity(self) -> tuple[float, float]:
-        """Forward speed [m/s] and yaw rate [rad/s] of the chassis (diff-drive)."""
+        """Forward speed [m/s] and yaw rate [rad/s] of the chassis (wheeled bases)."""
         d = self.data
         w, qx, qy, qz = d.qpos[3:7]
         yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
@@ -153,7 +165,7 @@ class MujocoPlant:
         d.ctrl[self._nb : self._nb + self.n] = u_m
         unstable = mj.mjtWarning.mjWARN_BADQACC
         for _ in range(steps):
-            self._drive_base(gamma_b, m.opt.timestep)
+            self._drive_base(gamma_b, gamma_s, m.opt.timestep)
             if not np.all(np.abs(d.ctrl) < 1e6):  # NaN or absurd
                 return np.full(len(self.state()), np.nan)
             mj.mj_step(m, d)
@@ -161,10 +173,25 @@ class MujocoPlant:
                 return np.full(len(self.state()), np.nan)
         return self.state()
 
-    def _drive_base(self, gamma_b, step: float) -> None:
+    def _bicycle_angle(self) -> float:
+        """ψ from the measured front wheel angles (the inverse of :func:`ackermann`)."""
+        tl, tr = np.tan(self.data.qpos[self._steer_q])
+        return float(np.arctan(2.0 * tl * tr / (tl + tr))) if tl * tr > 1e-12 else 0.5 * (tl + tr)
+
+    def _drive_base(self, gamma_b, gamma_s, step: float) -> None:
         """The base's own loop, once per MuJoCo step: wheel-speed targets from a PI loop on
-        the body velocity (diff-drive), or the servo's world-frame targets (omni)."""
+        the body velocity (diff-drive; car-like, with the steering angle γ_s integrates to),
+        or the servo's world-frame targets (omni)."""
         d = self.data
+        if self.kind == "car-like":
+            limit = self.robot.base.steering_limit
+            self._psi_ref = float(np.clip(self._psi_ref + gamma_s[0] * step, -limit, limit))
+            speed, _ = self.body_velocity()
+            error = gamma_b[0] - speed
+            self._integral[0] += error * step
+            command = gamma_b[0] + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral[0]
+            d.ctrl[:2] = command / WHEEL_RADIUS
+            d.ctrl[2:4] = ackermann(self._psi_ref, self.robot.base.wheelbase)
         if self.kind == "diff-drive":
             speed, yaw_rate = self.body_velocity()
             error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
@@ -177,6 +204,19 @@ class MujocoPlant:
             c, s = np.cos(d.qpos[2]), np.sin(d.qpos[2])
             vx, vy, w = gamma_b
             d.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)
+
+
+def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:
+    """(left, right) front wheel angles [rad] that turn about one point on the rear axle's
+    line, for the bicycle-equivalent steering angle ψ [rad]."""
+    t, k = np.tan(psi), 0.5 * TRACK / wheelbase
+    if abs(k * t) >= 1.0:
+        raise ScenarioError(
+            f"robot.steering_limit_deg: {np.degrees(abs(psi)):.4g}° with a {wheelbase} m "
+            f"wheelbase turns the inner wheel past 90° on the MuJoCo base ({TRACK} m track); "
+            f"keep tan ψ < {1.0 / k:.3g}"
+        )
+    return float(np.arctan(t / (1.0 - k * t))), float(np.arctan(t / (1.0 + k * t)))
 
 
 def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
@@ -220,10 +260,22 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
     body.append(f'<site name="tool" pos="{_v(tool)}" size="0.01"/>')
     body.append("</body>" * depth)
     wheels = []
-    for name, (x, y) in (("fl", (0.5, 0.5)), ("rl", (-0.5, 0.5)), ("fr", (0.5, -0.5)),
-                         ("rr", (-0.5, -0.5))):  # fmt: skip
+    if kind == "car-like":  # the base's origin is the rear axle's middle (Σ of base.py)
+        front = robot.base.wheelbase
+        corners = (("fl", front, 0.5), ("rl", 0.0, 0.5), ("fr", front, -0.5), ("rr", 0.0, -0.5))
+    else:
+        corners = (("fl", 0.5 * WHEELBASE, 0.5), ("rl", -0.5 * WHEELBASE, 0.5),
+                   ("fr", 0.5 * WHEELBASE, -0.5), ("rr", -0.5 * WHEELBASE, -0.5))  # fmt: skip
+    limit = 0.0
+    if kind == "car-like":  # the inner wheel turns further than ψ: its angle at the limit
+        limit = ackermann(robot.base.steering_limit, robot.base.wheelbase)[0]
+    for name, x, y in corners:
+        steer = ""
+        if kind == "car-like" and name[0] == "f":
+            steer = (f'<joint name="steer_{name}" type="hinge" axis="0 0 1" '
+                     f'range="{-limit:.6f} {limit:.6f}" damping="1"/>')  # fmt: skip
         wheels.append(
-            f'<body name="wheel_{name}" pos="{x * WHEELBASE:.4f} {y * TRACK:.4f} 0">'
+            f'<body name="wheel_{name}" pos="{x:.4f} {y * TRACK:.4f} 0">{steer}'
             f'<joint name="tyre_{name}" type="slide" axis="0 1 0" '
             f'stiffness="{TYRE_LATERAL_STIFFNESS}" damping="{TYRE_LATERAL_DAMPING}"/>'
             f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.05"/>'
@@ -244,16 +296,29 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
         for name in ("fl", "rl", "fr", "rr")
     )
     length, width = robot.base.footprint
-    if kind == "diff-drive":
+    if kind in WHEELED:
+        middle = 0.5 * robot.base.wheelbase if kind == "car-like" else 0.0
         base = f"""<body name="base" pos="0 0 {WHEEL_RADIUS}">
       <freejoint/>
-      <inertial pos="0 0 0.05" mass="{BASE_MASS}" diaginertia="2.2 4.5 5.5"/>
-      <geom type="box" size="{length / 2} {width / 2} {BASE_HEIGHT / 2}" pos="0 0 0.1"
+      <inertial pos="{middle} 0 0.05" mass="{BASE_MASS}" diaginertia="2.2 4.5 5.5"/>
+      <geom type="box" size="{length / 2} {width / 2} {BASE_HEIGHT / 2}" pos="{middle} 0 0.1"
             contype="0" conaffinity="0" mass="0"/>
       {"".join(wheels)}
       {"".join(body)}
     </body>"""
         base_actuators = wheel_actuators
+        if kind == "car-like":
+            kp, kv = STEERING_SERVO
+            base_actuators = "".join(
+                f'<velocity joint="wheel_{name}" kv="{WHEEL_SERVO_GAIN}" '
+                f'forcerange="{-WHEEL_TORQUE_LIMIT} {WHEEL_TORQUE_LIMIT}" forcelimited="true"/>'
+                for name in ("rl", "rr")
+            ) + "".join(
+                f'<position joint="steer_{name}" kp="{kp}" kv="{kv}" '
+                f'forcerange="{-STEERING_TORQUE_LIMIT} {STEERING_TORQUE_LIMIT}" '
+                f'forcelimited="true"/>'
+                for name in ("fl", "fr")
+            )
     elif kind == "omni":
         axes = (("base_x", "slide", "1 0 0"), ("base_y", "slide", "0 1 0"),
                 ("base_yaw", "hinge", "0 0 1"))  # fmt: skip
