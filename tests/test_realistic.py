@@ -132,6 +132,10 @@ def test_experiment_on_mujoco_with_sensing_follows_the_path():
     assert s["cross_track_max_ss_measured"] < 0.005
     assert s["cross_track_max_ss"] <= (s["cross_track_max_ss_measured"]
                                        + s["estimate_error_max_ss"] + 1e-4)  # fmt: skip
+    # PF3 on the real base: the waist settles at its preferred 90°, the base bounded
+    ss = result.t >= s["settle_s"]
+    assert np.abs(np.degrees(result["q_1"][ss]) - 90.0).max() < 5.0
+    assert np.hypot(result["base_x"], result["base_y"]).max() < 2.5
 
 
 def test_encoders_quantize_and_rates_are_filtered_differences():
