@@ -183,6 +183,34 @@ def test_pose_fixes_bound_the_odometry_drift():
     assert np.sqrt(np.mean(np.square(finals[0.005]))) < 0.02
 
 
+def test_the_approach_speed_changes_nothing_near_the_path_and_caps_the_closing_speed_far():
+    from pathfollow.control.loops import transversal_loop
+
+    k0, k1, k2 = 40.0, 38.0, 11.0
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        xi_int, xi, xi_dot = rng.normal(scale=1e-3, size=(3, 2))
+        linear, capped = np.empty(2), np.empty(2)
+        assert not transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, 0.0, linear)
+        assert not transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, 0.1, capped)
+        np.testing.assert_allclose(capped, linear, rtol=1e-12)
+    # far out: the law drives ξ̇ toward the capped reference, pointing at the path
+    v = np.empty(2)
+    assert transversal_loop(np.zeros(2), np.array([0.3, 0.4]), np.zeros(2), k0, k1, k2, 0.1, v)
+    np.testing.assert_allclose(v, -k2 * 0.1 * np.array([0.6, 0.8]))
+
+
+def test_from_far_off_the_path_the_output_closes_in_at_the_approach_speed():
+    overrides = ["duration=10.0", "controller.approach_speed=0.05"]
+    result = run_scenario(load_scenario("example1", overrides))
+    closing = np.linalg.norm(result.block("xi2"), axis=1)
+    t = result.t
+    assert np.abs(np.linalg.norm(result.block("xi1"), axis=1)[0] - 0.25) < 0.01
+    assert closing[(t > 0.5) & (t < 3.0)].max() < 0.05 * 1.05
+    assert closing[(t > 0.5) & (t < 3.0)].min() > 0.05 * 0.95  # at that speed, not slower
+    assert np.linalg.norm(result.block("xi1"), axis=1)[t > 8.0].max() < 1e-4
+
+
 def test_robust_term_shrinks_the_error_a_bounded_mismatch_leaves():
     """ξ̈ = v + δ with |δ| <= ϱ: the Lyapunov redesign cuts the steady error of the PD loop."""
     k1, k2, delta, dt = 20.0, 9.0, 0.8, 1e-3
@@ -222,11 +250,11 @@ def test_with_integral_action_a_constant_mismatch_leaves_no_error_and_the_term_k
     [
         # the car-like Panda reaches its workspace edge on a tight loop
         ("panda-omni", ["robot.base='car-like'", "duration=20.0"], "stopped early"),
-        # from the nominal 0.25 m the real base's transient saturates the arm and the physics
-        # blows up
+        # without the approach speed, from 0.25 m the real base's transient saturates the arm
+        # and the physics blows up
         (
             "experiment-160-mujoco",
-            ["initial.ee_xy=[1.75, 0.0]", "duration=5.0"],
+            ["controller.approach_speed=0.0", "duration=5.0"],
             "arm inputs beyond their limits",
         ),
     ],

@@ -22,7 +22,7 @@ from ..path import Path
 from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
 from .linearization import alpha_beta
-from .loops import gains_from_poles, tangential_reference, transversal_gains
+from .loops import gains_from_poles, tangential_reference, transversal_gains, transversal_loop
 from .redundancy import base_sigma_min, preferred_input, resolve, steering_weights
 from .robust import lyapunov_redesign, robust_parameters
 
@@ -50,6 +50,8 @@ class ControllerConfig:
         robust_bound: ϱ of the Lyapunov-redesign term on the transversal loop [m/s²]
             (0 = off; :mod:`pathfollow.control.robust`).
         boundary_layer: ε_b of that term, where it turns from unit vector to linear.
+        approach_speed: when > 0, the speed [m/s] at which the output closes in on a path it
+            is far from (:mod:`pathfollow.control.loops`); 0 = the linear loop everywhere.
     """
 
     speed: float | list = 0.1
@@ -65,6 +67,7 @@ class ControllerConfig:
     damping_threshold: float = 1e-3
     robust_bound: float = 0.0
     boundary_layer: float = 0.01
+    approach_speed: float = 0.0
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -182,6 +185,11 @@ class Controller:
         self.kp, self.ki = kp, ki
         if not config.rho <= 0.0:
             raise ScenarioError(f"rho: got {config.rho}; the damping of eq. (8) must be <= 0")
+        if not (math.isfinite(config.approach_speed) and config.approach_speed >= 0.0):
+            raise ScenarioError(
+                f"controller.approach_speed: got {config.approach_speed}; expected a speed >= 0 "
+                "[m/s] (0: the linear loop everywhere)"
+            )
         self._profile = np.vstack(_speed_profile(config.speed))  # rows: t [s], η2ref [m/s]
         self._w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._q_min, self._q_max = _intervals(config.joint_intervals, robot)
@@ -206,7 +214,7 @@ class Controller:
                               base.steering_limit, base.steering_rate_limit,
                               *robust_parameters(config.robust_bound, config.boundary_layer,
                                                  self.k1, self.k2, self.k0),
-                              self.k0])  # fmt: skip
+                              self.k0, config.approach_speed])  # fmt: skip
         self._chart_args = path.kernel_args()
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
@@ -344,9 +352,8 @@ def control_kernel(
     err = eta_dot - ref
     v = np.empty(p)
     v[0] = ref_dot - kp * err - ki * integral
-    k0 = par[16]
-    for j in range(m):
-        v[1 + j] = -k0 * xi_int[j] - k1 * ch[3 + j] - k2 * ch[3 + m + j]
+    clipped = transversal_loop(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[16], k1, k2,
+                               par[17], v[1:])  # fmt: skip
     if par[11] > 0.0:
         lyapunov_redesign(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:16], v[1:])
 
@@ -381,7 +388,7 @@ def control_kernel(
     diag[o + 3 * p] = integral + ext[4] * err
     diag[o + 3 * p + 1] = sigma_base
     for j in range(m):
-        diag[o + 3 * p + 2 + j] = xi_int[j] + ext[4] * ch[3 + j]
+        diag[o + 3 * p + 2 + j] = xi_int[j] + (0.0 if clipped else ext[4] * ch[3 + j])
     n = q.shape[0]
     for j in range(gamma_b.shape[0]):
         gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]

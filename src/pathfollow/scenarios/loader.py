@@ -79,6 +79,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
         "robust_bound": ("number", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
         "boundary_layer": ("positive", 0.01, "ε_b of the Lyapunov-redesign term"),
+        "approach_speed": ("number", 0.0, "closing speed onto a far path [m/s] (0 = linear)"),
     },
     "plant": {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
@@ -251,6 +252,7 @@ class Scenario:
             damping_threshold=c["damping_threshold"],
             robust_bound=c["robust_bound"],
             boundary_layer=c["boundary_layer"],
+            approach_speed=c["approach_speed"],
         )
         try:
             return Controller(robot, path, cfg)
