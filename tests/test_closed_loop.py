@@ -49,12 +49,16 @@ def test_linearization_is_exact_with_continuous_control(poles):
                                                         initial=0.0), atol=1e-6)  # fmt: skip
 
 
-def test_integral_action_removes_the_steady_error_of_a_mass_error():
-    """The arm 20 % heavier than the model: the PD loop keeps an error, the PID does not."""
+@pytest.mark.parametrize("approach", ["0.0", "0.1"], ids=["linear", "approach-speed"])
+def test_integral_action_removes_the_steady_error_of_a_mass_error(approach):
+    """The arm 20 % heavier than the model: the PD loop keeps an error, the PID does not, also
+    when the approach speed clips the loop on the way in (the mismatch, about 1.5 m/s², is more than
+    k2 × 0.1 m/s: ∫ξ must build while the output cannot close in)."""
     errors = []
     for poles in ("[-4.0, -5.0]", "[-2.0, -4.0, -5.0]"):
         result = run("experiment-90", "duration=40.0", "plant.mass_scale=1.2",
-                     f"controller.transversal_poles={poles}")  # fmt: skip
+                     f"controller.transversal_poles={poles}",
+                     f"controller.approach_speed={approach}")  # fmt: skip
         cross = result.true_cross_track()
         errors.append(cross[result.t > 30.0].max())
     assert errors[0] > 2e-3, errors  # the mismatch is felt

@@ -194,9 +194,12 @@ def test_the_approach_speed_changes_nothing_near_the_path_and_caps_the_closing_s
         assert not transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, 0.0, linear)
         assert not transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, 0.1, capped)
         np.testing.assert_allclose(capped, linear, rtol=1e-12)
-    # far out: the law drives ξ̇ toward the capped reference, pointing at the path
-    v = np.empty(2)
-    assert transversal_loop(np.zeros(2), np.array([0.3, 0.4]), np.zeros(2), k0, k1, k2, 0.1, v)
+    # far out: the law drives ξ̇ toward the capped reference, pointing at the path; ∫ξ holds
+    # while the output closes in, and builds while it does not
+    v, far, toward = np.empty(2), np.array([0.3, 0.4]), np.array([-0.03, -0.04])
+    assert transversal_loop(np.zeros(2), far, toward, k0, k1, k2, 0.1, v)
+    np.testing.assert_allclose(v, -k2 * (toward + 0.1 * np.array([0.6, 0.8])))
+    assert not transversal_loop(np.zeros(2), far, np.zeros(2), k0, k1, k2, 0.1, v)
     np.testing.assert_allclose(v, -k2 * 0.1 * np.array([0.6, 0.8]))
 
 

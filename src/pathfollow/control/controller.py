@@ -352,7 +352,7 @@ def control_kernel(
     err = eta_dot - ref
     v = np.empty(p)
     v[0] = ref_dot - kp * err - ki * integral
-    clipped = transversal_loop(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[16], k1, k2,
+    hold = transversal_loop(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[16], k1, k2,
                                par[17], v[1:])  # fmt: skip
     if par[11] > 0.0:
         lyapunov_redesign(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:16], v[1:])
@@ -388,7 +388,7 @@ def control_kernel(
     diag[o + 3 * p] = integral + ext[4] * err
     diag[o + 3 * p + 1] = sigma_base
     for j in range(m):
-        diag[o + 3 * p + 2 + j] = xi_int[j] + (0.0 if clipped else ext[4] * ch[3 + j])
+        diag[o + 3 * p + 2 + j] = xi_int[j] + (0.0 if hold else ext[4] * ch[3 + j])
     n = q.shape[0]
     for j in range(gamma_b.shape[0]):
         gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]

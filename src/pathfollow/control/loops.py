@@ -4,10 +4,11 @@
   with three poles, integral action too: v_ξ = −k0 ∫ξ1 − k1 ξ1 − k2 ξ2. In a nominal
   simulation the closed loop *is* ξ̈ + k2 ξ̇ + k1 ξ (+ k0 ∫ξ) = 0. The integral removes the
   steady error a constant mismatch δ leaves (δ/k1 with the PD alone).
-  With an approach speed v_a the same law is written as a velocity loop,
-  v_ξ = −k2 (ξ̇ − w) with w = −(k1 ξ + k0 ∫ξ)/k2, and w is clipped to ‖w‖ <= v_a: far from the
-  path the output closes in at v_a instead of asking the base for a transient it cannot make;
-  near it nothing changes. While clipped, ∫ξ holds (no wind-up).
+  With an approach speed v_a the law is written as a velocity loop,
+  v_ξ = −k2 (ξ̇ − w) − k0 ∫ξ with w = −k1 ξ / k2, and w is clipped to ‖w‖ <= v_a: far from
+  the path the output closes in at v_a instead of asking the base for a transient it cannot
+  make; near it nothing changes. While clipped and closing in, ∫ξ holds (no wind-up); if a
+  mismatch keeps the output from closing in, ∫ξ builds and pushes it in.
 * Tangential (PF2): a PI loop on the speed, v_η = η̇2ref − kp e − ki ∫e with e = η2 − η2ref,
   which is the experiment's loop (poles of s² + kp s + ki). The reference η2ref is
   - a speed [m/s], constant or a piecewise-linear profile over time, or
@@ -52,23 +53,25 @@ def transversal_gains(poles, name: str) -> tuple[float, float, float]:
 
 @nb.njit(cache=True)
 def transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, approach_speed, v_xi) -> bool:
-    """v_ξ of every chain into ``v_xi``; True when the approach speed clipped it."""
+    """v_ξ of every chain into ``v_xi``; True when ∫ξ should hold: the approach speed clips
+    the reference and the output is closing in (so the integral does not wind up on the way,
+    but still builds when a mismatch keeps the output from closing in)."""
     m = xi.shape[0]
     if approach_speed <= 0.0:
         for j in range(m):
             v_xi[j] = -k0 * xi_int[j] - k1 * xi[j] - k2 * xi_dot[j]
         return False
-    norm2 = 0.0
+    norm2, closing = 0.0, 0.0
     for j in range(m):
-        w = -(k1 * xi[j] + k0 * xi_int[j]) / k2
-        v_xi[j] = w
-        norm2 += w * w
+        norm2 += xi[j] * xi[j]
+        closing += xi[j] * xi_dot[j]
     scale = 1.0
-    if norm2 > approach_speed * approach_speed:
-        scale = approach_speed / np.sqrt(norm2)
+    reach = approach_speed * k2 / k1  # |ξ| where k1 |ξ| / k2 = the approach speed
+    if norm2 > reach * reach:
+        scale = reach / np.sqrt(norm2)
     for j in range(m):
-        v_xi[j] = -k2 * (xi_dot[j] - scale * v_xi[j])
-    return scale < 1.0
+        v_xi[j] = -k0 * xi_int[j] - k2 * xi_dot[j] - k1 * scale * xi[j]
+    return scale < 1.0 and closing < 0.0
 
 
 @nb.njit(cache=True)
