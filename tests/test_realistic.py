@@ -138,6 +138,19 @@ def test_experiment_on_mujoco_with_sensing_follows_the_path():
     assert np.hypot(result["base_x"], result["base_y"]).max() < 2.5
 
 
+def test_yaw_crossing_pi_on_mujoco_is_a_small_turn_not_a_lap():
+    """MuJoCo's yaw is wrapped to (−π, π]: the base's total yaw variation and the odometry must
+    count the turn across ±π as the few milliradians it is."""
+    overrides = ["duration=5.0", "initial.heading_deg=179.0", "initial.ee_xy=[-1.5, 0.0]",
+                 "controller.approach_speed=0.0"]  # fmt: skip
+    result = run_scenario(load_scenario("experiment-90-mujoco", overrides))
+    heading = result["base_theta"]
+    assert heading.max() > 3.0 and heading.min() < -3.0  # it did cross
+    commanded = np.sum(np.abs(result["gamma_2"][:-1]) * np.diff(result.t))
+    assert result.base_yaw_total_variation < 1.5 * commanded + 0.05
+    assert result.summary()["estimate_error_max_ss"] < 0.005  # and the estimate stays close
+
+
 def test_encoders_quantize_and_rates_are_filtered_differences():
     sensors = Sensors(SensingConfig(encoder_counts_per_rev=1000.0), dt=1e-3)
     res = 2 * np.pi / 1000

@@ -104,7 +104,7 @@ class Sensors:
         c, s = np.cos(self._true_prev[2]), np.sin(self._true_prev[2])
         dx, dy = pose[0] - self._true_prev[0], pose[1] - self._true_prev[1]
         forward, lateral = c * dx + s * dy, -s * dx + c * dy
-        turn = pose[2] - self._true_prev[2]
+        turn = (pose[2] - self._true_prev[2] + np.pi) % (2.0 * np.pi) - np.pi  # yaw may wrap
         walk = self._rng.normal(scale=sigma * np.sqrt(self.dt), size=3) * np.array([1, 1, 2.0])
         forward, lateral, turn = forward + walk[0], lateral + walk[1], turn + walk[2]
         c, s = np.cos(self._odom[2]), np.sin(self._odom[2])

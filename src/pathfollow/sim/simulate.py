@@ -144,7 +144,8 @@ def simulate(
                 X = Z[:nx]
             else:
                 X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
-            yaw_variation += abs(X[2 * n + 2] - theta_before)
+            turn = X[2 * n + 2] - theta_before  # MuJoCo's yaw is wrapped to (−π, π]
+            yaw_variation += abs((turn + np.pi) % (2.0 * np.pi) - np.pi)
             if logging and not np.all(np.isfinite(X)):
                 reason = f"state not finite at t = {t + dt:.3f} s"
                 break
