@@ -255,7 +255,8 @@ class Controller:
                           self.robot.n, self.robot.base.delta_b)  # fmt: skip
         self.gamma_b = out[1].copy()
         self.integral = float(diag[self._i_next])
-        self.xi_integral = diag[self._xi_int_next].copy()
+        if self.k0:
+            self.xi_integral = diag[self._xi_int_next].copy()
         self.t += dt
         self.lam = float(diag[0])
         return command

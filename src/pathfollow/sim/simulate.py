@@ -13,6 +13,7 @@ state stops being finite; everything logged until then is kept.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -123,11 +124,6 @@ def simulate(
             logging = k % log_every == 0
             if logging:
                 rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-            if not np.all(np.isfinite(u)):
-                if not logging:  # keep the step that failed
-                    rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-                reason = f"the control law gave a non-finite input at t = {t:.3f} s"
-                break
             if diag[in_tube] < 0.5:
                 margin = diag[lay["tube_margin"]][0]
                 reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
@@ -144,8 +140,8 @@ def simulate(
                 X = Z[:nx]
             else:
                 X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
-            turn = X[2 * n + 2] - theta_before  # MuJoCo's yaw is wrapped to (−π, π]
-            yaw_variation += abs((turn + np.pi) % (2.0 * np.pi) - np.pi)
+            turn = float(X[2 * n + 2] - theta_before)  # MuJoCo's yaw is wrapped to (−π, π]
+            yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
             if logging and not np.all(np.isfinite(X)):
                 reason = f"state not finite at t = {t + dt:.3f} s"
                 break
