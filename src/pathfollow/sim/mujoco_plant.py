@@ -143,19 +143,21 @@ class MujocoPlant:
         if self.kind == "fixed":
             pos, quat = self.model.body_pos[self._base_id], self.model.body_quat[self._base_id]
             return np.concatenate((*arm, pos[:2], [2.0 * np.arctan2(quat[3], quat[0])]))
-        w, qx, qy, qz = d.qpos[3:7]
-        yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        yaw = self._yaw()
         if self.kind == "car-like":
             return np.concatenate((*arm, d.qpos[:2], [yaw, self._bicycle_angle()]))
         return np.concatenate((*arm, d.qpos[:2], [yaw]))
 
     def body_velocity(self) -> tuple[float, float]:
         """Forward speed [m/s] and yaw rate [rad/s] of the chassis (wheeled bases)."""
-        d = self.data
-        w, qx, qy, qz = d.qpos[3:7]
-        yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        d, yaw = self.data, self._yaw()
         speed = np.cos(yaw) * d.qvel[0] + np.sin(yaw) * d.qvel[1]
         return float(speed), float(d.qvel[5])
+
+    def _yaw(self) -> float:
+        """Heading of a wheeled chassis from its free joint's quaternion [rad], in (−π, π]."""
+        w, qx, qy, qz = self.data.qpos[3:7]
+        return float(np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]; a
@@ -192,7 +194,7 @@ class MujocoPlant:
             command = gamma_b[0] + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral[0]
             d.ctrl[:2] = command / WHEEL_RADIUS
             d.ctrl[2:4] = ackermann(self._psi_ref, self.robot.base.wheelbase)
-        if self.kind == "diff-drive":
+        elif self.kind == "diff-drive":
             speed, yaw_rate = self.body_velocity()
             error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
             self._integral += error * step
