@@ -84,7 +84,7 @@ def test_simulate_writes_the_run_directory(tmp_path):
             ["--set", "controller.joint_intervals_deg.wrest=[0.0, 1.0]"],
             "joint_intervals_deg.wrest: no such joint; joints are waist, shoulder, elbow, wrist",
         ),
-        (["--set", "controller.W=[1.0, 2.0]"], "controller.W: got shape (2, 2)"),
+        (["--set", "controller.W=[1.0, 2.0]"], "controller.W: got 2 numbers; expected 6"),
         (["--set", "path.frame='bishop'"], "path.frame: got 'bishop'; valid frames are"),
         (["--set", "controller.transversal_poles=[1.0, -2.0]"], "transversal_poles: got"),
     ],

@@ -280,7 +280,7 @@ def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path, name, ov
     out = tmp_path / "run"
     sets = [arg for key in overrides for arg in ("--set", key)]
     code, stdout, err = cli("simulate", name, "--out", str(out), "--quiet", *sets)
-    assert code == 0, err
+    assert code == 3, err  # stopped early: its own exit code, its folder written
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"].startswith("state not finite at t = ")
     assert any("stopped early" in line for line in summary["diagnosis"])

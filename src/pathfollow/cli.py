@@ -7,6 +7,7 @@ with code 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path as FilePath
@@ -55,7 +56,7 @@ def _simulate(args: argparse.Namespace) -> int:
                        animation=args.animate)  # fmt: skip
     _finish_line(args.quiet)
     _report(result, args.out)
-    return 0
+    return EXIT_COMPLETED if result.termination == "completed" else EXIT_STOPPED_EARLY
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -64,6 +65,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
 
     scenarios = [load_scenario(name) for name in DEMO_SCENARIOS]
+    stopped = 0
     with run_directory(args.out, args.force) as stage:
         for scenario in scenarios:
             result = run_scenario(scenario, _progress(scenario.name, args.quiet))
@@ -73,9 +75,10 @@ def _demo(args: argparse.Namespace) -> int:
             write_result(result, scenario, folder,
                          animation=scenario.name in DEMO_ANIMATED)  # fmt: skip
             _report(result, FilePath(args.out) / scenario.name)
+            stopped += result.termination != "completed"
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
           f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif")  # fmt: skip
-    return 0
+    return EXIT_STOPPED_EARLY if stopped else EXIT_COMPLETED
 
 
 def _report(result, out) -> None:
@@ -87,7 +90,8 @@ def _report(result, out) -> None:
     print(
         f"{s['scenario']}: {s['termination']}; after {s['settle_s']:g} s cross-track max "
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
-        f" {s['laps']:.2f} laps; wrote {out}/"
+        f" {s['laps']:.2f} laps; {s['simulated_s']:g} of {s['duration_s']:g} s simulated;"
+        f" wrote {out}/"
     )
     if not result.sensing_exact and s["estimate_error_max_ss"] is not None:
         print(
@@ -129,16 +133,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: exit codes (docs/scenarios.md)
+EXIT_COMPLETED, EXIT_BAD_INPUT, EXIT_STOPPED_EARLY = 0, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
+
+
+class Terminated(BaseException):
+    """SIGTERM (e.g. from ``timeout``), raised like KeyboardInterrupt so that every
+    half-written run directory is removed on the way out."""
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the cleanup
+        signal.signal(sig, signal.SIG_IGN)
+    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
     try:
         return int(args.run(args))
     except PathfollowError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("pathfollow: interrupted; nothing written", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print("pathfollow: terminated; nothing written", file=sys.stderr)
+        return EXIT_TERMINATED
 
 
 if __name__ == "__main__":

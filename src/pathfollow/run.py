@@ -59,6 +59,8 @@ def write_result(
     """summary.json, trajectory.csv, the figures and optionally animation.gif into ``folder``."""
     result.write_summary(folder / "summary.json")
     result.to_csv(folder / "trajectory.csv")
+    if not len(result.t):  # stopped before its first row: nothing to draw
+        return
     if figures:
         from .plots.run_figures import write_figures
 

@@ -1,12 +1,16 @@
-"""Run directories that are never half-written and never silently overwritten.
+"""Run directories that are never half-written, never silently overwritten, and never take a
+user's own folder with them.
 
 Everything is written into a hidden sibling directory first, which is renamed into place
-only when the run has finished writing.
+only when the run has finished writing. Every run directory holds a marker file,
+:data:`MARKER`; ``--force`` replaces only a directory that is a previous run (it has the
+marker, or holds nothing but the files a run writes) or is empty, never anything else.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -14,19 +18,34 @@ from pathlib import Path
 
 from .errors import PathfollowError
 
+#: the file that marks a directory as one pathfollow wrote
+MARKER = ".pathfollow-run"
+#: what a run directory holds (runs from before the marker are recognised by these alone)
+RUN_FILES = frozenset({"summary.json", "trajectory.csv", "top_view.png", "view_3d.png",
+                       "joints.png", "virtual_outputs.png", "animation.gif", MARKER})  # fmt: skip
+
 
 class RunDirError(PathfollowError):
     """The output directory exists (and ``--force`` was not given) or cannot be made."""
 
 
+def is_run_directory(folder: Path) -> bool:
+    """True when ``folder`` is a directory pathfollow wrote (a run, or a demo of runs)."""
+    if (folder / MARKER).is_file():
+        return True
+    entries = list(folder.iterdir())
+    return bool(entries) and all(
+        (e.is_file() and e.name in RUN_FILES) or (e.is_dir() and is_run_directory(e))
+        for e in entries
+    )
+
+
 @contextlib.contextmanager
 def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
-    """Yield a staging directory; on success it replaces ``out``, on failure it vanishes."""
+    """Yield a staging directory; on success it replaces ``out``, on failure (an error, an
+    interrupt, a termination signal) it vanishes and ``out`` is left as it was."""
     target = Path(out)
-    if target.exists() and not force:
-        raise RunDirError(f"--out: {str(target)!r} already exists; choose another or add --force")
-    if target.exists() and not target.is_dir():
-        raise RunDirError(f"--out: {str(target)!r} exists and is not a directory")
+    check_target(target, force)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
@@ -34,6 +53,7 @@ def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
         raise RunDirError(f"--out: cannot create {str(target)!r} ({exc.strerror})") from None
     try:
         yield staging
+        (staging / MARKER).write_text("a run directory written by pathfollow\n")
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -45,3 +65,38 @@ def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
     else:
         staging.rename(target)
+
+
+def check_target(target: Path, force: bool) -> None:
+    """Refuse, before anything runs, an ``--out`` that cannot be written or replaced."""
+    shown = str(target)
+    if not target.name or target.name in (".", "..") or _holds_cwd(target):
+        raise RunDirError(
+            f"--out: {shown!r} is (or contains) the current directory; a run is written as a "
+            "new folder: give its name, e.g. --out runs/e90"
+        )
+    if not target.exists():
+        return
+    if not target.is_dir():
+        raise RunDirError(f"--out: {shown!r} exists and is not a directory")
+    if not force:
+        raise RunDirError(f"--out: {shown!r} already exists; choose another or add --force")
+    try:
+        empty = not any(target.iterdir())
+        ours = empty or is_run_directory(target)
+    except OSError as exc:
+        raise RunDirError(f"--out: cannot read {shown!r} ({exc.strerror})") from None
+    if not ours:
+        raise RunDirError(
+            f"--out: {shown!r} exists and is not a pathfollow run (no {MARKER} marker, and it "
+            "holds other files); --force replaces only a previous run: choose another folder"
+        )
+
+
+def _holds_cwd(target: Path) -> bool:
+    try:
+        here = Path(os.getcwd()).resolve()
+    except OSError:
+        return False
+    resolved = target.resolve()
+    return resolved == here or resolved in here.parents

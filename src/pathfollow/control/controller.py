@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import ScenarioError
+from ..errors import PathfollowError, ScenarioError
 from ..path import Path
 from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
@@ -155,6 +155,20 @@ class Command:
         )
 
 
+class MeasurementError(PathfollowError):
+    """A measurement or a step length the controller cannot use; its state is unchanged."""
+
+
+_F64 = np.dtype(np.float64)
+_FIELDS = ("q", "dq", "base", "psi")
+_FIELD_MEANING = {
+    "q": "{n} joint positions [rad]",
+    "dq": "{n} joint rates [rad/s]",
+    "base": "the base pose (x [m], y [m], θ [rad])",
+    "psi": "{n} steering angle(s) [rad] (none for a {base} base)",
+}
+
+
 def diag_layout(p: int) -> dict[str, slice]:
     m = p - 1
     sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
@@ -190,16 +204,22 @@ class Controller:
                 f"controller.approach_speed: got {config.approach_speed}; expected a speed >= 0 "
                 "[m/s] (0: the linear loop everywhere)"
             )
+        _scalar(config.stop_gain, "stop_gain", "a positive gain [1/s]", lambda v: v > 0)
+        _scalar(config.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
+        _scalar(config.boundary_layer, "boundary_layer", "a positive ε_b", lambda v: v > 0)
+        _scalar(config.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
+        if config.target_eta is not None:
+            _scalar(config.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
         self._profile = np.vstack(_speed_profile(config.speed))  # rows: t [s], η2ref [m/s]
         self._w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._q_min, self._q_max = _intervals(config.joint_intervals, robot)
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
-        self._u_max = _vector(lim, n, "input_limits")
+        self._u_max = _vector(lim, n, "input_limits", positive=True)
         self._u_min = -self._u_max
         if config.posture_damping is None:
             self._kd = _default_posture_damping(robot, self._q_min, self._q_max, self._u_max)
         else:
-            self._kd = _vector(config.posture_damping, n, "posture_damping")
+            self._kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
         # rows: q_min, q_max, u_min, u_max, k_d (eq. 31)
         self._limits = np.vstack((self._q_min, self._q_max, self._u_min, self._u_max, self._kd))
         if config.target_eta is not None:
@@ -214,7 +234,8 @@ class Controller:
                               base.steering_limit, base.steering_rate_limit,
                               *robust_parameters(config.robust_bound, config.boundary_layer,
                                                  self.k1, self.k2, self.k0),
-                              self.k0, config.approach_speed])  # fmt: skip
+                              self.k0, config.approach_speed,
+                              path.length if path.closed and mode == 1 else 0.0])  # fmt: skip
         self._chart_args = path.kernel_args()
         self._layout = diag_layout(robot.p)
         self._u = np.empty(ni)
@@ -224,6 +245,8 @@ class Controller:
         self._no_xi_integral = np.zeros(robot.p - 1)
         self._no_extension = np.array([1.0, 0.0, 1.0, 0.0, 0.0])
         self._i_next = self._layout["integral_next"].start
+        self._sizes = ((n,), (n,), (3,), (robot.base.delta_s,))
+        self._finite = True
         self._xi_int_next = self._layout["xi_integral"]
         self.reset()
 
@@ -240,16 +263,28 @@ class Controller:
 
     def step(self, measurement: Measurement, dt: float) -> Command:
         """One control step of length dt [s]: compute u, then advance the controller's state
-        (γ_b by eq. 8 with u_b held, exactly; the integrals; the warm start; the time)."""
-        diag = self.evaluate_raw(
-            measurement,
-            self.gamma_b,
-            self.integral,
-            self.t,
-            self.lam,
-            self._extension(dt),
-            self.xi_integral,
-        )
+        (γ_b by eq. 8 with u_b held, exactly; the integrals; the warm start; the time).
+
+        Raises:
+            MeasurementError: a measurement of the wrong shape or type, or not finite; dt not
+                a positive finite number. The controller's state is then left as it was.
+        """
+        measurement = self._checked(measurement)
+        extension = self._extension(dt)
+        try:
+            diag = self.evaluate_raw(
+                measurement,
+                self.gamma_b,
+                self.integral,
+                self.t,
+                self.lam,
+                extension,
+                self.xi_integral,
+            )
+        except np.linalg.LinAlgError:  # a non-finite measurement reached the mass matrix
+            diag = None
+        if diag is None or not self._finite:
+            raise self._not_finite(measurement)
         out = self._gamma_out
         command = Command(self._u.copy(), out[0].copy(), diag.copy(), self._layout,
                           self.robot.n, self.robot.base.delta_b)  # fmt: skip
@@ -265,6 +300,10 @@ class Controller:
         """[a, b] for τ = dt/2 and τ = dt, with γ_b(t + τ) = a γ_b(t) + b u_b the exact solution
         of eq. (8) for u_b held; then dt."""
         if self._ext[4] != dt:
+            if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating):
+                raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
+            if not (math.isfinite(dt) and dt > 0.0):
+                raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
             rho = self.config.rho
             for i, tau in enumerate((0.5 * dt, dt)):
                 decay = math.exp(rho * tau)
@@ -287,6 +326,61 @@ class Controller:
         return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
                        self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
 
+    def _checked(self, m: Measurement) -> Measurement:
+        """``m`` if its fields are float64 vectors of the robot's sizes (the fast path), else
+        a converted copy, or a :class:`MeasurementError` naming the field."""
+        try:
+            q, dq, base, psi = m.q, m.dq, m.base, m.psi
+        except AttributeError:
+            raise MeasurementError(
+                f"measurement: got {type(m).__name__}; expected Measurement(q, dq, base, psi)"
+            ) from None
+        f64, sizes = _F64, self._sizes
+        if (
+            type(q) is np.ndarray and q.dtype == f64 and q.shape == sizes[0]
+            and type(dq) is np.ndarray and dq.dtype == f64 and dq.shape == sizes[1]
+            and type(base) is np.ndarray and base.dtype == f64 and base.shape == sizes[2]
+            and type(psi) is np.ndarray and psi.dtype == f64 and psi.shape == sizes[3]
+            and q.flags.c_contiguous and base.flags.c_contiguous and psi.flags.c_contiguous
+        ):  # fmt: skip
+            if self.lam is None:  # first step: the global search must not see a NaN
+                self._check_finite(m)
+            return m
+        fields = []
+        for name, value, size in zip(_FIELDS, (q, dq, base, psi), sizes, strict=True):
+            what = _FIELD_MEANING[name].format(n=size[0], base=self.robot.base.kind)
+            try:
+                if np.iscomplexobj(value) or isinstance(value, str | bytes):
+                    raise TypeError
+                arr = np.ascontiguousarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise MeasurementError(
+                    f"measurement.{name}: got {_show(value)}; expected {what}"
+                ) from None
+            if arr.shape != size:
+                raise MeasurementError(
+                    f"measurement.{name}: got shape {arr.shape}; expected {what}"
+                )
+            fields.append(arr)
+        checked = RobotState(*fields)
+        self._check_finite(checked)
+        return checked
+
+    def _check_finite(self, m: Measurement) -> None:
+        for name in _FIELDS:
+            value = getattr(m, name)
+            if not np.all(np.isfinite(value)):
+                raise MeasurementError(
+                    f"measurement.{name}: got {_show(value)}; every entry must be finite"
+                )
+
+    def _not_finite(self, m: Measurement) -> MeasurementError:
+        self._check_finite(m)  # names the field if the measurement is at fault
+        return MeasurementError(
+            "measurement: the control law is not finite at this state (q, dq, base, psi = "
+            f"{_show(m.q)}, {_show(m.dq)}, {_show(m.base)}, {_show(m.psi)})"
+        )
+
     def evaluate_raw(
         self, state, gamma_b, integral, t, guess, extension=None, xi_integral=None
     ) -> np.ndarray:
@@ -303,7 +397,7 @@ class Controller:
         if guess is None:
             guess = self.path.project(self.robot.output(state))
         terms = self.robot.terms(state)
-        control_kernel(
+        self._finite = control_kernel(
             *self._chart_args, *terms, state.q, state.psi, gamma_b, float(integral), xi_integral,
             float(t), float(guess),
             self._par, self._profile, self._limits, self._w_inv,
@@ -348,7 +442,7 @@ def control_kernel(
 
     eta, eta_dot = ch[1], ch[2]
     ref, ref_dot = tangential_reference(
-        t, eta, eta_dot, profile[0], profile[1], target, has_target, k_stop
+        t, eta, eta_dot, profile[0], profile[1], target, has_target, k_stop, par[18]
     )
     err = eta_dot - ref
     v = np.empty(p)
@@ -394,6 +488,10 @@ def control_kernel(
     for j in range(gamma_b.shape[0]):
         gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]
         gamma_out[1, j] = ext[2] * gamma_b[j] + ext[3] * u[n + j]
+    finite = np.isfinite(eta) and np.isfinite(eta_dot)
+    for j in range(ni):
+        finite = finite and np.isfinite(u[j])
+    return finite
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:
@@ -416,34 +514,72 @@ def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:
 
 
 def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
-    if isinstance(speed, int | float):
+    if isinstance(speed, int | float | np.floating | np.integer) and not isinstance(speed, bool):
         value = float(speed)
         if not math.isfinite(value):
             raise ScenarioError(f"controller.speed: got {speed!r}; expected a finite speed [m/s]")
         return np.array([0.0]), np.array([value])
-    arr = np.asarray(speed, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1 or not np.all(np.isfinite(arr)):
+    arr = _array(speed, "controller.speed")
+    if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1:
         raise ScenarioError(
-            f"controller.speed: got {speed!r}; expected a speed [m/s] or [[t, v], ...] rows"
+            f"controller.speed: got {_show(speed)}; expected a speed [m/s] or [[t, v], ...] rows"
         )
     if np.any(np.diff(arr[:, 0]) <= 0.0):
-        raise ScenarioError("controller.speed: profile times must increase strictly")
+        raise ScenarioError(
+            f"controller.speed: got times {_show(arr[:, 0])}; profile times must increase strictly"
+        )
     return arr[:, 0].copy(), arr[:, 1].copy()
 
 
 def _weights(weights, n: int) -> np.ndarray:
     if weights is None:
         return np.eye(n)
-    W = np.asarray(weights, dtype=float)
+    W = _array(weights, "W")
     if W.ndim == 1:
+        if W.shape != (n,):
+            raise ScenarioError(
+                f"W: got {W.size} numbers; expected {n} (the diagonal of W: one weight per "
+                f"input u = (u_m, u_b, γ_s)) or a {n}×{n} matrix"
+            )
+        bad = np.flatnonzero(~(W > 0.0))
+        if len(bad):
+            i = int(bad[0])
+            raise ScenarioError(f"W[{i}]: got {float(W[i])}; every weight must be positive")
         W = np.diag(W)
-    if W.shape != (n, n) or not np.all(np.isfinite(W)):
+    if W.shape != (n, n):
         raise ScenarioError(
-            f"controller.W: got shape {W.shape}; expected ({n},) diagonal or ({n}, {n})"
+            f"W: got a {'×'.join(str(d) for d in W.shape)} array; expected {n} numbers (the "
+            f"diagonal) or a {n}×{n} matrix"
         )
     if not np.allclose(W, W.T) or np.linalg.eigvalsh(0.5 * (W + W.T))[0] <= 0.0:
-        raise ScenarioError("controller.W: must be symmetric positive definite")
+        raise ScenarioError("W: the matrix must be symmetric positive definite")
     return W
+
+
+def _array(value, name: str) -> np.ndarray:
+    """``value`` as a finite real array, or a :class:`ScenarioError` naming ``name``."""
+    try:
+        if np.iscomplexobj(value):
+            raise TypeError("complex")
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name}: got {_show(value)}; expected real numbers") from None
+    if not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{name}: got {_show(value)}; every entry must be finite")
+    return arr
+
+
+def _show(value) -> str:
+    if isinstance(value, np.ndarray | np.generic):
+        return repr(value.tolist())
+    return repr(value)
+
+
+def _scalar(value, name: str, what: str, ok) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ScenarioError(f"{name}: got {value!r}; expected {what}")
+    if not (math.isfinite(value) and ok(value)):
+        raise ScenarioError(f"{name}: got {float(value)}; expected {what}")
 
 
 def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
@@ -451,28 +587,34 @@ def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndar
     if intervals is not None:
         if len(intervals) != robot.n:
             raise ScenarioError(
-                f"controller.joint_intervals: got {len(intervals)} rows; the arm has "
+                f"joint_intervals: got {len(intervals)} rows; the arm has "
                 f"{robot.n} joints ({', '.join(robot.arm.joint_names)})"
             )
         for i, row in enumerate(intervals):
             if row is None:
                 continue
-            a, b = (float(v) for v in row)
+            a, b = _vector(row, 2, f"joint_intervals[{i}]")
             if not a < b:
                 raise ScenarioError(
-                    f"controller.joint_intervals[{i}]: got {list(row)}; need lower < upper"
+                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]}): got [{a:g}, {b:g}] rad "
+                    f"= [{math.degrees(a):g}, {math.degrees(b):g}]°; need lower < upper"
                 )
             lo[i], hi[i] = a, b
     if not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi <= lo):
         raise ScenarioError(
-            "controller.joint_intervals: the arm's limits are not finite; give an interval"
+            "joint_intervals: the arm's limits are not finite; give an interval"
             " for every joint"
         )
     return lo, hi
 
 
-def _vector(value, n: int, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).ravel()
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name}: got {list(arr)}; expected {n} finite numbers")
+def _vector(value, n: int, name: str, positive: bool = False, nonneg: bool = False) -> np.ndarray:
+    arr = _array(value, name).ravel()
+    if arr.shape != (n,):
+        raise ScenarioError(f"{name}: got {_show(value)}; expected {n} finite numbers")
+    bad = np.flatnonzero(~(arr > 0.0) if positive else ~(arr >= 0.0) if nonneg else arr != arr)
+    if len(bad):
+        i = int(bad[0])
+        what = "positive" if positive else ">= 0"
+        raise ScenarioError(f"{name}[{i}]: got {float(arr[i])}; every entry must be {what}")
     return arr

@@ -90,16 +90,21 @@ def speed_reference(t, prof_t, prof_v):
 
 
 @nb.njit(cache=True)
-def tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop):
+def tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop, lap):
     """η2ref and its time derivative, with the brake onto ``target`` when ``has_target``.
 
     With ``has_target`` = 1 (position mode) the reference is clip(k_stop(target − η1), ±v);
-    with 2 (open path end) it is min(v, k_stop(target − η1)).
+    with 2 (open path end) it is min(v, k_stop(target − η1)). On a closed path of length
+    ``lap`` > 0 the target is a place on the loop: target − η1 is taken modulo the lap into
+    [−lap/2, lap/2), the short way round.
     """
     ref, ref_dot = speed_reference(t, prof_t, prof_v)
     if has_target == 0:
         return ref, ref_dot
-    brake = k_stop * (target - eta)
+    gap = target - eta
+    if lap > 0.0:
+        gap -= lap * np.floor(gap / lap + 0.5)
+    brake = k_stop * gap
     cruise = abs(ref)
     if has_target == 1:
         if brake > cruise:

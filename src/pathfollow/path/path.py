@@ -91,7 +91,9 @@ class Path:
                 waypoints, a closed path whose ends differ, an unknown frame, or a curve the
                 Frenet frame cannot describe.
         """
-        pts = _check_waypoints(points, closed)
+        if not isinstance(closed, bool | np.bool_):
+            raise PathError(f"closed: got {closed!r}; expected True or False")
+        pts = _check_waypoints(points, bool(closed))
         if frame not in FRAMES:
             raise PathError(f"frame: got {frame!r}; valid frames are {', '.join(FRAMES)}")
         if frame == "frenet" and pts.shape[1] > 4:
@@ -161,9 +163,16 @@ class Path:
 
     def point(self, lam: npt.ArrayLike, order: int = 0) -> np.ndarray:
         """σ^(order)(λ), order 0..5 (the 5th is piecewise constant); λ scalar or array."""
-        if not 0 <= int(order) <= DEGREE:
-            raise PathError(f"order: got {order}; valid orders are 0..{DEGREE}")
-        return evaluate(self.spline, np.asarray(lam, dtype=float), int(order))
+        if (
+            isinstance(order, bool)
+            or not isinstance(order, int | np.integer)
+            or not 0 <= order <= DEGREE
+        ):
+            raise PathError(f"order: got {order!r}; valid orders are 0..{DEGREE} (an integer)")
+        lam_arr = _real_array(lam, "lam")
+        if not np.isfinite(lam_arr).all():
+            raise PathError(f"lam: got {_brief(lam_arr)}; every λ must be finite [m]")
+        return evaluate(self.spline, lam_arr, int(order))
 
     def frame(self, lam: float) -> np.ndarray:
         """The frame at λ: (p, p), rows e_1 … e_p, orthonormal, e_1 the unit tangent."""
@@ -171,6 +180,7 @@ class Path:
 
     def frame_jet(self, lam: float) -> np.ndarray:
         """(p, 3, p): ``[j, d]`` is the d-th λ-derivative of e_{j+1} at λ."""
+        lam = _finite(lam, "lam")
         E = np.empty((self.dim, 3, self.dim))
         sp = self.spline
         frame_kernel(sp.x, sp.coeffs, sp.period, self._mode, self._nx, self._ncoeffs, lam, E)
@@ -185,7 +195,7 @@ class Path:
         """
         yv = self._vector(y, "y")
         sp = self.spline
-        start = self._global_guess(yv) if guess is None else float(guess)
+        start = self._global_guess(yv) if guess is None else _finite(guess, "guess")
         lam = closest_point(sp.x, sp.coeffs, sp.period, yv, start, np.empty((6, self.dim)))
         return float(lam)
 
@@ -193,7 +203,8 @@ class Path:
         """The chart φ at output ``y`` [m] moving at ``ydot`` [m/s]; see :class:`Chart`."""
         yv = self._vector(y, "y")
         vv = self._vector(ydot, "ydot")
-        out = self.chart_array(yv, vv, self._global_guess(yv) if guess is None else guess)
+        start = self._global_guess(yv) if guess is None else _finite(guess, "guess")
+        out = self.chart_array(yv, vv, start)
         s = self._slices
         return Chart(
             float(out[0]), float(out[1]), float(out[2]), out[s[0]], out[s[1]],
@@ -214,16 +225,26 @@ class Path:
     # ------------------------------------------------------------------- helpers
 
     def _global_guess(self, y: np.ndarray) -> float:
+        """The nearest coarse sample's λ; on a closed path taken into [x0 − L/2, x0 + L/2),
+        so that a start just before the seam has a slightly negative η1, not one lap."""
         lam, pts = self._samples
-        return float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
+        best = float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
+        period = self.spline.period
+        if period > 0.0 and best >= self.spline.x[0] + 0.5 * period:
+            best -= period
+        return best
 
     def _vector(self, v: npt.ArrayLike, name: str) -> np.ndarray:
         if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (self.dim,):
-            return v if v.flags.c_contiguous else np.ascontiguousarray(v)
-        arr = np.asarray(v, dtype=float)
-        if arr.shape != (self.dim,):
-            raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")
-        return np.ascontiguousarray(arr)
+            arr = v if v.flags.c_contiguous else np.ascontiguousarray(v)
+        else:
+            arr = _real_array(v, name)
+            if arr.shape != (self.dim,):
+                raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")
+            arr = np.ascontiguousarray(arr)
+        if not np.isfinite(arr).all():
+            raise PathError(f"{name}: got {arr.tolist()}; every coordinate must be finite")
+        return arr
 
     def __repr__(self) -> str:
         kind = "closed" if self.closed else "open"
@@ -233,13 +254,34 @@ class Path:
         )
 
 
-def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
+def _real_array(value: npt.ArrayLike, name: str) -> np.ndarray:
+    """``value`` as a float array; complex numbers, strings and ragged lists refused."""
     try:
-        pts = np.array(points, dtype=float)
+        if np.iscomplexobj(value):
+            raise TypeError("complex numbers")
+        if isinstance(value, str | bytes):
+            raise TypeError("a string")
+        return np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise PathError(
-            f"waypoints: cannot be read as an (M, p) array of numbers ({exc})"
-        ) from None
+        raise PathError(f"{name}: cannot be read as real numbers ({exc})") from None
+
+
+def _finite(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise PathError(f"{name}: got {value!r}; expected a finite λ [m]")
+    if not np.isfinite(value):
+        raise PathError(f"{name}: got {float(value)}; expected a finite λ [m]")
+    return float(value)
+
+
+def _brief(arr: np.ndarray) -> str:
+    flat = arr.ravel()
+    text = repr(flat[:6].tolist())
+    return text if flat.size <= 6 else text[:-1] + ", ...]"
+
+
+def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
+    pts = _real_array(points, "waypoints")
     if pts.ndim != 2:
         raise PathError(f"waypoints: expected an (M, p) array, got shape {pts.shape}")
     m, p = pts.shape

@@ -14,6 +14,10 @@ diag(n² k_t k_b / R) q̇ to Cq̇ + G.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
@@ -94,8 +98,10 @@ class Arm:
 
         if not FilePath(urdf).is_file():
             raise RobotError(f"urdf: no file {str(urdf)!r}")
+        _check_urdf_xml(FilePath(urdf))
         try:
-            model = pin.buildModelFromUrdf(str(urdf))
+            with _c_stderr_silenced():  # urdfdom prints its own parse errors to fd 2
+                model = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError, OSError) as exc:
             raise RobotError(f"urdf: cannot load {str(urdf)!r} ({exc})") from None
         return cls(_chain_model(model, ee_frame, FilePath(urdf).name, locked), ee_frame, actuator)
@@ -132,7 +138,7 @@ class Arm:
             )
         self.data = self.model.createData()
         self.ee_frame = ee_frame
-        self.frame_id = self.model.getFrameId(ee_frame)
+        self.frame_id = frame_id(self.model, ee_frame)
         self.n = self.model.nv
         self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         #: True for prismatic joints (positions in m, inputs in N), False for revolute
@@ -196,11 +202,65 @@ class Arm:
         return np.array(pts)
 
 
+def _check_urdf_xml(file: FilePath) -> None:
+    """A URDF must be an XML document whose root is <robot>: said in one line, before
+    urdfdom sees it."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(file).getroot()
+    except ET.ParseError as exc:
+        raise RobotError(f"urdf: {str(file)!r} is not XML ({exc})") from None
+    except OSError as exc:
+        raise RobotError(f"urdf: cannot read {str(file)!r} ({exc.strerror})") from None
+    if root.tag != "robot":
+        raise RobotError(f"urdf: {str(file)!r} has root element <{root.tag}>; a URDF's is <robot>")
+
+
+@contextlib.contextmanager
+def _c_stderr_silenced() -> Iterator[None]:
+    """Send what C++ libraries write to file descriptor 2 to /dev/null meanwhile."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def _check_frame(model, ee_frame: str, where: str) -> None:
-    if not model.existFrame(ee_frame):
+    frame_id(model, ee_frame, where)
+
+
+#: when several frames share the end-effector's name (a link and the joint that moves it,
+#: say), the first of these types is the one meant
+_FRAME_PREFERENCE = ("BODY", "OP_FRAME", "FIXED_JOINT", "JOINT", "SENSOR")
+
+
+def frame_id(model, name: str, where: str = "the model") -> int:
+    """The id of the frame ``name``: a body (link) or operational frame before a joint frame
+    of the same name; a :class:`RobotError` listing the frames when there is none, or the
+    candidates when the name is ambiguous within one type."""
+    import pinocchio as pin
+
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
         names = [f.name for f in model.frames if f.name != "universe"]
-        raise RobotError(f"ee_frame: no frame {ee_frame!r} in {where}; frames are "
-                         + ", ".join(names))  # fmt: skip
+        raise RobotError(f"ee_frame: no frame {name!r} in {where}; frames are "
+                         + ", ".join(dict.fromkeys(names)))  # fmt: skip
+    for kind in _FRAME_PREFERENCE:
+        typed = [i for i in ids if model.frames[i].type == getattr(pin.FrameType, kind)]
+        if len(typed) == 1:
+            return typed[0]
+        if typed:
+            candidates = ", ".join(f"#{i} (parent joint {model.names[model.frames[i].parentJoint]})"
+                                   for i in typed)  # fmt: skip
+            raise RobotError(f"ee_frame: {len(typed)} {kind.lower()} frames are named {name!r} "
+                             f"in {where}: {candidates}; rename one in the URDF")  # fmt: skip
+    return ids[0]
 
 
 def _chain_model(model, ee_frame: str, where: str, locked_names=()):
@@ -214,7 +274,7 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
         if name not in names:
             raise RobotError(f"locked_joints: no joint {name!r} in {where}; joints are "
                              + ", ".join(names))  # fmt: skip
-    joint = model.frames[model.getFrameId(ee_frame)].parentJoint
+    joint = model.frames[frame_id(model, ee_frame, where)].parentJoint
     chain = set()
     while joint > 0:
         chain.add(joint)

@@ -33,7 +33,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "control_rate": ("positive", 1000.0, "controller rate [Hz]"),
         "log_rate": ("positive", 100.0, "rate of trajectory.csv [Hz]"),
         "continuous_control": ("bool", False, "evaluate the law at every RK4 stage (analysis)"),
-        "settle_s": ("number", None, "start of the steady-state window [s] (default: see docs)"),
+        "settle_s": ("nonneg", None, "start of the steady-state window [s] (default: see docs)"),
         "snapshot_interval": ("positive", 2.0, "time between base snapshots in the top view [s]"),
     },
     "robot": {
@@ -41,8 +41,8 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "arm": ("string", None, "an example-robot-data robot by name, e.g. 'panda', 'ur5'"),
         "urdf": ("string", None, "a URDF file (relative to the scenario file)"),
         "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
-        "locked_joints": ("list", None, "joints on the chain to hold at neutral, by name"),
-        "armature": ("list", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
+        "locked_joints": ("names", None, "joints on the chain to hold at neutral, by name"),
+        "armature": ("nonnegs", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
         "base": ("string", "diff-drive", "'diff-drive', 'omni', 'car-like' or 'fixed'"),
         "wheelbase": ("positive", 0.8, "car-like: rear axle to front axle [m]"),
         "steering_limit_deg": ("positive", 35.0, "car-like: |ψ| the steering bias keeps [°]"),
@@ -51,13 +51,13 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
             1.0,
             "car-like: γ_s scale of the steering bias [rad/s]",
         ),
-        "mount": ("list", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
-        "footprint": ("list", None, "base length and width for drawing [m]"),
-        "output_dim": ("number", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
+        "mount": ("numbers", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
+        "footprint": ("positives", None, "base length and width for drawing [m]"),
+        "output_dim": ("count", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
         "pitch_axis": ("string", "z", "p = 4: the end-effector axis whose pitch is y_4"),
     },
     "path": {
-        "waypoints": ("list", None, "(M, p) waypoints [m]; closed paths repeat the first"),
+        "waypoints": ("rows", None, "(M, p) waypoints [m]; closed paths repeat the first"),
         "closed": ("bool", False, "periodic path, laps counted"),
         "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
     },
@@ -65,21 +65,21 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "speed": ("speed", 0.1, "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]"),
         "target_eta": ("number", None, "position mode: stop at this arc length η1 [m]"),
         "transversal_poles": (
-            "list",
+            "numbers",
             [-4.0, -5.0],
             "two negative poles of each ξ chain [1/s]; three add ∫ξ action",
         ),
-        "tangential_poles": ("list", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
+        "tangential_poles": ("numbers", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
         "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
         "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
         "W": ("weights", None, "weights of eq. (30): diagonal, full matrix, or {arm, base}"),
-        "joint_intervals_deg": ("table", None, "preferred interval per joint name [°], eq. (31)"),
-        "input_limits": ("list", None, "u_max per arm input for eq. (31) (default: actuators)"),
-        "posture_damping": ("list", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
+        "joint_intervals_deg": ("intervals", None, "preferred interval per joint name [°], eq. (31)"),
+        "input_limits": ("positives", None, "u_max per arm input for eq. (31) (default: actuators)"),
+        "posture_damping": ("nonnegs", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
         "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
-        "robust_bound": ("number", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
+        "robust_bound": ("nonneg", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
         "boundary_layer": ("positive", 0.01, "ε_b of the Lyapunov-redesign term"),
-        "approach_speed": ("number", 0.0, "closing speed onto a far path [m/s] (0 = linear)"),
+        "approach_speed": ("nonneg", 0.0, "closing speed onto a far path [m/s] (0 = linear)"),
     },
     "plant": {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
@@ -89,23 +89,23 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "timestep": ("positive", 0.0005, "MuJoCo's step [s]"),
     },
     "sensing": {
-        "encoder_counts_per_rev": ("number", 0.0, "joint encoder counts per revolution (0: exact)"),
-        "odometry_noise": ("number", 0.0, "σ of the odometry random walk [m/√s] (0: exact)"),
-        "latency_s": ("number", 0.0, "age of every measurement [s]"),
-        "seed": ("number", 0, "seed of the noise"),
+        "encoder_counts_per_rev": ("count", 0.0, "joint encoder counts per revolution (0: exact)"),
+        "odometry_noise": ("nonneg", 0.0, "σ of the odometry random walk [m/√s] (0: exact)"),
+        "latency_s": ("nonneg", 0.0, "age of every measurement [s]"),
+        "seed": ("count", 0, "seed of the noise"),
         "velocity_filter_hz": ("positive", 30.0, "low-pass on differentiated encoders [Hz]"),
-        "localization_noise": ("number", 0.0, "σ of absolute pose fixes [m] (0: odometry alone)"),
+        "localization_noise": ("nonneg", 0.0, "σ of absolute pose fixes [m] (0: odometry alone)"),
         "localization_rate_hz": ("positive", 10.0, "rate of the pose fixes [Hz]"),
         "localization_blend_s": ("positive", 1.0, "time constant of the pull to the fixes [s]"),
     },
     "initial": {
-        "q_deg": ("list", None, "joint angles [°] (default: middle of each preferred interval)"),
-        "dq": ("list", None, "joint rates [rad/s] (default 0)"),
-        "base": ("list", None, "base pose [x, y, theta_deg] [m, m, °]"),
-        "ee_xy": ("list", None, "instead of base: place the base so the end-effector is here [m]"),
+        "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
+        "dq": ("numbers", None, "joint rates [rad/s] (default 0)"),
+        "base": ("numbers", None, "base pose [x, y, theta_deg] [m, m, °]"),
+        "ee_xy": ("numbers", None, "instead of base: place the base so the end-effector is here [m]"),
         "heading_deg": ("number", 0.0, "base heading with ee_xy [°]"),
-        "gamma_b": ("list", None, "initial base velocity inputs γ_b (default 0)"),
-        "psi_deg": ("list", None, "car-like: initial steering angle [°] (default 0)"),
+        "gamma_b": ("numbers", None, "initial base velocity inputs γ_b (default 0)"),
+        "psi_deg": ("numbers", None, "car-like: initial steering angle [°] (default 0)"),
     },
 }
 ROBOTS = ("paper",)
@@ -116,53 +116,98 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def read_raw(source: str) -> dict[str, Any]:
-    """The scenario's tables, ``extends`` resolved, not yet validated."""
+def read_raw(source: str, _chain: tuple[str, ...] = (), _named_by: str = "") -> dict[str, Any]:
+    """The scenario's tables, ``extends`` resolved, not yet validated.
+
+    ``source`` is a built-in name or a file. A relative ``extends`` (like ``urdf``) is taken
+    relative to the file that names it; a cycle of ``extends`` is refused.
+    """
+    key = "extends" if _named_by else "scenario"
+    where_from = f" (named by {_named_by})" if _named_by else ""
     if source in builtin_names():
-        text = (resources.files("pathfollow.scenarios") / f"{source}.toml").read_text()
-        where = f"built-in {source!r}"
+        text = (resources.files("pathfollow.scenarios") / f"{source}.toml").read_text("utf-8")
+        where, ident = f"built-in {source!r}", f"builtin:{source}"
     else:
         file = FilePath(source)
         if not file.is_file():
             raise ScenarioError(
-                f"scenario: {source!r} is neither a built-in ({', '.join(builtin_names())}) "
-                "nor a file"
+                f"{key}: {source!r}{where_from} is neither a built-in "
+                f"({', '.join(builtin_names())}) nor a file"
             )
-        text, where = file.read_text(), str(file)
+        where, ident = str(file), str(file.resolve())
+        text = _read_text(file, key, where_from)
+    if ident in _chain:
+        raise ScenarioError(f"extends: {where} extends itself through {_named_by}; "
+                            "a scenario cannot extend itself, directly or through others")  # fmt: skip
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {where}: not valid TOML ({exc})") from None
     robot = raw.get("robot")
-    if source not in builtin_names() and isinstance(robot, dict):
+    is_file = source not in builtin_names()
+    if is_file and isinstance(robot, dict):
         urdf = robot.get("urdf")
         if isinstance(urdf, str) and not FilePath(urdf).is_absolute():
             robot["urdf"] = str(FilePath(source).parent / urdf)
     parent = raw.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
-            raise ScenarioError(f"extends: got {parent!r}; expected a scenario name or file")
-        raw = _merge(read_raw(parent), raw)
+            raise ScenarioError(
+                f"extends: got {_show(parent)} in {where}; expected a scenario name or file"
+            )
+        if is_file and parent not in builtin_names() and not FilePath(parent).is_absolute():
+            parent = str(FilePath(source).parent / parent)
+        raw = _merge(read_raw(parent, (*_chain, ident), where), raw)
     return raw
 
 
+def _read_text(file: FilePath, key: str, where_from: str) -> str:
+    """A scenario file's text: UTF-8 (a BOM is allowed), never binary."""
+    try:
+        data = file.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{key}: cannot read {str(file)!r}{where_from} ({exc.strerror})") from None
+    if b"\0" in data:
+        raise ScenarioError(f"{key}: {str(file)!r}{where_from} is not a text file (a TOML "
+                            "scenario is expected)")  # fmt: skip
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ScenarioError(
+            f"{key}: {str(file)!r}{where_from} is not UTF-8 text (byte 0x{data[exc.start]:02x} "
+            f"on line {line}); save it as UTF-8"
+        ) from None
+
+
 def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """``key=value`` with dotted keys for tables (``controller.rho=-5``); values are TOML."""
+    """``key=value`` with dotted keys for tables (``controller.rho=-5``); values are TOML.
+
+    A value that is not TOML is taken as a string (``--set robot.arm=panda``), unless it
+    looks like a list, a table or a quoted string: then its TOML error is reported.
+    """
     raw = copy.deepcopy(raw)
     for item in overrides:
         if "=" not in item:
             raise ScenarioError(f"--set: got {item!r}; expected key=value, e.g. controller.rho=-5")
         key, text = item.split("=", 1)
+        key = key.strip()
+        parts = key.split(".")
+        if not all(parts):
+            raise ScenarioError(f"--set: got key {key!r}; expected a key such as controller.rho")
         try:
             value = tomllib.loads(f"v = {text}")["v"]
-        except tomllib.TOMLDecodeError:
+        except tomllib.TOMLDecodeError as exc:
+            if text.strip()[:1] in ("[", "{", '"', "'"):
+                reason = str(exc).replace("(at line 1, ", "(at ").replace("column", "column")
+                raise ScenarioError(f"--set {key}: {text!r} is not a TOML value ({reason})") from None
             value = text
-        parts = key.strip().split(".")
         node = raw
-        for part in parts[:-1]:
+        for depth, part in enumerate(parts[:-1]):
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ScenarioError(f"--set: {key!r}: {part!r} is not a table")
+                name = ".".join(parts[: depth + 1])
+                raise ScenarioError(f"--set {key}: {name!r} is not a table")
         table = parts[0] if len(parts) == 2 else ""
         for other in ALTERNATIVES.get(table, {}).get(parts[-1], ()):
             node.pop(other, None)
@@ -284,6 +329,11 @@ class Scenario:
             base = np.zeros(3)
         ds = robot.base.delta_s
         psi = np.zeros(ds)
+        if ini["psi_deg"] is not None and ds == 0:
+            raise ScenarioError(
+                f"initial.psi_deg: got {_show(ini['psi_deg'])}; a {robot.base.kind} base has no "
+                "steering (only car-like bases do): remove the key"
+            )
         if ini["psi_deg"] is not None:
             psi = np.radians(_numbers(ini["psi_deg"], "initial.psi_deg", ds))
         return RobotState(q, dq, base, psi)
@@ -332,13 +382,18 @@ def load_scenario(source: str, overrides: list[str] | None = None) -> Scenario:
 def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
     values: dict[str, dict[str, Any]] = {t: {} for t in SCHEMA}
     for key, value in raw.items():
-        if key in SCHEMA and key != "" and isinstance(value, dict):
+        if key in SCHEMA and key != "":
+            if not isinstance(value, dict):
+                raise ScenarioError(
+                    f"{key}: got {_show(value)}; expected the table [{key}] (keys "
+                    + ", ".join(SCHEMA[key]) + f"), e.g. --set {key}.{next(iter(SCHEMA[key]))}=..."
+                )
             for sub, v in value.items():
                 values[key][sub] = _check(key, sub, v)
         elif key in SCHEMA[""]:
             values[""][key] = _check("", key, value)
         else:
-            valid = [k for k in SCHEMA[""] if k != "extends"] + [f"[{t}]" for t in SCHEMA if t]
+            valid = list(SCHEMA[""]) + [f"[{t}]" for t in SCHEMA if t]
             hint = difflib.get_close_matches(key, [k.strip("[]") for k in valid], n=1)
             extra = f" (did you mean {hint[0]!r}?)" if hint else ""
             raise ScenarioError(
@@ -347,7 +402,48 @@ def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
     for table, keys in SCHEMA.items():
         for key, (_, default, _) in keys.items():
             values[table].setdefault(key, copy.deepcopy(default))
+    _check_together(values)
     return values
+
+
+def _check_together(values: dict[str, dict[str, Any]]) -> None:
+    """What no key can say alone: rates, durations and times that fit each other."""
+    top, se = values[""], values["sensing"]
+    rate, duration = top["control_rate"], top["duration"]
+    period = 1.0 / rate
+    if duration < period * (1 - 1e-9):
+        raise ScenarioError(f"duration: got {_show(duration)}; expected at least one control "
+                            f"period, 1/control_rate = {period:g} s")  # fmt: skip
+    if top["log_rate"] > rate * (1 + 1e-9):
+        raise ScenarioError(f"log_rate: got {_show(top['log_rate'])}; expected at most "
+                            f"control_rate = {_show(rate)} [Hz] (one row per control step)")  # fmt: skip
+    if not _whole(rate / top["log_rate"]):
+        raise ScenarioError(
+            f"log_rate: got {_show(top['log_rate'])}; expected control_rate ({_show(rate)} Hz) "
+            "divided by a whole number (a row every k control steps), e.g. "
+            f"{rate / max(1, round(rate / top['log_rate'])):g}"
+        )
+    settle = top["settle_s"]
+    if settle is not None and not settle < duration:
+        raise ScenarioError(f"settle_s: got {_show(settle)}; expected a time in [0, duration = "
+                            f"{_show(duration)}) [s]")  # fmt: skip
+    if se["latency_s"] >= duration:
+        raise ScenarioError(f"sensing.latency_s: got {_show(se['latency_s'])}; expected less "
+                            f"than duration = {_show(duration)} [s]")  # fmt: skip
+    if not _whole(se["latency_s"] * rate):
+        raise ScenarioError(
+            f"sensing.latency_s: got {_show(se['latency_s'])}; expected a whole number of "
+            f"control periods ({period:g} s), e.g. {round(se['latency_s'] * rate) * period:g}"
+        )
+    if se["localization_noise"] > 0 and not _whole(rate / se["localization_rate_hz"]):
+        raise ScenarioError(
+            f"sensing.localization_rate_hz: got {_show(se['localization_rate_hz'])}; expected "
+            f"control_rate ({_show(rate)} Hz) divided by a whole number"
+        )
+
+
+def _whole(x: float) -> bool:
+    return abs(x - round(x)) <= 1e-9 * max(1.0, abs(x))
 
 
 def _check(table: str, key: str, value: Any) -> Any:
@@ -362,26 +458,102 @@ def _check(table: str, key: str, value: Any) -> Any:
             extra = f" ({key} is {where})"
         raise ScenarioError(f"{full}: unknown key{extra}; valid keys in [{table}] are "
                             + ", ".join(valid))  # fmt: skip
-    kind = SCHEMA[table][key][0]
-    ok = {
-        "number": _is_number(value),
-        "positive": _is_number(value) and value > 0,
-        "bool": isinstance(value, bool),
-        "string": isinstance(value, str),
-        "list": isinstance(value, list),
-        "table": isinstance(value, dict),
-        "speed": _is_number(value) or isinstance(value, list),
-        "weights": isinstance(value, list | dict),
-    }[kind]
-    if not ok:
-        what = {
-            "number": "a finite number", "positive": "a positive number", "bool": "true or false",
-            "string": "a string", "list": "a list", "table": "a table",
-            "speed": "a speed [m/s] or a list of [t, v] rows",
-            "weights": "a list, a matrix, or a table {arm = ..., base = ...}",
-        }[kind]  # fmt: skip
-        raise ScenarioError(f"{full}: got {value!r}; expected {what}")
+    _check_kind(SCHEMA[table][key][0], full, value)
     return value
+
+
+#: what each kind of value accepts, as the error says it
+EXPECTED = {
+    "number": "a finite number",
+    "positive": "a positive number",
+    "nonneg": "a number >= 0",
+    "count": "a whole number >= 0",
+    "bool": "true or false",
+    "string": "a string",
+    "names": "a list of names",
+    "numbers": "a list of finite numbers",
+    "positives": "a list of positive numbers",
+    "nonnegs": "a list of numbers >= 0",
+    "rows": "a list of rows of finite numbers, [[x, y, z], ...]",
+    "speed": "a speed [m/s] or a list of [t, v] rows",
+    "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",
+    "intervals": "a table joint_name = [lower, upper] [°]",
+}
+
+
+def _check_kind(kind: str, full: str, value: Any) -> None:
+    """Raise :class:`ScenarioError` naming ``full`` unless ``value`` is of ``kind``; inside
+    lists, the first wrong element is named by its index (``controller.W[2]``)."""
+
+    def fail(name: str = full, got: Any = value, what: str = EXPECTED[kind]) -> None:
+        raise ScenarioError(f"{name}: got {_show(got)}; expected {what}")
+
+    scalar = {"number": _is_number, "positive": lambda v: _is_number(v) and v > 0,
+              "nonneg": lambda v: _is_number(v) and v >= 0,
+              "count": lambda v: _is_number(v) and v >= 0 and float(v).is_integer(),
+              "bool": lambda v: isinstance(v, bool), "string": lambda v: isinstance(v, str)}
+    element = {"numbers": "number", "positives": "positive", "nonnegs": "nonneg"}
+    if kind in scalar:
+        if not scalar[kind](value):
+            fail()
+    elif kind in element:
+        if not isinstance(value, list):
+            fail()
+        for i, v in enumerate(value):
+            if not scalar[element[kind]](v):
+                fail(f"{full}[{i}]", v, EXPECTED[element[kind]])
+    elif kind == "names":
+        if not isinstance(value, list):
+            fail()
+        for i, v in enumerate(value):
+            if not isinstance(v, str):
+                fail(f"{full}[{i}]", v, "a name (a string)")
+    elif kind == "rows":
+        _check_rows(full, value, None)
+    elif kind == "speed":
+        if not _is_number(value):
+            if not isinstance(value, list) or not value:
+                fail()
+            _check_rows(full, value, 2)
+    elif kind == "weights":
+        if isinstance(value, dict):
+            for part, v in value.items():
+                if part not in ("arm", "base"):
+                    raise ScenarioError(f"{full}.{part}: unknown key; valid keys are arm, base")
+                if not (_is_number(v) and v > 0):
+                    _check_kind("positives", f"{full}.{part}", v)
+        elif isinstance(value, list) and value and all(isinstance(r, list) for r in value):
+            _check_rows(full, value, len(value))
+        else:
+            _check_kind("positives", full, value)
+    elif kind == "intervals":
+        if not isinstance(value, dict):
+            fail()
+        for joint, rng in value.items():
+            name = f"{full}.{joint}"
+            _check_kind("numbers", name, rng)
+            if len(rng) != 2 or not rng[0] < rng[1]:
+                fail(name, rng, "[lower, upper] with lower < upper [°]")
+    else:  # pragma: no cover - a kind SCHEMA uses but this function does not know
+        raise AssertionError(kind)
+
+
+def _check_rows(full: str, value: Any, width: int | None) -> None:
+    """A non-empty list of equally long rows of finite numbers (``width`` each if given)."""
+    if not isinstance(value, list) or not value:
+        raise ScenarioError(f"{full}: got {_show(value)}; expected {EXPECTED['rows']}")
+    for i, row in enumerate(value):
+        if not isinstance(row, list):
+            raise ScenarioError(f"{full}[{i}]: got {_show(row)}; expected a row of numbers")
+        for j, v in enumerate(row):
+            if not _is_number(v):
+                raise ScenarioError(f"{full}[{i}][{j}]: got {_show(v)}; expected a finite number")
+        want = width if width is not None else len(value[0])
+        if len(row) != want:
+            like = "" if width is not None else " like the first row"
+            raise ScenarioError(
+                f"{full}[{i}]: got {len(row)} numbers {_show(row)}; expected {want}{like}"
+            )
 
 
 def _is_number(v: Any) -> bool:
@@ -430,9 +602,13 @@ def _poles(value: Any, name: str) -> tuple[float, ...]:
 
 
 def _show(value: Any) -> str:
-    if isinstance(value, np.ndarray):
-        return repr(value.tolist())
-    return repr(value)
+    """``value`` as the user wrote it: no ``np.float64(...)``, long lists shortened."""
+    if isinstance(value, np.ndarray | np.generic):
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        value = [v.tolist() if isinstance(v, np.ndarray | np.generic) else v for v in value]
+    text = repr(value)
+    return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
 
 
 #: keys that replace each other: setting one (in a child file or by --set) drops the others

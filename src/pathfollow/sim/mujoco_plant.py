@@ -27,6 +27,7 @@ of the two, tan ψ = 2 tan ψ_l tan ψ_r / (tan ψ_l + tan ψ_r)).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +53,7 @@ STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N�
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 BASE_ACTUATORS = {"diff-drive": 4, "car-like": 4, "omni": 3, "fixed": 0}
 WHEELED = ("diff-drive", "car-like")
+SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 
 
 @dataclass(frozen=True)
@@ -99,11 +101,17 @@ class MujocoPlant:
             self._steer_q = np.array([self.model.joint(f"steer_{side}").qposadr[0]
                                       for side in ("fl", "fr")])  # fmt: skip
         self._base_id = self.model.body("base").id
+        self._held_dt, self._held_steps = 0.0, 1
+        self.failure: str | None = None  # why the run diverged, when MuJoCo says so
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state`` (base on the ground, at rest), return the state."""
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
+        self.failure = None
+        # settle at a step that is stable whatever the configured one; advance() sets its own
+        self.model.opt.timestep = min(self.config.timestep, SETTLE_TIMESTEP)
+        self._held_dt = 0.0
         x, y, th = state.base
         d.qpos[self._arm_q] = state.q
         d.qvel[self._arm_v] = state.dq
@@ -163,7 +171,7 @@ class MujocoPlant:
         """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]; a
         state of NaN once the run has diverged (MuJoCo is never handed an absurd command)."""
         mj, m, d = self._mj, self.model, self.data
-        steps = max(1, round(dt / m.opt.timestep))
+        steps = self._substeps(dt)
         d.ctrl[self._nb : self._nb + self.n] = u_m
         unstable = mj.mjtWarning.mjWARN_BADQACC
         for _ in range(steps):
@@ -172,8 +180,21 @@ class MujocoPlant:
                 return np.full(len(self.state()), np.nan)
             mj.mj_step(m, d)
             if d.warning[unstable].number:  # MuJoCo would reset the model
+                self.failure = (f"MuJoCo's simulation became unstable (bad accelerations) at "
+                                f"t = {d.time:.3f} s with a {m.opt.timestep:g} s step; a smaller "
+                                "plant.timestep may help")  # fmt: skip
                 return np.full(len(self.state()), np.nan)
         return self.state()
+
+    def _substeps(self, dt: float) -> int:
+        """MuJoCo steps per hold of ``dt`` [s]: as few as keep each step at most
+        ``config.timestep``, each of exactly dt / steps, so that simulated time is the
+        clock's whatever the two are."""
+        if dt != self._held_dt:
+            steps = max(1, math.ceil(dt / self.config.timestep - 1e-9))
+            self.model.opt.timestep = dt / steps
+            self._held_dt, self._held_steps = dt, steps
+        return self._held_steps
 
     def _bicycle_angle(self) -> float:
         """ψ from the measured front wheel angles (the inverse of :func:`ackermann`)."""

@@ -108,7 +108,10 @@ class Result:
         true_speed = self.true_speed_error()
         q = self.block("q")
         violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
-        eta_end = float(self["eta1"][-1])
+        logged = len(t) > 0
+        eta = self["eta1"]
+        eta_end = float(eta[-1]) if logged else None
+        eta_start = float(eta[0]) if logged else None
         ref = ctrl.config.speed
         return {
             "scenario": self.name,
@@ -137,9 +140,13 @@ class Result:
             else None,
             "base_yaw_total_variation": float(self.base_yaw_total_variation),
             "joint_limit_violation_max": float(max(violation, 0.0)),
-            "sigma_min_beta_min": float(self["sigma_min_beta"].min()),
+            "sigma_min_beta_min": float(self["sigma_min_beta"].min()) if logged else None,
             "left_tube": bool(np.any(self["in_tube"] < 0.5)) or "left the tube" in self.termination,
-            "laps": float(eta_end / path.length) if path.closed else 0.0,
+            # laps travelled, whatever the start: η1 is continuous across the seam
+            "laps": float((eta_end - eta_start) / path.length)
+            if path.closed and eta_end is not None and eta_start is not None
+            else 0.0,
+            "eta1_initial": eta_start,
             "eta1_final": eta_end,
             "path_length": path.length,
             "wall_s": float(self.wall_s),

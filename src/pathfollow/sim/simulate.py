@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..control.controller import Controller, Measurement
+from ..control.controller import Controller, Measurement, MeasurementError
 from ..errors import ScenarioError
 from ..robot.model import RobotState
 from .mujoco_plant import MujocoPlant
@@ -46,10 +46,22 @@ def simulate(
     ``sensing`` (hold mode only) makes the controller see encoder counts, differentiated
     rates, drifting odometry and a latency instead of the true state.
     """
+    for arg, value in (("duration", duration), ("control_rate", control_rate),
+                       ("log_rate", log_rate)):  # fmt: skip
+        if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            raise ScenarioError(f"{arg}: got {value!r}; expected a positive number")
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{arg}: got {value!r}; expected a positive number")
+    if log_rate > control_rate * (1 + 1e-9):
+        raise ScenarioError(f"log_rate: got {log_rate!r}; expected at most control_rate = "
+                            f"{control_rate!r} [Hz] (one row per control step)")  # fmt: skip
     robot = controller.robot
     plant = plant or NominalPlant(robot)
     dt = 1.0 / control_rate
     steps = round(duration * control_rate)
+    if steps < 1:
+        raise ScenarioError(f"duration: got {duration!r}; expected at least one control period, "
+                            f"1/control_rate = {dt:g} s")  # fmt: skip
     log_every = max(1, round(control_rate / log_rate))
     n, db = robot.n, robot.base.delta_b
     lay = controller.layout
@@ -111,22 +123,34 @@ def simulate(
                 gamma_b = Z[nx : nx + db].copy()
                 controller.lam = float(diag[0])
                 X = Z[:nx]
+                if not np.all(np.isfinite(diag)):
+                    reason = f"state not finite at t = {t:.3f} s"
+                    break
             else:
                 meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
                 if sensors is not None:
                     meas = sensors.measure(meas)
                 gamma_b = controller.gamma_b
                 start = time.perf_counter()
-                command = controller.step(meas, dt)
+                try:
+                    command = controller.step(meas, dt)
+                except MeasurementError:  # the plant's state (or what was sensed) went bad
+                    reason = f"state not finite at t = {t:.3f} s"
+                    failure = getattr(plant, "failure", None)
+                    if failure:
+                        reason += f" ({failure})"
+                    break
                 step_times.append(time.perf_counter() - start)
                 diag = controller._diag
                 u = command.u
-            logging = k % log_every == 0
+            logging = k % log_every == 0 or k == steps  # the final state is always logged
             if logging:
                 rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
             if diag[in_tube] < 0.5:
                 margin = diag[lay["tube_margin"]][0]
                 reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
+                if not logging:  # the row where it left is kept
+                    rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
                 break
             if k == steps:
                 break
@@ -142,14 +166,16 @@ def simulate(
                 X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
             turn = float(X[2 * n + 2] - theta_before)  # MuJoCo's yaw is wrapped to (−π, π]
             yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
-            if logging and not np.all(np.isfinite(X)):
+            if continuous and not np.all(np.isfinite(X)):
                 reason = f"state not finite at t = {t + dt:.3f} s"
                 break
             if progress is not None and k % report_every == 0:
                 progress(k / steps)
     except np.linalg.LinAlgError:  # a state gone non-finite reaches the solver
         reason = f"state not finite at t = {t:.3f} s (the control law cannot be solved)"
-    data = np.array(rows)
+    except Exception as exc:  # a run that started keeps what it logged, and says why it stopped
+        reason = f"stopped by an error at t = {t:.3f} s ({type(exc).__name__}: {exc})"
+    data = np.array(rows) if rows else np.empty((0, len(columns)))
     return Result(
         name=name,
         columns=columns,
