@@ -3,8 +3,8 @@ user's own folder with them.
 
 Everything is written into a hidden sibling directory first, which is renamed into place
 only when the run has finished writing. Every run directory holds a marker file,
-:data:`MARKER`; ``--force`` replaces only a directory that is a previous run (it has the
-marker, or holds nothing but the files a run writes) or is empty, never anything else.
+:data:`MARKER`; ``--force`` replaces only a directory that is empty or a previous run (it
+holds nothing but the files a run writes), never one with anything else in it.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ class RunDirError(PathfollowError):
 
 
 def is_run_directory(folder: Path) -> bool:
-    """True when ``folder`` is a directory pathfollow wrote (a run, or a demo of runs)."""
-    if (folder / MARKER).is_file():
-        return True
+    """True when ``folder`` holds nothing but what pathfollow writes: a run's files (with
+    or without the marker: runs from before it have none), or folders that are runs (a
+    demo). A user's file inside makes it not a run, so that ``--force`` never deletes it."""
     entries = list(folder.iterdir())
     return bool(entries) and all(
         (e.is_file() and e.name in RUN_FILES) or (e.is_dir() and is_run_directory(e))
@@ -88,8 +88,8 @@ def check_target(target: Path, force: bool) -> None:
         raise RunDirError(f"--out: cannot read {shown!r} ({exc.strerror})") from None
     if not ours:
         raise RunDirError(
-            f"--out: {shown!r} exists and is not a pathfollow run (no {MARKER} marker, and it "
-            "holds other files); --force replaces only a previous run: choose another folder"
+            f"--out: {shown!r} exists and is not a pathfollow run (it holds files a run does not "
+            "write); --force replaces only a previous run: choose another folder"
         )
 
 

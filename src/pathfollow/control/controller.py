@@ -602,8 +602,7 @@ def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndar
             lo[i], hi[i] = a, b
     if not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi <= lo):
         raise ScenarioError(
-            "joint_intervals: the arm's limits are not finite; give an interval"
-            " for every joint"
+            "joint_intervals: the arm's limits are not finite; give an interval for every joint"
         )
     return lo, hi
 

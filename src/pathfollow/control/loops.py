@@ -26,25 +26,35 @@ import numpy as np
 from ..errors import ScenarioError
 
 
+def _pole_array(poles, name: str, what: str) -> np.ndarray:
+    try:
+        if np.iscomplexobj(poles):
+            raise TypeError
+        return np.array(poles, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name}: got {poles!r}; expected {what}") from None
+
+
+def _shown(poles) -> str:
+    return repr(np.asarray(poles).ravel().tolist())
+
+
 def gains_from_poles(poles, name: str) -> tuple[float, float]:
     """(k1, k2) with s² + k2 s + k1 = (s − p1)(s − p2); both poles real and negative."""
-    arr = np.asarray(poles, dtype=float).ravel()
+    what = "two negative real poles [1/s]"
+    arr = _pole_array(poles, name, what)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(
-            f"{name}: got {list(np.atleast_1d(poles))}; expected two negative real poles [1/s]"
-        )
+        raise ScenarioError(f"{name}: got {_shown(arr)}; expected {what}")
     return float(arr[0] * arr[1]), float(-(arr[0] + arr[1]))
 
 
 def transversal_gains(poles, name: str) -> tuple[float, float, float]:
     """(k0, k1, k2) with s³ + k2 s² + k1 s + k0 = (s − p1)(s − p2)(s − p3) for three poles,
     or k0 = 0 and s² + k2 s + k1 = (s − p1)(s − p2) for two; all real and negative."""
-    arr = np.asarray(poles, dtype=float).ravel()
+    what = "two negative real poles [1/s] (a PD loop) or three (with integral action)"
+    arr = _pole_array(poles, name, what)
     if arr.shape not in ((2,), (3,)) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(
-            f"{name}: got {list(np.atleast_1d(poles))}; expected two negative real poles [1/s]"
-            " (a PD loop) or three (with integral action)"
-        )
+        raise ScenarioError(f"{name}: got {_shown(arr)}; expected {what}")
     coeffs = np.poly(arr)  # monic, highest power first
     if len(arr) == 2:
         return 0.0, float(coeffs[2]), float(coeffs[1])

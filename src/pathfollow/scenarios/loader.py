@@ -69,12 +69,24 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
             [-4.0, -5.0],
             "two negative poles of each ξ chain [1/s]; three add ∫ξ action",
         ),
-        "tangential_poles": ("numbers", [-2.0, -3.0], "two negative poles of the PI speed loop [1/s]"),
+        "tangential_poles": (
+            "numbers",
+            [-2.0, -3.0],
+            "two negative poles of the PI speed loop [1/s]",
+        ),
         "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
         "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
         "W": ("weights", None, "weights of eq. (30): diagonal, full matrix, or {arm, base}"),
-        "joint_intervals_deg": ("intervals", None, "preferred interval per joint name [°], eq. (31)"),
-        "input_limits": ("positives", None, "u_max per arm input for eq. (31) (default: actuators)"),
+        "joint_intervals_deg": (
+            "intervals",
+            None,
+            "preferred interval per joint name [°], eq. (31)",
+        ),
+        "input_limits": (
+            "positives",
+            None,
+            "u_max per arm input for eq. (31) (default: actuators)",
+        ),
         "posture_damping": ("nonnegs", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
         "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
         "robust_bound": ("nonneg", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
@@ -102,7 +114,11 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
         "dq": ("numbers", None, "joint rates [rad/s] (default 0)"),
         "base": ("numbers", None, "base pose [x, y, theta_deg] [m, m, °]"),
-        "ee_xy": ("numbers", None, "instead of base: place the base so the end-effector is here [m]"),
+        "ee_xy": (
+            "numbers",
+            None,
+            "instead of base: place the base so the end-effector is here [m]",
+        ),
         "heading_deg": ("number", 0.0, "base heading with ee_xy [°]"),
         "gamma_b": ("numbers", None, "initial base velocity inputs γ_b (default 0)"),
         "psi_deg": ("numbers", None, "car-like: initial steering angle [°] (default 0)"),
@@ -137,8 +153,10 @@ def read_raw(source: str, _chain: tuple[str, ...] = (), _named_by: str = "") -> 
         where, ident = str(file), str(file.resolve())
         text = _read_text(file, key, where_from)
     if ident in _chain:
-        raise ScenarioError(f"extends: {where} extends itself through {_named_by}; "
-                            "a scenario cannot extend itself, directly or through others")  # fmt: skip
+        raise ScenarioError(
+            f"extends: {where} extends itself through {_named_by}; "
+            "a scenario cannot extend itself, directly or through others"
+        )
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -166,7 +184,9 @@ def _read_text(file: FilePath, key: str, where_from: str) -> str:
     try:
         data = file.read_bytes()
     except OSError as exc:
-        raise ScenarioError(f"{key}: cannot read {str(file)!r}{where_from} ({exc.strerror})") from None
+        raise ScenarioError(
+            f"{key}: cannot read {str(file)!r}{where_from} ({exc.strerror})"
+        ) from None
     if b"\0" in data:
         raise ScenarioError(f"{key}: {str(file)!r}{where_from} is not a text file (a TOML "
                             "scenario is expected)")  # fmt: skip
@@ -200,7 +220,9 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
         except tomllib.TOMLDecodeError as exc:
             if text.strip()[:1] in ("[", "{", '"', "'"):
                 reason = str(exc).replace("(at line 1, ", "(at ").replace("column", "column")
-                raise ScenarioError(f"--set {key}: {text!r} is not a TOML value ({reason})") from None
+                raise ScenarioError(
+                    f"--set {key}: {text!r} is not a TOML value ({reason})"
+                ) from None
             value = text
         node = raw
         for depth, part in enumerate(parts[:-1]):
@@ -386,7 +408,8 @@ def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
             if not isinstance(value, dict):
                 raise ScenarioError(
                     f"{key}: got {_show(value)}; expected the table [{key}] (keys "
-                    + ", ".join(SCHEMA[key]) + f"), e.g. --set {key}.{next(iter(SCHEMA[key]))}=..."
+                    + ", ".join(SCHEMA[key])
+                    + f"), e.g. --set {key}.{next(iter(SCHEMA[key]))}=..."
                 )
             for sub, v in value.items():
                 values[key][sub] = _check(key, sub, v)
@@ -415,8 +438,10 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
         raise ScenarioError(f"duration: got {_show(duration)}; expected at least one control "
                             f"period, 1/control_rate = {period:g} s")  # fmt: skip
     if top["log_rate"] > rate * (1 + 1e-9):
-        raise ScenarioError(f"log_rate: got {_show(top['log_rate'])}; expected at most "
-                            f"control_rate = {_show(rate)} [Hz] (one row per control step)")  # fmt: skip
+        raise ScenarioError(
+            f"log_rate: got {_show(top['log_rate'])}; expected at most "
+            f"control_rate = {_show(rate)} [Hz] (one row per control step)"
+        )
     if not _whole(rate / top["log_rate"]):
         raise ScenarioError(
             f"log_rate: got {_show(top['log_rate'])}; expected control_rate ({_show(rate)} Hz) "
@@ -488,10 +513,14 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     def fail(name: str = full, got: Any = value, what: str = EXPECTED[kind]) -> None:
         raise ScenarioError(f"{name}: got {_show(got)}; expected {what}")
 
-    scalar = {"number": _is_number, "positive": lambda v: _is_number(v) and v > 0,
-              "nonneg": lambda v: _is_number(v) and v >= 0,
-              "count": lambda v: _is_number(v) and v >= 0 and float(v).is_integer(),
-              "bool": lambda v: isinstance(v, bool), "string": lambda v: isinstance(v, str)}
+    scalar = {
+        "number": _is_number,
+        "positive": lambda v: _is_number(v) and v > 0,
+        "nonneg": lambda v: _is_number(v) and v >= 0,
+        "count": lambda v: _is_number(v) and v >= 0 and float(v).is_integer(),
+        "bool": lambda v: isinstance(v, bool),
+        "string": lambda v: isinstance(v, str),
+    }
     element = {"numbers": "number", "positives": "positive", "nonnegs": "nonneg"}
     if kind in scalar:
         if not scalar[kind](value):

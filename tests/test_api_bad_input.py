@@ -1,0 +1,197 @@
+"""Bad input through the Python API: a :class:`PathfollowError` (a ValueError) that names the
+argument; never a numba TypingError, a pinocchio error, an IndexError, a LinAlgError or a
+silent NaN. A refused step leaves the controller as it was."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from curves import loop3d
+
+from pathfollow import Path
+from pathfollow.control import Controller, ControllerConfig, Measurement
+from pathfollow.errors import PathfollowError
+from pathfollow.robot import paper_robot
+from pathfollow.sim import simulate
+
+GOOD_Q = np.radians([90.0, 45.0, -80.0, 0.0])
+GOOD_BASE = np.array([1.75, -0.72, np.pi / 2])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return paper_robot()
+
+
+@pytest.fixture(scope="module")
+def path():
+    return Path.from_waypoints(loop3d(), closed=True)
+
+
+def _controller(robot, path, **overrides):
+    config = dict(speed=0.1, rho=-10.0, weights=[20.0, 20.0, 20.0, 20.0, 0.1, 0.1])
+    config.update(overrides)
+    return Controller(robot, path, ControllerConfig(**config))
+
+
+def _good():
+    return Measurement(GOOD_Q.copy(), np.zeros(4), GOOD_BASE.copy())
+
+
+BAD_MEASUREMENTS = [
+    ("q", Measurement(GOOD_Q[:3], np.zeros(4), GOOD_BASE), "measurement.q: got shape (3,)"),
+    ("q", Measurement(GOOD_Q.reshape(2, 2), np.zeros(4), GOOD_BASE), "measurement.q: got shape"),
+    ("q", Measurement(["a", "b", "c", "d"], np.zeros(4), GOOD_BASE), "measurement.q: got"),
+    ("q", Measurement(GOOD_Q + 0j, np.zeros(4), GOOD_BASE), "measurement.q: got"),
+    ("q", Measurement(np.array([np.nan, 0, 0, 0]), np.zeros(4), GOOD_BASE), "must be finite"),
+    ("dq", Measurement(GOOD_Q, np.array([0, np.inf, 0, 0.0]), GOOD_BASE), "measurement.dq"),
+    ("dq", Measurement(GOOD_Q, np.zeros(5), GOOD_BASE), "measurement.dq: got shape (5,)"),
+    ("base", Measurement(GOOD_Q, np.zeros(4), np.array([np.nan, 0, 0.0])), "measurement.base"),
+    ("base", Measurement(GOOD_Q, np.zeros(4), np.zeros(2)), "measurement.base: got shape (2,)"),
+    ("psi", Measurement(GOOD_Q, np.zeros(4), GOOD_BASE, np.array([0.1])),
+     "measurement.psi: got shape (1,); expected 0 steering angle(s) [rad] (none for a diff-drive"),
+    ("all", (GOOD_Q, np.zeros(4), GOOD_BASE), "measurement: got tuple"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("field,measurement,needle", BAD_MEASUREMENTS,
+                         ids=[f"{c[0]}-{i}" for i, c in enumerate(BAD_MEASUREMENTS)])  # fmt: skip
+def test_a_bad_measurement_is_refused_by_name_and_changes_nothing(
+    robot, path, field, measurement, needle
+):
+    fresh, used = _controller(robot, path), _controller(robot, path)
+    for _ in range(3):  # a controller with a warm start and some state
+        fresh.step(_good(), 1e-3)
+        used.step(_good(), 1e-3)
+    with pytest.raises(PathfollowError) as info:
+        used.step(measurement, 1e-3)
+    assert isinstance(info.value, ValueError)
+    assert needle in str(info.value)
+    a, b = fresh.step(_good(), 1e-3), used.step(_good(), 1e-3)  # as if never refused
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.diagnostics, b.diagnostics)
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-3, float("nan"), float("inf"), "0.001", None, True])
+def test_a_bad_step_length_is_refused_and_changes_nothing(robot, path, dt):
+    fresh, used = _controller(robot, path), _controller(robot, path)
+    fresh.step(_good(), 1e-3)
+    used.step(_good(), 1e-3)
+    with pytest.raises(PathfollowError, match=r"^dt: got "):
+        used.step(_good(), dt)
+    a, b = fresh.step(_good(), 1e-3), used.step(_good(), 1e-3)
+    np.testing.assert_array_equal(a.diagnostics, b.diagnostics)
+
+
+def test_a_step_that_starts_with_a_nan_is_refused(robot, path):
+    controller = _controller(robot, path)  # no warm start yet: the global search must not run
+    with pytest.raises(PathfollowError, match=r"measurement\.base: got \[nan"):
+        controller.step(Measurement(GOOD_Q, np.zeros(4), np.array([np.nan, 0.0, 0.0])), 1e-3)
+    assert controller.lam is None and controller.t == 0.0
+
+
+def test_lists_are_measurements_too(robot, path):
+    a, b = _controller(robot, path), _controller(robot, path)
+    ca = a.step(_good(), 1e-3)
+    cb = b.step(Measurement(list(GOOD_Q), [0, 0, 0, 0], list(GOOD_BASE), []), 1e-3)
+    np.testing.assert_array_equal(ca.u, cb.u)
+
+
+BAD_CONFIGS = [
+    ({"damping_threshold": -1.0}, "damping_threshold: got -1.0"),
+    ({"stop_gain": -1.0}, "stop_gain: got -1.0"),
+    ({"stop_gain": float("nan")}, "stop_gain: got nan"),
+    ({"target_eta": float("nan")}, "target_eta: got nan"),
+    ({"target_eta": "far"}, "target_eta: got 'far'"),
+    ({"boundary_layer": 0.0}, "boundary_layer: got 0.0"),
+    ({"robust_bound": -0.5}, "robust_bound: got -0.5"),
+    ({"rho": 1.0}, "rho: got 1.0"),
+    ({"input_limits": [12.0, -12.0, 12.0, 12.0]}, "input_limits[1]: got -12.0"),
+    ({"input_limits": [12.0, 12.0]}, "input_limits: got [12.0, 12.0]; expected 4"),
+    ({"posture_damping": [0.0, -1.0, 0.0, 0.0]}, "posture_damping[1]: got -1.0"),
+    ({"weights": [1, "a", 1, 1, 1, 1]}, "W: got [1, 'a', 1, 1, 1, 1]; expected real numbers"),
+    ({"weights": [1, 1, 1, 1, 1, -1]}, "W[5]: got -1.0; every weight must be positive"),
+    ({"weights": [1, 1, 1]}, "W: got 3 numbers; expected 6"),
+    ({"weights": [[1.0, 0.0], [0.0]]}, "W: got [[1.0, 0.0], [0.0]]; expected real numbers"),
+    ({"speed": [[0.0, "fast"]]}, "controller.speed: got [[0.0, 'fast']]"),
+    ({"speed": float("inf")}, "controller.speed: got inf"),
+    ({"joint_intervals": [[2.0, 1.0], None, None, None]}, "joint_intervals[0] (waist)"),
+    ({"joint_intervals": [["a", 1.0], None, None, None]}, "joint_intervals[0]: got"),
+    ({"transversal_poles": (-1.0, 2.0)}, "transversal_poles: got"),
+]
+
+
+@pytest.mark.parametrize("overrides,needle", BAD_CONFIGS, ids=[str(c[0]) for c in BAD_CONFIGS])
+def test_a_bad_configuration_is_refused_by_name(robot, path, overrides, needle):
+    with pytest.raises(PathfollowError) as info:
+        _controller(robot, path, **overrides)
+    assert needle in str(info.value)
+    assert "np.float64" not in str(info.value)
+
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    "call,needle",
+    [
+        (lambda p: p.chart([NAN, 0.0, 0.6], [0.0, 0.0, 0.0]), "y: got [nan"),
+        (lambda p: p.chart([1.5, 0.0, 0.6], [0.0, np.inf, 0.0]), "ydot: got [0.0, inf"),
+        (lambda p: p.chart([1.5, 0.0, 0.6], [0.0, 0.0, 0.0], guess=NAN), "guess: got nan"),
+        (lambda p: p.chart([1.5, 0.0, 0.6], [0.0, 0.0, 0.0], guess="0"), "guess: got '0'"),
+        (lambda p: p.project([1.5, 0.0, np.inf]), "y: got [1.5, 0.0, inf]"),
+        (lambda p: p.project([1.5, 0.0, 0.6], guess=np.inf), "guess: got inf"),
+        (lambda p: p.project([1.5 + 1j, 0.0, 0.6]), "y: cannot be read as real numbers"),
+        (lambda p: p.point(NAN), "lam: got [nan]"),
+        (lambda p: p.point([0.0, np.inf]), "lam: got [0.0, inf]"),
+        (lambda p: p.point(0.5, 2.7), "order: got 2.7; valid orders are 0..5"),
+        (lambda p: p.point(0.5, True), "order: got True"),
+        (lambda p: p.point(0.5, -1), "order: got -1"),
+        (lambda p: p.frame(NAN), "lam: got nan"),
+    ],
+)
+def test_the_path_refuses_non_finite_input_by_name(path, call, needle):
+    with pytest.raises(PathfollowError) as info:
+        call(path)
+    assert needle in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"points": loop3d() + 1j}, "waypoints: cannot be read as real numbers (complex"),
+        ({"points": loop3d(), "closed": "yes"}, "closed: got 'yes'; expected True or False"),
+        ({"points": loop3d(), "closed": 1}, "closed: got 1"),
+        ({"points": [[0.0, 0.0, "a"], [1.0, 0.0, 0.0]]}, "waypoints: cannot be read"),
+        ({"points": [[0.0, 0.0, 0.0], [1.0, 0.0]]}, "waypoints: cannot be read"),
+        ({"points": "0 0 0"}, "waypoints: cannot be read as real numbers (a string)"),
+    ],
+)
+def test_the_path_refuses_bad_waypoints_by_name(kwargs, needle):
+    with pytest.raises(PathfollowError) as info:
+        Path.from_waypoints(**kwargs)
+    assert needle in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"duration": 0.0}, "duration: got 0.0"),
+        ({"duration": -1.0}, "duration: got -1.0"),
+        ({"duration": NAN}, "duration: got nan"),
+        ({"duration": 1e-4}, "duration: got 0.0001; expected at least one control period"),
+        ({"control_rate": 0.0}, "control_rate: got 0.0"),
+        ({"control_rate": np.inf}, "control_rate: got inf"),
+        ({"log_rate": NAN}, "log_rate: got nan"),
+        ({"log_rate": -5.0}, "log_rate: got -5.0"),
+        ({"log_rate": 5000.0}, "log_rate: got 5000.0; expected at most control_rate"),
+        ({"duration": "1"}, "duration: got '1'"),
+    ],
+)
+def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
+    controller = _controller(robot, path)
+    state = Measurement(GOOD_Q, np.zeros(4), GOOD_BASE)
+    args = {"duration": 1.0, "control_rate": 1000.0, "log_rate": 100.0, **kwargs}
+    with pytest.raises(PathfollowError) as info:
+        simulate(controller, state, **args)
+    assert needle in str(info.value)

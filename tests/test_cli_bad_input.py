@@ -1,0 +1,309 @@
+"""Bad input through the real ``pathfollow`` command: one line naming the key, the value and
+what is valid; exit code 2; no traceback; nothing written, nothing replaced.
+
+Each case is (the id of its class, arguments after ``simulate``, files to lay down first,
+text the one line must hold). ``{tmp}`` in an argument is the folder the files are in.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PATHFOLLOW = shutil.which("pathfollow", path=str(Path(sys.executable).parent)) or "pathfollow"
+
+_E1 = 'extends = "example1"\n'
+CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
+    # values that were accepted and led to nonsense
+    (
+        "refused",
+        ["--set", "controller.input_limits=[-1.0, 1, 1, 1]"],
+        {},
+        "controller.input_limits[0]: got -1.0; expected a positive number",
+    ),
+    (
+        "refused",
+        ["--set", "controller.posture_damping=[0, -1, 0, 0]"],
+        {},
+        "controller.posture_damping[1]: got -1; expected a number >= 0",
+    ),
+    (
+        "refused",
+        ["--set", "duration=1", "--set", "sensing.latency_s=5"],
+        {},
+        "sensing.latency_s: got 5; expected less than duration = 1",
+    ),
+    (
+        "refused",
+        ["--set", "sensing.latency_s=0.0015"],
+        {},
+        "sensing.latency_s: got 0.0015; expected a whole number of control periods",
+    ),
+    ("refused", ["--set", "sensing.latency_s=-0.01"], {}, "sensing.latency_s: got -0.01"),
+    ("refused", ["--set", "sensing.seed=1.5"], {}, "sensing.seed: got 1.5; expected a whole"),
+    (
+        "refused",
+        ["--set", "sensing.encoder_counts_per_rev=1000.5"],
+        {},
+        "sensing.encoder_counts_per_rev: got 1000.5; expected a whole number >= 0",
+    ),
+    ("refused", ["--set", "sensing.odometry_noise=-0.1"], {}, "sensing.odometry_noise: got -0.1"),
+    (
+        "refused",
+        ["--set", "sensing.localization_noise=0.005", "--set", "sensing.localization_rate_hz=3"],
+        {},
+        "sensing.localization_rate_hz: got 3; expected control_rate",
+    ),
+    ("refused", ["--set", "settle_s=-1"], {}, "settle_s: got -1; expected a number >= 0"),
+    ("refused", ["--set", "settle_s=100"], {}, "settle_s: got 100; expected a time in [0, "),
+    ("refused", ["--set", "log_rate=2000"], {}, "log_rate: got 2000; expected at most control"),
+    ("refused", ["--set", "log_rate=300"], {}, "log_rate: got 300; expected control_rate"),
+    (
+        "refused",
+        ["--set", "duration=0.0005"],
+        {},
+        "duration: got 0.0005; expected at least one control period",
+    ),
+    (
+        "refused",
+        ["--set", "initial.psi_deg=[5.0]"],
+        {},
+        "initial.psi_deg: got [5.0]; a diff-drive base has no steering",
+    ),
+    (
+        "refused",
+        ["--set", "controller.damping_threshold=-1"],
+        {},
+        "controller.damping_threshold: got -1; expected a positive number",
+    ),
+    ("refused", ["--set", "controller.stop_gain=0"], {}, "controller.stop_gain: got 0"),
+    ("refused", ["--set", "controller.target_eta=nan"], {}, "controller.target_eta: got nan"),
+    ("refused", ["--set", "controller.approach_speed=-1"], {}, "controller.approach_speed: got -1"),
+    ("refused", ["--set", "controller.robust_bound=-1"], {}, "controller.robust_bound: got -1"),
+    ("refused", ["--set", "plant.timestep=0"], {}, "plant.timestep: got 0; expected a positive"),
+    ("refused", ["--set", "duration=nan"], {}, "duration: got nan; expected a positive number"),
+    ("refused", ["--set", "duration=inf"], {}, "duration: got inf; expected a positive number"),
+    ("refused", ["--set", "controller.speed=nan"], {}, "controller.speed: got nan"),
+    ("refused", ["--set", "robot.output_dim=2.5"], {}, "robot.output_dim: got 2.5"),
+    # tracebacks before: scenario files
+    ("files", ["{tmp}/self.toml"], {"self.toml": 'extends = "self.toml"\n'}, "extends itself"),
+    (
+        "files",
+        ["{tmp}/a.toml"],
+        {"a.toml": 'extends = "b.toml"\n', "b.toml": 'extends = "a.toml"\n'},
+        "a scenario cannot extend itself, directly or through others",
+    ),
+    (
+        "files",
+        ["{tmp}/latin.toml"],
+        {"latin.toml": _E1.encode() + b"# waist 90\xb0\n"},
+        "is not UTF-8 text (byte 0xb0 on line 2)",
+    ),
+    ("files", ["{tmp}/blob.toml"], {"blob.toml": b"\x00\x01\x02PK\x03\x04"}, "is not a text file"),
+    ("files", ["{tmp}/syntax.toml"], {"syntax.toml": "duration = = 3\n"}, "not valid TOML"),
+    ("files", ["{tmp}"], {}, "is neither a built-in"),
+    ("files", ["{tmp}/mine.toml"], {"mine.toml": 'extends = "nope.toml"\n'}, "extends: '"),
+    ("files", ["{tmp}/mine.toml"], {"mine.toml": "extends = 5\n"}, "extends: got 5"),
+    (
+        "files",
+        ["{tmp}/mine.toml"],
+        {"mine.toml": 'extend = "example1"\n'},
+        "'extend': unknown (did you mean 'extends'?)",
+    ),
+    (
+        "files",
+        ["{tmp}/u.toml"],
+        {
+            "u.toml": _E1 + '[robot]\nurdf = "bad.urdf"\nee_frame = "tool"\n',
+            "bad.urdf": "not xml\n",
+        },
+        "robot.urdf: ",
+    ),
+    (
+        "files",
+        ["{tmp}/u.toml"],
+        {
+            "u.toml": _E1 + '[robot]\nurdf = "r.urdf"\nee_frame = "tool"\n',
+            "r.urdf": '<?xml version="1.0"?>\n<sdf version="1.6"><model name="m"/></sdf>\n',
+        },
+        "has root element <sdf>",
+    ),
+    # tracebacks before: strings and ragged rows in number lists
+    (
+        "numbers",
+        ["--set", "controller.W=[1, 'a', 3, 4, 5, 6]"],
+        {},
+        "controller.W[1]: got 'a'; expected a positive number",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.W=[[1.0, 0.0], [0.0]]"],
+        {},
+        "controller.W[1]: got 1 numbers",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.W=[[1.0, 'x'], [0.0, 1.0]]"],
+        {},
+        "controller.W[0][1]: got 'x'",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.input_limits=['12', 12, 12, 12]"],
+        {},
+        "controller.input_limits[0]: got '12'",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.posture_damping=[0, [1], 0, 0]"],
+        {},
+        "controller.posture_damping[1]: got [1]",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.speed=[[0.0, 0.1], [1.0]]"],
+        {},
+        "controller.speed[1]: got 1 numbers [1.0]; expected 2",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.speed=[[0.0, 'fast']]"],
+        {},
+        "controller.speed[0][1]: got 'fast'",
+    ),
+    ("numbers", ["--set", "controller.speed=[]"], {}, "controller.speed: got []"),
+    (
+        "numbers",
+        ["--set", "controller.speed=[[1.0, 0.1], [0.5, 0.2]]"],
+        {},
+        "profile times must increase strictly",
+    ),
+    ("numbers", ["--set", "robot.armature=['a', 0, 0, 0]"], {}, "robot.armature[0]: got 'a'"),
+    (
+        "numbers",
+        ["--set", "path.waypoints=[[0.0, 0.0, 0.6], [1.0, 0.0]]", "--set", "path.closed=false"],
+        {},
+        "path.waypoints[1]: got 2 numbers [1.0, 0.0]; expected 3 like the first row",
+    ),
+    (
+        "numbers",
+        ["--set", "controller.transversal_poles=['a', -2.0]"],
+        {},
+        "controller.transversal_poles[0]: got 'a'",
+    ),
+    ("numbers", ["--set", "initial.base=['a', 0.0, 0.0]"], {}, "initial.base[0]: got 'a'"),
+    ("numbers", ["--set", "robot.locked_joints=[1]"], {}, "robot.locked_joints[0]: got 1"),
+    (
+        "numbers",
+        ["--set", "controller.joint_intervals_deg.waist='x'"],
+        {},
+        "controller.joint_intervals_deg.waist: got 'x'",
+    ),
+    ("numbers", ["--set", "initial.heading_deg='north'"], {}, "initial.heading_deg: got 'north'"),
+    # messages that misled
+    (
+        "messages",
+        ["--set", "controller=5"],
+        {},
+        "controller: got 5; expected the table [controller]",
+    ),
+    (
+        "messages",
+        ["--set", "controller.joint_intervals_deg.waist=[100.0, 80.0]"],
+        {},
+        "joint_intervals_deg.waist: got [100.0, 80.0]; expected [lower, upper] with lower",
+    ),
+    (
+        "messages",
+        ["--set", "controller.W=[1.0, 2.0, 3.0]"],
+        {},
+        "controller.W: got 3 numbers; expected 6",
+    ),
+    (
+        "messages",
+        ["--set", "controller.W=[1, 2, 3, 4, 5, -6]"],
+        {},
+        "controller.W[5]: got -6; expected a positive number",
+    ),
+    ("messages", ["--set", "controller.W={arm = -1}"], {}, "controller.W.arm: got -1"),
+    ("messages", ["--set", "controller.W={foo = 1}"], {}, "controller.W.foo: unknown key"),
+    (
+        "messages",
+        ["--set", "controller.W=[1, 2, 3"],
+        {},
+        "--set controller.W: '[1, 2, 3' is not a TOML value",
+    ),
+    ("messages", ["--set", "controller..rho=1"], {}, "--set: got key 'controller..rho'"),
+    (
+        "messages",
+        ["--set", "path.closed='yes'"],
+        {},
+        "path.closed: got 'yes'; expected true or false",
+    ),
+    (
+        "messages",
+        ["--set", "plant.engine='bullet'"],
+        {},
+        "plant.engine: got 'bullet'; valid engines",
+    ),
+    ("messages", ["--set", "robot.base='tank'"], {}, "robot.base: got 'tank'"),
+    # where the run goes
+    ("out", ["--out", "{tmp}/afile"], {"afile": "mine\n"}, "exists and is not a directory"),
+    (
+        "out",
+        ["--out", "{tmp}/mine", "--force"],
+        {"mine/notes.txt": "keep me\n"},
+        "is not a pathfollow run",
+    ),
+]
+
+
+def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([PATHFOLLOW, "simulate", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)  # fmt: skip
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else b"<dir>"
+            for p in sorted(folder.rglob("*"))}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "kind,args,files,needle", CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)]
+)
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, kind, args, files, needle):
+    inputs = tmp_path / "in"
+    inputs.mkdir()
+    for name, content in files.items():
+        file = inputs / name
+        file.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            file.write_bytes(content)
+        else:
+            file.write_text(content)
+    args = [a.replace("{tmp}", str(inputs)) for a in args]
+    if not args or args[0].startswith("--"):
+        args = ["example1", *args]
+    if "--out" not in args:
+        args += ["--out", str(tmp_path / "run")]
+    before = _snapshot(tmp_path)
+    proc = _run([*args, "--quiet"], tmp_path)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("pathfollow: error: ")
+    assert needle in lines[0], lines[0]
+    assert "np.float64" not in lines[0] and "array(" not in lines[0]
+    assert _snapshot(tmp_path) == before  # nothing written, nothing replaced or removed
+
+
+def test_out_that_is_the_current_directory_is_refused_before_the_run(tmp_path):
+    proc = _run(["example1", "--out", ".", "--force", "--quiet"], tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "is (or contains) the current directory" in proc.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,196 @@
+"""Runs that are never silently wrong and never lost: simulated time is the clock's, η1 is
+continuous across a closed path's seam, the final state is always logged, a run that stops
+early keeps its folder (exit 3), a signal leaves nothing behind, ``--force`` replaces only
+a previous run."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pathfollow import Path as SplinePath
+from pathfollow.robot import RobotState
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+from pathfollow.sim import simulate
+
+PATHFOLLOW = str(Path(sys.executable).parent / "pathfollow")
+
+
+def run(name, *overrides):
+    return run_scenario(load_scenario(name, list(overrides)))
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([PATHFOLLOW, *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)  # fmt: skip
+
+
+# ------------------------------------------------------------------ simulated time
+
+
+@pytest.mark.parametrize("timestep", [0.0007, 0.0003, 0.0005, 0.001, 0.0013, 0.004])
+def test_mujoco_advances_exactly_the_held_period_whatever_its_timestep(timestep):
+    from pathfollow.sim.mujoco_plant import MujocoPlant, PlantConfig
+
+    robot = load_scenario("experiment-90-mujoco").build_robot()
+    plant = MujocoPlant(robot, PlantConfig(timestep=timestep))
+    plant.reset(RobotState(np.radians([90.0, 45.0, -80.0, 0.0]), np.zeros(4), np.zeros(3)))
+    start = plant.data.time
+    for _ in range(7):
+        plant.advance(1e-3, np.zeros(4), np.array([0.1, 0.0]), np.zeros(0))
+    assert plant.data.time - start == pytest.approx(7e-3, abs=1e-12)
+    assert plant.model.opt.timestep <= timestep * (1 + 1e-12)
+
+
+def test_a_mujoco_timestep_that_does_not_divide_the_period_changes_nothing_that_matters():
+    """Before: 0.7 ms steps held a 1 ms period for 0.7 ms, η1 ended at 0.197 m for 0.299 m
+    and the cross-track error was 67.9 mm instead of 6.1 mm."""
+    default = run("experiment-90-mujoco", "duration=3.0").summary()
+    odd = run("experiment-90-mujoco", "duration=3.0", "plant.timestep=0.0007").summary()
+    assert odd["simulated_s"] == default["simulated_s"] == pytest.approx(3.0)
+    assert odd["eta1_final"] == pytest.approx(default["eta1_final"], rel=0.01)
+    assert odd["cross_track_max_ss"] < 1.5 * default["cross_track_max_ss"]
+
+
+def test_the_final_state_is_logged_whatever_the_log_rate():
+    result = run("example1", "duration=1.0", "log_rate=0.5")
+    np.testing.assert_allclose(result.t, [0.0, 1.0])
+    assert result.summary()["simulated_s"] == pytest.approx(1.0)
+    result = run("example1", "duration=0.3", "log_rate=4.0")  # not a multiple of its period
+    np.testing.assert_allclose(result.t, [0.0, 0.25, 0.3])
+
+
+# ------------------------------------------------------------------ the seam
+
+
+def test_a_start_just_before_the_seam_has_a_slightly_negative_eta():
+    """Before: η1 started at 7.89 m (one lap) and the summary said 1.03 laps after 0.3 m."""
+    result = run("example1", "duration=3.0", "initial.ee_xy=[1.7, -0.12]")
+    eta = result["eta1"]
+    length = result.controller.path.length
+    assert -0.3 < eta[0] < 0.0
+    assert np.abs(np.diff(eta)).max() < 0.01  # continuous through the seam
+    assert eta[-1] > 0.0  # and it was crossed
+    s = result.summary()
+    assert s["laps"] == pytest.approx((eta[-1] - eta[0]) / length)
+    assert 0.0 < s["laps"] < 0.1
+
+
+def test_position_mode_takes_the_short_way_round_forward():
+    """Before: with target_eta = 1.0 the robot drove 6.9 m backwards round the loop."""
+    result = run("example1", "duration=25.0", "initial.ee_xy=[1.7, -0.12]",
+                 "controller.target_eta=1.0")  # fmt: skip
+    eta = result["eta1"]
+    assert eta.min() > eta[0] - 0.02  # never backwards
+    assert eta[-1] == pytest.approx(1.0, abs=2e-3)
+
+
+def test_position_mode_takes_the_short_way_round_backward():
+    """A target 1.5 m behind on a 8 m loop is reached backwards, not 6.5 m forwards."""
+    length = load_scenario("example1").build_path().length
+    result = run("example1", "duration=40.0", f"controller.target_eta={length - 1.5}")
+    eta = result["eta1"]
+    assert eta.max() < eta[0] + 0.05  # never forwards (beyond the approach)
+    assert eta[-1] == pytest.approx(-1.5, abs=3e-3)  # the same place as length − 1.5
+
+
+def test_the_closest_point_of_a_dense_loop_is_continuous_at_the_seam():
+    t = np.linspace(0.0, 2.0 * np.pi, 2001)
+    pts = np.c_[1.5 * np.cos(t), np.sin(t), 0.65 + 0.05 * np.sin(3 * t)]
+    pts[-1] = pts[0]
+    path = SplinePath.from_waypoints(pts, closed=True)
+    before = path.point(-0.01)  # 1 cm before the seam
+    after = path.point(0.01)
+    assert path.project(before) == pytest.approx(-0.01, abs=1e-6)
+    assert path.project(after) == pytest.approx(0.01, abs=1e-6)
+    zero = np.zeros(3)
+    assert path.chart(before, zero).eta == pytest.approx(-0.01, abs=1e-6)
+
+
+# ------------------------------------------------------------------ runs that stop early
+
+
+def test_a_divergence_before_the_first_row_still_leaves_its_folder(tmp_path):
+    out = tmp_path / "run"
+    proc = cli("simulate", "example1", "--out", str(out), "--quiet", "--set", "duration=1",
+               "--set", "initial.dq=[1e200, 0, 0, 0]")  # fmt: skip
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"].startswith("state not finite at t = 0.000 s")
+    assert summary["simulated_s"] == 0.0 and summary["laps"] == 0.0
+    assert (out / "trajectory.csv").read_text().splitlines()[0].startswith("t,")
+    assert "stopped early" in proc.stdout
+
+
+def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
+    """Whatever goes wrong after the run started (here the plant raises at t = 0.5 s),
+    what was logged is kept and the termination says why."""
+    from pathfollow.sim.plant import NominalPlant
+
+    scenario = load_scenario("example1", ["duration=2.0"])
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+
+    class Failing(NominalPlant):
+        calls = 0
+
+        def advance(self, dt, u_m, gamma_b, gamma_s):
+            self.calls += 1
+            if self.calls > 500:
+                raise RuntimeError("encoder cable pulled")
+            return super().advance(dt, u_m, gamma_b, gamma_s)
+
+    result = simulate(controller, scenario.initial_state(robot, controller), 2.0,
+                      plant=Failing(robot))  # fmt: skip
+    assert result.termination.startswith("stopped by an error at t = 0.500 s (RuntimeError")
+    assert result.t[-1] == pytest.approx(0.5)
+    assert result.summary()["diagnosis"][0].startswith("stopped early")
+
+
+# ------------------------------------------------------------------ signals and --force
+
+
+@pytest.mark.parametrize(
+    "sig,code,word",
+    [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")],
+    ids=["SIGTERM", "SIGINT"],
+)
+def test_a_signal_mid_run_leaves_nothing_behind(tmp_path, sig, code, word):
+    proc = subprocess.Popen(
+        [PATHFOLLOW, "simulate", "example1", "--out", str(tmp_path / "run"), "--quiet",
+         "--set", "duration=600"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the run has started
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    assert err.strip() == f"pathfollow: {word}; nothing written", err
+    assert list(tmp_path.iterdir()) == []  # no hidden staging folder either
+
+
+def test_force_replaces_a_previous_run_and_an_old_one_without_marker(tmp_path):
+    out = tmp_path / "run"
+    args = ("simulate", "example1", "--out", str(out), "--quiet", "--set", "duration=0.5")
+    assert cli(*args).returncode == 0
+    assert (out / ".pathfollow-run").is_file()
+    assert cli(*args, "--force").returncode == 0
+    (out / ".pathfollow-run").unlink()  # a run written before the marker existed
+    assert cli(*args, "--force").returncode == 0
+    assert (out / "summary.json").is_file()
+    (out / "my-notes.txt").write_text("mine")  # now it holds a user's file: never deleted
+    proc = cli(*args, "--force")
+    assert proc.returncode == 2 and "is not a pathfollow run" in proc.stderr
+    assert (out / "my-notes.txt").read_text() == "mine" and (out / "summary.json").is_file()
