@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from curves import loop3d
 
+from curves import loop3d
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig, Measurement
 from pathfollow.errors import PathfollowError
