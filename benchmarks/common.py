@@ -46,4 +46,10 @@ def report(
         mark = "  ok" if value <= limit else f"  OVER {limit:g}"
     line = f"{name:<58} {value:10.3f} {unit}{mark}"
     print(line, flush=True)
+    if mark.strip() and mark.strip() != "ok":
+        FAILURES.append(line)
     return line
+
+
+#: every reported figure past its limit, for ``run.py``'s exit code
+FAILURES: list[str] = []

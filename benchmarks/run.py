@@ -10,17 +10,23 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bench_controller
 import bench_path
 import bench_robots
-from common import machine
+from common import FAILURES, machine
 
 SUITES = [bench_path, bench_controller, bench_robots]
 
 
-def main() -> None:
+def main() -> int:
     print(f"machine: {machine()}")
     print("medians; limits from the issues, 'ok' when met\n")
     for suite in SUITES:
         suite.run()
+    if FAILURES:
+        print(f"\n{len(FAILURES)} figure(s) past their limit:")
+        for line in FAILURES:
+            print(f"  {line.strip()}")
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -160,11 +160,12 @@ def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
 
 
 @pytest.mark.parametrize(
-    "sig,code,word",
-    [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")],
-    ids=["SIGTERM", "SIGINT"],
-)
-def test_a_signal_mid_run_leaves_nothing_behind(tmp_path, sig, code, word):
+    "sig,code,word,times",
+    [(signal.SIGTERM, 143, "terminated", 1), (signal.SIGINT, 130, "interrupted", 1),
+     (signal.SIGINT, 130, "interrupted", 3)],
+    ids=["SIGTERM", "SIGINT", "SIGINT-thrice"],
+)  # fmt: skip
+def test_a_signal_mid_run_leaves_nothing_behind(tmp_path, sig, code, word, times):
     proc = subprocess.Popen(
         [PATHFOLLOW, "simulate", "example1", "--out", str(tmp_path / "run"), "--quiet",
          "--set", "duration=600"],
@@ -174,7 +175,9 @@ def test_a_signal_mid_run_leaves_nothing_behind(tmp_path, sig, code, word):
     while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the run has started
         time.sleep(0.05)
     time.sleep(1.0)
-    proc.send_signal(sig)
+    for _ in range(times):  # an impatient user presses Ctrl-C again
+        proc.send_signal(sig)
+        time.sleep(0.002)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err
     assert err.strip() == f"pathfollow: {word}; nothing written", err

@@ -144,9 +144,13 @@ class Terminated(BaseException):
 
 
 def _on_signal(signum: int, frame: object) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the cleanup
-        signal.signal(sig, signal.SIG_IGN)
     raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+
+
+def _ignore_signals() -> None:
+    """Once the run is abandoned, a second Ctrl-C must not cut the last line short."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -159,9 +163,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        _ignore_signals()
         print("pathfollow: interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
+        _ignore_signals()
         print("pathfollow: terminated; nothing written", file=sys.stderr)
         return EXIT_TERMINATED
 

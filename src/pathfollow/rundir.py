@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,8 +55,13 @@ def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
     try:
         yield staging
         (staging / MARKER).write_text("a run directory written by pathfollow\n")
-    except BaseException:
+    except BaseException as exc:
+        interrupted = not isinstance(exc, Exception)  # Ctrl-C, a termination signal, exit
+        if interrupted:  # a second signal waits until the staging folder is gone
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         shutil.rmtree(staging, ignore_errors=True)
+        if interrupted:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         raise
     if target.exists():
         old = target.with_name(f".{target.name}.old")

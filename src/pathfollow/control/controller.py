@@ -245,7 +245,7 @@ class Controller:
         self._no_xi_integral = np.zeros(robot.p - 1)
         self._no_extension = np.array([1.0, 0.0, 1.0, 0.0, 0.0])
         self._i_next = self._layout["integral_next"].start
-        self._sizes = ((n,), (n,), (3,), (robot.base.delta_s,))
+        self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         self._finite = True
         self._xi_int_next = self._layout["xi_integral"]
         self.reset()
@@ -269,7 +269,17 @@ class Controller:
             MeasurementError: a measurement of the wrong shape or type, or not finite; dt not
                 a positive finite number. The controller's state is then left as it was.
         """
-        measurement = self._checked(measurement)
+        m, f64, (sq, sb, sp) = measurement, _F64, self._sizes
+        try:  # the fast path: float64 vectors of the robot's sizes (checked in ~0.3 µs)
+            fits = (
+                m.q.dtype == f64 and m.dq.dtype == f64 and m.base.dtype == f64
+                and m.psi.dtype == f64 and m.q.shape == sq and m.dq.shape == sq
+                and m.base.shape == sb and m.psi.shape == sp and self.lam is not None
+            )  # fmt: skip
+        except AttributeError:  # not arrays (lists, say), or not a measurement at all
+            fits = False
+        if not fits:
+            measurement = self._checked(measurement)
         extension = self._extension(dt)
         try:
             diag = self.evaluate_raw(
@@ -326,52 +336,42 @@ class Controller:
         return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
                        self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
 
-    def _checked(self, m: Measurement) -> Measurement:
-        """``m`` if its fields are float64 vectors of the robot's sizes (the fast path), else
-        a converted copy, or a :class:`MeasurementError` naming the field."""
+    def _checked(self, m: Measurement, what: str = "measurement") -> Measurement:
+        """``m`` as contiguous float64 vectors of the robot's sizes, all finite (a copy), or a
+        :class:`MeasurementError` naming the field. The step's fast path skips this while
+        the fields already are such vectors; their finiteness is then checked by the
+        kernel, at no cost (its inputs all reach u)."""
         try:
             q, dq, base, psi = m.q, m.dq, m.base, m.psi
         except AttributeError:
             raise MeasurementError(
-                f"measurement: got {type(m).__name__}; expected Measurement(q, dq, base, psi)"
+                f"{what}: got {type(m).__name__}; expected Measurement(q, dq, base, psi)"
             ) from None
-        f64, sizes = _F64, self._sizes
-        if (
-            type(q) is np.ndarray and q.dtype == f64 and q.shape == sizes[0]
-            and type(dq) is np.ndarray and dq.dtype == f64 and dq.shape == sizes[1]
-            and type(base) is np.ndarray and base.dtype == f64 and base.shape == sizes[2]
-            and type(psi) is np.ndarray and psi.dtype == f64 and psi.shape == sizes[3]
-            and q.flags.c_contiguous and base.flags.c_contiguous and psi.flags.c_contiguous
-        ):  # fmt: skip
-            if self.lam is None:  # first step: the global search must not see a NaN
-                self._check_finite(m)
-            return m
+        sizes = (self._sizes[0], *self._sizes)
         fields = []
         for name, value, size in zip(_FIELDS, (q, dq, base, psi), sizes, strict=True):
-            what = _FIELD_MEANING[name].format(n=size[0], base=self.robot.base.kind)
+            meaning = _FIELD_MEANING[name].format(n=size[0], base=self.robot.base.kind)
             try:
                 if np.iscomplexobj(value) or isinstance(value, str | bytes):
                     raise TypeError
                 arr = np.ascontiguousarray(value, dtype=float)
             except (TypeError, ValueError):
                 raise MeasurementError(
-                    f"measurement.{name}: got {_show(value)}; expected {what}"
+                    f"{what}.{name}: got {_show(value)}; expected {meaning}"
                 ) from None
             if arr.shape != size:
-                raise MeasurementError(
-                    f"measurement.{name}: got shape {arr.shape}; expected {what}"
-                )
+                raise MeasurementError(f"{what}.{name}: got shape {arr.shape}; expected {meaning}")
             fields.append(arr)
         checked = RobotState(*fields)
-        self._check_finite(checked)
+        self._check_finite(checked, what)
         return checked
 
-    def _check_finite(self, m: Measurement) -> None:
+    def _check_finite(self, m: Measurement, what: str = "measurement") -> None:
         for name in _FIELDS:
             value = getattr(m, name)
             if not np.all(np.isfinite(value)):
                 raise MeasurementError(
-                    f"measurement.{name}: got {_show(value)}; every entry must be finite"
+                    f"{what}.{name}: got {_show(value)}; every entry must be finite"
                 )
 
     def _not_finite(self, m: Measurement) -> MeasurementError:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,6 +198,8 @@ class Path:
         sp = self.spline
         start = self._global_guess(yv) if guess is None else _finite(guess, "guess")
         lam = closest_point(sp.x, sp.coeffs, sp.period, yv, start, np.empty((6, self.dim)))
+        if not math.isfinite(lam):
+            self._refuse_non_finite(y=yv)
         return float(lam)
 
     def chart(self, y: npt.ArrayLike, ydot: npt.ArrayLike, guess: float | None = None) -> Chart:
@@ -205,6 +208,8 @@ class Path:
         vv = self._vector(ydot, "ydot")
         start = self._global_guess(yv) if guess is None else _finite(guess, "guess")
         out = self.chart_array(yv, vv, start)
+        if not math.isfinite(out[1] + out[2]):  # η1 and η2: every input reaches one of them
+            self._refuse_non_finite(y=yv, ydot=vv)
         s = self._slices
         return Chart(
             float(out[0]), float(out[1]), float(out[2]), out[s[0]], out[s[1]],
@@ -242,9 +247,15 @@ class Path:
             if arr.shape != (self.dim,):
                 raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")
             arr = np.ascontiguousarray(arr)
-        if not np.isfinite(arr).all():
-            raise PathError(f"{name}: got {arr.tolist()}; every coordinate must be finite")
         return arr
+
+    @staticmethod
+    def _refuse_non_finite(**inputs: np.ndarray) -> None:
+        """Called when a result is not finite: name the input that is not (checking every
+        input up front would cost the warm chart a third of its time)."""
+        for name, value in inputs.items():
+            if not np.isfinite(value).all():
+                raise PathError(f"{name}: got {value.tolist()}; every coordinate must be finite")
 
     def __repr__(self) -> str:
         kind = "closed" if self.closed else "open"
@@ -267,9 +278,11 @@ def _real_array(value: npt.ArrayLike, name: str) -> np.ndarray:
 
 
 def _finite(value: object, name: str) -> float:
+    if type(value) is float and math.isfinite(value):  # the warm start: a float from λ*
+        return value
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise PathError(f"{name}: got {value!r}; expected a finite λ [m]")
-    if not np.isfinite(value):
+    if not math.isfinite(value):
         raise PathError(f"{name}: got {float(value)}; expected a finite λ [m]")
     return float(value)
 

@@ -24,6 +24,7 @@ def _plt() -> Any:
 
 def _snapshots(result: Result, interval: float) -> np.ndarray:
     t = result.t
+    interval = max(interval, t[-1] / len(t))  # never more marks than logged rows
     marks = np.arange(0.0, t[-1] + 1e-9, interval)
     return np.unique(np.searchsorted(t, marks).clip(0, len(t) - 1))
 

@@ -55,6 +55,7 @@ def simulate(
     if log_rate > control_rate * (1 + 1e-9):
         raise ScenarioError(f"log_rate: got {log_rate!r}; expected at most control_rate = "
                             f"{control_rate!r} [Hz] (one row per control step)")  # fmt: skip
+    initial = controller._checked(initial, "initial")
     robot = controller.robot
     plant = plant or NominalPlant(robot)
     dt = 1.0 / control_rate
