@@ -85,6 +85,12 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "controller.approach_speed=-1"], {}, "controller.approach_speed: got -1"),
     ("refused", ["--set", "controller.robust_bound=-1"], {}, "controller.robust_bound: got -1"),
     ("refused", ["--set", "plant.timestep=0"], {}, "plant.timestep: got 0; expected a positive"),
+    (
+        "refused",
+        ["experiment-90-mujoco", "--set", "plant.timestep=0.01"],
+        {},
+        "plant.timestep: got 0.01; expected at most 0.001 s",
+    ),
     ("refused", ["--set", "duration=nan"], {}, "duration: got nan; expected a positive number"),
     ("refused", ["--set", "duration=inf"], {}, "duration: got inf; expected a positive number"),
     ("refused", ["--set", "controller.speed=nan"], {}, "controller.speed: got nan"),

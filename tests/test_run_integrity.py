@@ -36,7 +36,7 @@ def cli(*args, cwd=None):
 # ------------------------------------------------------------------ simulated time
 
 
-@pytest.mark.parametrize("timestep", [0.0007, 0.0003, 0.0005, 0.001, 0.0013, 0.004])
+@pytest.mark.parametrize("timestep", [0.0007, 0.0003, 0.0005, 0.001, 0.0009, 0.00045])
 def test_mujoco_advances_exactly_the_held_period_whatever_its_timestep(timestep):
     from pathfollow.sim.mujoco_plant import MujocoPlant, PlantConfig
 

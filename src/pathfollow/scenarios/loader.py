@@ -98,7 +98,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "mass_scale": ("positive", 1.0, "factor on the arm's link masses (model error)"),
         "inertia_scale": ("positive", 1.0, "further factor on their rotational inertias"),
         "friction_scale": ("positive", 1.0, "factor on wheel-ground friction (mujoco)"),
-        "timestep": ("positive", 0.0005, "MuJoCo's step [s]"),
+        "timestep": ("positive", 0.0005, "the longest MuJoCo step [s], at most 0.001"),
     },
     "sensing": {
         "encoder_counts_per_rev": ("count", 0.0, "joint encoder counts per revolution (0: exact)"),
@@ -389,8 +389,12 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
                             float(se["localization_rate_hz"]),
                             float(se["localization_blend_s"]))  # fmt: skip
     if pl["engine"] == "mujoco":
-        config = PlantConfig(pl["mass_scale"], pl["inertia_scale"], pl["friction_scale"],
-                             pl["timestep"])  # fmt: skip
+        config = PlantConfig(
+            mass_scale=pl["mass_scale"],
+            inertia_scale=pl["inertia_scale"],
+            friction_scale=pl["friction_scale"],
+            timestep=pl["timestep"],
+        )
         return MujocoPlant(robot, config), sensing
     return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
 
@@ -448,6 +452,9 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
             "divided by a whole number (a row every k control steps), e.g. "
             f"{rate / max(1, round(rate / top['log_rate'])):g}"
         )
+    from ..sim.mujoco_plant import check_timestep
+
+    check_timestep(values["plant"]["timestep"])
     settle = top["settle_s"]
     if settle is not None and not settle < duration:
         raise ScenarioError(f"settle_s: got {_show(settle)}; expected a time in [0, duration = "

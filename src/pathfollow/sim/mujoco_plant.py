@@ -54,6 +54,10 @@ STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 BASE_ACTUATORS = {"diff-drive": 4, "car-like": 4, "omni": 3, "fixed": 0}
 WHEELED = ("diff-drive", "car-like")
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
+#: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
+#: experiment-90-mujoco at 100 Hz, 0.5 / 1 / 2 / 3 ms steps give 2.0 / 2.1 / 7.9 / 31 mm
+#: cross-track and 1.0 / 1.1 / 47 / 50 mm/s speed error: past 1 ms the physics is wrong
+MAX_TIMESTEP = 0.001
 
 
 @dataclass(frozen=True)
@@ -64,13 +68,33 @@ class PlantConfig:
         mass_scale: factor on the arm's link masses (and rotational inertias).
         inertia_scale: a further factor on their rotational inertias.
         friction_scale: factor on the wheel-ground friction (MuJoCo plant only).
-        timestep: MuJoCo's step [s].
+        timestep: the longest MuJoCo step [s], at most :data:`MAX_TIMESTEP`; each held
+            period is split into equal steps no longer than this.
     """
 
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
     friction_scale: float = 1.0
     timestep: float = 0.0005
+
+    def __post_init__(self) -> None:
+        for name in ("mass_scale", "inertia_scale", "friction_scale", "timestep"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ScenarioError(f"plant.{name}: got {value!r}; expected a positive number")
+            if not (math.isfinite(value) and value > 0):
+                raise ScenarioError(f"plant.{name}: got {value!r}; expected a positive number")
+        check_timestep(self.timestep)
+
+
+def check_timestep(timestep: float) -> None:
+    """Refuse a MuJoCo step longer than :data:`MAX_TIMESTEP` (a :class:`ScenarioError`)."""
+    if timestep > MAX_TIMESTEP:
+        raise ScenarioError(
+            f"plant.timestep: got {timestep!r}; expected at most {MAX_TIMESTEP:g} s (a longer "
+            "MuJoCo step does not resolve the tyres and the wheel servos: at 2 ms the speed "
+            "error is 47 mm/s instead of 1 mm/s)"
+        )
 
 
 class MujocoPlant:
