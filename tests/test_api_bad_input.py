@@ -195,3 +195,19 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
     with pytest.raises(PathfollowError) as info:
         simulate(controller, state, **args)
     assert needle in str(info.value)
+
+
+def test_evaluate_is_the_step_s_law_and_leaves_the_state_alone(robot, path):
+    controller = _controller(robot, path)
+    controller.step(_good(), 1e-3)
+    saved = (controller.gamma_b.copy(), controller.integral, controller.t, controller.lam)
+    seen = controller.evaluate(_good(), controller.gamma_b, controller.integral, controller.t,
+                               controller.lam)  # fmt: skip
+    assert (controller.gamma_b.tolist(), controller.integral, controller.t, controller.lam) == (
+        saved[0].tolist(), *saved[1:])  # fmt: skip
+    np.testing.assert_array_equal(seen.u, controller.step(_good(), 1e-3).u)
+    with pytest.raises(PathfollowError, match=r"state\.q: got shape \(2,\)"):
+        controller.evaluate(Measurement(GOOD_Q[:2], np.zeros(4), GOOD_BASE), [0.0, 0.0], 0.0,
+                            0.0, None)  # fmt: skip
+    with pytest.raises(PathfollowError, match=r"gamma_b: got"):
+        controller.evaluate(_good(), [0.0], 0.0, 0.0, None)

@@ -331,7 +331,15 @@ class Controller:
         guess: float | None,
         xi_integral: np.ndarray | None = None,
     ) -> Command:
-        """The control law at one state, without touching the controller's own state."""
+        """The control law at one state, without touching the controller's own state.
+
+        Raises:
+            MeasurementError: a state of the wrong shape or not finite.
+        """
+        state = self._checked(state, "state")
+        gamma_b = _vector(gamma_b, self.robot.base.delta_b, "gamma_b")
+        if xi_integral is not None:
+            xi_integral = _vector(xi_integral, self.robot.p - 1, "xi_integral")
         diag = self.evaluate_raw(state, gamma_b, integral, t, guess, None, xi_integral)
         return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
                        self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
