@@ -7,12 +7,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+import bench_bag
 import bench_controller
 import bench_path
 import bench_robots
 from common import FAILURES, machine
 
-SUITES = [bench_path, bench_controller, bench_robots]
+SUITES = [bench_path, bench_controller, bench_robots, bench_bag]
 
 
 def main() -> int:

@@ -136,3 +136,13 @@ def test_the_example_runs_and_follows_the_path():
     last = proc.stdout.strip().splitlines()[-1]
     cross_mm = float(last.split("|ξ1| = ")[1].split(" mm")[0])
     assert cross_mm < 1.0
+
+
+def test_progress_is_one_line_per_run_in_a_log_and_nothing_with_quiet(tmp_path):
+    args = ("simulate", "example1", "--set", "duration=0.5")
+    code, out, err = cli(*args, "--out", str(tmp_path / "a"))  # stderr is a pipe here
+    assert code == 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("example1: run done in "), err
+    code, out, err = cli(*args, "--out", str(tmp_path / "b"), "--quiet")
+    assert code == 0 and err == "" and out.startswith("example1: completed")

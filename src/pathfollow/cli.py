@@ -1,4 +1,4 @@
-"""The command line: ``pathfollow scenarios``, ``pathfollow simulate``, ``pathfollow demo``.
+"""The command line: ``pathfollow scenarios``, ``simulate``, ``demo`` and ``export``.
 
 Bad input prints one line naming the field, the value and what would be valid, and exits
 with code 2; no traceback.
@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
 
 from .errors import PathfollowError
@@ -19,24 +20,40 @@ DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undam
 DEMO_ANIMATED = ("experiment-90-mujoco",)  # animation.gif too
 
 
-def _progress(label: str, quiet: bool):
+def _progress(
+    label: str, quiet: bool, total: float = 100.0, unit: str = "%", what: str = "run"
+) -> Callable[[float], None] | None:
+    """A progress bar (tqdm) with the rate and the time left on a terminal (``total`` in
+    ``unit``: the simulated seconds of a run, say); elsewhere (a CI log, a pipe) one line
+    when the work is done; nothing with ``--quiet``. The callback takes the fraction done."""
     if quiet:
         return None
-    tty = sys.stderr.isatty()
+    if not sys.stderr.isatty():
+        start = time.perf_counter()
+
+        def line(fraction: float) -> None:
+            if fraction >= 1.0:
+                print(f"{label}: {what} done in {time.perf_counter() - start:.1f} s",
+                      file=sys.stderr, flush=True)  # fmt: skip
+
+        return line
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit=unit, file=sys.stderr, leave=False,
+               dynamic_ncols=True, bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/"
+               "{total:.0f} " + unit + " [{elapsed}<{remaining}, {rate_fmt}]")  # fmt: skip
 
     def show(fraction: float) -> None:
-        pct = int(100 * fraction)
-        if tty:
-            print(f"\r{label}: {pct:3d} %", end="", file=sys.stderr, flush=True)
-        elif pct % 10 == 0:
-            print(f"{label}: {pct:3d} %", file=sys.stderr, flush=True)
+        bar.update(fraction * total - bar.n)
+        if fraction >= 1.0:
+            bar.close()
 
     return show
 
 
-def _finish_line(quiet: bool) -> None:
-    if not quiet and sys.stderr.isatty():
-        print(file=sys.stderr)
+def _done(progress: Callable[[float], None] | None) -> None:
+    if progress is not None:
+        progress(1.0)
 
 
 def _scenarios(args: argparse.Namespace) -> int:
@@ -52,9 +69,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
 
     scenario = load_scenario(args.scenario, args.set)
-    result = write_run(scenario, args.out, args.force, _progress(scenario.name, args.quiet),
-                       animation=args.animate)  # fmt: skip
-    _finish_line(args.quiet)
+    progress = _progress(scenario.name, args.quiet, scenario.top("duration"), "s")
+    result = write_run(scenario, args.out, args.force, progress, animation=args.animate,
+                       bag=args.bag)  # fmt: skip
+    _done(progress)
     _report(result, args.out)
     return EXIT_COMPLETED if result.termination == "completed" else EXIT_STOPPED_EARLY
 
@@ -68,8 +86,9 @@ def _demo(args: argparse.Namespace) -> int:
     stopped = 0
     with run_directory(args.out, args.force) as stage:
         for scenario in scenarios:
-            result = run_scenario(scenario, _progress(scenario.name, args.quiet))
-            _finish_line(args.quiet)
+            progress = _progress(scenario.name, args.quiet, scenario.top("duration"), "s")
+            result = run_scenario(scenario, progress)
+            _done(progress)
             folder = stage / scenario.name
             folder.mkdir()
             write_result(result, scenario, folder,
@@ -79,6 +98,16 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
           f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif")  # fmt: skip
     return EXIT_STOPPED_EARLY if stopped else EXIT_COMPLETED
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .run import export_bag
+
+    progress = _progress(f"{args.run_dir}: bag", args.quiet, what="export")
+    folder = export_bag(args.run_dir, args.force, progress)
+    _done(progress)
+    print(f"wrote {folder}/ (rosbag2, MCAP; docs/bags.md says how to open it)")
+    return EXIT_COMPLETED
 
 
 def _report(result, out) -> None:
@@ -124,12 +153,22 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also write animation.gif, the top view moving (a frame per second)",
     )
+    sim.add_argument(
+        "--bag",
+        action="store_true",
+        help="also write bag/, a ROS 2 bag (MCAP) of the run (needs pathfollow[bag])",
+    )
     sim.set_defaults(run=_simulate)
     demo = sub.add_parser("demo", help="run the paper's four scenarios and write their figures")
     demo.add_argument("--out", default="runs/demo", help="output directory")
     demo.add_argument("--force", action="store_true", help="replace --out if it exists")
     demo.add_argument("--quiet", action="store_true", help="no progress")
     demo.set_defaults(run=_demo)
+    export = sub.add_parser("export", help="write RUN_DIR/bag, a ROS 2 bag of a written run")
+    export.add_argument("run_dir", metavar="RUN_DIR", help="a folder `pathfollow simulate` wrote")
+    export.add_argument("--force", action="store_true", help="replace RUN_DIR/bag if it exists")
+    export.add_argument("--quiet", action="store_true", help="no progress")
+    export.set_defaults(run=_export)
     return parser
 
 

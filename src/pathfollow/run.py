@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import time
 from collections.abc import Callable
 from pathlib import Path as FilePath
 
-from .rundir import run_directory
-from .scenarios import Scenario
+import numpy as np
+
+from .rundir import BAG, RunDirError, run_directory
+from .scenarios import Scenario, scenario_from_record
 from .sim import Result, simulate
+from .sim.result import column_names
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None) -> Result:
@@ -44,21 +49,32 @@ def write_run(
     progress: Callable[[float], None] | None = None,
     figures: bool = True,
     animation: bool = False,
+    bag: bool = False,
 ) -> Result:
     """Run ``scenario`` and write its directory ``out`` (all or nothing)."""
+    if bag:
+        from .bag import require_bag_support
+
+        require_bag_support()  # before the run, not after it
     with run_directory(out, force) as stage:
         result = run_scenario(scenario, progress)
-        write_result(result, scenario, stage, figures, animation)
+        write_result(result, scenario, stage, figures, animation, bag)
     return result
 
 
 def write_result(
     result: Result, scenario: Scenario, folder: FilePath, figures: bool = True,
-    animation: bool = False,
+    animation: bool = False, bag: bool = False,
 ) -> None:  # fmt: skip
-    """summary.json, trajectory.csv, the figures and optionally animation.gif into ``folder``."""
+    """summary.json, trajectory.csv, scenario.json, the figures, optionally animation.gif
+    and the bag, into ``folder``."""
     result.write_summary(folder / "summary.json")
     result.to_csv(folder / "trajectory.csv")
+    (folder / "scenario.json").write_text(json.dumps(scenario.record(), indent=2) + "\n")
+    if bag:
+        from .bag import write_bag
+
+        write_bag(result, folder / BAG)
     if not len(result.t):  # stopped before its first row: nothing to draw
         return
     if figures:
@@ -69,3 +85,60 @@ def write_result(
         from .plots.animation import animate_top_view
 
         animate_top_view(result, folder / "animation.gif")
+
+
+def load_result(folder: str | FilePath) -> tuple[Scenario, Result]:
+    """A written run read back: its scenario (scenario.json) and its result, rebuilt from
+    trajectory.csv and summary.json (values as written: 10 significant digits)."""
+    folder = FilePath(folder)
+    files = {name: folder / name for name in ("scenario.json", "summary.json", "trajectory.csv")}
+    for name, file in files.items():
+        if not file.is_file():
+            raise RunDirError(
+                f"RUN_DIR: {str(folder)!r} has no {name}; give a folder that `pathfollow "
+                "simulate` wrote"
+            )
+    try:
+        record = json.loads(files["scenario.json"].read_text("utf-8"))
+        summary = json.loads(files["summary.json"].read_text("utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunDirError(f"RUN_DIR: {str(folder)!r} holds a damaged JSON file ({exc})") from None
+    scenario = scenario_from_record(record)
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+    columns = column_names(robot)
+    with open(files["trajectory.csv"], newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows or rows[0] != columns:
+        raise RunDirError(
+            f"RUN_DIR: {str(files['trajectory.csv'])!r} does not have the columns of its "
+            "scenario's robot"
+        )
+    try:
+        data = np.array(rows[1:], dtype=float).reshape(-1, len(columns))
+    except ValueError:
+        raise RunDirError(f"RUN_DIR: {str(files['trajectory.csv'])!r} has a damaged row") from None
+    result = Result(
+        name=scenario.name, columns=columns, data=data, controller=controller,
+        control_rate=summary["control_rate_hz"], duration=summary["duration_s"],
+        termination=summary["termination"],
+        base_yaw_total_variation=summary["base_yaw_total_variation"],
+        step_seconds=np.zeros(0), settle_s=summary["settle_s"], wall_s=summary["wall_s"],
+        continuous=summary["continuous_control"],
+        sensing_exact=scenario.build_sensing().exact,
+    )  # fmt: skip
+    return scenario, result
+
+
+def export_bag(
+    folder: str | FilePath, force: bool = False, progress: Callable[[float], None] | None = None
+) -> FilePath:
+    """Write ``folder``/bag for a written run; returns the bag's folder."""
+    from .bag import require_bag_support, write_bag
+
+    require_bag_support()
+    _, result = load_result(folder)
+    target = FilePath(folder) / BAG
+    with run_directory(target, force, made=False, key="export") as stage:
+        write_bag(result, stage, progress)
+    return target

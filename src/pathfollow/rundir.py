@@ -22,8 +22,11 @@ from .errors import PathfollowError
 #: the file that marks a directory as one pathfollow wrote
 MARKER = ".pathfollow-run"
 #: what a run directory holds (runs from before the marker are recognised by these alone)
-RUN_FILES = frozenset({"summary.json", "trajectory.csv", "top_view.png", "view_3d.png",
-                       "joints.png", "virtual_outputs.png", "animation.gif", MARKER})  # fmt: skip
+RUN_FILES = frozenset({"summary.json", "trajectory.csv", "scenario.json", "top_view.png",
+                       "view_3d.png", "joints.png", "virtual_outputs.png", "animation.gif",
+                       MARKER})  # fmt: skip
+#: a run's bag folder (``--bag``, ``pathfollow export``) and what it holds
+BAG = "bag"
 
 
 class RunDirError(PathfollowError):
@@ -36,30 +39,45 @@ def is_run_directory(folder: Path) -> bool:
     demo). A user's file inside makes it not a run, so that ``--force`` never deletes it."""
     entries = list(folder.iterdir())
     return bool(entries) and all(
-        (e.is_file() and e.name in RUN_FILES) or (e.is_dir() and is_run_directory(e))
+        (e.is_file() and e.name in RUN_FILES)
+        or (e.is_dir() and (is_bag_directory(e) if e.name == BAG else is_run_directory(e)))
         for e in entries
     )
 
 
+def is_bag_directory(folder: Path) -> bool:
+    """True when ``folder`` holds nothing but a rosbag2's metadata.yaml and MCAP files."""
+    return all(e.is_file() and (e.name == "metadata.yaml" or e.suffix == ".mcap")
+               for e in folder.iterdir())  # fmt: skip
+
+
 @contextlib.contextmanager
-def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
+def run_directory(
+    out: str | Path, force: bool = False, made: bool = True, key: str = "--out"
+) -> Iterator[Path]:
     """Yield a staging directory; on success it replaces ``out``, on failure (an error, an
-    interrupt, a termination signal) it vanishes and ``out`` is left as it was."""
+    interrupt, a termination signal) it vanishes and ``out`` is left as it was.
+
+    With ``made=False`` the staging path yielded does not exist yet, for writers that create
+    their folder themselves (a bag), and no run marker is written into it.
+    """
     target = Path(out)
-    check_target(target, force)
+    check_target(target, force, key)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+        holder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     except OSError as exc:
-        raise RunDirError(f"--out: cannot create {str(target)!r} ({exc.strerror})") from None
+        raise RunDirError(f"{key}: cannot create {str(target)!r} ({exc.strerror})") from None
+    staging = holder if made else holder / target.name
     try:
         yield staging
-        (staging / MARKER).write_text("a run directory written by pathfollow\n")
+        if made:
+            (staging / MARKER).write_text("a run directory written by pathfollow\n")
     except BaseException as exc:
         interrupted = not isinstance(exc, Exception)  # Ctrl-C, a termination signal, exit
         if interrupted:  # a second signal waits until the staging folder is gone
             blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        shutil.rmtree(staging, ignore_errors=True)
+        shutil.rmtree(holder, ignore_errors=True)
         if interrupted:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         raise
@@ -71,30 +89,34 @@ def run_directory(out: str | Path, force: bool = False) -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
     else:
         staging.rename(target)
+    if not made:
+        holder.rmdir()
 
 
-def check_target(target: Path, force: bool) -> None:
+def check_target(target: Path, force: bool, key: str = "--out") -> None:
     """Refuse, before anything runs, an ``--out`` that cannot be written or replaced."""
     shown = str(target)
     if not target.name or target.name in (".", "..") or _holds_cwd(target):
         raise RunDirError(
-            f"--out: {shown!r} is (or contains) the current directory; a run is written as a "
+            f"{key}: {shown!r} is (or contains) the current directory; a run is written as a "
             "new folder: give its name, e.g. --out runs/e90"
         )
     if not target.exists():
         return
     if not target.is_dir():
-        raise RunDirError(f"--out: {shown!r} exists and is not a directory")
+        raise RunDirError(f"{key}: {shown!r} exists and is not a directory")
     if not force:
-        raise RunDirError(f"--out: {shown!r} already exists; choose another or add --force")
+        raise RunDirError(f"{key}: {shown!r} already exists; choose another or add --force")
     try:
         empty = not any(target.iterdir())
-        ours = empty or is_run_directory(target)
+        ours = empty or (
+            is_bag_directory(target) if target.name == BAG else is_run_directory(target)
+        )
     except OSError as exc:
-        raise RunDirError(f"--out: cannot read {shown!r} ({exc.strerror})") from None
+        raise RunDirError(f"{key}: cannot read {shown!r} ({exc.strerror})") from None
     if not ours:
         raise RunDirError(
-            f"--out: {shown!r} exists and is not a pathfollow run (it holds files a run does not "
+            f"{key}: {shown!r} exists and is not a pathfollow run (it holds files a run does not "
             "write); --force replaces only a previous run: choose another folder"
         )
 

@@ -166,7 +166,7 @@ def read_raw(source: str, _chain: tuple[str, ...] = (), _named_by: str = "") -> 
     if is_file and isinstance(robot, dict):
         urdf = robot.get("urdf")
         if isinstance(urdf, str) and not FilePath(urdf).is_absolute():
-            robot["urdf"] = str(FilePath(source).parent / urdf)
+            robot["urdf"] = str(FilePath(source).parent.resolve() / urdf)
     parent = raw.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
@@ -249,6 +249,17 @@ class Scenario:
 
     def top(self, key: str) -> Any:
         return self.values[""][key]
+
+    def record(self) -> dict[str, Any]:
+        """The scenario as a scenario file would give it (keys at their values, defaults
+        included, no ``extends``), for a run's scenario.json; :func:`scenario_from_record`
+        reads it back."""
+        out: dict[str, Any] = {k: v for k, v in self.values[""].items() if v is not None}
+        out.pop("extends", None)
+        for table, values in self.values.items():
+            if table:
+                out[table] = {k: v for k, v in values.items() if v is not None}
+        return copy.deepcopy(out)
 
     def build_robot(self) -> MobileManipulator:
         rob = self.values["robot"]
@@ -360,6 +371,22 @@ class Scenario:
             psi = np.radians(_numbers(ini["psi_deg"], "initial.psi_deg", ds))
         return RobotState(q, dq, base, psi)
 
+    def build_sensing(self) -> Any:
+        """The :class:`~pathfollow.sim.sensing.SensingConfig` of ``[sensing]``."""
+        from ..sim.sensing import SensingConfig
+
+        se = self.values["sensing"]
+        return SensingConfig(
+            encoder_counts_per_rev=float(se["encoder_counts_per_rev"]),
+            odometry_noise=float(se["odometry_noise"]),
+            latency_s=float(se["latency_s"]),
+            seed=int(se["seed"]),
+            velocity_filter_hz=float(se["velocity_filter_hz"]),
+            localization_noise=float(se["localization_noise"]),
+            localization_rate_hz=float(se["localization_rate_hz"]),
+            localization_blend_s=float(se["localization_blend_s"]),
+        )
+
     def build_plant(self, robot: MobileManipulator) -> tuple[Any, Any]:
         """(plant, sensing config) of ``[plant]`` and ``[sensing]``."""
         return _plant_and_sensing(self, robot)
@@ -374,20 +401,12 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
     """The plant (nominal or MuJoCo, with its model error) and the sensing of a scenario."""
     from ..sim.mujoco_plant import MujocoPlant, PlantConfig
     from ..sim.plant import NominalPlant
-    from ..sim.sensing import SensingConfig
 
-    pl, se = scenario.values["plant"], scenario.values["sensing"]
+    pl = scenario.values["plant"]
     engines = ("model", "mujoco")
     if pl["engine"] not in engines:
         raise ScenarioError(f"plant.engine: got {pl['engine']!r}; valid engines are model, mujoco")
-    for key in ("encoder_counts_per_rev", "odometry_noise", "latency_s", "localization_noise"):
-        if se[key] < 0:
-            raise ScenarioError(f"sensing.{key}: got {se[key]}; expected >= 0")
-    sensing = SensingConfig(float(se["encoder_counts_per_rev"]), float(se["odometry_noise"]),
-                            float(se["latency_s"]), int(se["seed"]),
-                            float(se["velocity_filter_hz"]), float(se["localization_noise"]),
-                            float(se["localization_rate_hz"]),
-                            float(se["localization_blend_s"]))  # fmt: skip
+    sensing = scenario.build_sensing()
     if pl["engine"] == "mujoco":
         config = PlantConfig(
             mass_scale=pl["mass_scale"],
@@ -397,6 +416,11 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
         )
         return MujocoPlant(robot, config), sensing
     return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
+
+
+def scenario_from_record(record: dict[str, Any]) -> Scenario:
+    """The scenario that :meth:`Scenario.record` wrote, validated again."""
+    return Scenario(validate(copy.deepcopy(record)))
 
 
 def load_scenario(source: str, overrides: list[str] | None = None) -> Scenario:
