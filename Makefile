@@ -20,8 +20,8 @@ demo: setup
 	$(BIN)/pathfollow demo --out $(OUT) --force
 
 test: setup
-	$(BIN)/ruff check src tests benchmarks examples
-	$(BIN)/ruff format --check src tests benchmarks examples
+	$(BIN)/ruff check src tests benchmarks examples scripts
+	$(BIN)/ruff format --check src tests benchmarks examples scripts
 	$(BIN)/mypy
 	$(BIN)/pytest -q
 

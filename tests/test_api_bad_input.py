@@ -117,6 +117,7 @@ BAD_CONFIGS = [
     ({"speed": float("inf")}, "controller.speed: got inf"),
     ({"joint_intervals": [[2.0, 1.0], None, None, None]}, "joint_intervals[0] (waist)"),
     ({"joint_intervals": [["a", 1.0], None, None, None]}, "joint_intervals[0]: got"),
+    ({"joint_intervals": [[5.0, 6.0], None, None, None]}, "the preferred angle, is outside"),
     ({"transversal_poles": (-1.0, 2.0)}, "transversal_poles: got"),
 ]
 

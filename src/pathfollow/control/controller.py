@@ -224,6 +224,11 @@ class Controller:
         self._limits = np.vstack((self._q_min, self._q_max, self._u_min, self._u_max, self._kd))
         if config.target_eta is not None:
             target, mode = float(config.target_eta), 1
+            if not path.closed and not 0.0 <= target <= path.length:
+                raise ScenarioError(
+                    f"target_eta: got {target:g}; on an open path the arc length η1 runs from "
+                    f"0 to its length, {path.length:.4g} m"
+                )
         elif not path.closed:
             target, mode = path.length, 2
         else:
@@ -606,6 +611,13 @@ def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndar
                 raise ScenarioError(
                     f"joint_intervals[{i}] ({robot.arm.joint_names[i]}): got [{a:g}, {b:g}] rad "
                     f"= [{math.degrees(a):g}, {math.degrees(b):g}]°; need lower < upper"
+                )
+            low, high = robot.arm.lower[i], robot.arm.upper[i]
+            if not low <= 0.5 * (a + b) <= high:
+                raise ScenarioError(
+                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]}): got [{a:g}, {b:g}] rad; "
+                    f"its middle, the preferred angle, is outside the joint's limits "
+                    f"[{low:.4g}, {high:.4g}] rad"
                 )
             lo[i], hi[i] = a, b
     if not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi <= lo):

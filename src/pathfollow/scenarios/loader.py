@@ -315,7 +315,15 @@ class Scenario:
                         + ", ".join(robot.arm.joint_names)
                     )
                 lo, hi = _numbers(rng, f"controller.joint_intervals_deg.{joint}", 2)
-                intervals[robot.arm.joint_names.index(joint)] = np.radians([lo, hi])
+                i = robot.arm.joint_names.index(joint)
+                low, high = np.degrees(robot.arm.lower[i]), np.degrees(robot.arm.upper[i])
+                if not low <= 0.5 * (lo + hi) <= high:
+                    raise ScenarioError(
+                        f"controller.joint_intervals_deg.{joint}: got {_show(rng)}; its middle, "
+                        f"the preferred angle {0.5 * (lo + hi):g}°, is outside the joint's "
+                        f"limits [{low:.4g}, {high:.4g}]°"
+                    )
+                intervals[i] = np.radians([lo, hi])
         cfg = ControllerConfig(
             speed=c["speed"],
             target_eta=c["target_eta"],
