@@ -154,6 +154,7 @@ class Result:
             if len(self.step_seconds)
             else None,
             "input_saturation_fraction": self._saturation()[0],
+            "iso9283": self.iso9283(),
             "diagnosis": self.diagnosis(),
         }
 
@@ -172,6 +173,20 @@ class Result:
             return self["speed_error"]
         eta = self._truth().eta
         return np.gradient(eta, self.t) - self["eta2_ref"]
+
+    def iso9283(self) -> dict[str, float | int] | None:
+        """ISO 9283 path characteristics of the true end-effector after settling, over the
+        whole laps that follow (:mod:`pathfollow.sim.iso9283`); None when they do not apply."""
+        from .iso9283 import iso9283
+
+        cfg = self.controller.config
+        constant = isinstance(cfg.speed, int | float) and cfg.target_eta is None
+        if not len(self.t) or not constant:
+            return None
+        eta = self["eta1"] if self.sensing_exact else self._truth().eta
+        speed = self.true_speed_error() + self["eta2_ref"]
+        return iso9283(self.t, eta, self.true_output(), speed, float(cfg.speed),
+                       self.controller.path, self.steady_start())  # fmt: skip
 
     def true_output(self) -> np.ndarray:
         """y of the true end-effector, (T, p), from the plant's logged state; the logged

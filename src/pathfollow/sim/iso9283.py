@@ -1,0 +1,82 @@
+"""Path characteristics the way ISO 9283 (manipulating industrial robots: performance criteria
+and test methods, section 8 on path characteristics) defines them, on a simulated run of
+n >= 2 cycles of a closed path after settling.
+
+Following the standard's definitions, with the cycles taken as the laps of η1 after settling
+and m stations along the path (every :data:`STATION_SPACING_M`):
+
+* the attained point X_ij of cycle i at station j is where the attained path crosses the
+  path's normal plane at that station, i.e. where the true end-effector's η1 equals the
+  station's arc length; G_j is the barycentre of the n points;
+* path accuracy AT_p = max_j ‖G_j − C_j‖ [m], C_j the commanded point (the path point
+  closest to G_j, so ‖G_j − C_j‖ is the barycentre's cross-track distance);
+* path repeatability RT_p = max_j (l̄_j + 3 S_l,j) [m], l_ij = ‖X_ij − G_j‖ and S_l,j their
+  standard deviation over the cycles;
+* path velocity accuracy AV = (v̄ − v_c) / v_c [%], v̄ the mean attained speed along the
+  path over all cycles, v_c the commanded speed η2ref; path velocity repeatability
+  RV = 3 S_v / v_c [%], S_v the standard deviation of the cycles' mean speeds; path velocity
+  fluctuation FV = the largest (v_max − v_min) within one cycle / v_c [%].
+
+This computes the standard's quantities on simulated runs; it is no certification.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STATION_SPACING_M = 0.01  # [m] between stations along the path
+
+
+def iso9283(
+    t: np.ndarray,
+    eta: np.ndarray,
+    y: np.ndarray,
+    speed: np.ndarray,
+    commanded_speed: float | None,
+    path,
+    settle_s: float,
+) -> dict[str, float | int] | None:
+    """``{cycles, AT_p, RT_p, AV, RV, FV}`` from the true end-effector's η1 [m], position
+    ``y`` (T, ≥3) [m] and speed along the path [m/s], or None when fewer than two whole
+    cycles follow settling, the path is open, η1 does not increase, or the speed is not a
+    constant command."""
+    if not path.closed or path.dim > 3 or commanded_speed is None or commanded_speed <= 0.0:
+        return None  # (p = 4: the standard's paths are positions)
+    after = t >= settle_s
+    eta, points, speed = eta[after], y[after][:, : path.dim], speed[after]
+    if len(eta) < 4 or np.any(np.diff(eta) <= 0.0):
+        return None
+    length = path.length
+    cycles = int((eta[-1] - eta[0]) // length)
+    if cycles < 2:
+        return None
+    stations = eta[0] + np.arange(0.0, length, STATION_SPACING_M)
+    attained = np.empty((cycles, len(stations), points.shape[1]))
+    means = np.empty(cycles)
+    spans = np.empty(cycles)
+    for i in range(cycles):
+        at = stations + i * length
+        for d in range(points.shape[1]):
+            attained[i, :, d] = np.interp(at, eta, points[:, d])
+        lap = (eta >= at[0]) & (eta < at[0] + length)
+        means[i] = speed[lap].mean()
+        spans[i] = speed[lap].max() - speed[lap].min()
+    centre = attained.mean(axis=0)
+    zero = np.zeros(path.dim)
+    accuracy = 0.0
+    guess = None
+    for j in range(len(stations)):
+        chart = path.chart(centre[j], zero, guess)
+        guess = chart.lam
+        accuracy = max(accuracy, float(np.linalg.norm(chart.xi)))
+    spread = np.linalg.norm(attained - centre[None], axis=2)  # l_ij
+    repeatability = float(np.max(spread.mean(axis=0) + 3.0 * spread.std(axis=0, ddof=1)))
+    v_c = float(commanded_speed)
+    return {
+        "cycles": cycles,
+        "AT_p": accuracy,
+        "RT_p": repeatability,
+        "AV": float(100.0 * (means.mean() - v_c) / v_c),
+        "RV": float(100.0 * 3.0 * means.std(ddof=1) / v_c),
+        "FV": float(100.0 * spans.max() / v_c),
+    }
