@@ -180,9 +180,8 @@ class Result:
         from .iso9283 import iso9283
 
         cfg = self.controller.config
-        constant = isinstance(cfg.speed, int | float) and cfg.target_eta is None
-        if not len(self.t) or not constant:
-            return None
+        if not len(self.t) or not isinstance(cfg.speed, int | float) or cfg.target_eta is not None:
+            return None  # no rows, a speed profile or position mode: no constant command
         eta = self["eta1"] if self.sensing_exact else self._truth().eta
         speed = self.true_speed_error() + self["eta2_ref"]
         return iso9283(self.t, eta, self.true_output(), speed, float(cfg.speed),
