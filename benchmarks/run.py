@@ -11,9 +11,10 @@ import bench_bag
 import bench_controller
 import bench_path
 import bench_robots
+import bench_sweep
 from common import FAILURES, machine
 
-SUITES = [bench_path, bench_controller, bench_robots, bench_bag]
+SUITES = [bench_path, bench_controller, bench_robots, bench_bag, bench_sweep]
 
 
 def main() -> int:

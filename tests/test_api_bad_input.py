@@ -212,3 +212,31 @@ def test_evaluate_is_the_step_s_law_and_leaves_the_state_alone(robot, path):
                             0.0, None)  # fmt: skip
     with pytest.raises(PathfollowError, match=r"gamma_b: got"):
         controller.evaluate(_good(), [0.0], 0.0, 0.0, None)
+
+
+def test_a_frame_name_shared_by_a_body_and_its_joint_resolves_to_the_body():
+    """Unitree Z1: 'gripperStator' names a link and the joint that carries it (before: a
+    pinocchio "Several frames match" traceback)."""
+    import pinocchio as pin
+
+    from pathfollow.robot import make_robot
+
+    robot = make_robot(arm="z1", ee_frame="gripperStator", base="fixed")
+    frame = robot.arm.model.frames[robot.arm.frame_id]
+    assert frame.name == "gripperStator" and frame.type == pin.FrameType.BODY
+    assert robot.n == 6
+
+
+def test_extends_is_relative_to_the_file_that_names_it(tmp_path):
+    from pathfollow.scenarios import load_scenario
+
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "shared" / "base.toml").write_text('extends = "example1"\nduration = 7.0\n')
+    (tmp_path / "shared" / "mine.toml").write_text('extends = "base.toml"\nname = "mine"\n')
+    scenario = load_scenario(str(tmp_path / "shared" / "mine.toml"))  # from another cwd
+    assert scenario.name == "mine" and scenario.top("duration") == 7.0
+    with pytest.raises(
+        PathfollowError, match=r"^extends: '.*nope\.toml' \(named by .*mine2\.toml\)"
+    ):
+        (tmp_path / "mine2.toml").write_text('extends = "nope.toml"\n')
+        load_scenario(str(tmp_path / "mine2.toml"))

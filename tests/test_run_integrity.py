@@ -124,7 +124,9 @@ def test_a_divergence_before_the_first_row_still_leaves_its_folder(tmp_path):
                "--set", "initial.dq=[1e200, 0, 0, 0]")  # fmt: skip
     assert proc.returncode == 3, proc.stderr
     assert "Traceback" not in proc.stderr
-    summary = json.loads((out / "summary.json").read_text())
+    text = (out / "summary.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text  # strict JSON, whatever diverged
+    summary = json.loads(text)
     assert summary["termination"].startswith("state not finite at t = 0.000 s")
     assert summary["simulated_s"] == 0.0 and summary["laps"] == 0.0
     assert (out / "trajectory.csv").read_text().splitlines()[0].startswith("t,")

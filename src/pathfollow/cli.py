@@ -1,4 +1,4 @@
-"""The command line: ``pathfollow scenarios``, ``simulate``, ``demo`` and ``export``.
+"""The command line: ``pathfollow scenarios``, ``simulate``, ``demo``, ``sweep``, ``export``.
 
 Bad input prints one line naming the field, the value and what would be valid, and exits
 with code 2; no traceback.
@@ -110,6 +110,91 @@ def _export(args: argparse.Namespace) -> int:
     return EXIT_COMPLETED
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from .campaign import plan
+    from .campaign.figures import attraction_map, write_sweep_figures
+    from .campaign.runner import ISO_FIELDS, SUMMARY_FIELDS, require_ray, run_sweep
+    from .scenarios import load_scenario
+
+    require_ray()
+    numeric = [f for f in SUMMARY_FIELDS if f not in ("termination", "left_tube")]
+    numeric += [f"iso9283_{f}" for f in ISO_FIELDS] + ["start_cross_track", "wall_s"]
+    if args.color not in numeric:
+        raise PathfollowError(f"--color: got {args.color!r}; valid are {', '.join(numeric)}")
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    if workers < 1:
+        raise PathfollowError(f"--workers: got {workers}; expected at least 1")
+    if args.samples < 1:
+        raise PathfollowError(f"--samples: got {args.samples}; expected at least 1")
+    grid = [plan.parse_grid(g) for g in args.grid]
+    random = [plan.parse_random(r) for r in args.random]
+    if args.preset == "attraction":
+        if grid or random:
+            raise PathfollowError("--preset attraction: draws its own starts; drop --grid/--random")
+        if not args.max_distance > 0:
+            raise PathfollowError(f"--max-distance: got {args.max_distance}; expected > 0 [m]")
+        specs = plan.attraction_plan(args.scenario, args.set, args.samples, args.seed,
+                                     args.max_distance)  # fmt: skip
+    else:
+        if not grid and not random:
+            raise PathfollowError("sweep: give --grid KEY=V1,V2,... or --random KEY=LO:HI "
+                                  "(or --preset attraction)")  # fmt: skip
+        specs = plan.grid_plan(grid, random, args.samples, args.seed)
+    plan.validate(args.scenario, args.set, specs)
+    out = FilePath(args.out)
+    if out.exists() and not out.is_dir():
+        raise PathfollowError(f"--out: {args.out!r} exists and is not a directory")
+    bar = _sweep_progress(len(specs), args.quiet)
+    outcome = run_sweep(args.scenario, args.set, specs, out, workers, args.address,
+                        args.keep_runs, bar)  # fmt: skip
+    if bar is not None:
+        bar(-1, 0, 0)
+    figures = []
+    if outcome.rows:
+        if args.preset == "attraction":
+            path = load_scenario(args.scenario, args.set).build_path()
+            figures.append(attraction_map(outcome.rows, path, out))
+        else:
+            figures = write_sweep_figures(outcome.rows, [k for k, _ in grid],
+                                          [k for k, _, _ in random], args.color, out)  # fmt: skip
+    converged = sum(bool(r.get("converged")) for r in outcome.rows)
+    failed = sum(r.get("exit_class") != "completed" for r in outcome.rows)
+    print(f"sweep: {outcome.total} runs ({outcome.resumed} kept from before, {outcome.ran} run "
+          f"now in {outcome.wall_s:.1f} s on {workers} workers); {failed} did not complete; "
+          f"{converged} converged; wrote {out}/results.parquet, results.csv"
+          + "".join(f", {f}" for f in figures))  # fmt: skip
+    return EXIT_COMPLETED
+
+
+def _sweep_progress(total: int, quiet: bool) -> Callable[[int, int, int], None] | None:
+    """runs done / failed / left with the time left (tqdm) on a terminal; one line a run in
+    a log; nothing with --quiet. Called with done = -1 at the end."""
+    if quiet:
+        return None
+    if not sys.stderr.isatty():
+
+        def line(done: int, failed: int, left: int) -> None:
+            if done >= 0:
+                print(f"sweep: {done} done, {failed} failed, {left} left", file=sys.stderr,
+                      flush=True)  # fmt: skip
+
+        return line
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc="sweep", unit="run", file=sys.stderr, leave=False)
+
+    def show(done: int, failed: int, left: int) -> None:
+        if done < 0:
+            bar.close()
+            return
+        bar.set_postfix_str(f"failed {failed}, left {left}")
+        bar.update(done - bar.n)
+
+    return show
+
+
 def _report(result, out) -> None:
     s = result.summary()
 
@@ -164,6 +249,61 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--force", action="store_true", help="replace --out if it exists")
     demo.add_argument("--quiet", action="store_true", help="no progress")
     demo.set_defaults(run=_demo)
+    sweep = sub.add_parser("sweep", help="run a scenario over a grid or random samples, on Ray")
+    sweep.add_argument("scenario", help="a built-in name or a file")
+    sweep.add_argument("--out", required=True, help="folder of results.parquet/.csv, figures")
+    sweep.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="a key and its values (TOML); every combination runs",
+    )
+    sweep.add_argument(
+        "--random",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI",
+        help="a key drawn uniformly in [LO, HI], --samples times per grid cell",
+    )
+    sweep.add_argument("--samples", type=int, default=1, help="random draws (or starts)")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws")
+    sweep.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a key fixed for every run, as in simulate",
+    )
+    sweep.add_argument(
+        "--workers", type=int, default=None, help="local Ray processes (default: the cores)"
+    )
+    sweep.add_argument(
+        "--address",
+        default=None,
+        help="join a running Ray cluster, e.g. "
+        "auto or HOST:6379 (ray start --head on the head node)",
+    )
+    sweep.add_argument(
+        "--keep-runs", action="store_true", help="also keep every run's folder under OUT/runs/"
+    )
+    sweep.add_argument(
+        "--color", default="cross_track_max_ss", help="the summary figure that colours the figures"
+    )
+    sweep.add_argument(
+        "--preset",
+        choices=("attraction",),
+        default=None,
+        help="attraction: random starts around the path, which converge",
+    )
+    sweep.add_argument(
+        "--max-distance",
+        type=float,
+        default=0.5,
+        help="attraction: farthest start from the path [m]",
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress")
+    sweep.set_defaults(run=_sweep)  # fmt: skip
     export = sub.add_parser("export", help="write RUN_DIR/bag, a ROS 2 bag of a written run")
     export.add_argument("run_dir", metavar="RUN_DIR", help="a folder `pathfollow simulate` wrote")
     export.add_argument("--force", action="store_true", help="replace RUN_DIR/bag if it exists")

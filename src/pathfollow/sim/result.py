@@ -304,4 +304,15 @@ class Result:
                 writer.writerow([f"{v:.10g}" for v in row])
 
     def write_summary(self, file: str | FilePath) -> None:
-        FilePath(file).write_text(json.dumps(self.summary(), indent=2) + "\n")
+        """summary.json: strict JSON (a number that is not finite is written as null)."""
+        FilePath(file).write_text(json.dumps(_finite_or_none(self.summary()), indent=2) + "\n")
+
+
+def _finite_or_none(value: Any) -> Any:
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value

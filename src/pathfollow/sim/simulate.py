@@ -166,7 +166,8 @@ def simulate(
             else:
                 X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
             turn = float(X[2 * n + 2] - theta_before)  # MuJoCo's yaw is wrapped to (−π, π]
-            yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
+            if math.isfinite(turn):  # (a diverged state ends the run at the next step)
+                yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
             if continuous and not np.all(np.isfinite(X)):
                 reason = f"state not finite at t = {t + dt:.3f} s"
                 break

@@ -1,0 +1,119 @@
+"""Sweeps on Ray through the real command: rows for every run (failures too), resume, a lost
+worker retried, the figures, and bad input in one line."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PATHFOLLOW = str(Path(sys.executable).parent / "pathfollow")
+SHORT = ["--set", "duration=2.0", "--workers", "2", "--quiet"]
+
+
+def sweep(*args, env=None):
+    return subprocess.run([PATHFOLLOW, "sweep", *args], capture_output=True, text=True,
+                          timeout=600, env=env)  # fmt: skip
+
+
+def rows(folder: Path) -> list[dict[str, str]]:
+    with open(folder / "results.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_2_by_3_grid_on_2_workers_writes_every_row_and_resumes(tmp_path):
+    out = tmp_path / "sweep"
+    args = ["example1", "--out", str(out), "--grid", "controller.rho=-1,-10",
+            "--grid", "controller.speed=0.05,0.1,0.15", *SHORT]  # fmt: skip
+    proc = sweep(*args)
+    assert proc.returncode == 0, proc.stderr
+    table = rows(out)
+    assert sorted((r["controller.rho"], r["controller.speed"]) for r in table) == sorted(
+        (rho, v) for rho in ("-1", "-10") for v in ("0.05", "0.1", "0.15"))  # fmt: skip
+    assert all(r["exit_class"] == "completed" and r["termination"] == "completed" for r in table)
+    assert all(float(r["wall_s"]) > 0 and r["host"] for r in table)
+    import pyarrow.parquet as pq
+
+    parquet = pq.read_table(out / "results.parquet")
+    assert (
+        parquet.num_rows == 6 and str(parquet.schema.field("cross_track_max_ss").type) == "double"
+    )
+    assert (out / "sweep_heatmap.png").stat().st_size > 10_000
+    assert "6 runs (0 kept from before, 6 run now" in proc.stdout
+    again = sweep(*args)  # the same command again: nothing to run
+    assert again.returncode == 0 and "6 kept from before, 0 run now" in again.stdout
+    with open(out / "results.csv", newline="") as f:  # two rows lost: exactly those run
+        lines = f.readlines()
+    (out / "results.csv").write_text("".join(lines[:-2]))
+    third = sweep(*args)
+    assert "4 kept from before, 2 run now" in third.stdout
+    assert len(rows(out)) == 6
+
+
+def test_failing_runs_are_rows_and_a_lost_worker_is_retried(tmp_path):
+    out = tmp_path / "sweep"
+    fault = tmp_path / "fault"
+    env = {**os.environ, "PATHFOLLOW_SWEEP_FAULT_ONCE": str(fault)}
+    proc = sweep("example1", "--out", str(out), "--grid",
+                 "initial.dq=[0.0, 0.0, 0.0, 0.0],[1e200, 0.0, 0.0, 0.0]",
+                 "--grid", "robot.base=diff-drive,omni", *SHORT, env=env)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert fault.exists()  # one worker died mid-run ...
+    table = rows(out)
+    assert len(table) == 4  # ... and its run was retried: every run is a row
+    classes = {(json.loads(r["initial.dq"])[0], r["robot.base"]): r["exit_class"] for r in table}
+    assert classes[(1e200, "diff-drive")] == "stopped early"
+    assert classes[(0.0, "diff-drive")] == "completed"
+    # W has 6 entries for a diff-drive base; an omni base needs 7: an error row, not the end
+    omni = [r for r in table if r["robot.base"] == "omni"]
+    assert all(r["exit_class"] == "error" and "controller.W" in r["reason"] for r in omni)
+
+
+def test_the_attraction_preset_maps_which_starts_converge(tmp_path):
+    out = tmp_path / "roa"
+    proc = sweep("example1", "--out", str(out), "--preset", "attraction", "--samples", "4",
+                 "--set", "duration=8.0", "--workers", "2", "--quiet")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    table = rows(out)
+    assert len(table) == 4 and all(r["converged"] in ("True", "False") for r in table)
+    assert all(r["reason"] for r in table)
+    assert (out / "attraction.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--grid", "controller.rho"], "--grid: got 'controller.rho'; expected KEY=V1,V2"),
+        (["--grid", "controller.rhoo=-1,-2"], "controller.rhoo: unknown key (did you mean 'rho'?)"),
+        (["--grid", "controller.rho=1,-2"], "controller.rho: got 1; the damping of eq. (8)"),
+        (["--random", "controller.rho=-1:-5"], "--random controller.rho: got '-1:-5'; expected "
+         "finite LO < HI"),
+        (["--random", "controller.rho=a:b"], "expected LO:HI, two numbers"),
+        (["--grid", "controller.rho=-1", "--color", "nope"], "--color: got 'nope'; valid are"),
+        (["--grid", "controller.rho=-1", "--workers", "0"], "--workers: got 0"),
+        ([], "sweep: give --grid KEY=V1,V2,... or --random KEY=LO:HI"),
+        (["--grid", "controller.rho=-1", "--random", "controller.rho=-2:-1"],
+         "a key is swept twice"),
+    ],
+)  # fmt: skip
+def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
+    proc = sweep("example1", "--out", str(tmp_path / "s"), *args, "--quiet")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr
+    assert not (tmp_path / "s").exists()
+
+
+def test_without_ray_the_sweep_says_so(tmp_path):
+    code = ("import sys; sys.modules['ray'] = None; from pathfollow.cli import main; "
+            "sys.exit(main(sys.argv[1:]))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, "sweep", "example1", "--out",
+                           str(tmp_path / "s"), "--grid", "controller.rho=-1"],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == ("pathfollow: error: sweep: runs on Ray, the optional extra: "
+                                   "pip install 'pathfollow[sweep]'")  # fmt: skip
