@@ -34,7 +34,8 @@ SUMMARY_FIELDS = (
     "controller_step_us_median", "input_saturation_fraction",
 )  # fmt: skip
 ISO_FIELDS = ("cycles", "AT_p", "RT_p", "AV", "RV", "FV")
-RUN_FIELDS = ("exit_class", "converged", "reason", "start_cross_track", "wall_s", "host")
+RUN_FIELDS = ("exit_class", "converged", "reason", "start_cross_track", "wall_s", "host",
+              "worker", "started", "ended")  # fmt: skip
 #: test hook: when set to a path that does not exist yet, the first run creates it and its
 #: worker process dies (a lost worker), which Ray must retry
 FAULT_ENV = "PATHFOLLOW_SWEEP_FAULT_ONCE"
@@ -68,8 +69,10 @@ def run_one(source: str, sets: list[str], spec: RunSpec, keep: str | None) -> di
     from ..run import run_scenario, write_result
     from ..scenarios import load_scenario
 
-    start = time.perf_counter()
-    row: dict[str, Any] = {"id": spec.id, **spec.values, "host": socket.gethostname()}
+    start, started = time.perf_counter(), time.time()
+    host = socket.gethostname()
+    row: dict[str, Any] = {"id": spec.id, **spec.values, "host": host,
+                           "worker": f"{host}:{os.getpid()}", "started": started}  # fmt: skip
     try:
         scenario = load_scenario(source, [*sets, *spec.overrides()])
         result = run_scenario(scenario)
@@ -96,6 +99,7 @@ def run_one(source: str, sets: list[str], spec: RunSpec, keep: str | None) -> di
         row.update(exit_class="error", converged=False, termination="error",
                    reason=f"{type(exc).__name__}: {exc}")  # fmt: skip
     row["wall_s"] = time.perf_counter() - start
+    row["ended"] = time.time()
     return row
 
 
