@@ -95,3 +95,29 @@ def test_a_run_of_more_than_two_laps_reports_it_in_its_summary():
     assert iso["cycles"] == 2
     assert iso["AT_p"] <= s["cross_track_max_ss"] + 1e-6  # the barycentre is no farther off
     assert abs(iso["AV"]) < 0.01 and iso["FV"] < 0.1  # nominal: on speed [%]
+
+
+def test_the_run_folder_gets_the_iso_figure_only_when_it_applies(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path as FilePath
+
+    exe = str(FilePath(sys.executable).parent / "pathfollow")
+    for name, duration, expected in (("long", "250.0", True), ("short", "20.0", False)):
+        out = tmp_path / name
+        proc = subprocess.run(
+            [
+                exe,
+                "simulate",
+                "experiment-90",
+                "--out",
+                str(out),
+                "--quiet",
+                "--set",
+                f"duration={duration}",
+            ],
+            capture_output=True,
+            text=True,
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert (out / "iso9283.png").exists() is expected

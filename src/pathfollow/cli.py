@@ -119,7 +119,8 @@ def _sweep(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
 
     require_ray()
-    numeric = [f for f in SUMMARY_FIELDS if f not in ("termination", "left_tube")]
+    numeric = [f for f in SUMMARY_FIELDS if f not in ("scenario", "termination", "left_tube",
+                                                       "speed_ref")]  # fmt: skip
     numeric += [f"iso9283_{f}" for f in ISO_FIELDS] + ["start_cross_track", "wall_s"]
     if args.color not in numeric:
         raise PathfollowError(f"--color: got {args.color!r}; valid are {', '.join(numeric)}")

@@ -27,7 +27,8 @@ from .plan import RunSpec
 CONVERGED_CROSS_TRACK = 0.015  # [m]
 CONVERGED_SPEED_ERROR = 0.01  # [m/s]
 SUMMARY_FIELDS = (
-    "termination", "simulated_s", "cross_track_max_ss", "cross_track_rms_ss",
+    "scenario", "termination", "duration_s", "simulated_s", "control_rate_hz", "settle_s",
+    "speed_ref", "path_length", "cross_track_max_ss", "cross_track_rms_ss",
     "cross_track_max_ss_measured", "estimate_error_max_ss", "speed_error_rms_ss",
     "speed_error_rms_ss_measured", "base_yaw_total_variation", "joint_limit_violation_max",
     "sigma_min_beta_min", "left_tube", "laps", "eta1_initial", "eta1_final",

@@ -193,9 +193,49 @@ def virtual_outputs(result: Result) -> Any:
     return fig
 
 
+def iso9283_figure(result: Result) -> Any:
+    """ISO 9283 path characteristics (None when they do not apply): the attained paths of
+    the laps after settling, their barycentre and the command, seen from above, and along
+    η1 the barycentre's distance from the command (path accuracy) and l̄ + 3 S_l (path
+    repeatability) [mm]."""
+    st = result.iso9283_stations()
+    if st is None:
+        return None
+    plt = _plt()
+    fig, (top, along) = plt.subplots(2, 1, figsize=(8, 8.5),
+                                     gridspec_kw={"height_ratios": [3, 2]})  # fmt: skip
+    for i, lap in enumerate(st.attained):
+        top.plot(lap[:, 0], lap[:, 1], lw=0.8, alpha=0.8, label=f"attained, cycle {i + 1}")
+    top.plot(st.centre[:, 0], st.centre[:, 1], color="k", lw=1.2, ls="--", label="barycentre")
+    top.plot(st.command[:, 0], st.command[:, 1], color="0.5", lw=2.5, alpha=0.4, zorder=0,
+             label="command (the path)")  # fmt: skip
+    top.set_aspect("equal")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.legend(fontsize=8)
+    top.grid(alpha=0.3)
+    iso = result.iso9283() or {}
+    along.plot(
+        st.eta, 1e3 * st.accuracy, label=f"accuracy ‖G − C‖ (AT_p {1e3 * iso['AT_p']:.3g} mm)"
+    )
+    along.plot(st.eta, 1e3 * st.repeatability,
+               label=f"repeatability l̄ + 3 S_l (RT_p {1e3 * iso['RT_p']:.3g} mm)")  # fmt: skip
+    along.set_xlabel("η1 of the station [m]")
+    along.set_ylabel("[mm]")
+    along.legend(fontsize=8)
+    along.grid(alpha=0.3)
+    top.set_title("attained paths after settling (their deviations, in mm, below)", fontsize=9)
+    fig.suptitle(f"{result.name}: ISO 9283 path characteristics over {iso['cycles']} cycles\n"
+                 f"AV {iso['AV']:.3g} %, RV {iso['RV']:.3g} %, FV {iso['FV']:.3g} % of the "
+                 "commanded speed; simulated runs, no certification", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
 def write_figures(result: Result, folder: FilePath, snapshot_interval: float) -> list[str]:
     """Write the four figures into ``folder``: top view (paper Figs. 4, 7, 10), 3-D view
-    (Fig. 6), joints (Fig. 8), virtual outputs (Fig. 9); returns the file names."""
+    (Fig. 6), joints (Fig. 8), virtual outputs (Fig. 9), and iso9283.png when the ISO 9283
+    characteristics apply; returns the file names."""
     plt = _plt()
     figs = {
         "top_view.png": top_view(result, snapshot_interval),
@@ -203,6 +243,9 @@ def write_figures(result: Result, folder: FilePath, snapshot_interval: float) ->
         "joints.png": joints(result),
         "virtual_outputs.png": virtual_outputs(result),
     }
+    iso = iso9283_figure(result)
+    if iso is not None:
+        figs["iso9283.png"] = iso
     for name, fig in figs.items():
         fig.savefig(folder / name, dpi=110)
         plt.close(fig)

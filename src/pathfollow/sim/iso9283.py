@@ -22,9 +22,71 @@ This computes the standard's quantities on simulated runs; it is no certificatio
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 STATION_SPACING_M = 0.01  # [m] between stations along the path
+
+
+class Stations(NamedTuple):
+    """The attained paths at every station, for :func:`iso9283` and its figure."""
+
+    eta: np.ndarray  # (m,) arc length of each station [m]
+    attained: np.ndarray  # (n, m, d) X_ij [m]
+    centre: np.ndarray  # (m, d) G_j [m]
+    command: np.ndarray  # (m, d) C_j, the path point closest to G_j [m]
+    accuracy: np.ndarray  # (m,) ‖G_j − C_j‖ [m]
+    repeatability: np.ndarray  # (m,) l̄_j + 3 S_l,j [m]
+    mean_speed: np.ndarray  # (n,) each cycle's mean speed [m/s]
+    speed_span: np.ndarray  # (n,) each cycle's v_max − v_min [m/s]
+
+
+def stations(
+    t: np.ndarray,
+    eta: np.ndarray,
+    y: np.ndarray,
+    speed: np.ndarray,
+    commanded_speed: float | None,
+    path,
+    settle_s: float,
+) -> Stations | None:
+    """The attained paths of the whole cycles after ``settle_s`` at every station, or None
+    when the characteristics do not apply (see :func:`iso9283`)."""
+    if not path.closed or path.dim > 3 or commanded_speed is None or commanded_speed <= 0.0:
+        return None  # (p = 4: the standard's paths are positions)
+    after = t >= settle_s
+    eta, points, speed = eta[after], y[after][:, : path.dim], speed[after]
+    if len(eta) < 4 or np.any(np.diff(eta) <= 0.0):
+        return None
+    length = path.length
+    cycles = int((eta[-1] - eta[0]) // length)
+    if cycles < 2:
+        return None
+    at_stations = eta[0] + np.arange(0.0, length, STATION_SPACING_M)
+    attained = np.empty((cycles, len(at_stations), points.shape[1]))
+    means, spans = np.empty(cycles), np.empty(cycles)
+    for i in range(cycles):
+        at = at_stations + i * length
+        for d in range(points.shape[1]):
+            attained[i, :, d] = np.interp(at, eta, points[:, d])
+        lap = (eta >= at[0]) & (eta < at[0] + length)
+        means[i] = speed[lap].mean()
+        spans[i] = speed[lap].max() - speed[lap].min()
+    centre = attained.mean(axis=0)
+    zero = np.zeros(path.dim)
+    command = np.empty_like(centre)
+    accuracy = np.empty(len(at_stations))
+    guess = None
+    for j in range(len(at_stations)):
+        chart = path.chart(centre[j], zero, guess)
+        guess = chart.lam
+        command[j] = path.point(chart.lam)
+        accuracy[j] = float(np.linalg.norm(chart.xi))
+    spread = np.linalg.norm(attained - centre[None], axis=2)  # l_ij
+    repeatability = spread.mean(axis=0) + 3.0 * spread.std(axis=0, ddof=1)
+    return Stations(at_stations, attained, centre, command, accuracy, repeatability, means,
+                    spans)  # fmt: skip
 
 
 def iso9283(
@@ -38,45 +100,17 @@ def iso9283(
 ) -> dict[str, float | int] | None:
     """``{cycles, AT_p, RT_p, AV, RV, FV}`` from the true end-effector's η1 [m], position
     ``y`` (T, ≥3) [m] and speed along the path [m/s], or None when fewer than two whole
-    cycles follow settling, the path is open, η1 does not increase, or the speed is not a
-    constant command."""
-    if not path.closed or path.dim > 3 or commanded_speed is None or commanded_speed <= 0.0:
-        return None  # (p = 4: the standard's paths are positions)
-    after = t >= settle_s
-    eta, points, speed = eta[after], y[after][:, : path.dim], speed[after]
-    if len(eta) < 4 or np.any(np.diff(eta) <= 0.0):
+    cycles follow settling, the path is open or p = 4, η1 does not increase, or the speed is
+    not a constant command."""
+    st = stations(t, eta, y, speed, commanded_speed, path, settle_s)
+    if st is None or commanded_speed is None:
         return None
-    length = path.length
-    cycles = int((eta[-1] - eta[0]) // length)
-    if cycles < 2:
-        return None
-    stations = eta[0] + np.arange(0.0, length, STATION_SPACING_M)
-    attained = np.empty((cycles, len(stations), points.shape[1]))
-    means = np.empty(cycles)
-    spans = np.empty(cycles)
-    for i in range(cycles):
-        at = stations + i * length
-        for d in range(points.shape[1]):
-            attained[i, :, d] = np.interp(at, eta, points[:, d])
-        lap = (eta >= at[0]) & (eta < at[0] + length)
-        means[i] = speed[lap].mean()
-        spans[i] = speed[lap].max() - speed[lap].min()
-    centre = attained.mean(axis=0)
-    zero = np.zeros(path.dim)
-    accuracy = 0.0
-    guess = None
-    for j in range(len(stations)):
-        chart = path.chart(centre[j], zero, guess)
-        guess = chart.lam
-        accuracy = max(accuracy, float(np.linalg.norm(chart.xi)))
-    spread = np.linalg.norm(attained - centre[None], axis=2)  # l_ij
-    repeatability = float(np.max(spread.mean(axis=0) + 3.0 * spread.std(axis=0, ddof=1)))
     v_c = float(commanded_speed)
     return {
-        "cycles": cycles,
-        "AT_p": accuracy,
-        "RT_p": repeatability,
-        "AV": float(100.0 * (means.mean() - v_c) / v_c),
-        "RV": float(100.0 * 3.0 * means.std(ddof=1) / v_c),
-        "FV": float(100.0 * spans.max() / v_c),
+        "cycles": len(st.mean_speed),
+        "AT_p": float(st.accuracy.max()),
+        "RT_p": float(st.repeatability.max()),
+        "AV": float(100.0 * (st.mean_speed.mean() - v_c) / v_c),
+        "RV": float(100.0 * 3.0 * st.mean_speed.std(ddof=1) / v_c),
+        "FV": float(100.0 * st.speed_span.max() / v_c),
     }

@@ -179,13 +179,24 @@ class Result:
         whole laps that follow (:mod:`pathfollow.sim.iso9283`); None when they do not apply."""
         from .iso9283 import iso9283
 
+        args = self._iso9283_args()
+        return None if args is None else iso9283(*args)
+
+    def iso9283_stations(self) -> Any:
+        """The attained paths at every station behind :meth:`iso9283`, or None."""
+        from .iso9283 import stations
+
+        args = self._iso9283_args()
+        return None if args is None else stations(*args)
+
+    def _iso9283_args(self) -> tuple | None:
         cfg = self.controller.config
         if not len(self.t) or not isinstance(cfg.speed, int | float) or cfg.target_eta is not None:
             return None  # no rows, a speed profile or position mode: no constant command
         eta = self["eta1"] if self.sensing_exact else self._truth().eta
         speed = self.true_speed_error() + self["eta2_ref"]
-        return iso9283(self.t, eta, self.true_output(), speed, float(cfg.speed),
-                       self.controller.path, self.steady_start())  # fmt: skip
+        return (self.t, eta, self.true_output(), speed, float(cfg.speed), self.controller.path,
+                self.steady_start())  # fmt: skip
 
     def true_output(self) -> np.ndarray:
         """y of the true end-effector, (T, p), from the plant's logged state; the logged
