@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pathfollow import Path
-from pathfollow.sim.iso9283 import iso9283
+from pathfollow.sim.iso9283 import iso9283, stations
 
 RADIUS = 1.0
 
@@ -41,7 +41,7 @@ def laps(path: Path, offsets: list[float], speeds: list[float], v_c: float = 0.1
 def test_on_the_path_at_the_commanded_speed_everything_is_zero():
     path = circle()
     t, eta, y, v = laps(path, [0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
-    out = iso9283(t, eta, y, v, 0.1, path, 0.0)
+    out = iso9283(stations(t, eta, y, v, 0.1, path, 0.0), 0.1)
     assert out["cycles"] == 2  # whole cycles after the first row
     for key in ("AT_p", "RT_p"):
         assert out[key] < 1e-5
@@ -52,10 +52,10 @@ def test_on_the_path_at_the_commanded_speed_everything_is_zero():
 def test_accuracy_is_the_barycentre_s_offset_and_repeatability_the_spread_about_it():
     path = circle()
     t, eta, y, v = laps(path, [0.004, 0.004, 0.004], [1.0, 1.0, 1.0])
-    same = iso9283(t, eta, y, v, 0.1, path, 0.0)
+    same = iso9283(stations(t, eta, y, v, 0.1, path, 0.0), 0.1)
     assert same["AT_p"] == pytest.approx(0.004, abs=2e-5) and same["RT_p"] < 1e-5
     t, eta, y, v = laps(path, [0.003, -0.003, 0.003, -0.003], [1.0] * 4)
-    spread = iso9283(t, eta, y, v, 0.1, path, 0.0)
+    spread = iso9283(stations(t, eta, y, v, 0.1, path, 0.0), 0.1)
     assert spread["cycles"] == 3
     # barycentre 1 mm outside; the points 4 and 2 mm from it: l̄ + 3 S_l
     l = np.array([0.002, 0.004, 0.002])
@@ -66,7 +66,7 @@ def test_accuracy_is_the_barycentre_s_offset_and_repeatability_the_spread_about_
 def test_velocity_accuracy_repeatability_and_fluctuation():
     path = circle()
     t, eta, y, v = laps(path, [0.0] * 3, [1.1, 0.9, 1.0])
-    out = iso9283(t, eta, y, v, 0.1, path, 0.0)
+    out = iso9283(stations(t, eta, y, v, 0.1, path, 0.0), 0.1)
     means = np.array([1.1, 0.9]) * 0.1
     assert out["AV"] == pytest.approx(100 * (means.mean() - 0.1) / 0.1, abs=1e-6)
     assert out["RV"] == pytest.approx(100 * 3 * means.std(ddof=1) / 0.1, abs=1e-6)
@@ -76,14 +76,16 @@ def test_velocity_accuracy_repeatability_and_fluctuation():
 def test_it_does_not_apply_to_fewer_than_two_cycles_an_open_path_or_no_constant_speed():
     path = circle()
     t, eta, y, v = laps(path, [0.0, 0.0], [1.0, 1.0])
-    assert iso9283(t, eta, y, v, 0.1, path, 0.0) is None  # one whole cycle after the start
+    assert (
+        iso9283(stations(t, eta, y, v, 0.1, path, 0.0), 0.1) is None
+    )  # one whole cycle after the start
     t, eta, y, v = laps(path, [0.0] * 3, [1.0] * 3)
-    assert iso9283(t, eta, y, v, None, path, 0.0) is None
-    assert iso9283(t, eta, y, v, 0.1, path, t[-1] * 0.5) is None  # settles too late
+    assert iso9283(stations(t, eta, y, v, None, path, 0.0), 0.1) is None
+    assert iso9283(stations(t, eta, y, v, 0.1, path, t[-1] * 0.5), 0.1) is None  # settles too late
     open_path = Path.from_waypoints(
         [[0.0, 0.0], [1.0, 0.5], [2.0, 0.0]], frame="rotation-minimizing"
     )
-    assert iso9283(t, eta, y, v, 0.1, open_path, 0.0) is None
+    assert iso9283(stations(t, eta, y, v, 0.1, open_path, 0.0), 0.1) is None
 
 
 def test_a_run_of_more_than_two_laps_reports_it_in_its_summary():

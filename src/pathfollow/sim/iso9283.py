@@ -51,8 +51,10 @@ def stations(
     path,
     settle_s: float,
 ) -> Stations | None:
-    """The attained paths of the whole cycles after ``settle_s`` at every station, or None
-    when the characteristics do not apply (see :func:`iso9283`)."""
+    """The attained paths of the whole cycles after ``settle_s`` at every station, from the
+    true end-effector's η1 [m], position ``y`` (T, ≥ p) [m] and speed along the path [m/s];
+    None when fewer than two whole cycles follow settling, the path is open or p = 4, η1
+    does not increase, or the speed is not a constant command."""
     if not path.closed or path.dim > 3 or commanded_speed is None or commanded_speed <= 0.0:
         return None  # (p = 4: the standard's paths are positions)
     after = t >= settle_s
@@ -89,21 +91,10 @@ def stations(
                     spans)  # fmt: skip
 
 
-def iso9283(
-    t: np.ndarray,
-    eta: np.ndarray,
-    y: np.ndarray,
-    speed: np.ndarray,
-    commanded_speed: float | None,
-    path,
-    settle_s: float,
-) -> dict[str, float | int] | None:
-    """``{cycles, AT_p, RT_p, AV, RV, FV}`` from the true end-effector's η1 [m], position
-    ``y`` (T, ≥3) [m] and speed along the path [m/s], or None when fewer than two whole
-    cycles follow settling, the path is open or p = 4, η1 does not increase, or the speed is
-    not a constant command."""
-    st = stations(t, eta, y, speed, commanded_speed, path, settle_s)
-    if st is None or commanded_speed is None:
+def iso9283(st: Stations | None, commanded_speed: float) -> dict[str, float | int] | None:
+    """``{cycles, AT_p, RT_p, AV, RV, FV}`` of the stations of :func:`stations` (None when
+    they do not apply)."""
+    if st is None:
         return None
     v_c = float(commanded_speed)
     return {

@@ -179,8 +179,8 @@ class Result:
         whole laps that follow (:mod:`pathfollow.sim.iso9283`); None when they do not apply."""
         from .iso9283 import iso9283
 
-        args = self._iso9283_args()
-        return None if args is None else iso9283(*args)
+        st, speed = self.iso9283_stations(), self.controller.config.speed
+        return iso9283(st, speed) if st is not None and isinstance(speed, int | float) else None
 
     def iso9283_stations(self) -> Any:
         """The attained paths at every station behind :meth:`iso9283`, or None."""
