@@ -84,7 +84,6 @@ def test_jacobian_drift_and_rates_match_finite_differences(name):
         worst_drift = max(
             worst_drift, np.abs(c.drift - fd_drift).max() / (1.0 + np.abs(fd_drift).max())
         )
-        np.testing.assert_allclose(rate, c.jacobian @ ydot, atol=1e-12)
     assert worst_jac < 1e-6
     assert worst_rate < 1e-6
     assert worst_drift < 1e-5

@@ -52,6 +52,7 @@ def test_controller_kernel_reports_the_same_alpha():
     path = Path.from_waypoints(loop3d() * [1.0, 1.0, 0.3] + [0.0, 0.0, 0.6], closed=True)
     ctrl = Controller(robot, path, ControllerConfig(rho=-10.0))
     rng = np.random.default_rng(4)
+    undamped = 0
     for _ in range(10):
         state, gamma_b = random_state(robot, rng)
         y = robot.output(state)
@@ -65,3 +66,5 @@ def test_controller_kernel_reports_the_same_alpha():
         v = diag[ctrl.layout["v"]]
         if diag[ctrl.layout["mu2"]][0] == 0.0:
             np.testing.assert_allclose(beta @ ctrl._u + alpha, v, atol=1e-9 * (1 + abs(v).max()))
+            undamped += 1
+    assert undamped >= 5  # the check above ran: most random states need no damped inverse
