@@ -1,8 +1,22 @@
 """One root exception and its children; each is a ``ValueError`` so callers can catch what
 they already know.
 
-Every message names the field, the value received and what would be valid.
+Every message names the field, the value received and what would be valid; :func:`shown`
+writes the value as the user gave it.
 """
+
+from typing import Any
+
+
+def shown(value: Any) -> str:
+    """``value`` as the user wrote it: numpy arrays and numbers as plain lists and numbers
+    (no ``np.float64(...)``), long values shortened."""
+    if hasattr(value, "tolist"):  # a numpy array or scalar
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        value = [v.tolist() if hasattr(v, "tolist") else v for v in value]
+    text = repr(value)
+    return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
 
 
 class PathfollowError(ValueError):

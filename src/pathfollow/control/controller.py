@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import PathfollowError, ScenarioError
+from ..errors import PathfollowError, ScenarioError, shown
 from ..path import Path
 from ..path.chart import chart_kernel
 from ..robot.model import MobileManipulator, RobotState, output_kinematics
@@ -315,9 +315,8 @@ class Controller:
         """[a, b] for τ = dt/2 and τ = dt, with γ_b(t + τ) = a γ_b(t) + b u_b the exact solution
         of eq. (8) for u_b held; then dt."""
         if self._ext[4] != dt:
-            if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating):
-                raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
-            if not (math.isfinite(dt) and dt > 0.0):
+            number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
+            if not (number and math.isfinite(dt) and dt > 0.0):
                 raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
             rho = self.config.rho
             for i, tau in enumerate((0.5 * dt, dt)):
@@ -370,7 +369,7 @@ class Controller:
                 arr = np.ascontiguousarray(value, dtype=float)
             except (TypeError, ValueError):
                 raise MeasurementError(
-                    f"{what}.{name}: got {_show(value)}; expected {meaning}"
+                    f"{what}.{name}: got {shown(value)}; expected {meaning}"
                 ) from None
             if arr.shape != size:
                 raise MeasurementError(f"{what}.{name}: got shape {arr.shape}; expected {meaning}")
@@ -384,14 +383,14 @@ class Controller:
             value = getattr(m, name)
             if not np.all(np.isfinite(value)):
                 raise MeasurementError(
-                    f"{what}.{name}: got {_show(value)}; every entry must be finite"
+                    f"{what}.{name}: got {shown(value)}; every entry must be finite"
                 )
 
     def _not_finite(self, m: Measurement) -> MeasurementError:
         self._check_finite(m)  # names the field if the measurement is at fault
         return MeasurementError(
             "measurement: the control law is not finite at this state (q, dq, base, psi = "
-            f"{_show(m.q)}, {_show(m.dq)}, {_show(m.base)}, {_show(m.psi)})"
+            f"{shown(m.q)}, {shown(m.dq)}, {shown(m.base)}, {shown(m.psi)})"
         )
 
     def evaluate_raw(
@@ -535,11 +534,11 @@ def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
     arr = _array(speed, "controller.speed")
     if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1:
         raise ScenarioError(
-            f"controller.speed: got {_show(speed)}; expected a speed [m/s] or [[t, v], ...] rows"
+            f"controller.speed: got {shown(speed)}; expected a speed [m/s] or [[t, v], ...] rows"
         )
     if np.any(np.diff(arr[:, 0]) <= 0.0):
         raise ScenarioError(
-            f"controller.speed: got times {_show(arr[:, 0])}; profile times must increase strictly"
+            f"controller.speed: got times {shown(arr[:, 0])}; profile times must increase strictly"
         )
     return arr[:, 0].copy(), arr[:, 1].copy()
 
@@ -576,16 +575,10 @@ def _array(value, name: str) -> np.ndarray:
             raise TypeError("complex")
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ScenarioError(f"{name}: got {_show(value)}; expected real numbers") from None
+        raise ScenarioError(f"{name}: got {shown(value)}; expected real numbers") from None
     if not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name}: got {_show(value)}; every entry must be finite")
+        raise ScenarioError(f"{name}: got {shown(value)}; every entry must be finite")
     return arr
-
-
-def _show(value) -> str:
-    if isinstance(value, np.ndarray | np.generic):
-        return repr(value.tolist())
-    return repr(value)
 
 
 def _scalar(value, name: str, what: str, ok) -> None:
@@ -630,7 +623,7 @@ def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndar
 def _vector(value, n: int, name: str, positive: bool = False, nonneg: bool = False) -> np.ndarray:
     arr = _array(value, name).ravel()
     if arr.shape != (n,):
-        raise ScenarioError(f"{name}: got {_show(value)}; expected {n} finite numbers")
+        raise ScenarioError(f"{name}: got {shown(value)}; expected {n} finite numbers")
     bad = np.flatnonzero(~(arr > 0.0) if positive else ~(arr >= 0.0) if nonneg else arr != arr)
     if len(bad):
         i = int(bad[0])

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, shown
 
 
 def _pole_array(poles, name: str, what: str) -> np.ndarray:
@@ -35,16 +35,12 @@ def _pole_array(poles, name: str, what: str) -> np.ndarray:
         raise ScenarioError(f"{name}: got {poles!r}; expected {what}") from None
 
 
-def _shown(poles) -> str:
-    return repr(np.asarray(poles).ravel().tolist())
-
-
 def gains_from_poles(poles, name: str) -> tuple[float, float]:
     """(k1, k2) with s² + k2 s + k1 = (s − p1)(s − p2); both poles real and negative."""
     what = "two negative real poles [1/s]"
     arr = _pole_array(poles, name, what)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(f"{name}: got {_shown(arr)}; expected {what}")
+        raise ScenarioError(f"{name}: got {shown(arr)}; expected {what}")
     return float(arr[0] * arr[1]), float(-(arr[0] + arr[1]))
 
 
@@ -54,7 +50,7 @@ def transversal_gains(poles, name: str) -> tuple[float, float, float]:
     what = "two negative real poles [1/s] (a PD loop) or three (with integral action)"
     arr = _pole_array(poles, name, what)
     if arr.shape not in ((2,), (3,)) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(f"{name}: got {_shown(arr)}; expected {what}")
+        raise ScenarioError(f"{name}: got {shown(arr)}; expected {what}")
     coeffs = np.poly(arr)  # monic, highest power first
     if len(arr) == 2:
         return 0.0, float(coeffs[2]), float(coeffs[1])

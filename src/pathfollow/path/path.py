@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import PathError
+from ..errors import PathError, shown
 from .chart import chart_kernel, frame_kernel, layout, output_size
 from .frames import FRAMES, FRENET, ROTATION_MINIMIZING, transported_normals
 from .projection import closest_point, coarse_samples
@@ -172,7 +172,7 @@ class Path:
             raise PathError(f"order: got {order!r}; valid orders are 0..{DEGREE} (an integer)")
         lam_arr = _real_array(lam, "lam")
         if not np.isfinite(lam_arr).all():
-            raise PathError(f"lam: got {_brief(lam_arr)}; every λ must be finite [m]")
+            raise PathError(f"lam: got {shown(lam_arr.ravel())}; every λ must be finite [m]")
         return evaluate(self.spline, lam_arr, int(order))
 
     def frame(self, lam: float) -> np.ndarray:
@@ -285,12 +285,6 @@ def _finite(value: object, name: str) -> float:
     if not math.isfinite(value):
         raise PathError(f"{name}: got {float(value)}; expected a finite λ [m]")
     return float(value)
-
-
-def _brief(arr: np.ndarray) -> str:
-    flat = arr.ravel()
-    text = repr(flat[:6].tolist())
-    return text if flat.size <= 6 else text[:-1] + ", ...]"
 
 
 def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
-from ..errors import PathfollowError, ScenarioError
+from ..errors import PathfollowError, ScenarioError, shown
 from ..path import Path
 from ..robot import MobileManipulator, Mount, RobotState, make_robot
 
@@ -171,7 +171,7 @@ def read_raw(source: str, _chain: tuple[str, ...] = (), _named_by: str = "") -> 
     if parent is not None:
         if not isinstance(parent, str):
             raise ScenarioError(
-                f"extends: got {_show(parent)} in {where}; expected a scenario name or file"
+                f"extends: got {shown(parent)} in {where}; expected a scenario name or file"
             )
         if is_file and parent not in builtin_names() and not FilePath(parent).is_absolute():
             parent = str(FilePath(source).parent / parent)
@@ -319,7 +319,7 @@ class Scenario:
                 low, high = np.degrees(robot.arm.lower[i]), np.degrees(robot.arm.upper[i])
                 if not low <= 0.5 * (lo + hi) <= high:
                     raise ScenarioError(
-                        f"controller.joint_intervals_deg.{joint}: got {_show(rng)}; its middle, "
+                        f"controller.joint_intervals_deg.{joint}: got {shown(rng)}; its middle, "
                         f"the preferred angle {0.5 * (lo + hi):g}°, is outside the joint's "
                         f"limits [{low:.4g}, {high:.4g}]°"
                     )
@@ -372,7 +372,7 @@ class Scenario:
         psi = np.zeros(ds)
         if ini["psi_deg"] is not None and ds == 0:
             raise ScenarioError(
-                f"initial.psi_deg: got {_show(ini['psi_deg'])}; a {robot.base.kind} base has no "
+                f"initial.psi_deg: got {shown(ini['psi_deg'])}; a {robot.base.kind} base has no "
                 "steering (only car-like bases do): remove the key"
             )
         if ini["psi_deg"] is not None:
@@ -443,7 +443,7 @@ def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
         if key in SCHEMA and key != "":
             if not isinstance(value, dict):
                 raise ScenarioError(
-                    f"{key}: got {_show(value)}; expected the table [{key}] (keys "
+                    f"{key}: got {shown(value)}; expected the table [{key}] (keys "
                     + ", ".join(SCHEMA[key])
                     + f"), e.g. --set {key}.{next(iter(SCHEMA[key]))}=..."
                 )
@@ -471,16 +471,16 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     rate, duration = top["control_rate"], top["duration"]
     period = 1.0 / rate
     if duration < period * (1 - 1e-9):
-        raise ScenarioError(f"duration: got {_show(duration)}; expected at least one control "
+        raise ScenarioError(f"duration: got {shown(duration)}; expected at least one control "
                             f"period, 1/control_rate = {period:g} s")  # fmt: skip
     if top["log_rate"] > rate * (1 + 1e-9):
         raise ScenarioError(
-            f"log_rate: got {_show(top['log_rate'])}; expected at most "
-            f"control_rate = {_show(rate)} [Hz] (one row per control step)"
+            f"log_rate: got {shown(top['log_rate'])}; expected at most "
+            f"control_rate = {shown(rate)} [Hz] (one row per control step)"
         )
     if not _whole(rate / top["log_rate"]):
         raise ScenarioError(
-            f"log_rate: got {_show(top['log_rate'])}; expected control_rate ({_show(rate)} Hz) "
+            f"log_rate: got {shown(top['log_rate'])}; expected control_rate ({shown(rate)} Hz) "
             "divided by a whole number (a row every k control steps), e.g. "
             f"{rate / max(1, round(rate / top['log_rate'])):g}"
         )
@@ -489,20 +489,20 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     check_timestep(values["plant"]["timestep"])
     settle = top["settle_s"]
     if settle is not None and not settle < duration:
-        raise ScenarioError(f"settle_s: got {_show(settle)}; expected a time in [0, duration = "
-                            f"{_show(duration)}) [s]")  # fmt: skip
+        raise ScenarioError(f"settle_s: got {shown(settle)}; expected a time in [0, duration = "
+                            f"{shown(duration)}) [s]")  # fmt: skip
     if se["latency_s"] >= duration:
-        raise ScenarioError(f"sensing.latency_s: got {_show(se['latency_s'])}; expected less "
-                            f"than duration = {_show(duration)} [s]")  # fmt: skip
+        raise ScenarioError(f"sensing.latency_s: got {shown(se['latency_s'])}; expected less "
+                            f"than duration = {shown(duration)} [s]")  # fmt: skip
     if not _whole(se["latency_s"] * rate):
         raise ScenarioError(
-            f"sensing.latency_s: got {_show(se['latency_s'])}; expected a whole number of "
+            f"sensing.latency_s: got {shown(se['latency_s'])}; expected a whole number of "
             f"control periods ({period:g} s), e.g. {round(se['latency_s'] * rate) * period:g}"
         )
     if se["localization_noise"] > 0 and not _whole(rate / se["localization_rate_hz"]):
         raise ScenarioError(
-            f"sensing.localization_rate_hz: got {_show(se['localization_rate_hz'])}; expected "
-            f"control_rate ({_show(rate)} Hz) divided by a whole number"
+            f"sensing.localization_rate_hz: got {shown(se['localization_rate_hz'])}; expected "
+            f"control_rate ({shown(rate)} Hz) divided by a whole number"
         )
 
 
@@ -550,7 +550,7 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     lists, the first wrong element is named by its index (``controller.W[2]``)."""
 
     def fail(name: str = full, got: Any = value, what: str = EXPECTED[kind]) -> None:
-        raise ScenarioError(f"{name}: got {_show(got)}; expected {what}")
+        raise ScenarioError(f"{name}: got {shown(got)}; expected {what}")
 
     scalar = {
         "number": _is_number,
@@ -609,18 +609,18 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
 def _check_rows(full: str, value: Any, width: int | None) -> None:
     """A non-empty list of equally long rows of finite numbers (``width`` each if given)."""
     if not isinstance(value, list) or not value:
-        raise ScenarioError(f"{full}: got {_show(value)}; expected {EXPECTED['rows']}")
+        raise ScenarioError(f"{full}: got {shown(value)}; expected {EXPECTED['rows']}")
     for i, row in enumerate(value):
         if not isinstance(row, list):
-            raise ScenarioError(f"{full}[{i}]: got {_show(row)}; expected a row of numbers")
+            raise ScenarioError(f"{full}[{i}]: got {shown(row)}; expected a row of numbers")
         for j, v in enumerate(row):
             if not _is_number(v):
-                raise ScenarioError(f"{full}[{i}][{j}]: got {_show(v)}; expected a finite number")
+                raise ScenarioError(f"{full}[{i}][{j}]: got {shown(v)}; expected a finite number")
         want = width if width is not None else len(value[0])
         if len(row) != want:
             like = "" if width is not None else " like the first row"
             raise ScenarioError(
-                f"{full}[{i}]: got {len(row)} numbers {_show(row)}; expected {want}{like}"
+                f"{full}[{i}]: got {len(row)} numbers {shown(row)}; expected {want}{like}"
             )
 
 
@@ -634,7 +634,7 @@ def _numbers(value: Any, name: str, count: int) -> list[float]:
         or len(value) != count
         or not all(_is_number(v) for v in value)
     ):
-        raise ScenarioError(f"{name}: got {_show(value)}; expected {count} finite numbers")
+        raise ScenarioError(f"{name}: got {shown(value)}; expected {count} finite numbers")
     return [float(v) for v in value]
 
 
@@ -666,17 +666,7 @@ def _poles(value: Any, name: str) -> tuple[float, ...]:
     """Two poles (a PD loop) or three (with integral action)."""
     if isinstance(value, list | tuple) and len(value) in (2, 3):
         return tuple(_numbers(value, name, len(value)))
-    raise ScenarioError(f"{name}: got {_show(value)}; expected 2 or 3 finite numbers")
-
-
-def _show(value: Any) -> str:
-    """``value`` as the user wrote it: no ``np.float64(...)``, long lists shortened."""
-    if isinstance(value, np.ndarray | np.generic):
-        value = value.tolist()
-    if isinstance(value, list | tuple):
-        value = [v.tolist() if isinstance(v, np.ndarray | np.generic) else v for v in value]
-    text = repr(value)
-    return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
+    raise ScenarioError(f"{name}: got {shown(value)}; expected 2 or 3 finite numbers")
 
 
 #: keys that replace each other: setting one (in a child file or by --set) drops the others
