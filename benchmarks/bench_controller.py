@@ -21,16 +21,16 @@ def run() -> None:
     def call():
         controller.step(meas, 1e-3)
 
-    report("controller.step, warm, 4-DOF paper robot", median_seconds(call) * 1e6, "µs", 30.0)
+    report("controller.step, warm, 4-DOF paper robot", median_seconds(call) * 1e6, "µs", 10.0)
     run_scenario(load_scenario("example1", ["duration=1.0"]))  # load the compiled code
     runs = [run_scenario(load_scenario("example1")) for _ in range(2)]  # the better of two
     result = min(runs, key=lambda r: r.wall_s)
     speedup = result.duration / result.wall_s
-    report("example1 (60 s at 1 kHz): times faster than real time", speedup, "x", 20.0, True)
+    report("example1 (60 s at 1 kHz): times faster than real time", speedup, "x", 50.0, True)
     report("  controller step inside the simulation (median)",
            result.summary()["controller_step_us_median"], "µs")  # fmt: skip
     mujoco_run = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
     report("experiment-90-mujoco (20 s, MuJoCo, sensing): times faster than real time",
-           mujoco_run.duration / mujoco_run.wall_s, "x")  # fmt: skip
+           mujoco_run.duration / mujoco_run.wall_s, "x", 15.0, True)  # fmt: skip
     report("  controller step inside it (median, PID and robust term)",
            mujoco_run.summary()["controller_step_us_median"], "µs")  # fmt: skip

@@ -40,12 +40,13 @@ def stepper(robot, path: Path):
     q = 0.5 * (robot.arm.lower + robot.arm.upper)
     meas = Measurement(q, np.zeros(robot.n), np.zeros(3), np.zeros(robot.base.delta_s))
     controller.step(meas, 1e-3)  # warm start
-    gamma_b, lam = controller.gamma_b, controller.lam
+    state = controller.state
+    gamma_b, lam = state.gamma_b, state.lam
 
     def call():
         # the measurement is frozen: put the controller's own states back after each step
         controller.step(meas, 1e-3)
-        controller.gamma_b, controller.integral, controller.lam = gamma_b, 0.0, lam
+        state.gamma_b, state.speed_integral, state.lam = gamma_b, 0.0, lam
 
     return call
 
@@ -74,7 +75,7 @@ def run() -> None:
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
         }
         t = interleaved_us(calls)
-    report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 40.0)
+    report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 15.0)
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
     report("  ratio 7 / 4 joints", t[7] / t[4], "x")

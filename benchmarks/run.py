@@ -8,13 +8,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 import bench_bag
+import bench_cold
 import bench_controller
 import bench_path
 import bench_robots
 import bench_sweep
 from common import FAILURES, machine
 
-SUITES = [bench_path, bench_controller, bench_robots, bench_bag, bench_sweep]
+SUITES = [bench_path, bench_controller, bench_robots, bench_bag, bench_sweep, bench_cold]
 
 
 def main() -> int:

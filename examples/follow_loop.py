@@ -27,13 +27,13 @@ controller = Controller(robot, path, config)
 
 plant = NominalPlant(robot)
 q0 = np.radians([90.0, 45.0, -80.0, 0.0])
-x = plant.pack(RobotState(q0, np.zeros(4), np.array([1.75, -0.72, np.pi / 2])))
+x = plant.reset(RobotState(q0, np.zeros(4), np.array([1.75, -0.72, np.pi / 2])))
 dt = 1e-3
 for k in range(20_000):  # 20 s at 1 kHz
-    state = plant.unpack(x)
+    state = plant.layout.unpack(x)  # X = (q, q̇, base pose, ψ): robot.state_layout
     cmd = controller.step(Measurement(state.q, state.dq, state.base), dt)
-    x = plant.rk4(x, dt, cmd.u_m, cmd.gamma_b, cmd.gamma_s)
+    x = plant.advance(dt, cmd.u_m, cmd.gamma_b, cmd.gamma_s)
     if k % 4000 == 0:
-        print(f"t = {k * dt:5.1f} s  η1 = {cmd.eta:6.3f} m  η2 = {cmd.eta_dot:.4f} m/s  "
-              f"|ξ1| = {1e3 * np.linalg.norm(cmd.xi):8.3f} mm")  # fmt: skip
-print(f"after 20 s: |ξ1| = {1e3 * np.linalg.norm(cmd.xi):.4f} mm, η2 = {cmd.eta_dot:.5f} m/s")
+        print(f"t = {k * dt:5.1f} s  η1 = {cmd.eta1:6.3f} m  η2 = {cmd.eta2:.4f} m/s  "
+              f"|ξ1| = {1e3 * np.linalg.norm(cmd.xi1):8.3f} mm")  # fmt: skip
+print(f"after 20 s: |ξ1| = {1e3 * np.linalg.norm(cmd.xi1):.4f} mm, η2 = {cmd.eta2:.5f} m/s")

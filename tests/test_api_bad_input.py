@@ -9,7 +9,7 @@ import pytest
 
 from curves import loop3d
 from pathfollow import Path
-from pathfollow.control import Controller, ControllerConfig, Measurement
+from pathfollow.control import Controller, ControllerConfig, ControllerState, Measurement
 from pathfollow.errors import PathfollowError
 from pathfollow.robot import paper_robot
 from pathfollow.sim import simulate
@@ -87,7 +87,7 @@ def test_a_step_that_starts_with_a_nan_is_refused(robot, path):
     controller = _controller(robot, path)  # no warm start yet: the global search must not run
     with pytest.raises(PathfollowError, match=r"measurement\.base: got \[nan"):
         controller.step(Measurement(GOOD_Q, np.zeros(4), np.array([np.nan, 0.0, 0.0])), 1e-3)
-    assert controller.lam is None and controller.t == 0.0
+    assert controller.state.lam is None and controller.state.t == 0.0
 
 
 def test_lists_are_measurements_too(robot, path):
@@ -201,17 +201,23 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
 def test_evaluate_is_the_step_s_law_and_leaves_the_state_alone(robot, path):
     controller = _controller(robot, path)
     controller.step(_good(), 1e-3)
-    saved = (controller.gamma_b.copy(), controller.integral, controller.t, controller.lam)
-    seen = controller.evaluate(_good(), controller.gamma_b, controller.integral, controller.t,
-                               controller.lam)  # fmt: skip
-    assert (controller.gamma_b.tolist(), controller.integral, controller.t, controller.lam) == (
-        saved[0].tolist(), *saved[1:])  # fmt: skip
-    np.testing.assert_array_equal(seen.u, controller.step(_good(), 1e-3).u)
+    state = controller.state
+    before = repr(state)
+    seen = controller.evaluate(_good(), state.copy())
+    assert repr(controller.state) == before  # evaluate advances nothing
+    np.testing.assert_array_equal(seen.gamma_b, state.gamma_b)  # the state's own γ_b
+    stepped = controller.step(_good(), 1e-3)
+    np.testing.assert_array_equal(seen.u, stepped.u)  # the step's law, exactly
+    for name in ("lam", "eta1", "eta2", "xi1", "xi2", "v_eta", "v_xi", "y", "alpha", "mu2"):
+        np.testing.assert_array_equal(getattr(seen, name), getattr(stepped, name))
+    assert repr(controller.state) != before  # while the step advances the state
+    # from no warm start (λ* unknown) the law projects globally and finds the same λ*
+    cold = ControllerState(state.gamma_b, state.speed_integral, state.xi_integral, state.t)
+    assert controller.evaluate(_good(), cold).lam == pytest.approx(seen.lam, abs=1e-9)
     with pytest.raises(PathfollowError, match=r"state\.q: got shape \(2,\)"):
-        controller.evaluate(Measurement(GOOD_Q[:2], np.zeros(4), GOOD_BASE), [0.0, 0.0], 0.0,
-                            0.0, None)  # fmt: skip
+        controller.evaluate(Measurement(GOOD_Q[:2], np.zeros(4), GOOD_BASE), state)
     with pytest.raises(PathfollowError, match=r"gamma_b: got"):
-        controller.evaluate(_good(), [0.0], 0.0, 0.0, None)
+        controller.evaluate(_good(), ControllerState([0.0]))
 
 
 def test_a_frame_name_shared_by_a_body_and_its_joint_resolves_to_the_body():

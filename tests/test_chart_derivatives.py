@@ -77,7 +77,7 @@ def test_jacobian_drift_and_rates_match_finite_differences(name):
         fd_drift = (-along[0] + 16 * along[1] - 30 * along[2] + 16 * along[3] - along[4]) / (
             12 * h**2
         )
-        rate = np.concatenate(([c.eta_dot], c.xi_dot))
+        rate = np.concatenate(([c.eta2], c.xi2))
         scale = 1.0 + np.abs(fd_jac).max()
         worst_jac = max(worst_jac, np.abs(c.jacobian - fd_jac).max() / scale)
         worst_rate = max(worst_rate, np.abs(rate - fd_rate).max() / (1.0 + np.abs(fd_rate).max()))

@@ -23,14 +23,16 @@ def linear_deviation(result):
     t = result.t
     xi, xi_dot = result.block("xi1"), result.block("xi2")
     # (∫ξ, ξ, ξ̇): with two poles k0 = 0 and ∫ξ does not act
-    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ctrl.k0, -ctrl.k1, -ctrl.k2]])
+    A = np.array(
+        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ctrl.gains.k0, -ctrl.gains.k1, -ctrl.gains.k2]]
+    )
     worst = 0.0
     for j in range(xi.shape[1]):
         x0 = np.array([0.0, xi[0, j], xi_dot[0, j]])
         model = np.array([expm(A * tk) @ x0 for tk in t])[:, 1]
         worst = max(worst, np.abs(xi[:, j] - model).max() / np.abs(xi[:, j]).max())
     err = result["speed_error"]
-    P = np.array([[-ctrl.kp, -ctrl.ki], [1.0, 0.0]])  # (e, ∫e), constant reference
+    P = np.array([[-ctrl.gains.kp, -ctrl.gains.ki], [1.0, 0.0]])  # (e, ∫e), constant reference
     model = np.array([expm(P * tk) @ np.array([err[0], 0.0]) for tk in t])[:, 0]
     return max(worst, np.abs(err - model).max() / np.abs(err).max())
 
@@ -43,7 +45,7 @@ def test_linearization_is_exact_with_continuous_control(poles):
                  f"controller.transversal_poles={poles}")  # fmt: skip
     assert np.abs(result.block("xi1")[0]).max() > 0.2  # the transient is really far out
     assert linear_deviation(result) < 1e-6
-    if result.controller.k0:
+    if result.controller.gains.k0:
         np.testing.assert_allclose(result.block("xi_integral"),
                                    cumulative_trapezoid(result.block("xi1"), result.t, axis=0,
                                                         initial=0.0), atol=1e-6)  # fmt: skip

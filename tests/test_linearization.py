@@ -4,8 +4,8 @@ import numpy as np
 
 from curves import loop3d
 from pathfollow import Path
-from pathfollow.control import Controller, ControllerConfig
-from pathfollow.control.linearization import alpha_beta
+from pathfollow.control import Controller, ControllerConfig, ControllerState
+from pathfollow.control.linearization import linearize
 from robots import along, flow, random_state, robot_on
 
 H = 1e-5
@@ -14,7 +14,7 @@ H = 1e-5
 def virtual_rates(robot, path, state, gamma_b, rho, guess):
     _, yd, _, _ = robot.kinematics(state, gamma_b, rho)
     c = path.chart(robot.output(state), yd, guess=guess)
-    return np.concatenate(([c.eta_dot], c.xi_dot))
+    return np.concatenate(([c.eta2], c.xi2))
 
 
 def test_alpha_beta_match_finite_differences_off_the_path():
@@ -36,7 +36,7 @@ def test_alpha_beta_match_finite_differences_off_the_path():
         c = path.chart(y, yd, guess=lam)
         if not c.tube_margin > 0.3:
             continue
-        alpha, beta = alpha_beta(c.jacobian, c.drift, a, B)
+        alpha, beta = linearize(c.jacobian, c.drift, a, B)
         u = rng.normal(size=robot.n_inputs) * 2.0
         rates = flow(robot, state, gamma_b, u, rho)
         fd = along(
@@ -57,14 +57,14 @@ def test_controller_kernel_reports_the_same_alpha():
         state, gamma_b = random_state(robot, rng)
         y = robot.output(state)
         lam = path.project(y)
-        diag = ctrl.evaluate_raw(state, gamma_b, 0.0, 0.0, lam)
+        command = ctrl.evaluate(state, ControllerState(gamma_b, lam=lam))
         _, yd, a, B = robot.kinematics(state, gamma_b, -10.0)
         c = path.chart(y, yd, guess=lam)
-        alpha, beta = alpha_beta(c.jacobian, c.drift, a, B)
-        np.testing.assert_allclose(diag[ctrl.layout["alpha"]], alpha, rtol=1e-12, atol=1e-12)
+        alpha, beta = linearize(c.jacobian, c.drift, a, B)
+        np.testing.assert_allclose(command.alpha, alpha, rtol=1e-12, atol=1e-12)
         # and the input it returns realizes v: β u + α = v (eq. 29), where β is well conditioned
-        v = diag[ctrl.layout["v"]]
-        if diag[ctrl.layout["mu2"]][0] == 0.0:
-            np.testing.assert_allclose(beta @ ctrl._u + alpha, v, atol=1e-9 * (1 + abs(v).max()))
+        v = np.concatenate(([command.v_eta], command.v_xi))
+        if command.mu2 == 0.0:
+            np.testing.assert_allclose(beta @ command.u + alpha, v, atol=1e-9 * (1 + abs(v).max()))
             undamped += 1
     assert undamped >= 5  # the check above ran: most random states need no damped inverse

@@ -46,7 +46,7 @@ def test_arc_length_matches_dense_quadrature(points, closed):
     assert abs(path.length - exact) < 1e-9 * exact
     for lam in np.linspace(lo, hi, 17)[1:-1]:
         y = path.point(lam)
-        eta = path.chart(y, np.zeros(path.dim), guess=lam).eta
+        eta = path.chart(y, np.zeros(path.dim), guess=lam).eta1
         part = quad(speed, lo, lam, points=[b for b in breaks if b < lam], limit=500)[0]
         assert abs(eta - part) < 1e-9 * exact
     # near-arc-length parametrization: λ reads in metres
@@ -180,7 +180,7 @@ def test_warm_start_counts_laps_on_closed_paths():
     for s in np.linspace(lo, lo + 2.5 * (hi - lo), 2000)[1:]:
         c = path.chart(path.point(s) + 0.01, np.zeros(3), guess=lam)
         lam = c.lam
-        etas.append(c.eta)
+        etas.append(c.eta1)
     assert np.all(np.diff(etas) > 0)
     assert etas[-1] == pytest.approx(2.5 * path.length, rel=2e-2)
 

@@ -232,7 +232,7 @@ def test_robust_term_shrinks_the_error_a_bounded_mismatch_leaves():
     k1, k2, delta, dt = 20.0, 9.0, 0.8, 1e-3
     finals, layer = [], 1e-3
     for bound in (0.0, 1.0):
-        par = np.array(robust_parameters(bound, layer, k1, k2))
+        par = robust_parameters(bound, layer, k1, k2)
         x = np.zeros((2, 1))
         for _ in range(20000):
             v = -k1 * x[0] - k2 * x[1]
@@ -251,7 +251,7 @@ def test_with_integral_action_a_constant_mismatch_leaves_no_error_and_the_term_k
     k0, k1, k2 = 40.0, 38.0, 11.0  # poles -2, -4, -5
     delta, dt = 0.8, 1e-3
     for bound in (0.0, 0.3):
-        par = np.array(robust_parameters(bound, 0.01, k1, k2, k0))
+        par = robust_parameters(bound, 0.01, k1, k2, k0)
         x = np.zeros(3)  # ∫ξ, ξ, ξ̇
         for _ in range(20000):
             v = np.array([-k0 * x[0] - k1 * x[1] - k2 * x[2]])

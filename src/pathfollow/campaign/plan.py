@@ -122,7 +122,7 @@ def attraction_plan(
     robot = scenario.build_robot()
     path = scenario.build_path()
     controller = scenario.build_controller(robot, path)
-    lo, hi = controller._q_min, controller._q_max
+    lo, hi = controller.limits.q_min, controller.limits.q_max
     rng = np.random.default_rng(seed)
     start, end = path.lam_range
     specs = []

@@ -1,30 +1,48 @@
-"""The path-following controller: one step reads as the paper's block diagram (Fig. 2).
+"""The path-following controller, as a user calls it: ``command = controller.step(m, dt)``.
 
-measurement → robot output kinematics (y, ẏ, a, B) → path chart (η, ξ, Dφ, drift) →
-linearization (α, β) → outer loops (v) → redundancy (u, eq. 33) → command.
+One step is the paper's block diagram (Fig. 2), compiled in :mod:`pathfollow.control.step`:
+measurement → robot output kinematics (y, ẏ, a, B) → path chart (η1, η2, ξ1, ξ2, Dφ, drift)
+→ linearization (α, β) → outer loops (v) → redundancy (u, eq. 33) → command.
 
-:class:`Controller` keeps the controller's own state: γ_b of the dynamic extension (eq. 8),
-the PI integral, the warm-start λ* (which also counts laps) and the time. A user calls
-``command = controller.step(measurement, dt)`` at the robot's rate.
+:class:`Controller` checks the configuration, builds the records the step reads, and keeps
+the :class:`ControllerState`: γ_b of the dynamic extension (eq. 8), the integrals, the
+warm-start λ* (which also counts laps) and the time.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
-import numba as nb
 import numpy as np
 import numpy.typing as npt
 
 from ..errors import PathfollowError, ScenarioError, shown
+from ..layout import size as record_size
+from ..layout import slices
 from ..path import Path
-from ..path.chart import chart_kernel
-from ..robot.model import MobileManipulator, RobotState, output_kinematics
-from .linearization import alpha_beta
-from .loops import gains_from_poles, tangential_reference, transversal_gains, transversal_loop
-from .redundancy import base_sigma_min, preferred_input, resolve, steering_weights
-from .robust import lyapunov_redesign, robust_parameters
+from ..robot.model import MobileManipulator, RobotState
+from .loops import (
+    CRUISE,
+    STOP_AT_END,
+    STOP_AT_TARGET,
+    Reference,
+    gains_from_poles,
+    transversal_gains,
+)
+from .redundancy import Limits
+from .robust import robust_parameters
+from .step import (
+    DIAGNOSTICS,
+    Gains,
+    StateArrays,
+    bind,
+    control_step,
+    evaluate_law,
+    make_plan,
+    step_work,
+)
 
 
 @dataclass
@@ -75,8 +93,111 @@ class ControllerConfig:
 Measurement = RobotState
 
 
+class ControllerState:
+    """The controller's own state, advanced by each :meth:`Controller.step` (in place, by the
+    compiled step: the numbers live in :attr:`arrays`, a :class:`StateArrays`).
+
+    Attributes:
+        gamma_b: γ_b, the base velocity inputs as states of the dynamic extension (eq. 8).
+        speed_integral: ∫(η2 − η2ref) dt of the speed loop (PF2) [m].
+        xi_integral: ∫ξ1 dt of the transversal chains (three transversal poles) [m·s].
+        t: the time [s] (the speed profile's clock).
+        lam: λ*, the warm start of the projection [m]; None before the first step (then the
+            search is global). It grows lap after lap on a closed path.
+
+    Reading ``gamma_b`` or ``xi_integral`` gives a copy.
+    """
+
+    __slots__ = ("arrays",)
+
+    def __init__(
+        self, gamma_b: npt.ArrayLike, speed_integral: float = 0.0,
+        xi_integral: npt.ArrayLike = (), t: float = 0.0, lam: float | None = None,
+    ):  # fmt: skip
+        self.arrays = StateArrays(
+            np.array(gamma_b, dtype=float).ravel(), np.array(xi_integral, dtype=float).ravel(),
+            np.array([speed_integral], dtype=float), np.array([t], dtype=float),
+            np.array([np.nan if lam is None else lam], dtype=float),
+        )  # fmt: skip
+
+    @property
+    def gamma_b(self) -> np.ndarray:
+        return self.arrays.gamma_b.copy()
+
+    @gamma_b.setter
+    def gamma_b(self, value: npt.ArrayLike) -> None:
+        self.arrays.gamma_b[:] = value
+
+    @property
+    def xi_integral(self) -> np.ndarray:
+        return self.arrays.xi_integral.copy()
+
+    @xi_integral.setter
+    def xi_integral(self, value: npt.ArrayLike) -> None:
+        self.arrays.xi_integral[:] = value
+
+    @property
+    def speed_integral(self) -> float:
+        return float(self.arrays.speed_integral[0])
+
+    @speed_integral.setter
+    def speed_integral(self, value: float) -> None:
+        self.arrays.speed_integral[0] = value
+
+    @property
+    def t(self) -> float:
+        return float(self.arrays.t[0])
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.arrays.t[0] = value
+
+    @property
+    def lam(self) -> float | None:
+        lam = float(self.arrays.lam[0])
+        return None if math.isnan(lam) else lam
+
+    @lam.setter
+    def lam(self, value: float | None) -> None:
+        self.arrays.lam[0] = np.nan if value is None else value
+
+    def copy(self) -> ControllerState:
+        return ControllerState(self.gamma_b, self.speed_integral, self.xi_integral, self.t,
+                               self.lam)  # fmt: skip
+
+    def __repr__(self) -> str:
+        return (f"ControllerState(gamma_b={self.gamma_b.tolist()}, speed_integral="
+                f"{self.speed_integral:g}, xi_integral={self.xi_integral.tolist()}, t={self.t:g},"
+                f" lam={self.lam})")  # fmt: skip
+
+
+_DIAG_FIELDS = {f.name: f for f in DIAGNOSTICS}
+
+
+@dataclass(frozen=True)
+class CommandLayout:
+    """Where each part of a :class:`Command` sits in its flat record: the diagnostics
+    (:data:`~pathfollow.control.step.DIAGNOSTICS`), then u, then γ_b to send."""
+
+    fields: dict[str, slice]
+    diagnostics: slice
+    u: slice
+    u_m: slice
+    u_b: slice
+    gamma_s: slice
+    gamma_b: slice
+
+    @classmethod
+    def of(cls, p: int, n: int, db: int, ds: int) -> CommandLayout:
+        nd = record_size(DIAGNOSTICS, p)
+        ni = n + db + ds
+        return cls(slices(DIAGNOSTICS, p), slice(0, nd), slice(nd, nd + ni), slice(nd, nd + n),
+                   slice(nd + n, nd + n + db), slice(nd + n + db, nd + ni),
+                   slice(nd + ni, nd + ni + db))  # fmt: skip
+
+
 class Command:
-    """One step's output: what to send, and the diagnostics of the step.
+    """One step's output: what to send, and the step's diagnostics.
 
     ``u_m`` goes to the arm, ``gamma_b`` to the base as its velocity command, ``gamma_s`` to
     the steering; ``u`` = (u_m, u_b, γ_s) is eq. (33)'s input. From :meth:`Controller.step`,
@@ -84,74 +205,65 @@ class Command:
     the period it equals the mean of the ramp eq. (8) asks for (the hold's error in the base
     velocity drops from O(dt) to O(dt²)).
 
-    Diagnostics: ``lam`` (λ*), ``eta`` [m], ``eta_dot`` [m/s], ``xi`` [m], ``xi_dot`` [m/s],
-    ``v`` (the outer loops' v), ``eta_ref`` [m/s], ``sigma_min_beta``, ``in_tube``,
-    ``tube_margin`` (1 − κξ for the Frenet frame); ``diagnostics`` is the flat array behind
-    them (layout: :func:`diag_layout`).
+    Every field of :data:`pathfollow.control.step.DIAGNOSTICS` is an attribute, in the paper's
+    names: ``eta1`` [m], ``eta2`` [m/s], ``xi1`` [m], ``xi2`` [m/s], ``v_eta``, ``v_xi``,
+    ``eta2_ref`` [m/s], ``sigma_min_beta``, ``in_tube``, ``tube_margin``, ``lam`` … (one
+    number for a field of size 1, an array otherwise); ``diagnostics`` is the flat array.
     """
 
-    __slots__ = ("_db", "_lay", "_n", "diagnostics", "gamma_b", "u")
+    __slots__ = ("_layout", "record")
 
-    def __init__(self, u, gamma_b, diagnostics, layout, n, db):
-        self.u, self.gamma_b, self.diagnostics = u, gamma_b, diagnostics
-        self._lay, self._n, self._db = layout, n, db
+    def __init__(self, record: np.ndarray, layout: CommandLayout):
+        self.record, self._layout = record, layout  # one flat copy of the step's output
 
-    def _get(self, name: str) -> np.ndarray:
-        return self.diagnostics[self._lay[name]]
+    @property
+    def diagnostics(self) -> np.ndarray:
+        return self.record[self._layout.diagnostics]
+
+    @property
+    def u(self) -> np.ndarray:
+        """(u_m, u_b, γ_s), eq. (33)'s input."""
+        return self.record[self._layout.u]
+
+    @property
+    def gamma_b(self) -> np.ndarray:
+        """The base velocity command [m/s, rad/s] (γ_b half a period ahead, see above)."""
+        return self.record[self._layout.gamma_b]
+
+    def __getattr__(self, name: str) -> Any:
+        spec = _DIAG_FIELDS.get(name)
+        if spec is None:
+            raise AttributeError(
+                f"Command has no {name!r}; its diagnostics are {', '.join(_DIAG_FIELDS)}"
+            )
+        value = self.record[self._layout.fields[name]]
+        if spec.size != "1":
+            return value
+        return bool(value[0] > 0.5) if spec.flag else float(value[0])
+
+    def __dir__(self):
+        return [*super().__dir__(), *_DIAG_FIELDS]
 
     @property
     def u_m(self) -> np.ndarray:
-        return self.u[: self._n]
+        """The arm's inputs (volts or N·m, per the actuator)."""
+        return self.record[self._layout.u_m]
+
+    @property
+    def u_b(self) -> np.ndarray:
+        """u_b, the input of the dynamic extension (eq. 8)."""
+        return self.record[self._layout.u_b]
 
     @property
     def gamma_s(self) -> np.ndarray:
-        return self.u[self._n + self._db :]
-
-    @property
-    def v(self) -> np.ndarray:
-        return self._get("v")
-
-    @property
-    def xi(self) -> np.ndarray:
-        return self._get("xi")
-
-    @property
-    def xi_dot(self) -> np.ndarray:
-        return self._get("xi_dot")
-
-    @property
-    def lam(self) -> float:
-        return float(self.diagnostics[0])
-
-    @property
-    def eta(self) -> float:
-        return float(self.diagnostics[1])
-
-    @property
-    def eta_dot(self) -> float:
-        return float(self.diagnostics[2])
-
-    @property
-    def eta_ref(self) -> float:
-        return float(self._get("eta_ref")[0])
-
-    @property
-    def sigma_min_beta(self) -> float:
-        return float(self._get("sigma_min")[0])
-
-    @property
-    def in_tube(self) -> bool:
-        return bool(self._get("in_tube")[0] > 0.5)
-
-    @property
-    def tube_margin(self) -> float:
-        return float(self._get("tube_margin")[0])
+        """The steering rates [rad/s] (car-like bases)."""
+        return self.record[self._layout.gamma_s]
 
     def __repr__(self) -> str:
         return (
             f"Command(u={np.array2string(self.u, precision=4)}, "
-            f"gamma_b={np.array2string(self.gamma_b, precision=4)}, eta={self.eta:.4f}, "
-            f"xi={np.array2string(self.xi, precision=5)}, in_tube={self.in_tube})"
+            f"gamma_b={np.array2string(self.gamma_b, precision=4)}, eta1={self.eta1:.4f}, "
+            f"xi1={np.array2string(self.xi1, precision=5)}, in_tube={self.in_tube})"
         )
 
 
@@ -167,24 +279,19 @@ _FIELD_MEANING = {
     "base": "the base pose (x [m], y [m], θ [rad])",
     "psi": "{n} steering angle(s) [rad] (none for a {base} base)",
 }
-
-
-def diag_layout(p: int) -> dict[str, slice]:
-    m = p - 1
-    sizes = [("lam", 1), ("eta", 1), ("eta_dot", 1), ("xi", m), ("xi_dot", m), ("v", p),
-             ("sigma_min", 1), ("in_tube", 1), ("tube_margin", 1), ("eta_ref", 1),
-             ("integral_rate", 1), ("mu2", 1), ("y", p), ("ydot", p), ("alpha", p),
-             ("integral_next", 1), ("sigma_min_base", 1), ("xi_integral", m)]  # fmt: skip
-    out, start = {}, 0
-    for name, size in sizes:
-        out[name] = slice(start, start + size)
-        start += size
-    out["size"] = slice(start, start)
-    return out
+_LOOSE = (5, 6, 7, 8)  # control_step's arguments that may be views: q, q̇, base, ψ
 
 
 class Controller:
-    """Path-following controller for ``robot`` on ``path`` (paper Sec. 4)."""
+    """Path-following controller for ``robot`` on ``path`` (paper Sec. 4).
+
+    Attributes:
+        state: the :class:`ControllerState` (γ_b, the integrals, the time, the warm start).
+        gains, reference, limits: the records the compiled step reads
+            (:class:`~pathfollow.control.step.Gains`, :class:`~pathfollow.control.loops.Reference`,
+            :class:`~pathfollow.control.redundancy.Limits`: q_min/q_max are eq. (31)'s
+            preferred intervals).
+    """
 
     def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig):
         if path.dim != robot.p:
@@ -193,10 +300,8 @@ class Controller:
             )
         self.robot, self.path, self.config = robot, path, config
         n, ni = robot.n, robot.n_inputs
-        self.k0, self.k1, self.k2 = transversal_gains(config.transversal_poles,
-                                                      "transversal_poles")  # fmt: skip
+        k0, k1, k2 = transversal_gains(config.transversal_poles, "transversal_poles")
         ki, kp = gains_from_poles(config.tangential_poles, "tangential_poles")
-        self.kp, self.ki = kp, ki
         if not config.rho <= 0.0:
             raise ScenarioError(f"rho: got {config.rho}; the damping of eq. (8) must be <= 0")
         if not (math.isfinite(config.approach_speed) and config.approach_speed >= 0.0):
@@ -210,49 +315,40 @@ class Controller:
         _scalar(config.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
         if config.target_eta is not None:
             _scalar(config.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
-        self._profile = np.vstack(_speed_profile(config.speed))  # rows: t [s], η2ref [m/s]
-        self._w_inv = np.linalg.inv(_weights(config.weights, ni))
-        self._q_min, self._q_max = _intervals(config.joint_intervals, robot)
+        self.gains = Gains(
+            float(config.rho), k0, k1, k2, kp, ki, float(config.stop_gain),
+            float(config.damping_threshold) ** 2, float(config.approach_speed),
+            robust_parameters(config.robust_bound, config.boundary_layer, k1, k2, k0),
+        )  # fmt: skip
+        self.reference = _reference(config, path)
+        q_min, q_max = _intervals(config.joint_intervals, robot)
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
-        self._u_max = _vector(lim, n, "input_limits", positive=True)
-        self._u_min = -self._u_max
+        u_max = _vector(lim, n, "input_limits", positive=True)
         if config.posture_damping is None:
-            self._kd = _default_posture_damping(robot, self._q_min, self._q_max, self._u_max)
+            kd = _default_posture_damping(robot, q_min, q_max, u_max)
         else:
-            self._kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
-        # rows: q_min, q_max, u_min, u_max, k_d (eq. 31)
-        self._limits = np.vstack((self._q_min, self._q_max, self._u_min, self._u_max, self._kd))
-        if config.target_eta is not None:
-            target, mode = float(config.target_eta), 1
-            if not path.closed and not 0.0 <= target <= path.length:
-                raise ScenarioError(
-                    f"target_eta: got {target:g}; on an open path the arc length η1 runs from "
-                    f"0 to its length, {path.length:.4g} m"
-                )
-        elif not path.closed:
-            target, mode = path.length, 2
-        else:
-            target, mode = 0.0, 0
+            kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
         base = robot.base
-        self._par = np.array([config.rho, self.k1, self.k2, kp, ki, target, mode,
-                              config.stop_gain, config.damping_threshold**2,
-                              base.steering_limit, base.steering_rate_limit,
-                              *robust_parameters(config.robust_bound, config.boundary_layer,
-                                                 self.k1, self.k2, self.k0),
-                              self.k0, config.approach_speed,
-                              path.length if path.closed and mode == 1 else 0.0])  # fmt: skip
-        self._chart_args = path.kernel_args()
-        self._layout = diag_layout(robot.p)
-        self._u = np.empty(ni)
-        self._diag = np.empty(self._layout["size"].start)
-        self._gamma_out = np.empty((2, robot.base.delta_b))
-        self._ext = np.array([1.0, 0.0, 1.0, 0.0, -1.0])
-        self._no_xi_integral = np.zeros(robot.p - 1)
-        self._no_extension = np.array([1.0, 0.0, 1.0, 0.0, 0.0])
-        self._i_next = self._layout["integral_next"].start
+        self.limits = Limits(q_min, q_max, -u_max, u_max, kd, float(base.steering_limit),
+                             float(base.steering_rate_limit))  # fmt: skip
+        self.w_inv = np.linalg.inv(_weights(config.weights, ni))
+        self._work = step_work(robot.p, ni, robot.work(), base.delta_b)
+        self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
+        arm = robot.arm
+        self._plan = make_plan(
+            path.data, robot.data, self.gains, self.reference, self.limits, self.w_inv,
+            self._work, arm.mass, arm.nle, self._state.arrays,
+        )  # fmt: skip
+        self._slices = slices(DIAGNOSTICS, robot.p)
+        self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
+        self._output = self._work.output[: self._layout.gamma_b.stop]
+        self._n, self._db = n, base.delta_b
+        self._frame_terms = robot.arm.frame_terms
+        self._pitch = robot.p == 4
+        self._evaluate: Any = None
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
-        self._finite = True
-        self._xi_int_next = self._layout["xi_integral"]
+        self._kernel: Any = None
+        self._dt = -1.0  # the last step length checked
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -260,11 +356,27 @@ class Controller:
     def reset(self, gamma_b: npt.ArrayLike | None = None, t: float = 0.0) -> None:
         """Forget the warm start; set γ_b (default zero), the integrals to 0 and the time."""
         db = self.robot.base.delta_b
-        self.gamma_b = np.zeros(db) if gamma_b is None else _vector(gamma_b, db, "gamma_b")
-        self.integral = 0.0
-        self.xi_integral = np.zeros(self.robot.p - 1)
-        self.t = float(t)
-        self.lam: float | None = None
+        gamma = np.zeros(db) if gamma_b is None else _vector(gamma_b, db, "gamma_b")
+        st = self._state
+        st.gamma_b, st.speed_integral, st.xi_integral, st.t, st.lam = (
+            gamma,
+            0.0,
+            0.0,
+            float(t),
+            None,
+        )
+
+    @property
+    def state(self) -> ControllerState:
+        """The controller's own :class:`ControllerState` (the step advances it in place; set
+        its fields to change it)."""
+        return self._state
+
+    @property
+    def diagnostics_slices(self) -> dict[str, slice]:
+        """Where each of :data:`~pathfollow.control.step.DIAGNOSTICS` sits in
+        ``Command.diagnostics``."""
+        return self._slices
 
     def step(self, measurement: Measurement, dt: float) -> Command:
         """One control step of length dt [s]: compute u, then advance the controller's state
@@ -274,85 +386,75 @@ class Controller:
             MeasurementError: a measurement of the wrong shape or type, or not finite; dt not
                 a positive finite number. The controller's state is then left as it was.
         """
-        m, f64, (sq, sb, sp) = measurement, _F64, self._sizes
-        try:  # the fast path: float64 vectors of the robot's sizes (checked in ~0.3 µs)
-            fits = (
-                m.q.dtype == f64 and m.dq.dtype == f64 and m.base.dtype == f64
-                and m.psi.dtype == f64 and m.q.shape == sq and m.dq.shape == sq
-                and m.base.shape == sb and m.psi.shape == sp and self.lam is not None
-            )  # fmt: skip
-        except AttributeError:  # not arrays (lists, say), or not a measurement at all
-            fits = False
-        if not fits:
-            measurement = self._checked(measurement)
-        extension = self._extension(dt)
-        try:
-            diag = self.evaluate_raw(
-                measurement,
-                self.gamma_b,
-                self.integral,
-                self.t,
-                self.lam,
-                extension,
-                self.xi_integral,
-            )
-        except np.linalg.LinAlgError:  # a non-finite measurement reached the mass matrix
-            diag = None
-        if diag is None or not self._finite:
-            raise self._not_finite(measurement)
-        out = self._gamma_out
-        command = Command(self._u.copy(), out[0].copy(), diag.copy(), self._layout,
-                          self.robot.n, self.robot.base.delta_b)  # fmt: skip
-        self.gamma_b = out[1].copy()
-        self.integral = float(diag[self._i_next])
-        if self.k0:
-            self.xi_integral = diag[self._xi_int_next].copy()
-        self.t += dt
-        self.lam = float(diag[0])
-        return command
+        lam = self._state.arrays.lam
+        known = lam[0] == lam[0]  # λ* known (not NaN): a warm start
+        fits = known and self._fits(measurement)  # the first step: every check
+        m = measurement if fits else self._checked(measurement)
+        if dt != self._dt:
+            _check_dt(dt)
+            self._dt = dt
+        if not known:
+            lam[0] = self.path.project(self.robot.output(m))
+        frame = self._frame_terms(m.q, m.dq, self._pitch)
+        if self._kernel is None:  # bound to the argument types once
+            self._kernel = bind(control_step, self._plan, *frame, m.q, m.dq, m.base, m.psi, dt,
+                                loose=_LOOSE)  # fmt: skip
+        if not self._kernel(self._plan, *frame, m.q, m.dq, m.base, m.psi, dt):
+            if not known:
+                lam[0] = np.nan
+            raise self._not_finite(m)
+        return Command(self._output.copy(), self._layout)
 
-    def _extension(self, dt: float) -> np.ndarray:
-        """[a, b] for τ = dt/2 and τ = dt, with γ_b(t + τ) = a γ_b(t) + b u_b the exact solution
-        of eq. (8) for u_b held; then dt."""
-        if self._ext[4] != dt:
-            number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
-            if not (number and math.isfinite(dt) and dt > 0.0):
-                raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
-            rho = self.config.rho
-            for i, tau in enumerate((0.5 * dt, dt)):
-                decay = math.exp(rho * tau)
-                self._ext[2 * i] = decay
-                self._ext[2 * i + 1] = (decay - 1.0) / rho if rho != 0.0 else tau
-            self._ext[4] = dt
-        return self._ext
-
-    def evaluate(
-        self,
-        state: RobotState,
-        gamma_b: np.ndarray,
-        integral: float,
-        t: float,
-        guess: float | None,
-        xi_integral: np.ndarray | None = None,
-    ) -> Command:
-        """The control law at one state, without touching the controller's own state.
+    def evaluate(self, state: RobotState, controller_state: ControllerState) -> Command:
+        """The control law at ``state`` for the controller in ``controller_state``, without
+        advancing either (and without touching :attr:`state`). ``lam`` None: a global
+        projection; an empty ``xi_integral``: zeros. The command's ``gamma_b`` is
+        ``controller_state.gamma_b``.
 
         Raises:
             MeasurementError: a state of the wrong shape or not finite.
         """
-        state = self._checked(state, "state")
-        gamma_b = _vector(gamma_b, self.robot.base.delta_b, "gamma_b")
-        if xi_integral is not None:
-            xi_integral = _vector(xi_integral, self.robot.p - 1, "xi_integral")
-        diag = self.evaluate_raw(state, gamma_b, integral, t, guess, None, xi_integral)
-        return Command(self._u.copy(), np.array(gamma_b, dtype=float), diag.copy(),
-                       self._layout, self.robot.n, self.robot.base.delta_b)  # fmt: skip
+        if not self._fits(state):
+            state = self._checked(state, "state")
+        if not isinstance(controller_state, ControllerState):
+            raise MeasurementError(f"controller_state: got {type(controller_state).__name__}; "
+                                   "expected a ControllerState")  # fmt: skip
+        cs = controller_state.arrays
+        if cs.xi_integral.size == 0:  # not given: zeros
+            cs = cs._replace(xi_integral=np.zeros(self.robot.p - 1))
+        _vector(cs.gamma_b, self.robot.base.delta_b, "gamma_b")
+        _vector(cs.xi_integral, self.robot.p - 1, "xi_integral")
+        if not math.isfinite(cs.speed_integral[0] + cs.t[0]):
+            raise MeasurementError(f"controller_state: got {controller_state!r}; the integral "
+                                   "and the time must be finite")  # fmt: skip
+        if cs.lam[0] != cs.lam[0]:  # unknown: a global projection on a copy
+            cs = cs._replace(lam=np.array([self.path.project(self.robot.output(state))]))
+        frame = self._frame_terms(state.q, state.dq, self._pitch)
+        args = (self._plan, cs, *frame, state.q, state.dq, state.base, state.psi)
+        if self._evaluate is None:
+            self._evaluate = bind(evaluate_law, *args, loose=tuple(i + 1 for i in _LOOSE))
+        if not self._evaluate(*args):
+            raise self._not_finite(state)
+        record = self._output.copy()
+        record[self._layout.gamma_b] = cs.gamma_b  # the state's, not half a period ahead
+        return Command(record, self._layout)
+
+    def _fits(self, m: Measurement) -> bool:
+        """The fast path: float64 vectors of the robot's sizes (checked in ~0.3 µs); their
+        finiteness is checked by the compiled step, at no cost (its inputs all reach u)."""
+        f64, (sq, sb, sp) = _F64, self._sizes
+        try:
+            return (
+                m.q.dtype == f64 and m.dq.dtype == f64 and m.base.dtype == f64
+                and m.psi.dtype == f64 and m.q.shape == sq and m.dq.shape == sq
+                and m.base.shape == sb and m.psi.shape == sp
+            )  # fmt: skip
+        except AttributeError:  # not arrays (lists, say), or not a measurement at all
+            return False
 
     def _checked(self, m: Measurement, what: str = "measurement") -> Measurement:
         """``m`` as contiguous float64 vectors of the robot's sizes, all finite (a copy), or a
-        :class:`MeasurementError` naming the field. The step's fast path skips this while
-        the fields already are such vectors; their finiteness is then checked by the
-        kernel, at no cost (its inputs all reach u)."""
+        :class:`MeasurementError` naming the field."""
         try:
             q, dq, base, psi = m.q, m.dq, m.base, m.psi
         except AttributeError:
@@ -393,117 +495,28 @@ class Controller:
             f"{shown(m.q)}, {shown(m.dq)}, {shown(m.base)}, {shown(m.psi)})"
         )
 
-    def evaluate_raw(
-        self, state, gamma_b, integral, t, guess, extension=None, xi_integral=None
-    ) -> np.ndarray:
-        """The control law into ``self._u`` and the flat diagnostics array (see diag_layout).
 
-        ``integral`` is the speed loop's ∫(η2 − η2ref), ``xi_integral`` the ∫ξ1 of the
-        transversal chains (zeros if None; used with three transversal poles). With
-        ``extension`` (from :meth:`_extension`), also the controller's next states:
-        ``self._gamma_out`` rows (γ_b to send, γ_b after the step), the integrals in the
-        diagnostics.
-        """
-        if xi_integral is None:
-            xi_integral = self._no_xi_integral
-        if guess is None:
-            guess = self.path.project(self.robot.output(state))
-        terms = self.robot.terms(state)
-        self._finite = control_kernel(
-            *self._chart_args, *terms, state.q, state.psi, gamma_b, float(integral), xi_integral,
-            float(t), float(guess),
-            self._par, self._profile, self._limits, self._w_inv,
-            self._no_extension if extension is None else extension,
-            self._u, self._diag, self._gamma_out,
-        )  # fmt: skip
-        return self._diag
-
-    @property
-    def layout(self) -> dict[str, slice]:
-        return self._layout
+def _check_dt(dt: float) -> None:
+    number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
+    if not (number and math.isfinite(dt) and dt > 0.0):
+        raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
 
 
-@nb.njit(cache=True)
-def control_kernel(
-    px, pc, parc, pper, pmode, pnx, pnc,
-    h, rot, axis, J, jdq, mass, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
-    q, psi, gamma_b, integral, xi_int, t, guess,
-    par, profile, limits, w_inv, ext, u, diag, gamma_out,
-):  # fmt: skip
-    """One evaluation of the control law; writes u (eq. 33), the diagnostics, and the
-    controller's states after ext[4] seconds: γ_b to send (half a period ahead) and γ_b next
-    into ``gamma_out``, the integrals into the diagnostics."""
-    rho, k1, k2, kp, ki = par[0], par[1], par[2], par[3], par[4]
-    target, has_target, k_stop, eps2 = par[5], int(par[6]), par[7], par[8]
-    p = pc.shape[2]
-    m = p - 1
-    ni = u.shape[0]
-    y = np.empty(p)
-    yd = np.empty(p)
-    a = np.empty(p)
-    B = np.empty((p, ni))
-    output_kinematics(
-        h, rot, axis, J, jdq, mass, nle, gain, damping, dq, mount_R, mount_t, base, S, dS,
-        gamma_b, rho, y, yd, a, B,
-    )  # fmt: skip
-    ch = np.empty(3 + 2 * m + p * p + p + 2)
-    chart_kernel(px, pc, parc, pper, pmode, pnx, pnc, y, yd, guess, ch)
-    jac = ch[3 + 2 * m : 3 + 2 * m + p * p].reshape((p, p))
-    drift = ch[3 + 2 * m + p * p : 3 + 2 * m + p * p + p]
-    alpha, beta = alpha_beta(jac, drift, a, B)
-
-    eta, eta_dot = ch[1], ch[2]
-    ref, ref_dot = tangential_reference(
-        t, eta, eta_dot, profile[0], profile[1], target, has_target, k_stop, par[18]
-    )
-    err = eta_dot - ref
-    v = np.empty(p)
-    v[0] = ref_dot - kp * err - ki * integral
-    hold = transversal_loop(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[16], k1, k2,
-                               par[17], v[1:])  # fmt: skip
-    if par[11] > 0.0:
-        lyapunov_redesign(xi_int, ch[3 : 3 + m], ch[3 + m : 3 + 2 * m], par[11:16], v[1:])
-
-    r = np.empty(ni)
-    steer = par[9:11]
-    preferred_input(q, dq, limits[0], limits[1], limits[2], limits[3], limits[4], psi, steer, r)
-    if psi.shape[0] > 0:
-        w_inv = steering_weights(w_inv, psi, steer[0])
-    sigma_min, mu2 = resolve(beta, alpha, v, r, w_inv, eps2, u)
-    sigma_base = base_sigma_min(beta, q.shape[0])
-
-    diag[0] = ch[0]
-    diag[1] = eta
-    diag[2] = eta_dot
-    for j in range(2 * m):
-        diag[3 + j] = ch[3 + j]
-    o = 3 + 2 * m
-    for j in range(p):
-        diag[o + j] = v[j]
-    o += p
-    diag[o] = sigma_min
-    diag[o + 1] = ch[3 + 2 * m + p * p + p]
-    diag[o + 2] = ch[3 + 2 * m + p * p + p + 1]
-    diag[o + 3] = ref
-    diag[o + 4] = err
-    diag[o + 5] = mu2
-    o += 6
-    for j in range(p):
-        diag[o + j] = y[j]
-        diag[o + p + j] = yd[j]
-        diag[o + 2 * p + j] = alpha[j]
-    diag[o + 3 * p] = integral + ext[4] * err
-    diag[o + 3 * p + 1] = sigma_base
-    for j in range(m):
-        diag[o + 3 * p + 2 + j] = xi_int[j] + (0.0 if hold else ext[4] * ch[3 + j])
-    n = q.shape[0]
-    for j in range(gamma_b.shape[0]):
-        gamma_out[0, j] = ext[0] * gamma_b[j] + ext[1] * u[n + j]
-        gamma_out[1, j] = ext[2] * gamma_b[j] + ext[3] * u[n + j]
-    finite = np.isfinite(eta) and np.isfinite(eta_dot)
-    for j in range(ni):
-        finite = finite and np.isfinite(u[j])
-    return finite
+def _reference(config: ControllerConfig, path: Path) -> Reference:
+    """The tangential reference: the speed profile, and where it stops."""
+    times, speeds = _speed_profile(config.speed)
+    if config.target_eta is not None:
+        target = float(config.target_eta)
+        if not path.closed and not 0.0 <= target <= path.length:
+            raise ScenarioError(
+                f"target_eta: got {target:g}; on an open path the arc length η1 runs from "
+                f"0 to its length, {path.length:.4g} m"
+            )
+        lap = path.length if path.closed else 0.0
+        return Reference(times, speeds, STOP_AT_TARGET, target, lap)
+    if not path.closed:
+        return Reference(times, speeds, STOP_AT_END, float(path.length), 0.0)
+    return Reference(times, speeds, CRUISE, 0.0, 0.0)
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:

@@ -20,10 +20,16 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
 from ..errors import ScenarioError, shown
+
+#: How the tangential reference ends (:func:`tangential_reference`): it does not (a closed
+#: path followed for ever), it stops at a target η1, or at an open path's end.
+CRUISE, STOP_AT_TARGET, STOP_AT_END = 0, 1, 2
 
 
 def _pole_array(poles, name: str, what: str) -> np.ndarray:
@@ -80,6 +86,16 @@ def transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, approach_speed, v_xi) -> bo
     return scale < 1.0 and closing < 0.0
 
 
+class Reference(NamedTuple):
+    """The tangential reference: the speed profile (rows t [s], η2ref [m/s]) and how it ends."""
+
+    profile_t: np.ndarray
+    profile_v: np.ndarray
+    mode: int  # CRUISE, STOP_AT_TARGET or STOP_AT_END
+    target: float  # η1 to stop at [m]
+    lap: float  # the loop's length when the target is a place on a closed path [m], else 0
+
+
 @nb.njit(cache=True)
 def speed_reference(t, prof_t, prof_v):
     """Piecewise-linear speed profile at t: (η2ref [m/s], η̇2ref [m/s²]); held past its ends."""
@@ -96,23 +112,24 @@ def speed_reference(t, prof_t, prof_v):
 
 
 @nb.njit(cache=True)
-def tangential_reference(t, eta, eta_dot, prof_t, prof_v, target, has_target, k_stop, lap):
-    """η2ref and its time derivative, with the brake onto ``target`` when ``has_target``.
+def tangential_reference(t, eta, eta_dot, reference, k_stop):
+    """η2ref and its time derivative for a :class:`Reference`, with the brake onto its target.
 
-    With ``has_target`` = 1 (position mode) the reference is clip(k_stop(target − η1), ±v);
-    with 2 (open path end) it is min(v, k_stop(target − η1)). On a closed path of length
+    With mode STOP_AT_TARGET (position mode) the reference is clip(k_stop(target − η1), ±v);
+    with STOP_AT_END (an open path) it is min(v, k_stop(target − η1)). On a closed path with
     ``lap`` > 0 the target is a place on the loop: target − η1 is taken modulo the lap into
     [−lap/2, lap/2), the short way round.
     """
-    ref, ref_dot = speed_reference(t, prof_t, prof_v)
-    if has_target == 0:
+    ref, ref_dot = speed_reference(t, reference.profile_t, reference.profile_v)
+    mode, target, lap = reference.mode, reference.target, reference.lap
+    if mode == CRUISE:
         return ref, ref_dot
     gap = target - eta
     if lap > 0.0:
         gap -= lap * np.floor(gap / lap + 0.5)
     brake = k_stop * gap
     cruise = abs(ref)
-    if has_target == 1:
+    if mode == STOP_AT_TARGET:
         if brake > cruise:
             return cruise, 0.0
         if brake < -cruise:

@@ -13,34 +13,71 @@ r = −(γ_s,max / ψ_max) ψ. Near rank loss of β the inverse is damped:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
+from ..linalg import cholesky_solve
+
+
+class Limits(NamedTuple):
+    """The intervals of eq. (31): preferred joint intervals [rad], input bounds, the optional
+    joint-rate damping k_d, and the steering range ψ_max [rad] with its rate scale [rad/s]."""
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    u_min: np.ndarray
+    u_max: np.ndarray
+    posture_damping: np.ndarray
+    steering_limit: float
+    steering_rate_limit: float
+
 
 @nb.njit(cache=True)
-def preferred_input(q, dq, q_min, q_max, u_min, u_max, posture_damping, psi, steer, r):
-    """r(x) of eqs. (31)-(32), plus an optional joint-rate term −k_d q̇; the steering entries
-    biased toward ψ = 0 with ``steer`` = (ψ_max [rad], γ_s,max [rad/s])."""
+def preferred_input(q, dq, psi, limits, r):
+    """r(x) of eqs. (31)-(32) for :class:`Limits`, plus an optional joint-rate term −k_d q̇;
+    the steering entries biased toward ψ = 0: r = −(γ_s,max / ψ_max) ψ."""
     n = q.shape[0]
+    lo, hi = limits.q_min, limits.q_max
     for i in range(n):
-        slope = (u_max[i] - u_min[i]) / (q_max[i] - q_min[i])
-        r[i] = -slope * (q[i] - q_min[i]) + u_max[i] - posture_damping[i] * dq[i]
+        slope = (limits.u_max[i] - limits.u_min[i]) / (hi[i] - lo[i])
+        r[i] = -slope * (q[i] - lo[i]) + limits.u_max[i] - limits.posture_damping[i] * dq[i]
     ds = psi.shape[0]
     for i in range(n, r.shape[0] - ds):
         r[i] = 0.0
     for i in range(ds):
-        r[r.shape[0] - ds + i] = -(steer[1] / steer[0]) * psi[i]
+        r[r.shape[0] - ds + i] = -(limits.steering_rate_limit / limits.steering_limit) * psi[i]
+
+
+class RedundancyWork(NamedTuple):
+    """Scratch space of :func:`resolve`, allocated once per controller."""
+
+    bw: np.ndarray  # βW⁻¹ (p, ni)
+    gram: np.ndarray  # βW⁻¹βᵀ (p, p), then its Cholesky factor's workspace
+    chol: np.ndarray  # (p, p)
+    rhs: np.ndarray  # (p, 1)
+    eig: np.ndarray  # (p, p), Jacobi's working copy
+    w_inv: np.ndarray  # (ni, ni): W⁻¹ with the steering barrier of :func:`steering_weights`
+    base_gram: np.ndarray  # (3, 3): Gram matrix of β's base and steering columns
+
+
+def redundancy_work(p: int, ni: int) -> RedundancyWork:
+    return RedundancyWork(np.zeros((p, ni)), np.zeros((p, p)), np.zeros((p, p)), np.zeros((p, 1)),
+                          np.zeros((p, p)), np.zeros((ni, ni)), np.zeros((3, 3)))  # fmt: skip
 
 
 @nb.njit(cache=True)
-def smallest_eigenvalue(S):
-    """λ_min of a symmetric matrix: closed form for 2×2 and 3×3, LAPACK otherwise."""
-    p = S.shape[0]
-    if p == 2:
+def smallest_eigenvalue(S, k, scratch):
+    """λ_min of the leading k × k block of a symmetric matrix: closed form for k <= 3, cyclic
+    Jacobi rotations otherwise (``scratch`` (≥k, ≥k) is overwritten)."""
+    if k == 1:
+        return S[0, 0]
+    if k == 2:
         mean = 0.5 * (S[0, 0] + S[1, 1])
         half = 0.5 * (S[0, 0] - S[1, 1])
         return mean - np.sqrt(half * half + S[0, 1] * S[0, 1])
-    if p == 3:
+    if k == 3:
         # trigonometric solution of the characteristic cubic (Smith 1961)
         off = S[0, 1] ** 2 + S[0, 2] ** 2 + S[1, 2] ** 2
         mean = (S[0, 0] + S[1, 1] + S[2, 2]) / 3.0
@@ -55,19 +92,58 @@ def smallest_eigenvalue(S):
         half_det = min(max(0.5 * det, -1.0), 1.0)
         phi = np.arccos(half_det) / 3.0
         return mean + 2.0 * spread * np.cos(phi + 2.0 * np.pi / 3.0)
-    return np.linalg.eigvalsh(S)[0]
+    return _jacobi_smallest(S, k, scratch)
 
 
 @nb.njit(cache=True)
-def steering_weights(w_inv, psi, psi_max):
-    """W⁻¹ with each steering rate's weight raised as its angle nears ±ψ_max: its weight is
-    divided by 1 − (ψ/ψ_max)² (floored at 1e-3), so steering further costs more and more.
+def _jacobi_smallest(S, k, A):
+    """λ_min by cyclic Jacobi rotations (Golub & Van Loan, Alg. 8.5.3) on a copy in A."""
+    for i in range(k):
+        for j in range(k):
+            A[i, j] = S[i, j]
+    for _ in range(50):
+        off = 0.0
+        scale = 0.0
+        for i in range(k):
+            scale += A[i, i] * A[i, i]
+            for j in range(i + 1, k):
+                off += A[i, j] * A[i, j]
+        if off <= 1e-30 * scale or off == 0.0:
+            break
+        for i in range(k - 1):
+            for j in range(i + 1, k):
+                if A[i, j] == 0.0:
+                    continue
+                tau = (A[j, j] - A[i, i]) / (2.0 * A[i, j])
+                t = (1.0 if tau >= 0.0 else -1.0) / (abs(tau) + np.sqrt(1.0 + tau * tau))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = t * c
+                for r in range(k):  # A ← A G (columns i, j)
+                    ai, aj = A[r, i], A[r, j]
+                    A[r, i] = c * ai - s * aj
+                    A[r, j] = s * ai + c * aj
+                for r in range(k):  # A ← Gᵀ A (rows i, j)
+                    ai, aj = A[i, r], A[j, r]
+                    A[i, r] = c * ai - s * aj
+                    A[j, r] = s * ai + c * aj
+    low = A[0, 0]
+    for i in range(1, k):
+        low = min(low, A[i, i])
+    return low
+
+
+@nb.njit(cache=True)
+def steering_weights(w_inv, psi, psi_max, out):
+    """W⁻¹ into ``out`` with each steering rate's weight raised as its angle nears ±ψ_max: its
+    weight is divided by 1 − (ψ/ψ_max)² (floored at 1e-3), so steering further costs more.
 
     The paper's bias (eq. 31 applied to ψ) alone does not keep ψ inside its limits once the
     output needs steering; this barrier does (a test checks it on a car-like base).
     """
-    out = w_inv.copy()
     ni = w_inv.shape[0]
+    for i in range(ni):
+        for j in range(ni):
+            out[i, j] = w_inv[i, j]
     ds = psi.shape[0]
     for i in range(ds):
         frac = psi[i] / psi_max
@@ -81,32 +157,62 @@ def steering_weights(w_inv, psi, psi_max):
 
 
 @nb.njit(cache=True)
-def base_sigma_min(beta, n):
+def base_sigma_min(beta, n, gram):
     """Smallest singular value of β's base and steering columns (0 without a base): zero
     when the base alone cannot move the output in every direction it has, e.g. a car-like
-    base at rest, whose steering column vanishes."""
+    base at rest, whose steering column vanishes. ``gram`` (3, 3) is scratch."""
     k = beta.shape[1] - n
     if k == 0:
         return 0.0
-    cols = np.ascontiguousarray(beta[:, n:])
-    gram = cols.T @ cols
-    if k == 1:
-        return np.sqrt(gram[0, 0])
-    return np.sqrt(max(smallest_eigenvalue(gram), 0.0))
+    p = beta.shape[0]
+    for i in range(k):
+        for j in range(k):
+            acc = 0.0
+            for r in range(p):
+                acc += beta[r, n + i] * beta[r, n + j]
+            gram[i, j] = acc
+    return np.sqrt(max(smallest_eigenvalue(gram, k, gram), 0.0))
 
 
 @nb.njit(cache=True)
-def resolve(beta, alpha, v, r, w_inv, eps2, u):
-    """Eq. (33) with damping; writes u and returns (σ_min(β), μ²)."""
-    p = beta.shape[0]
-    bw = beta @ w_inv  # βW⁻¹
-    S = bw @ beta.T
-    lam_min = smallest_eigenvalue(S)
+def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
+    """Eq. (33) with damping; writes u and returns (σ_min(β), μ²). ``work``: a
+    :class:`RedundancyWork`."""
+    p, ni = beta.shape
+    bw, S, L, rhs = work.bw, work.gram, work.chol, work.rhs
+    for i in range(p):  # βW⁻¹
+        for j in range(ni):
+            acc = 0.0
+            for k in range(ni):
+                acc += beta[i, k] * w_inv[k, j]
+            bw[i, j] = acc
+    for i in range(p):  # βW⁻¹βᵀ, and v − α − β r
+        for j in range(i, p):
+            acc = 0.0
+            for k in range(ni):
+                acc += bw[i, k] * beta[j, k]
+            S[i, j] = acc
+            S[j, i] = acc
+        acc = v[i] - alpha[i]
+        for k in range(ni):
+            acc -= beta[i, k] * r[k]
+        rhs[i, 0] = acc
+    lam_min = smallest_eigenvalue(S, p, work.eig)
     mu2 = eps2 - lam_min if lam_min < eps2 else 0.0
     for i in range(p):
         S[i, i] += mu2
-    rhs = v - alpha - beta @ r
-    lagrange = np.linalg.solve(S, rhs)
-    u[:] = r + bw.T @ lagrange
-    sig2 = smallest_eigenvalue(beta @ beta.T)
+    cholesky_solve(S, rhs, L)  # rhs ← the Lagrange multipliers
+    for j in range(ni):  # u = r + (βW⁻¹)ᵀ multipliers
+        acc = r[j]
+        for i in range(p):
+            acc += bw[i, j] * rhs[i, 0]
+        u[j] = acc
+    for i in range(p):  # ββᵀ, for σ_min(β)
+        for j in range(i, p):
+            acc = 0.0
+            for k in range(ni):
+                acc += beta[i, k] * beta[j, k]
+            S[i, j] = acc
+            S[j, i] = acc
+    sig2 = smallest_eigenvalue(S, p, work.eig)
     return np.sqrt(max(sig2, 0.0)), mu2

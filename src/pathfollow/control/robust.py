@@ -15,6 +15,8 @@ turns the term off. It is not the damping ρ of eq. (8).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -22,11 +24,21 @@ from scipy.linalg import solve_continuous_lyapunov
 from ..errors import ScenarioError
 
 
+class RobustTerm(NamedTuple):
+    """The term's constants: ϱ [m/s²], ε_b, and the last row of P (P_∫ = 0 without the
+    integral)."""
+
+    bound: float
+    layer: float
+    p_integral: float
+    p_xi: float
+    p_xi_dot: float
+
+
 def robust_parameters(
     bound: float, layer: float, k1: float, k2: float, k0: float = 0.0
-) -> list[float]:
-    """[ϱ, ε_b, P_∫, P_ξ, P_ξ̇] for the kernel: the last row of P (P_∫ = 0 without the
-    integral)."""
+) -> RobustTerm:
+    """The :class:`RobustTerm` for gains (k0, k1, k2)."""
     if not (bound >= 0.0 and layer > 0.0):
         raise ScenarioError(
             f"controller.robust_bound: got ϱ = {bound}, ε_b = {layer}; need ϱ >= 0 and ε_b > 0"
@@ -34,25 +46,25 @@ def robust_parameters(
     if k0 == 0.0:
         A = np.array([[0.0, 1.0], [-k1, -k2]])
         P = solve_continuous_lyapunov(A.T, -np.eye(2))
-        return [float(bound), float(layer), 0.0, float(P[0, 1]), float(P[1, 1])]
+        return RobustTerm(float(bound), float(layer), 0.0, float(P[0, 1]), float(P[1, 1]))
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k0, -k1, -k2]])
     P = solve_continuous_lyapunov(A.T, -np.eye(3))
-    return [float(bound), float(layer), float(P[2, 0]), float(P[2, 1]), float(P[2, 2])]
+    return RobustTerm(float(bound), float(layer), float(P[2, 0]), float(P[2, 1]), float(P[2, 2]))
 
 
 @nb.njit(cache=True)
-def lyapunov_redesign(xi_int, xi, xi_dot, par, v_xi):
-    """Add the robust term to ``v_xi`` in place; ``par`` = (ϱ, ε_b, P_∫, P_ξ, P_ξ̇)."""
-    bound, layer, p_int, p12, p22 = par[0], par[1], par[2], par[3], par[4]
+def lyapunov_redesign(xi_int, xi, xi_dot, term, v_xi):
+    """Add the robust term (a :class:`RobustTerm`) to ``v_xi`` in place."""
     m = xi.shape[0]
-    w = np.empty(m)
     norm2 = 0.0
     for j in range(m):
-        w[j] = 2.0 * (p_int * xi_int[j] + p12 * xi[j] + p22 * xi_dot[j])
-        norm2 += w[j] * w[j]
+        w = 2.0 * (term.p_integral * xi_int[j] + term.p_xi * xi[j] + term.p_xi_dot * xi_dot[j])
+        norm2 += w * w
     norm = np.sqrt(norm2)
+    outside = term.bound * norm >= term.layer
     for j in range(m):
-        if bound * norm >= layer:
-            v_xi[j] -= bound * w[j] / norm
+        w = 2.0 * (term.p_integral * xi_int[j] + term.p_xi * xi[j] + term.p_xi_dot * xi_dot[j])
+        if outside:
+            v_xi[j] -= term.bound * w / norm
         else:
-            v_xi[j] -= bound * bound * w[j] / layer
+            v_xi[j] -= term.bound * term.bound * w / term.layer

@@ -18,9 +18,12 @@ form is exact. The chart is singular where D = 0 (|κξ| = 1); ``in_tube`` repor
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
+from ..layout import Field, offsets, offsets_type
 from .frames import frame_jets, generator_jets
 from .projection import closest_point
 from .spline import arc_length
@@ -28,42 +31,55 @@ from .spline import arc_length
 TUBE_MARGIN = 1e-9  # in the tube while 1 − κξ > this
 
 
-def layout(p: int) -> dict[str, slice]:
-    """Where each quantity sits in the flat output of :func:`chart_kernel`."""
-    m = p - 1
-    names = [
-        ("lam", 1),
-        ("eta", 1),
-        ("eta_dot", 1),
-        ("xi", m),
-        ("xi_dot", m),
-        ("jacobian", p * p),
-        ("drift", p),
-        ("in_tube", 1),
-        ("tube_margin", 1),
-    ]
-    out, start = {}, 0
-    for name, size in names:
-        out[name] = slice(start, start + size)
-        start += size
-    return out
+class ChartData(NamedTuple):
+    """The path as the compiled chart reads it: the spline and, for the rotation-minimizing
+    frame, the spline of its transported normals (a placeholder for the Frenet frame)."""
+
+    x: np.ndarray  # knots λ_i [m]
+    coeffs: np.ndarray  # (segments, 6, p) quintic coefficients
+    arc: np.ndarray  # arc length at each knot [m]
+    period: float  # λ period [m] (0 for an open path)
+    frame: int  # FRENET or ROTATION_MINIMIZING
+    normal_x: np.ndarray
+    normal_coeffs: np.ndarray
 
 
-def output_size(p: int) -> int:
-    return 3 + 2 * (p - 1) + p * p + p + 2
+#: The chart's flat output, in order (see :mod:`pathfollow.layout`).
+CHART_FIELDS = (
+    Field("lam", "1", "m", "λ*, the closest-point parameter (unwrapped on closed paths)"),
+    Field("eta1", "1", "m", "η1, arc length travelled along the path (eq. 15)"),
+    Field("eta2", "1", "m/s", "η2, the tangential speed"),
+    Field("xi1", "m", "m", "ξ1, the transversal positions (eq. 17)"),
+    Field("xi2", "m", "m/s", "ξ2, the transversal velocities"),
+    Field("jacobian", "pp", "", "Dφ(y), row-major: d(η1, ξ1)/dy"),
+    Field("drift", "p", "", "D²φ(y)[ẏ, ẏ], so that (η̈1, ξ̈1) = Dφ ÿ + drift"),
+    Field("in_tube", "1", "", "1 inside the tube |κξ| < 1, where the chart is regular", True),
+    Field("tube_margin", "1", "", "D / ‖σ'‖², 1 − κξ¹ for the Frenet frame"),
+)
+
+
+ChartOffsets = offsets_type("ChartOffsets", CHART_FIELDS, __name__)
+
+
+def chart_offsets(p: int):
+    """Where each of :data:`CHART_FIELDS` starts in :func:`chart_kernel`'s output."""
+    return offsets(ChartOffsets, CHART_FIELDS, p)
 
 
 @nb.njit(cache=True)
-def chart_kernel(x, coeffs, arc, period, mode, nx, ncoeffs, y, ydot, guess, out):
-    """Project y on the path from ``guess``, then write φ, φ̇, Dφ and the drift into ``out``."""
+def chart_kernel(path, lay, y, ydot, guess, out):
+    """Project y on ``path`` (a :class:`ChartData`) from ``guess``, then write φ, φ̇, Dφ and
+    the drift into ``out`` at the offsets ``lay`` (:func:`chart_offsets`)."""
+    x, coeffs, period = path.x, path.coeffs, path.period
     p = coeffs.shape[2]
     m = p - 1
-    sig = np.empty((6, p))
-    nsig = np.empty((3, max(ncoeffs.shape[2], 1)))
+    sig = np.empty((6, p))  # (local scratch: LLVM knows it aliases nothing; faster than
+    nsig = np.empty((3, max(path.normal_coeffs.shape[2], 1)))  # buffers passed in)
     G = np.empty((m, 3, p))
     E = np.empty((p, 3, p))
     lam = closest_point(x, coeffs, period, y, guess, sig)
-    generator_jets(x, coeffs, period, mode, nx, ncoeffs, lam, sig, nsig, G)
+    generator_jets(x, coeffs, period, path.frame, path.normal_x, path.normal_coeffs, lam, sig,
+                   nsig, G)  # fmt: skip
     frame_jets(G, E)
 
     s11 = 0.0
@@ -87,13 +103,13 @@ def chart_kernel(x, coeffs, arc, period, mode, nx, ncoeffs, y, ydot, guess, out)
     lamdot = s1v / dsafe
     lamdd0 = (2.0 * s2v * lamdot - 3.0 * s12 * lamdot * lamdot + s3e * lamdot * lamdot) / dsafe
 
-    i_xi = 3
-    i_xd = 3 + m
-    i_jac = 3 + 2 * m
-    i_dr = i_jac + p * p
-    out[0] = lam
-    out[1] = arc_length(x, coeffs, arc, period, lam)
-    out[2] = n1 * lamdot
+    i_xi = lay.xi1
+    i_xd = lay.xi2
+    i_jac = lay.jacobian
+    i_dr = lay.drift
+    out[lay.lam] = lam
+    out[lay.eta1] = arc_length(x, coeffs, path.arc, period, lam)
+    out[lay.eta2] = n1 * lamdot
     for k in range(p):
         out[i_jac + k] = n1 * sig[1, k] / dsafe
     out[i_dr] = (s12 / n1) * lamdot * lamdot + n1 * lamdd0
@@ -119,16 +135,17 @@ def chart_kernel(x, coeffs, arc, period, mode, nx, ncoeffs, y, ydot, guess, out)
         out[i_dr + j] = (
             ae * lamdd0 + be * lamdot * lamdot + 2.0 * e1v * lamdot - e1s * lamdot * lamdot
         )
-    out[i_dr + p] = 1.0 if margin > TUBE_MARGIN else 0.0
-    out[i_dr + p + 1] = margin
+    out[lay.in_tube] = 1.0 if margin > TUBE_MARGIN else 0.0
+    out[lay.tube_margin] = margin
 
 
 @nb.njit(cache=True)
-def frame_kernel(x, coeffs, period, mode, nx, ncoeffs, lam, E):
+def frame_kernel(path, lam, E):
     """The frame and its two λ-derivatives at λ into ``E`` (p, 3, p); returns the framing ratio."""
-    p = coeffs.shape[2]
+    p = path.coeffs.shape[2]
     sig = np.empty((6, p))
-    nsig = np.empty((3, max(ncoeffs.shape[2], 1)))
+    nsig = np.empty((3, max(path.normal_coeffs.shape[2], 1)))
     G = np.empty((p - 1, 3, p))
-    generator_jets(x, coeffs, period, mode, nx, ncoeffs, lam, sig, nsig, G)
+    generator_jets(path.x, path.coeffs, path.period, path.frame, path.normal_x,
+                   path.normal_coeffs, lam, sig, nsig, G)  # fmt: skip
     return frame_jets(G, E)

@@ -9,7 +9,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import PathError, shown
-from .chart import chart_kernel, frame_kernel, layout, output_size
+from ..layout import size, slices
+from .chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets, frame_kernel
 from .frames import FRAMES, FRENET, ROTATION_MINIMIZING, transported_normals
 from .projection import closest_point, coarse_samples
 from .spline import DEGREE, Spline, evaluate, fit_quintic
@@ -20,14 +21,15 @@ _FRAMING_SAMPLES_PER_SEGMENT = 8
 
 @dataclass(slots=True)
 class Chart:
-    """The path chart at one output point (see :mod:`pathfollow.path.chart`).
+    """The path chart at one output point (see :mod:`pathfollow.path.chart`); the fields are
+    :data:`pathfollow.path.chart.CHART_FIELDS`, in the paper's names.
 
     Attributes:
         lam: λ*, the closest-point parameter (unwrapped on closed paths) [m].
-        eta: η1, arc length travelled along the path (eq. 15) [m].
-        eta_dot: η2, tangential speed [m/s].
-        xi: ξ1 (p−1,), transversal positions (eq. 17) [m].
-        xi_dot: ξ2 (p−1,), transversal velocities [m/s].
+        eta1: η1, arc length travelled along the path (eq. 15) [m].
+        eta2: η2, tangential speed [m/s].
+        xi1: ξ1 (p−1,), transversal positions (eq. 17) [m].
+        xi2: ξ2 (p−1,), transversal velocities [m/s].
         jacobian: Dφ(y) (p, p), derivative of (η1, ξ1) with respect to y.
         drift: D²φ(y)[ẏ, ẏ] (p,), so that (η̈1, ξ̈1) = jacobian @ ÿ + drift.
         in_tube: False where |κξ| >= 1 and the chart is singular.
@@ -35,10 +37,10 @@ class Chart:
     """
 
     lam: float
-    eta: float
-    eta_dot: float
-    xi: np.ndarray
-    xi_dot: np.ndarray
+    eta1: float
+    eta2: float
+    xi1: np.ndarray
+    xi2: np.ndarray
     jacobian: np.ndarray
     drift: np.ndarray
     in_tube: bool
@@ -61,15 +63,13 @@ class Path:
             self._nx, self._ncoeffs = spline.x, np.zeros((1, DEGREE + 1, 1))
         else:
             self._nx, self._ncoeffs = normals.x, normals.coeffs
-        self._layout = layout(spline.dim)
-        self._size = output_size(spline.dim)
-        lay = self._layout
-        self._slices = (lay["xi"], lay["xi_dot"], lay["jacobian"], lay["drift"],
-                        lay["in_tube"].start)  # fmt: skip
+        self._offsets = chart_offsets(spline.dim)
+        self._size = size(CHART_FIELDS, spline.dim)
+        self._slices = slices(CHART_FIELDS, spline.dim)
         self._jac_shape = (spline.dim, spline.dim)
         self._samples = coarse_samples(spline)
-        self._kernel_args = (spline.x, spline.coeffs, spline.arc, spline.period, self._mode,
-                             self._nx, self._ncoeffs)  # fmt: skip
+        self.data = ChartData(spline.x, spline.coeffs, spline.arc, float(spline.period),
+                              self._mode, self._nx, self._ncoeffs)  # fmt: skip
         if self._mode == FRENET:
             self._check_framed()
 
@@ -183,8 +183,7 @@ class Path:
         """(p, 3, p): ``[j, d]`` is the d-th λ-derivative of e_{j+1} at λ."""
         lam = _finite(lam, "lam")
         E = np.empty((self.dim, 3, self.dim))
-        sp = self.spline
-        frame_kernel(sp.x, sp.coeffs, sp.period, self._mode, self._nx, self._ncoeffs, lam, E)
+        frame_kernel(self.data, lam, E)
         return E
 
     def project(self, y: npt.ArrayLike, guess: float | None = None) -> float:
@@ -208,24 +207,22 @@ class Path:
         vv = self._vector(ydot, "ydot")
         start = self._global_guess(yv) if guess is None else _finite(guess, "guess")
         out = self.chart_array(yv, vv, start)
-        if not math.isfinite(out[1] + out[2]):  # η1 and η2: every input reaches one of them
+        lay = self._offsets
+        if not math.isfinite(out[lay.eta1] + out[lay.eta2]):  # every input reaches one
             self._refuse_non_finite(y=yv, ydot=vv)
         s = self._slices
         return Chart(
-            float(out[0]), float(out[1]), float(out[2]), out[s[0]], out[s[1]],
-            out[s[2]].reshape(self._jac_shape), out[s[3]], bool(out[s[4]] > 0.5),
-            float(out[s[4] + 1]),
+            lam=float(out[lay.lam]), eta1=float(out[lay.eta1]), eta2=float(out[lay.eta2]),
+            xi1=out[s["xi1"]], xi2=out[s["xi2"]],
+            jacobian=out[s["jacobian"]].reshape(self._jac_shape), drift=out[s["drift"]],
+            in_tube=bool(out[lay.in_tube] > 0.5), tube_margin=float(out[lay.tube_margin]),
         )  # fmt: skip
 
     def chart_array(self, y: np.ndarray, ydot: np.ndarray, guess: float) -> np.ndarray:
-        """The chart as one flat array (layout from :func:`pathfollow.path.chart.layout`)."""
+        """The chart as one flat array (fields: :data:`pathfollow.path.chart.CHART_FIELDS`)."""
         out = np.empty(self._size)
-        chart_kernel(*self._kernel_args, y, ydot, float(guess), out)
+        chart_kernel(self.data, self._offsets, y, ydot, float(guess), out)
         return out
-
-    def kernel_args(self) -> tuple:
-        """The arrays :func:`chart_kernel` takes before (y, ydot, guess, out)."""
-        return self._kernel_args
 
     # ------------------------------------------------------------------- helpers
 

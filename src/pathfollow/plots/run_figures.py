@@ -137,7 +137,7 @@ def joints(result: Result) -> Any:
     for i, ax in enumerate(np.atleast_1d(axes)):
         linear = robot.arm.prismatic[i]
         scale, unit = (1.0, "m") if linear else (180.0 / np.pi, "°")
-        ax.axhspan(scale * ctrl._q_min[i], scale * ctrl._q_max[i], color="tab:green",
+        ax.axhspan(scale * ctrl.limits.q_min[i], scale * ctrl.limits.q_max[i], color="tab:green",
                    alpha=0.15, label="preferred interval")  # fmt: skip
         for lim in (robot.arm.lower[i], robot.arm.upper[i]):
             ax.axhline(scale * lim, color="tab:red", ls=":", lw=1)

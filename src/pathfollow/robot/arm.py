@@ -20,10 +20,22 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import RobotError
+
+
+class ArmTerms(NamedTuple):
+    """What Pinocchio computes at (q, q̇), in the arm's root frame (:meth:`Arm.kinematics`)."""
+
+    position: np.ndarray  # h(q) (3,) [m]
+    rotation: np.ndarray  # (3, 3)
+    jacobian: np.ndarray  # (6, N): linear rows, then angular
+    jdq: np.ndarray  # J̇q̇ (6,) [m/s², rad/s²]
+    mass: np.ndarray  # M(q) (N, N), upper triangle filled (as ``crba`` leaves it)
+    nle: np.ndarray  # C q̇ + G (N,) [N·m]
 
 
 @dataclass(frozen=True)
@@ -164,17 +176,30 @@ class Arm:
             )
         self.model.armature = np.array(self.model.armature) + self.actuator.armature
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._no_rotation = np.asfortranarray(np.eye(3))  # Pinocchio's rotations are F-ordered
+        #: views of Pinocchio's data.M (upper triangle) and data.nle, written in place by each
+        #: :meth:`frame_terms` (so the step need not wrap them anew)
+        self.mass, self.nle = self.data.M, self.data.nle
 
-    def kinematics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, ...]:
+    def kinematics(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> ArmTerms:
         """In the arm root: the end-effector's position h(q) [m] and rotation (3, 3), its
         Jacobian (6, N) (linear rows, then angular), J̇q̇ (6,) [m/s², rad/s²],
-        M(q) (N, N, upper triangle) and Cq̇ + G [N·m]."""
-        pin, model, data, fid = self._pin, self.model, self.data, self.frame_id
+        M(q) (N, N, upper triangle) and Cq̇ + G [N·m], as :class:`ArmTerms`. With
+        ``rotation=False`` the rotation is a placeholder (an output without the pitch)."""
+        position, rot, jacobian, jdq = self.frame_terms(q, dq, rotation)
+        return ArmTerms(position, rot, jacobian, jdq, self.mass, self.nle)
+
+    def frame_terms(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> tuple:
+        """Pinocchio's pass at (q, q̇): the first four of :meth:`kinematics`' terms; M and
+        Cq̇ + G are then in :attr:`mass` and :attr:`nle`, which Pinocchio writes in place."""
+        pin, model, data, fid, lwa = self._pin, self.model, self.data, self.frame_id, self._lwa
         pin.computeAllTerms(model, data, q, dq)
         pose = pin.updateFramePlacement(model, data, fid)
-        jac = pin.getFrameJacobian(model, data, fid, self._lwa)
-        jdq = pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).vector
-        return pose.translation, pose.rotation, jac, jdq, data.M, data.nle
+        return (
+            pose.translation, pose.rotation if rotation else self._no_rotation,
+            pin.getFrameJacobian(model, data, fid, lwa),
+            pin.getFrameClassicalAcceleration(model, data, fid, lwa).vector,
+        )  # fmt: skip
 
     def accel(self, q: np.ndarray, dq: np.ndarray, u_m: np.ndarray) -> np.ndarray:
         """q̈ of eq. (1) for input u_m (articulated-body algorithm)."""

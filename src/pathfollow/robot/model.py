@@ -25,12 +25,14 @@ so with ω the end-effector's angular velocity in the base frame:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from ..errors import RobotError
-from .arm import Arm
+from ..linalg import cholesky_solve
+from .arm import Arm, ArmTerms
 from .base import Base, sigma_matrix
 
 
@@ -64,6 +66,79 @@ class RobotState:
         return RobotState(self.q.copy(), self.dq.copy(), self.base.copy(), self.psi.copy())
 
 
+@dataclass(frozen=True)
+class StateLayout:
+    """The state vector X = (q, q̇, x_b, y_b, θ, ψ) of every plant: where each part sits.
+
+    ``n`` joints, ``ds`` steering angles; the base's dynamic-extension states γ_b are the
+    controller's, not the plant's.
+    """
+
+    n: int
+    ds: int
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n + 3 + self.ds
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.n)
+
+    @property
+    def dq(self) -> slice:
+        return slice(self.n, 2 * self.n)
+
+    @property
+    def base(self) -> slice:
+        return slice(2 * self.n, 2 * self.n + 3)
+
+    @property
+    def theta(self) -> int:
+        return 2 * self.n + 2
+
+    @property
+    def psi(self) -> slice:
+        return slice(2 * self.n + 3, self.size)
+
+    def pack(self, state: RobotState) -> np.ndarray:
+        return np.concatenate((state.q, state.dq, state.base, state.psi))
+
+    def unpack(self, X: np.ndarray, copy: bool = True) -> RobotState:
+        """The :class:`RobotState` in X (views into X with ``copy=False``)."""
+        parts = [X[self.q], X[self.dq], X[self.base], X[self.psi]]
+        if copy:
+            parts = [v.copy() for v in parts]
+        return RobotState(*parts)
+
+    def columns(self) -> list[str]:
+        """Log column names: q_1 … q_n, dq_1 …, base_x, base_y, base_theta, psi_1 …"""
+        n, ds = self.n, self.ds
+        return [*(f"q_{i + 1}" for i in range(n)), *(f"dq_{i + 1}" for i in range(n)),
+                "base_x", "base_y", "base_theta", *(f"psi_{i + 1}" for i in range(ds))]  # fmt: skip
+
+
+class RobotData(NamedTuple):
+    """The robot's constants as the compiled step reads them."""
+
+    pitch_axis: int  # 0, 1, 2: the end-effector axis whose pitch is y_4 (p = 4)
+    gain: np.ndarray  # A of eq. (1), per joint
+    damping: np.ndarray  # D of eq. (1), per joint (back-EMF of voltage inputs)
+    mount_rotation: np.ndarray  # (3, 3), the arm root in the base frame
+    mount_translation: np.ndarray  # (3,) [m]
+    base_kind: int  # a code of :data:`pathfollow.robot.base.KINDS`
+    wheelbase: float  # L [m], car-like only
+
+
+class KinematicsWork(NamedTuple):
+    """Scratch space of :func:`output_kinematics`, allocated once per robot."""
+
+    cholesky: np.ndarray  # (N, N)
+    solved: np.ndarray  # (N, 7): M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ]
+    sigma: np.ndarray  # Σ(ψ) (3, δb)
+    dsigma: np.ndarray  # ∂Σ/∂ψ (δs, 3, δb)
+
+
 class MobileManipulator:
     """An :class:`Arm` on a :class:`Base` at a :class:`Mount`, with a p-dimensional output."""
 
@@ -76,7 +151,6 @@ class MobileManipulator:
         if pitch_axis not in AXES:
             raise RobotError(f"pitch_axis: got {pitch_axis!r}; valid axes are x, y, z")
         self.pitch_axis = pitch_axis
-        self._axis = AXES.index(pitch_axis)
         if arm.n + base.delta_b < output_dim:
             raise RobotError(
                 f"output_dim: {output_dim} outputs need N + δb >= {output_dim} (Assumption 2.1)"
@@ -85,152 +159,209 @@ class MobileManipulator:
         self.arm, self.base, self.mount, self.p, self.name = arm, base, mount, output_dim, name
         self.n = arm.n
         self.n_inputs = arm.n + base.delta_b + base.delta_s
-        self._mount_R = mount.rotation()
-        self._mount_t = mount.translation()
-        self._S = np.zeros((3, base.delta_b))
-        self._dS = np.zeros((base.delta_s, 3, base.delta_b))
-        sigma_matrix(base.code, base.wheelbase, np.zeros(base.delta_s), self._S, self._dS)
+        self.state_layout = StateLayout(arm.n, base.delta_s)
+        act = arm.actuator
+        self.data = RobotData(
+            AXES.index(pitch_axis), np.ascontiguousarray(act.gain, float),
+            np.ascontiguousarray(act.damping, float), mount.rotation(), mount.translation(),
+            base.code, float(base.wheelbase),
+        )  # fmt: skip
+
+    def work(self) -> KinematicsWork:
+        """Fresh scratch space for :func:`output_kinematics`."""
+        n, db, ds = self.n, self.base.delta_b, self.base.delta_s
+        return KinematicsWork(np.zeros((n, n)), np.zeros((n, 7)), np.zeros((3, db)),
+                              np.zeros((ds, 3, db)))  # fmt: skip
 
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
         position, rotation = self.arm.pose(state.q)
-        h = self._mount_R @ position + self._mount_t
-        c, s = np.cos(state.base[2]), np.sin(state.base[2])
-        y = np.array(
-            [c * h[0] - s * h[1] + state.base[0], s * h[0] + c * h[1] + state.base[1], h[2]]
-        )
+        h = self.data.mount_rotation @ position + self.data.mount_translation
+        y = world_from_base(state.base, h)
         if self.p == 4:
-            axis = self._mount_R @ rotation[:, self._axis]
+            axis = self.data.mount_rotation @ rotation[:, self.data.pitch_axis]
             return np.append(y, np.arcsin(np.clip(axis[2], -1.0, 1.0)))
         return y[: self.p]
 
     def ee_in_base(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the base frame [m]."""
-        return self._mount_R @ self.arm.position(q) + self._mount_t
+        return self.data.mount_rotation @ self.arm.position(q) + self.data.mount_translation
 
     def kinematics(
         self, state: RobotState, gamma_b: np.ndarray, rho: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """y, ẏ, a and B at ``state`` with base inputs ``gamma_b`` and damping ρ."""
-        args = self.terms(state)
         y, yd, a = np.empty(self.p), np.empty(self.p), np.empty(self.p)
         B = np.empty((self.p, self.n_inputs))
-        output_kinematics(*args, np.asarray(gamma_b, float), float(rho), y, yd, a, B)
+        gamma = np.ascontiguousarray(gamma_b, float)
+        output_kinematics(self.data, self.terms(state), state.dq, state.base, state.psi, gamma,
+                          float(rho), self.work(), y, yd, a, B)  # fmt: skip
         return y, yd, a, B
 
-    def terms(self, state: RobotState) -> tuple:
-        """Everything :func:`output_kinematics` needs before (γ_b, ρ, outputs)."""
-        h, rot, J, jdq, mass, nle = self.arm.kinematics(state.q, state.dq)
-        S, dS = self._S, self._dS
-        if self.base.delta_s:  # Σ(ψ) changes with steering; otherwise it is constant
-            S, dS = np.zeros_like(S), np.zeros_like(dS)
-            sigma_matrix(self.base.code, self.base.wheelbase, state.psi, S, dS)
-        act = self.arm.actuator
-        return (
-            h, rot, self._axis, J, jdq, mass, nle, act.gain, act.damping, state.dq,
-            self._mount_R, self._mount_t, state.base, S, dS,
-        )  # fmt: skip
+    def terms(self, state: RobotState) -> ArmTerms:
+        """Pinocchio's terms at ``state`` (:class:`ArmTerms`)."""
+        return self.arm.kinematics(state.q, state.dq, self.p == 4)
+
+
+def world_from_base(base: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """A point [m] given in the base frame, in the world: R̃(θ) point + (x_b, 0) (eq. 6), with
+    ``base`` = (x_b, y_b, θ). ``point`` may be (3,) or (K, 3)."""
+    c, s = np.cos(base[2]), np.sin(base[2])
+    pts = np.asarray(point, float)
+    x = c * pts[..., 0] - s * pts[..., 1] + base[0]
+    y = s * pts[..., 0] + c * pts[..., 1] + base[1]
+    return np.stack((x, y, pts[..., 2]), axis=-1)
 
 
 AXES = ("x", "y", "z")
 
 
 @nb.njit(cache=True)
-def _pitch_rows(rot_arm, axis, mount_R, Jw, jdq_arm, dq, qdd0, JwM, gain, y, yd, a, B):
-    """Row 4 (p = 4): the pitch φ of the end-effector axis over the ground (module docstring)."""
-    ax = mount_R @ rot_arm[:, axis]
-    w = Jw @ dq
-    wdot0 = Jw @ qdd0 + mount_R @ jdq_arm[3:]
-    cphi = np.sqrt(max(1.0 - ax[2] * ax[2], 1e-300))
-    y[3] = np.arcsin(min(max(ax[2], -1.0), 1.0))
-    yd[3] = (w[0] * ax[1] - w[1] * ax[0]) / cphi
-    wxa = np.array([w[1] * ax[2] - w[2] * ax[1], w[2] * ax[0] - w[0] * ax[2],
-                    w[0] * ax[1] - w[1] * ax[0]])  # fmt: skip
-    wwxa_z = w[0] * wxa[1] - w[1] * wxa[0]
-    a[3] = (wdot0[0] * ax[1] - wdot0[1] * ax[0] + wwxa_z) / cphi + (ax[2] / cphi) * yd[3] * yd[3]
-    n = dq.shape[0]
-    for k in range(n):
-        B[3, k] = gain[k] * (JwM[0, k] * ax[1] - JwM[1, k] * ax[0]) / cphi
-    for k in range(n, B.shape[1]):
-        B[3, k] = 0.0
-
-
-@nb.njit(cache=True)
-def output_kinematics(
-    h_arm, rot_arm, axis, J_arm, jdq_arm, m_upper, nle, gain, damping, dq, mount_R, mount_t,
-    base, S, dS, gamma_b, rho, y, yd, a, B,
-):  # fmt: skip
-    """Write y, ẏ, a, B (p rows) for the formulas in the module docstring.
-
-    ``m_upper`` is M as Pinocchio's ``crba`` leaves it (upper triangle filled).
-    """
+def output_kinematics(robot, arm, dq, base, psi, gamma_b, rho, work, y, yd, a, B):
+    """Write y, ẏ, a, B (p rows) for the formulas in the module docstring, from the robot's
+    constants ``robot`` (:class:`RobotData`), Pinocchio's ``arm`` (:class:`ArmTerms`), the
+    base pose, steering ψ and γ_b; ``work`` is a :class:`KinematicsWork`."""
     p = y.shape[0]
     pp = min(p, 3)  # position rows
     n = dq.shape[0]
+    S, dS = work.sigma, work.dsigma
     db = S.shape[1]
     ds = dS.shape[0]
-    h = mount_R @ h_arm + mount_t
-    J = mount_R @ J_arm[:3]
-    Jw = mount_R @ J_arm[3:]
-    jdq = mount_R @ jdq_arm[:3]
-    mass = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            mass[i, j] = m_upper[i, j] if j >= i else m_upper[j, i]
+    sigma_matrix(robot.base_kind, robot.wheelbase, psi, S, dS)
+    R, t = robot.mount_rotation, robot.mount_translation
+    h0 = R[0, 0] * arm.position[0] + R[0, 1] * arm.position[1] + R[0, 2] * arm.position[2]
+    h1 = R[1, 0] * arm.position[0] + R[1, 1] * arm.position[1] + R[1, 2] * arm.position[2]
+    h2 = R[2, 0] * arm.position[0] + R[2, 1] * arm.position[1] + R[2, 2] * arm.position[2]
+    h0 += t[0]
+    h1 += t[1]
+    h2 += t[2]
     c = np.cos(base[2])
     s = np.sin(base[2])
 
-    # base velocity and the drift of its acceleration
-    sg = S @ gamma_b  # body-frame (v_x, v_y, ω)
-    bvx = c * sg[0] - s * sg[1]
-    bvy = s * sg[0] + c * sg[1]
-    th_dot = sg[2]
-    sgr = S @ (rho * gamma_b)
-    b0x = th_dot * (-s * sg[0] - c * sg[1]) + c * sgr[0] - s * sgr[1]
-    b0y = th_dot * (c * sg[0] - s * sg[1]) + s * sgr[0] + c * sgr[1]
-    b0t = sgr[2]
+    # base velocity and the drift of its acceleration: body-frame (v_x, v_y, ω) = Σ γ_b
+    sg0, sg1, sg2 = 0.0, 0.0, 0.0
+    for k in range(db):
+        sg0 += S[0, k] * gamma_b[k]
+        sg1 += S[1, k] * gamma_b[k]
+        sg2 += S[2, k] * gamma_b[k]
+    th_dot = sg2
+    bvx = c * sg0 - s * sg1
+    bvy = s * sg0 + c * sg1
+    b0x = th_dot * (-s * sg0 - c * sg1) + rho * bvx
+    b0y = th_dot * (c * sg0 - s * sg1) + rho * bvy
+    b0t = rho * sg2
 
-    # arm terms, rotated into the world: one solve gives M⁻¹(Cq̇ + G + Dq̇) and M⁻¹Jᵀ
-    rhs = np.empty((n, 7))
+    # arm terms, rotated into the base frame: one solve gives M⁻¹(Cq̇ + G + Dq̇), M⁻¹Jᵀ, M⁻¹J_ωᵀ
+    sol = work.solved
+    Jl = arm.jacobian
     for i in range(n):
-        rhs[i, 0] = nle[i] + damping[i] * dq[i]
+        sol[i, 0] = arm.nle[i] + robot.damping[i] * dq[i]
         for r in range(3):
-            rhs[i, 1 + r] = J[r, i]
-            rhs[i, 4 + r] = Jw[r, i]
-    sol = np.linalg.solve(mass, rhs)
-    qdd0 = -sol[:, 0]
-    jv = J @ dq
-    jq0 = J @ qdd0 + jdq
-    rph = np.array([-s * h[0] - c * h[1], c * h[0] - s * h[1], 0.0])
-    rpph = np.array([-c * h[0] + s * h[1], -s * h[0] - c * h[1], 0.0])
-    rpjv = np.array([-s * jv[0] - c * jv[1], c * jv[0] - s * jv[1], 0.0])
-    full_y = np.array([c * h[0] - s * h[1] + base[0], s * h[0] + c * h[1] + base[1], h[2]])
+            jl = 0.0
+            jw = 0.0
+            for k in range(3):
+                jl += R[r, k] * Jl[k, i]
+                jw += R[r, k] * Jl[3 + k, i]
+            sol[i, 1 + r] = jl
+            sol[i, 4 + r] = jw
+    # J q̇ and J q̈0 + J̇q̇ (linear, base frame) before the solve overwrites Jᵀ
+    jv0, jv1, jv2 = 0.0, 0.0, 0.0
+    for i in range(n):
+        jv0 += sol[i, 1] * dq[i]
+        jv1 += sol[i, 2] * dq[i]
+        jv2 += sol[i, 3] * dq[i]
+    jd = arm.jdq
+    jq0 = np.empty(3)
+    for r in range(3):
+        jq0[r] = R[r, 0] * jd[0] + R[r, 1] * jd[1] + R[r, 2] * jd[2]
+    cholesky_solve(arm.mass, sol, work.cholesky)
+    # J q̈0 with q̈0 = −M⁻¹(Cq̇ + G + Dq̇): J M⁻¹ = (M⁻¹Jᵀ)ᵀ, the solve's columns 1-3
+    for r in range(3):
+        acc = 0.0
+        for i in range(n):
+            acc -= sol[i, 1 + r] * (arm.nle[i] + robot.damping[i] * dq[i])
+        jq0[r] += acc
+
+    rph0 = -s * h0 - c * h1
+    rph1 = c * h0 - s * h1
+    rpph0 = -c * h0 + s * h1
+    rpph1 = -s * h0 - c * h1
+    rpjv0 = -s * jv0 - c * jv1
+    rpjv1 = c * jv0 - s * jv1
+    full_y = (c * h0 - s * h1 + base[0], s * h0 + c * h1 + base[1], h2)
     full_yd = (
-        np.array([c * jv[0] - s * jv[1] + bvx, s * jv[0] + c * jv[1] + bvy, jv[2]]) + th_dot * rph
+        c * jv0 - s * jv1 + bvx + th_dot * rph0,
+        s * jv0 + c * jv1 + bvy + th_dot * rph1,
+        jv2,
     )
-    full_a = np.array([c * jq0[0] - s * jq0[1] + b0x, s * jq0[0] + c * jq0[1] + b0y, jq0[2]])
-    full_a += 2.0 * th_dot * rpjv + th_dot * th_dot * rpph + b0t * rph
+    full_a = (
+        c * jq0[0] - s * jq0[1] + b0x + 2.0 * th_dot * rpjv0 + th_dot * th_dot * rpph0
+        + b0t * rph0,
+        s * jq0[0] + c * jq0[1] + b0y + 2.0 * th_dot * rpjv1 + th_dot * th_dot * rpph1
+        + b0t * rph1,
+        jq0[2],
+    )  # fmt: skip
     for r in range(pp):
         y[r] = full_y[r]
         yd[r] = full_yd[r]
         a[r] = full_a[r]
 
-    # B: arm inputs through M⁻¹A, base inputs through RΣ, steering through R ∂Σ/∂ψ γ_b
-    JM = sol[:, 1:4].T  # J M⁻¹ (M symmetric)
+    # B: arm inputs through J M⁻¹ A, base inputs through RΣ, steering through R ∂Σ/∂ψ γ_b
     for k in range(n):
-        bx = c * JM[0, k] - s * JM[1, k]
-        by = s * JM[0, k] + c * JM[1, k]
-        col = np.array([bx, by, JM[2, k]]) * gain[k]
-        for r in range(pp):
-            B[r, k] = col[r]
+        g = robot.gain[k]
+        bx = (c * sol[k, 1] - s * sol[k, 2]) * g
+        by = (s * sol[k, 1] + c * sol[k, 2]) * g
+        bz = sol[k, 3] * g
+        B[0, k] = bx
+        B[1, k] = by
+        if pp > 2:
+            B[2, k] = bz
     for k in range(db + ds):
         if k < db:
             vx, vy, vt = S[0, k], S[1, k], S[2, k]
         else:
-            v = dS[k - db] @ gamma_b
-            vx, vy, vt = v[0], v[1], v[2]
-        col = np.array([c * vx - s * vy, s * vx + c * vy, 0.0]) + vt * rph
-        for r in range(pp):
-            B[r, n + k] = col[r]
+            vx, vy, vt = 0.0, 0.0, 0.0
+            for j in range(db):
+                vx += dS[k - db, 0, j] * gamma_b[j]
+                vy += dS[k - db, 1, j] * gamma_b[j]
+                vt += dS[k - db, 2, j] * gamma_b[j]
+        B[0, n + k] = c * vx - s * vy + vt * rph0
+        B[1, n + k] = s * vx + c * vy + vt * rph1
+        if pp > 2:
+            B[2, n + k] = 0.0
     if p == 4:
-        _pitch_rows(rot_arm, axis, mount_R, Jw, jdq_arm, dq, qdd0, sol[:, 4:].T, gain, y, yd, a, B)
+        _pitch_rows(robot, arm, dq, sol, y, yd, a, B)
+
+
+@nb.njit(cache=True)
+def _pitch_rows(robot, arm, dq, sol, y, yd, a, B):
+    """Row 4 (p = 4): the pitch φ of the end-effector axis over the ground (module docstring).
+    ``sol`` holds M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ] (J_ω in the base frame)."""
+    R = robot.mount_rotation
+    axis = robot.pitch_axis
+    rot = arm.rotation
+    n = dq.shape[0]
+    ax = np.empty(3)
+    w = np.zeros(3)
+    wdot0 = np.zeros(3)
+    for r in range(3):
+        ax[r] = R[r, 0] * rot[0, axis] + R[r, 1] * rot[1, axis] + R[r, 2] * rot[2, axis]
+        for k in range(3):
+            wdot0[r] += R[r, k] * arm.jdq[3 + k]
+        for i in range(n):
+            jw = 0.0
+            for k in range(3):
+                jw += R[r, k] * arm.jacobian[3 + k, i]
+            w[r] += jw * dq[i]
+            wdot0[r] -= jw * sol[i, 0]
+    cphi = np.sqrt(max(1.0 - ax[2] * ax[2], 1e-300))
+    y[3] = np.arcsin(min(max(ax[2], -1.0), 1.0))
+    yd[3] = (w[0] * ax[1] - w[1] * ax[0]) / cphi
+    wxa0 = w[1] * ax[2] - w[2] * ax[1]
+    wxa1 = w[2] * ax[0] - w[0] * ax[2]
+    wwxa_z = w[0] * wxa1 - w[1] * wxa0
+    a[3] = (wdot0[0] * ax[1] - wdot0[1] * ax[0] + wwxa_z) / cphi + (ax[2] / cphi) * yd[3] * yd[3]
+    for k in range(n):
+        B[3, k] = robot.gain[k] * (sol[k, 4] * ax[1] - sol[k, 5] * ax[0]) / cphi
+    for k in range(n, B.shape[1]):
+        B[3, k] = 0.0

@@ -351,7 +351,7 @@ class Scenario:
         ini = self.values["initial"]
         n = robot.n
         if ini["q_deg"] is None:
-            q = 0.5 * (controller._q_min + controller._q_max)
+            q = 0.5 * (controller.limits.q_min + controller.limits.q_max)
         else:
             q = np.radians(_numbers(ini["q_deg"], "initial.q_deg", n))
         dq = np.zeros(n) if ini["dq"] is None else np.array(_numbers(ini["dq"], "initial.dq", n))

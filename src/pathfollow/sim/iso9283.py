@@ -84,7 +84,7 @@ def stations(
         chart = path.chart(centre[j], zero, guess)
         guess = chart.lam
         command[j] = path.point(chart.lam)
-        accuracy[j] = float(np.linalg.norm(chart.xi))
+        accuracy[j] = float(np.linalg.norm(chart.xi1))
     spread = np.linalg.norm(attained - centre[None], axis=2)  # l_ij
     repeatability = spread.mean(axis=0) + 3.0 * spread.std(axis=0, ddof=1)
     return Stations(at_stations, attained, centre, command, accuracy, repeatability, means,

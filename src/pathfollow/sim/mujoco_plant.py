@@ -106,6 +106,7 @@ class MujocoPlant:
         self.kind = robot.base.kind
         self._mj = mujoco
         self.robot = robot
+        self.layout = robot.state_layout
         self.config = config or PlantConfig()
         self.n = robot.n
         try:
@@ -125,6 +126,7 @@ class MujocoPlant:
             self._steer_q = np.array([self.model.joint(f"steer_{side}").qposadr[0]
                                       for side in ("fl", "fr")])  # fmt: skip
         self._base_id = self.model.body("base").id
+        self._tool_id = self.model.site("tool").id
         self._held_dt, self._held_steps = 0.0, 1
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
 
@@ -167,7 +169,8 @@ class MujocoPlant:
         return self.state()
 
     def state(self) -> np.ndarray:
-        """(q, q̇, x_b, y_b, θ, ψ) as the nominal plant orders it (ψ for car-like only)."""
+        """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a
+        car-like base only)."""
         d = self.data
         arm = (d.qpos[self._arm_q], d.qvel[self._arm_v])
         if self.kind == "omni":
@@ -179,6 +182,10 @@ class MujocoPlant:
         if self.kind == "car-like":
             return np.concatenate((*arm, d.qpos[:2], [yaw, self._bicycle_angle()]))
         return np.concatenate((*arm, d.qpos[:2], [yaw]))
+
+    def tool_position(self) -> np.ndarray:
+        """The engine's own tool site, in the world [m]."""
+        return np.array(self.data.site_xpos[self._tool_id])
 
     def body_velocity(self) -> tuple[float, float]:
         """Forward speed [m/s] and yaw rate [rad/s] of the chassis (wheeled bases)."""

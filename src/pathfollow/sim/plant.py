@@ -6,16 +6,30 @@ the Husky's low-level loop does), γ_s (steering rate).
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numba as nb
 import numpy as np
 
+from ..control.step import bind
 from ..robot.base import sigma_matrix
-from ..robot.model import MobileManipulator, RobotState
+from ..robot.model import MobileManipulator, RobotState, world_from_base
+
+
+class HeldInputs(NamedTuple):
+    """The inputs held over one step: the joint drive A u_m [N·m], the back-EMF damping D,
+    γ_b and γ_s."""
+
+    drive: np.ndarray
+    damping: np.ndarray
+    gamma_b: np.ndarray
+    gamma_s: np.ndarray
 
 
 class NominalPlant:
     """The mobile manipulator as the controller models it, or with its arm's link masses and
-    rotational inertias scaled (model error the controller does not know of).
+    rotational inertias scaled (model error the controller does not know of). A
+    :class:`~pathfollow.sim.interface.ContinuousPlant`.
 
     Args:
         robot: the controller's model.
@@ -26,67 +40,65 @@ class NominalPlant:
     def __init__(self, robot: MobileManipulator, mass_scale: float = 1.0,
                  inertia_scale: float = 1.0):  # fmt: skip
         self.robot = robot
-        self.n = robot.n
-        self.ds = robot.base.delta_s
-        self.size = 2 * self.n + 3 + self.ds
+        self.layout = robot.state_layout
+        self.failure: str | None = None
         arm = robot.arm
         model = arm.model
         if mass_scale != 1.0 or inertia_scale != 1.0:
             model = scaled_model(arm.model, mass_scale, inertia_scale)
-        self._pin, self._model, self._data = arm._pin, model, model.createData()
+        import pinocchio as pin
+
+        self._aba, self._model, self._data = pin.aba, model, model.createData()
         self._gain, self._damping = arm.actuator.gain, arm.actuator.damping
-        base = robot.base
-        self._kind, self._wheelbase = base.code, base.wheelbase
-        self._S = np.zeros((3, base.delta_b))
-        self._dS = np.zeros((base.delta_s, 3, base.delta_b))
-        sigma_matrix(self._kind, self._wheelbase, np.zeros(base.delta_s), self._S, self._dS)
+        self._work = robot.work()
+        self._X = np.zeros(self.layout.size)
+        self._rk4: Any = None
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Start from ``state``; returns the state vector X."""
-        self._X = self.pack(state)
+        self._X = self.layout.pack(state)
         return self._X
+
+    def state(self) -> np.ndarray:
+        return self._X
+
+    def tool_position(self) -> np.ndarray:
+        """The end-effector in the world [m]: the model's forward kinematics at X."""
+        state = self.layout.unpack(self._X, copy=False)
+        return world_from_base(state.base, self.robot.ee_in_base(state.q))
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold the inputs for dt [s] (one RK4 step); returns X."""
         self._X = self.rk4(self._X, dt, u_m, gamma_b, gamma_s)
         return self._X
 
-    def pack(self, state: RobotState) -> np.ndarray:
-        return np.concatenate((state.q, state.dq, state.base, state.psi))
-
-    def unpack(self, X: np.ndarray) -> RobotState:
-        n = self.n
-        return RobotState(X[:n].copy(), X[n : 2 * n].copy(), X[2 * n : 2 * n + 3].copy(),
-                          X[2 * n + 3 :].copy())  # fmt: skip
-
     def derivative(self, X, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Ẋ for held inputs."""
-        n = self.n
-        self._update_sigma(X)
-        drive = self._gain * u_m
-        ddq = self._pin.aba(self._model, self._data, X[:n], X[n : 2 * n],
-                            drive - self._damping * X[n : 2 * n])  # fmt: skip
+        lay = self.layout
+        dq = X[lay.dq]
+        ddq = self._aba(self._model, self._data, X[lay.q], dq,
+                        self._gain * u_m - self._damping * dq)  # fmt: skip
         out = np.empty_like(X)
-        base_rates(X, n, self._S, gamma_b, gamma_s, ddq, out)
+        base_rates(X, self.robot.data, self._work, gamma_b, gamma_s, ddq, out)
         return out
 
     def rk4(self, X, dt, u_m, gamma_b, gamma_s) -> np.ndarray:
         """One classical Runge-Kutta step of dt [s] with the inputs held."""
-        n = self.n
-        held = np.concatenate((self._gain * u_m, self._damping, gamma_b, gamma_s))
-        k = np.empty((4, len(X)))
-        tau = held[:n] - self._damping * X[n : 2 * n]
+        lay = self.layout
+        held = HeldInputs(self._gain * u_m, self._damping, np.ascontiguousarray(gamma_b, float),
+                          np.ascontiguousarray(gamma_s, float))  # fmt: skip
+        rates = np.empty((4, len(X)))
+        tau = held.drive - self._damping * X[lay.dq]
         stage = X
-        aba, model, data = self._pin.aba, self._model, self._data
+        aba, model, data = self._aba, self._model, self._data
+        robot, work = self.robot.data, self._work
         for i in range(4):
-            ddq = aba(model, data, stage[:n], stage[n : 2 * n], tau)
-            stage = rk4_advance(X, stage, ddq, k, i, dt, self._kind, self._wheelbase, held, tau)
+            ddq = aba(model, data, stage[lay.q], stage[lay.dq], tau)
+            args = (X, stage, ddq, rates, i, dt, robot, work, held, tau)
+            if self._rk4 is None:
+                self._rk4 = bind(rk4_stage, *args, loose=(0, 1, 2))
+            stage = self._rk4(*args)
         return stage
-
-    def _update_sigma(self, X) -> None:
-        if self.ds:  # Σ depends on the steering angles; otherwise it is constant
-            n = self.n
-            sigma_matrix(self._kind, self._wheelbase, X[2 * n + 3 :], self._S, self._dS)
 
 
 def scaled_model(model, mass_scale: float, inertia_scale: float):
@@ -104,38 +116,45 @@ def scaled_model(model, mass_scale: float, inertia_scale: float):
 
 
 @nb.njit(cache=True)
-def base_rates(X, n, S, gamma_b, gamma_s, ddq, out):
-    """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ γ_b (eq. 3), ψ̇ = γ_s (eq. 4)."""
+def base_rates(X, robot, work, gamma_b, gamma_s, ddq, out):
+    """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ(ψ) γ_b (eq. 3), ψ̇ = γ_s (eq. 4)."""
+    n = ddq.shape[0]
+    S = work.sigma
+    sigma_matrix(robot.base_kind, robot.wheelbase, X[2 * n + 3 :], S, work.dsigma)
     for i in range(n):
         out[i] = X[n + i]
         out[n + i] = ddq[i]
     th = X[2 * n + 2]
     c, s = np.cos(th), np.sin(th)
-    sg = S @ gamma_b
-    out[2 * n] = c * sg[0] - s * sg[1]
-    out[2 * n + 1] = s * sg[0] + c * sg[1]
-    out[2 * n + 2] = sg[2]
+    sg0, sg1, sg2 = 0.0, 0.0, 0.0
+    for k in range(gamma_b.shape[0]):
+        sg0 += S[0, k] * gamma_b[k]
+        sg1 += S[1, k] * gamma_b[k]
+        sg2 += S[2, k] * gamma_b[k]
+    out[2 * n] = c * sg0 - s * sg1
+    out[2 * n + 1] = s * sg0 + c * sg1
+    out[2 * n + 2] = sg2
     for i in range(gamma_s.shape[0]):
         out[2 * n + 3 + i] = gamma_s[i]
 
 
 @nb.njit(cache=True)
-def rk4_advance(X, stage, ddq, k, i, dt, kind, wheelbase, held, tau):
-    """k[i] from the stage state and its q̈; returns the next stage state (or, after k[3], the
-    step's result) and writes the joint torque for the next stage into ``tau``.
-
-    ``held`` packs the inputs held over the step: A u_m, the back-EMF damping, γ_b, γ_s.
-    """
+def rk4_stage(X, stage, ddq, rates, i, dt, robot, work, held, tau):
+    """Stage i of RK4: its rates from the stage state and its q̈; returns the next stage's
+    state (or, after the fourth, the step's result) and writes the joint torque for the next
+    stage into ``tau``. ``held`` is a :class:`HeldInputs`."""
     n = ddq.shape[0]
-    ds = stage.shape[0] - 2 * n - 3
-    db = held.shape[0] - 2 * n - ds
-    S = np.zeros((3, db))
-    dS = np.zeros((ds, 3, db))
-    sigma_matrix(kind, wheelbase, stage[2 * n + 3 :], S, dS)
-    base_rates(stage, n, S, held[2 * n : 2 * n + db], held[2 * n + db :], ddq, k[i])
+    base_rates(stage, robot, work, held.gamma_b, held.gamma_s, ddq, rates[i])
+    nx = X.shape[0]
+    out = np.empty(nx)
     if i == 3:
-        return X + (dt / 6.0) * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-    nxt = X + (dt if i == 2 else 0.5 * dt) * k[i]
+        for j in range(nx):
+            out[j] = X[j] + (dt / 6.0) * (rates[0, j] + 2.0 * rates[1, j] + 2.0 * rates[2, j]
+                                          + rates[3, j])  # fmt: skip
+        return out
+    h = dt if i == 2 else 0.5 * dt
+    for j in range(nx):
+        out[j] = X[j] + h * rates[i, j]
     for j in range(n):
-        tau[j] = held[j] - held[n + j] * nxt[n + j]
-    return nxt
+        tau[j] = held.drive[j] - held.damping[j] * out[n + j]
+    return out

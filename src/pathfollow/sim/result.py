@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from ..control.controller import diag_layout
+from ..control.step import DIAGNOSTICS
+from ..layout import columns
 from ..robot.model import MobileManipulator
 
 if TYPE_CHECKING:
@@ -27,25 +28,13 @@ class _Truth(NamedTuple):
 
 
 def column_names(robot: MobileManipulator) -> list[str]:
-    """Columns of the log, in order (see :func:`pathfollow.control.controller.diag_layout`)."""
-    p, n = robot.p, robot.n
-    m = p - 1
-
-    def idx(prefix: str, k: int) -> list[str]:
-        return [f"{prefix}_{i + 1}" for i in range(k)]
-
-    diagnostics = [
-        "lam", "eta1", "eta2", *idx("xi1", m), *idx("xi2", m), "v_eta", *idx("v_xi", m),
-        "sigma_min_beta", "in_tube", "tube_margin", "eta2_ref", "speed_error", "mu2",
-        *idx("y", p), *idx("ydot", p), *idx("alpha", p), "speed_integral", "sigma_min_base",
-        *idx("xi_integral", m),
-    ]  # fmt: skip
-    assert len(diagnostics) == diag_layout(p)["size"].start
+    """Columns of the log, in order: t, the step's diagnostics
+    (:data:`pathfollow.control.step.DIAGNOSTICS`), the plant's state X
+    (:class:`pathfollow.robot.model.StateLayout`), γ_b and u."""
+    db, ni = robot.base.delta_b, robot.n_inputs
     return [
-        "t", *diagnostics,
-        *idx("q", n), *idx("dq", n), "base_x", "base_y", "base_theta",
-        *idx("psi", robot.base.delta_s), *idx("gamma", robot.base.delta_b),
-        *idx("u", robot.n_inputs),
+        "t", *columns(DIAGNOSTICS, robot.p), *robot.state_layout.columns(),
+        *(f"gamma_{i + 1}" for i in range(db)), *(f"u_{i + 1}" for i in range(ni)),
     ]  # fmt: skip
 
 
@@ -230,7 +219,7 @@ class Result:
         for k in range(len(q)):
             y_true[k] = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
             chart = path.chart(y_true[k], zero, guess=float(self["lam"][k]))
-            cross[k], eta[k] = np.linalg.norm(chart.xi), chart.eta
+            cross[k], eta[k] = np.linalg.norm(chart.xi1), chart.eta1
         estimate = np.linalg.norm((y_true - self.block("y"))[:, :3], axis=1)
         truth = _Truth(cross, eta, estimate, y_true)
         self.__dict__["_truth_values"] = truth

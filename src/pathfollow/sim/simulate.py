@@ -1,14 +1,16 @@
 """The simulation loop: controller and plant, with a zero-order hold or continuous control.
 
-* Hold (``continuous=False``, as on a robot): the controller runs every 1/control_rate s; its
-  u_m, γ_b and γ_s are held while the plant is integrated over the period by RK4.
-* Continuous (``continuous=True``, for analysis): the control law is evaluated at every RK4
-  stage and its own states (γ_b of eq. 8, the PI integral) are integrated with the plant's.
-  In a nominal simulation the transversal and tangential dynamics are then exactly linear,
-  to integration accuracy.
+* Hold (``continuous=False``, as on a robot; :func:`_held_loop`): the controller runs every
+  1/control_rate s; its u_m, γ_b and γ_s are held while the plant advances over the period.
+* Continuous (``continuous=True``, for analysis; :func:`_continuous_loop`): the control law is
+  evaluated at every RK4 stage and its own states (γ_b of eq. 8, the integrals) are integrated
+  with the plant's. In a nominal simulation the transversal and tangential dynamics are then
+  exactly linear, to integration accuracy. It needs a plant that gives Ẋ
+  (:class:`~pathfollow.sim.interface.ContinuousPlant`).
 
-A run stops early, with its reason recorded, when the output leaves the chart's tube or a
-state stops being finite; everything logged until then is kept.
+Both loops log through one :class:`_Log`. A run stops early, with its reason recorded, when
+the output leaves the chart's tube or a state stops being finite; everything logged until
+then is kept.
 """
 
 from __future__ import annotations
@@ -19,13 +21,52 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..control.controller import Controller, Measurement, MeasurementError
+from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
 from ..errors import ScenarioError
 from ..robot.model import RobotState
-from .mujoco_plant import MujocoPlant
+from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
 from .result import Result, column_names
 from .sensing import SensingConfig, Sensors
+
+
+class _Log:
+    """The run's rows (t, diagnostics, X, γ_b, u), every ``every``-th step and the last; the
+    yaw's total variation; the step times; and why the run ended."""
+
+    def __init__(self, controller: Controller, every: int, steps: int,
+                 progress: Callable[[float], None] | None):  # fmt: skip
+        self.rows: list[np.ndarray] = []
+        self.step_seconds: list[float] = []
+        self.every, self.steps, self.progress = every, steps, progress
+        self.report_every = max(1, steps // 100)
+        self.reason = "completed"
+        self.t = 0.0  # the step being taken [s]
+        self.yaw_variation = 0.0
+        sl = controller.diagnostics_slices
+        self._in_tube, self._margin = sl["in_tube"].start, sl["tube_margin"].start
+        self._theta = controller.robot.state_layout.theta
+
+    def record(self, k: int, t: float, diag, X, gamma_b, u) -> bool:
+        """Log step k if due; False when the output has left the tube (the run ends there,
+        with that row kept)."""
+        logging = k % self.every == 0 or k == self.steps
+        if logging:
+            self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+        if diag[self._in_tube] < 0.5:
+            self.reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[self._margin]:.3g})"
+            if not logging:
+                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+            return False
+        return True
+
+    def moved(self, k: int, before: np.ndarray, after: np.ndarray) -> None:
+        """After a step: the yaw's variation (MuJoCo's yaw is wrapped to (−π, π]), progress."""
+        turn = float(after[self._theta] - before[self._theta])
+        if math.isfinite(turn):  # (a diverged state ends the run at the next step)
+            self.yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
+        if self.progress is not None and k % self.report_every == 0:
+            self.progress(k / self.steps)
 
 
 def simulate(
@@ -36,7 +77,7 @@ def simulate(
     log_rate: float = 100.0,
     continuous: bool = False,
     gamma_b0: np.ndarray | None = None,
-    plant: NominalPlant | MujocoPlant | None = None,
+    plant: Plant | None = None,
     progress: Callable[[float], None] | None = None,
     name: str = "",
     sensing: SensingConfig | None = None,
@@ -57,38 +98,20 @@ def simulate(
                             f"{control_rate!r} [Hz] (one row per control step)")  # fmt: skip
     initial = controller._checked(initial, "initial")
     robot = controller.robot
-    plant = plant or NominalPlant(robot)
+    plant = NominalPlant(robot) if plant is None else plant
+    if not isinstance(plant, Plant):
+        raise ScenarioError(f"plant: got {type(plant).__name__}; expected a Plant "
+                            "(reset, advance, state, tool_position, layout, failure)")  # fmt: skip
     dt = 1.0 / control_rate
     steps = round(duration * control_rate)
     if steps < 1:
         raise ScenarioError(f"duration: got {duration!r}; expected at least one control period, "
                             f"1/control_rate = {dt:g} s")  # fmt: skip
-    log_every = max(1, round(control_rate / log_rate))
-    n, db = robot.n, robot.base.delta_b
-    lay = controller.layout
-    controller.reset(gamma_b0)
-    nominal = plant if isinstance(plant, NominalPlant) else None
-    if continuous and nominal is None:
+    if continuous and not isinstance(plant, ContinuousPlant):
         raise ScenarioError(
             "continuous_control: true integrates the law with the plant, which needs the "
             "nominal model (plant.engine = 'model')"
         )
-    X = plant.reset(initial)
-    nx = len(X)
-    rho = controller.config.rho
-    columns = column_names(robot)
-    rows: list[np.ndarray] = []
-    step_times: list[float] = []
-    reason = "completed"
-    yaw_variation = 0.0
-    t = 0.0
-    report_every = max(1, steps // 100)
-    in_tube = lay["in_tube"].start
-
-    m = robot.p - 1
-    # continuous mode's state: the plant's, γ_b, the speed loop's integral, then ∫ξ1
-    Z = np.concatenate((X, controller.gamma_b, [0.0], np.zeros(m)))
-    i_int = nx + db
     sensors = None
     if sensing is not None and not sensing.exact:
         if continuous:
@@ -97,87 +120,19 @@ def simulate(
                 "combined with [sensing]"
             )
         sensors = Sensors(sensing, dt)
-
-    def stage(Zs: np.ndarray, ts: float, guess: float | None) -> tuple[np.ndarray, np.ndarray]:
-        state = _state(Zs, n, nx)
-        diag = controller.evaluate_raw(state, Zs[nx:i_int], Zs[i_int], ts, guess, None,
-                                       Zs[i_int + 1 :])  # fmt: skip
-        u = controller._u
-        dZ = np.empty_like(Zs)
-        assert nominal is not None
-        dZ[:nx] = nominal.derivative(Zs[:nx], u[:n], Zs[nx : nx + db], u[n + db :])
-        dZ[nx : nx + db] = rho * Zs[nx : nx + db] + u[n : n + db]
-        dZ[i_int] = diag[lay["integral_rate"]][0]
-        dZ[i_int + 1 :] = diag[lay["xi"]]
-        return dZ, diag
-
+    controller.reset(gamma_b0)
+    log = _Log(controller, max(1, round(control_rate / log_rate)), steps, progress)
+    X = plant.reset(initial)
     try:
-        for k in range(steps + 1):
-            t = k * dt
-            if continuous:
-                start = time.perf_counter()
-                guess = controller.lam
-                k1, diag = stage(Z, t, guess)
-                step_times.append(time.perf_counter() - start)
-                diag = diag.copy()
-                u = controller._u.copy()
-                gamma_b = Z[nx : nx + db].copy()
-                controller.lam = float(diag[0])
-                X = Z[:nx]
-                if not np.all(np.isfinite(diag)):
-                    reason = f"state not finite at t = {t:.3f} s"
-                    break
-            else:
-                meas = Measurement(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 :])
-                if sensors is not None:
-                    meas = sensors.measure(meas)
-                gamma_b = controller.gamma_b
-                start = time.perf_counter()
-                try:
-                    command = controller.step(meas, dt)
-                except MeasurementError:  # the plant's state (or what was sensed) went bad
-                    reason = f"state not finite at t = {t:.3f} s"
-                    failure = getattr(plant, "failure", None)
-                    if failure:
-                        reason += f" ({failure})"
-                    break
-                step_times.append(time.perf_counter() - start)
-                diag = controller._diag
-                u = command.u
-            logging = k % log_every == 0 or k == steps  # the final state is always logged
-            if logging:
-                rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-            if diag[in_tube] < 0.5:
-                margin = diag[lay["tube_margin"]][0]
-                reason = f"left the tube at t = {t:.3f} s (1 − κξ = {margin:.3g})"
-                if not logging:  # the row where it left is kept
-                    rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-                break
-            if k == steps:
-                break
-            theta_before = X[2 * n + 2]
-            if continuous:
-                guess = controller.lam
-                k2, _ = stage(Z + 0.5 * dt * k1, t + 0.5 * dt, guess)
-                k3, _ = stage(Z + 0.5 * dt * k2, t + 0.5 * dt, guess)
-                k4, _ = stage(Z + dt * k3, t + dt, guess)
-                Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                X = Z[:nx]
-            else:
-                X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
-            turn = float(X[2 * n + 2] - theta_before)  # MuJoCo's yaw is wrapped to (−π, π]
-            if math.isfinite(turn):  # (a diverged state ends the run at the next step)
-                yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
-            if continuous and not np.all(np.isfinite(X)):
-                reason = f"state not finite at t = {t + dt:.3f} s"
-                break
-            if progress is not None and k % report_every == 0:
-                progress(k / steps)
-    except np.linalg.LinAlgError:  # a state gone non-finite reaches the solver
-        reason = f"state not finite at t = {t:.3f} s (the control law cannot be solved)"
+        if continuous:
+            assert isinstance(plant, ContinuousPlant)
+            _continuous_loop(controller, plant, X, dt, log)
+        else:
+            _held_loop(controller, plant, X, dt, log, sensors)
     except Exception as exc:  # a run that started keeps what it logged, and says why it stopped
-        reason = f"stopped by an error at t = {t:.3f} s ({type(exc).__name__}: {exc})"
-    data = np.array(rows) if rows else np.empty((0, len(columns)))
+        log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {exc})"
+    columns = column_names(robot)
+    data = np.array(log.rows) if log.rows else np.empty((0, len(columns)))
     return Result(
         name=name,
         columns=columns,
@@ -185,13 +140,96 @@ def simulate(
         controller=controller,
         control_rate=control_rate,
         duration=duration,
-        termination=reason,
-        base_yaw_total_variation=yaw_variation,
-        step_seconds=np.array(step_times),
+        termination=log.reason,
+        base_yaw_total_variation=log.yaw_variation,
+        step_seconds=np.array(log.step_seconds),
         continuous=continuous,
         sensing_exact=sensors is None,
     )
 
 
-def _state(X: np.ndarray, n: int, nx: int) -> RobotState:
-    return RobotState(X[:n], X[n : 2 * n], X[2 * n : 2 * n + 3], X[2 * n + 3 : nx])
+def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, log: _Log,
+               sensors: Sensors | None) -> None:  # fmt: skip
+    """The controller every dt, its command held while the plant advances over dt."""
+    lay = plant.layout
+    for k in range(log.steps + 1):
+        t = log.t = k * dt
+        measurement = Measurement(X[lay.q], X[lay.dq], X[lay.base], X[lay.psi])
+        if sensors is not None:
+            measurement = sensors.measure(measurement)
+        gamma_b = controller.state.gamma_b
+        start = time.perf_counter()
+        try:
+            command = controller.step(measurement, dt)
+        except MeasurementError:  # the plant's state (or what was sensed) went bad
+            log.reason = f"state not finite at t = {t:.3f} s"
+            if plant.failure:
+                log.reason += f" ({plant.failure})"
+            return
+        log.step_seconds.append(time.perf_counter() - start)
+        if not log.record(k, t, command.diagnostics, X, gamma_b, command.u) or k == log.steps:
+            return
+        before = X
+        X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
+        log.moved(k, before, X)
+
+
+def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarray, dt: float,
+                     log: _Log) -> None:  # fmt: skip
+    """RK4 on Z = (X, γ_b, ∫(η2 − η2ref), ∫ξ1), the law evaluated at every stage."""
+    lay = plant.layout
+    nx, db, n = lay.size, controller.robot.base.delta_b, controller.robot.n
+    m = controller.robot.p - 1
+    at_gamma, at_speed = slice(nx, nx + db), nx + db
+    at_xi = slice(nx + db + 1, nx + db + 1 + m)
+    rho = controller.gains.rho
+    sl = controller.diagnostics_slices
+    Z = np.concatenate((X, controller.state.gamma_b, [0.0], np.zeros(m)))
+    guess: float | None = None
+
+    def rates(Zs: np.ndarray, ts: float):
+        """Ż at Zs and the command there."""
+        state = RobotState(Zs[lay.q], Zs[lay.dq], Zs[lay.base], Zs[lay.psi])
+        law = ControllerState(Zs[at_gamma], float(Zs[at_speed]), Zs[at_xi], ts, guess)
+        command = controller.evaluate(state, law)
+        u = command.u
+        dZ = np.empty_like(Zs)
+        dZ[:nx] = plant.derivative(Zs[:nx], u[:n], Zs[at_gamma], u[n + db :])
+        dZ[at_gamma] = rho * Zs[at_gamma] + u[n : n + db]
+        dZ[at_speed] = command.diagnostics[sl["speed_error"]][0]
+        dZ[at_xi] = command.diagnostics[sl["xi1"]]
+        return dZ, command
+
+    for k in range(log.steps + 1):
+        t = log.t = k * dt
+        start = time.perf_counter()
+        try:
+            k1, command = rates(Z, t)
+        except MeasurementError:
+            log.reason = f"state not finite at t = {t:.3f} s"
+            return
+        log.step_seconds.append(time.perf_counter() - start)
+        guess = command.lam
+        if not np.all(np.isfinite(command.diagnostics)):
+            log.reason = f"state not finite at t = {t:.3f} s"
+            return
+        if not log.record(k, t, command.diagnostics, Z[:nx], Z[at_gamma], command.u):
+            return
+        if k == log.steps:
+            break
+        before = Z[:nx]
+        try:
+            k2, _ = rates(Z + 0.5 * dt * k1, t + 0.5 * dt)
+            k3, _ = rates(Z + 0.5 * dt * k2, t + 0.5 * dt)
+            k4, _ = rates(Z + dt * k3, t + dt)
+        except MeasurementError:
+            log.reason = f"state not finite at t = {t + dt:.3f} s"
+            return
+        Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        log.moved(k, before, Z[:nx])
+        if not np.all(np.isfinite(Z[:nx])):
+            log.reason = f"state not finite at t = {t + dt:.3f} s"
+            return
+    state = controller.state  # where the run ended
+    state.gamma_b, state.speed_integral, state.xi_integral = Z[at_gamma], Z[at_speed], Z[at_xi]
+    state.t, state.lam = log.steps * dt, guess

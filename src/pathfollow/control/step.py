@@ -1,0 +1,276 @@
+"""The compiled control step, as the paper's block diagram (Fig. 2), on named records.
+
+    measurement, Pinocchio's ArmTerms ─► output_kinematics (y, ẏ, a, B)       robot/model.py
+      ─► chart_kernel (η1, η2, ξ1, ξ2, Dφ, drift)                             path/chart.py
+      ─► alpha_beta (α, β, eqs. 23-24)                                         linearization.py
+      ─► tangential_reference, transversal_loop, lyapunov_redesign (v)         loops.py, robust.py
+      ─► preferred_input (r, eq. 31), resolve (u, eq. 33)                      redundancy.py
+      ─► the controller's next states: γ_b by eq. (8), the integrals
+
+What the step reads is one :class:`StepPlan` (a numba structref: one pointer to pass, however
+many records it holds): the path (:class:`~pathfollow.path.chart.ChartData`), the robot
+(:class:`~pathfollow.robot.model.RobotData`), the :class:`Gains`, the
+:class:`~pathfollow.control.loops.Reference`, the :class:`~pathfollow.control.redundancy.Limits`,
+W⁻¹, and a :class:`StepWork` of buffers allocated once. What it writes is ``work.u``,
+``work.gamma_out`` and the flat ``work.diagnostics``, whose fields are :data:`DIAGNOSTICS`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numba as nb
+import numpy as np
+from numba.core import types
+from numba.experimental import structref
+
+from ..layout import Field, offsets, offsets_type, size
+from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
+from ..robot.arm import ArmTerms
+from ..robot.model import KinematicsWork, RobotData, output_kinematics
+from .linearization import alpha_beta
+from .loops import Reference, tangential_reference, transversal_loop
+from .redundancy import (
+    Limits,
+    RedundancyWork,
+    base_sigma_min,
+    preferred_input,
+    redundancy_work,
+    resolve,
+    steering_weights,
+)
+from .robust import RobustTerm, lyapunov_redesign
+
+
+class Gains(NamedTuple):
+    """The loops' gains (:mod:`pathfollow.control.loops`) and the step's other constants."""
+
+    rho: float  # ρ of eq. (8) [1/s]
+    k0: float  # ∫ξ1 gain (0 without integral action)
+    k1: float  # ξ1 gain
+    k2: float  # ξ2 gain
+    kp: float  # speed loop, proportional
+    ki: float  # speed loop, integral
+    k_stop: float  # brake onto a target [1/s]
+    eps2: float  # ε² of the damped inverse
+    approach_speed: float  # [m/s], 0 = off
+    robust: RobustTerm
+
+
+class StateArrays(NamedTuple):
+    """The controller's state as the compiled step reads and advances it (each scalar a
+    one-element array, so that the step writes it in place): see
+    :class:`pathfollow.control.ControllerState`."""
+
+    gamma_b: np.ndarray  # (δb,)
+    xi_integral: np.ndarray  # (p − 1,)
+    speed_integral: np.ndarray  # (1,) [m]
+    t: np.ndarray  # (1,) [s]
+    lam: np.ndarray  # (1,) [m]; NaN before the first step
+
+
+#: The step's diagnostics, in order: the flat record the step writes, the log's columns.
+DIAGNOSTICS = (
+    Field("lam", "1", "m", "λ*, the closest-point parameter"),
+    Field("eta1", "1", "m", "η1, arc length along the path"),
+    Field("eta2", "1", "m/s", "η2, the tangential speed"),
+    Field("xi1", "m", "m", "ξ1, the cross-track errors"),
+    Field("xi2", "m", "m/s", "ξ2, their rates"),
+    Field("v_eta", "1", "m/s²", "v of the tangential loop (PF2)"),
+    Field("v_xi", "m", "m/s²", "v of the transversal loops (PF1)"),
+    Field("sigma_min_beta", "1", "", "σ_min(β), the linearization's conditioning"),
+    Field("in_tube", "1", "", "1 inside the chart's tube", True),
+    Field("tube_margin", "1", "", "1 − κξ¹ (Frenet frame)"),
+    Field("eta2_ref", "1", "m/s", "η2ref, the speed reference"),
+    Field("speed_error", "1", "m/s", "η2 − η2ref"),
+    Field("mu2", "1", "", "μ², the damping of the inverse (0 = exact eq. 33)"),
+    Field("y", "p", "m", "the output y (eq. 6), as the controller sees it"),
+    Field("ydot", "p", "m/s", "ẏ"),
+    Field("alpha", "p", "m/s²", "α of eq. (23)"),
+    Field("speed_integral", "1", "m", "∫(η2 − η2ref) after the step"),
+    Field("sigma_min_base", "1", "", "σ_min of β's base and steering columns"),
+    Field("xi_integral", "m", "m·s", "∫ξ1 after the step (three transversal poles)"),
+)
+
+
+DiagnosticsOffsets = offsets_type("DiagnosticsOffsets", DIAGNOSTICS, __name__)
+
+
+class StepWork(NamedTuple):
+    """Buffers of one controller, allocated once. The step's outputs are views into one flat
+    ``output`` (diagnostics, u, γ_b to send, γ_b after the step), so that one copy hands
+    them all to Python."""
+
+    y: np.ndarray
+    ydot: np.ndarray
+    a: np.ndarray
+    B: np.ndarray
+    chart: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    v: np.ndarray
+    r: np.ndarray
+    kinematics: KinematicsWork
+    redundancy: RedundancyWork
+    u: np.ndarray  # (ni,): (u_m, u_b, γ_s), eq. (33)
+    gamma_out: np.ndarray  # (2, δb): γ_b to send (half a period ahead), γ_b after the step
+    diagnostics: np.ndarray  # DIAGNOSTICS
+    output: np.ndarray  # (diagnostics, u, gamma_out[0], gamma_out[1])
+
+
+def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> StepWork:
+    nd = size(DIAGNOSTICS, p)
+    output = np.zeros(nd + ni + 2 * db)
+    return StepWork(
+        np.zeros(p), np.zeros(p), np.zeros(p), np.zeros((p, ni)), np.zeros(size(CHART_FIELDS, p)),
+        np.zeros(p), np.zeros((p, ni)), np.zeros(p), np.zeros(ni), kinematics,
+        redundancy_work(p, ni), output[nd : nd + ni], output[nd + ni :].reshape(2, db),
+        output[:nd], output,
+    )  # fmt: skip
+
+
+@structref.register
+class StepPlanType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class StepPlan(structref.StructRefProxy):
+    """Everything the compiled step reads, passed as one pointer. Build it with
+    :func:`make_plan`; Python keeps the records it built it from."""
+
+
+_PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "w_inv",
+                "offsets", "work", "mass", "nle", "state"]  # fmt: skip
+structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
+
+
+@nb.njit(cache=True)
+def _new_plan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass, nle,
+              state):  # fmt: skip
+    return StepPlan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass,
+                    nle, state)  # fmt: skip
+
+
+def make_plan(
+    chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
+    w_inv: np.ndarray, work: StepWork, mass: np.ndarray, nle: np.ndarray, state: StateArrays,
+) -> StepPlan:  # fmt: skip
+    """The plan of one controller. ``mass`` and ``nle`` are the views of Pinocchio's M and
+    Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own."""
+    p = work.y.shape[0]
+    lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
+    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, w_inv, lay, work,
+                     mass, nle, state)  # fmt: skip
+
+
+@nb.njit(cache=True)
+def control_step(plan, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
+    """:func:`control_law` in the plan's own state, advanced by dt when the result is finite;
+    Pinocchio's frame terms given, its M and Cq̇ + G read where it wrote them."""
+    arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
+    return control_law(plan, plan.state, arm, q, dq, base, psi, dt, True)
+
+
+@nb.njit(cache=True)
+def evaluate_law(plan, state, position, rotation, jacobian, jdq, q, dq, base, psi):
+    """:func:`control_law` in ``state`` (a :class:`StateArrays`), advancing nothing."""
+    arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
+    return control_law(plan, state, arm, q, dq, base, psi, 0.0, False)
+
+
+@nb.njit(cache=True)
+def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
+    """One evaluation of the control law in controller state ``state`` (a
+    :class:`StateArrays`, whose λ* is the projection's warm start); writes ``plan.work``'s u
+    (eq. 33), diagnostics and ``gamma_out``: γ_b to send (dt/2 ahead) and γ_b after dt, both
+    by eq. (8) with u_b held; the integrals after dt go into the diagnostics. With ``commit``
+    and a finite result, advances ``state`` by dt. Returns whether η1, η2 and u are finite."""
+    w, g, lay, cl = plan.work, plan.gains, plan.offsets, plan.chart_offsets
+    gamma_b, xi_integral = state.gamma_b, state.xi_integral
+    speed_integral, t, lam = state.speed_integral[0], state.t[0], state.lam[0]
+    p = w.y.shape[0]
+    m = p - 1
+    n = q.shape[0]
+    output_kinematics(plan.robot, arm, dq, base, psi, gamma_b, g.rho, w.kinematics,
+                      w.y, w.ydot, w.a, w.B)  # fmt: skip
+    ch = w.chart
+    chart_kernel(plan.chart, cl, w.y, w.ydot, lam, ch)
+    alpha_beta(ch[cl.jacobian : cl.jacobian + p * p], ch[cl.drift : cl.drift + p], w.a, w.B,
+               w.alpha, w.beta)  # fmt: skip
+
+    eta1, eta2 = ch[cl.eta1], ch[cl.eta2]
+    xi1, xi2 = ch[cl.xi1 : cl.xi1 + m], ch[cl.xi2 : cl.xi2 + m]
+    ref, ref_dot = tangential_reference(t, eta1, eta2, plan.reference, g.k_stop)
+    err = eta2 - ref
+    v = w.v
+    v[0] = ref_dot - g.kp * err - g.ki * speed_integral
+    v_xi = v[1:]
+    hold = transversal_loop(xi_integral, xi1, xi2, g.k0, g.k1, g.k2, g.approach_speed, v_xi)
+    if g.robust.bound > 0.0:
+        lyapunov_redesign(xi_integral, xi1, xi2, g.robust, v_xi)
+
+    limits = plan.limits
+    preferred_input(q, dq, psi, limits, w.r)
+    w_inv = plan.w_inv
+    if psi.shape[0] > 0:
+        w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
+    sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
+    sigma_base = base_sigma_min(w.beta, n, w.redundancy.base_gram)
+
+    d = w.diagnostics
+    d[lay.lam] = ch[cl.lam]
+    d[lay.eta1] = eta1
+    d[lay.eta2] = eta2
+    d[lay.v_eta] = v[0]
+    for j in range(m):
+        d[lay.xi1 + j] = xi1[j]
+        d[lay.xi2 + j] = xi2[j]
+        d[lay.v_xi + j] = v_xi[j]
+        d[lay.xi_integral + j] = xi_integral[j] + (0.0 if hold else dt * xi1[j])
+    d[lay.sigma_min_beta] = sigma_min
+    d[lay.in_tube] = ch[cl.in_tube]
+    d[lay.tube_margin] = ch[cl.tube_margin]
+    d[lay.eta2_ref] = ref
+    d[lay.speed_error] = err
+    d[lay.mu2] = mu2
+    for j in range(p):
+        d[lay.y + j] = w.y[j]
+        d[lay.ydot + j] = w.ydot[j]
+        d[lay.alpha + j] = w.alpha[j]
+    d[lay.speed_integral] = speed_integral + dt * err
+    d[lay.sigma_min_base] = sigma_base
+
+    # eq. (8) with u_b held for τ: γ_b(t + τ) = e^{ρτ} γ_b(t) + (e^{ρτ} − 1)/ρ u_b
+    rho = g.rho
+    for row, tau in enumerate((0.5 * dt, dt)):
+        decay = np.exp(rho * tau)
+        gain = (decay - 1.0) / rho if rho != 0.0 else tau
+        for j in range(gamma_b.shape[0]):
+            w.gamma_out[row, j] = decay * gamma_b[j] + gain * w.u[n + j]
+    finite = np.isfinite(eta1) and np.isfinite(eta2)
+    for j in range(w.u.shape[0]):
+        finite = finite and np.isfinite(w.u[j])
+    if commit and finite:
+        for j in range(gamma_b.shape[0]):
+            gamma_b[j] = w.gamma_out[1, j]
+        if g.k0 != 0.0:  # (without integral action ∫ξ1 stays 0; the log shows one step's)
+            for j in range(m):
+                xi_integral[j] = d[lay.xi_integral + j]
+        state.speed_integral[0] = d[lay.speed_integral]
+        state.t[0] = t + dt
+        state.lam[0] = d[lay.lam]
+    return finite
+
+
+def bind(dispatcher: Any, *args: Any, loose: tuple[int, ...] = ()) -> Any:
+    """The compiled ``dispatcher`` for these arguments' types, as a function that skips numba's
+    per-call type dispatch (≈ 50 ns an argument instead of ≈ 200). Arguments at ``loose``
+    positions are compiled for any memory layout, so a view or a non-contiguous array the
+    caller passes later is read correctly; every other argument must keep its type."""
+    sig = [nb.typeof(a) for a in args]
+    for i in loose:
+        sig[i] = types.Array(sig[i].dtype, sig[i].ndim, "A")
+    signature = tuple(sig)
+    dispatcher.compile(signature)
+    return dispatcher.overloads[signature].entry_point

@@ -1,0 +1,40 @@
+"""Small dense linear algebra inside the compiled step, without allocation.
+
+numpy's ``linalg`` inside numba copies its operands and calls LAPACK: for the 2-12 unknowns
+of a step that costs more than the arithmetic, and compiling it costs seconds.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def cholesky_solve(upper, rhs, chol):
+    """rhs ← M⁻¹ rhs in place, M symmetric positive definite given by its upper triangle
+    ``upper`` (N, N); ``chol`` (N, N) receives the lower Cholesky factor. A matrix that is not
+    positive definite (a state gone non-finite) leaves NaN, which the step reports."""
+    n = upper.shape[0]
+    for j in range(n):
+        d = upper[j, j]
+        for k in range(j):
+            d -= chol[j, k] * chol[j, k]
+        d = np.sqrt(d) if d > 0.0 else np.nan
+        chol[j, j] = d
+        for i in range(j + 1, n):
+            v = upper[j, i]
+            for k in range(j):
+                v -= chol[i, k] * chol[j, k]
+            chol[i, j] = v / d
+    for c in range(rhs.shape[1]):
+        for i in range(n):  # L z = b
+            v = rhs[i, c]
+            for k in range(i):
+                v -= chol[i, k] * rhs[k, c]
+            rhs[i, c] = v / chol[i, i]
+        for i in range(n - 1, -1, -1):  # Lᵀ x = z
+            v = rhs[i, c]
+            for k in range(i + 1, n):
+                v -= chol[k, i] * rhs[k, c]
+            rhs[i, c] = v / chol[i, i]

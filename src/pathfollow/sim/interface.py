@@ -1,0 +1,56 @@
+"""What :func:`pathfollow.sim.simulate` needs of a plant: the :class:`Plant` protocol.
+
+A plant owns the robot's true state X (:class:`pathfollow.robot.model.StateLayout`: q, q̇,
+base pose, ψ). The nominal model (:class:`~pathfollow.sim.plant.NominalPlant`) and MuJoCo
+(:class:`~pathfollow.sim.mujoco_plant.MujocoPlant`) implement it; a plant of your own (another
+engine, a hardware bridge) needs only these members.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..robot.model import RobotState, StateLayout
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A plant the simulation loop drives with a zero-order hold."""
+
+    layout: StateLayout
+    #: Why the plant's state stopped being finite, when the plant knows (None otherwise).
+    failure: str | None
+
+    def reset(self, state: RobotState) -> np.ndarray:
+        """Place the robot at ``state``; returns X."""
+        ...
+
+    def advance(
+        self, dt: float, u_m: np.ndarray, gamma_b: np.ndarray, gamma_s: np.ndarray
+    ) -> np.ndarray:
+        """Hold the arm inputs u_m, the base velocity command γ_b and the steering rates γ_s
+        for dt [s]; returns X."""
+        ...
+
+    def state(self) -> np.ndarray:
+        """X now."""
+        ...
+
+    def tool_position(self) -> np.ndarray:
+        """The end-effector's position in the world [m] (3,), as the plant itself has it (the
+        engine's own tool site on MuJoCo)."""
+        ...
+
+
+@runtime_checkable
+class ContinuousPlant(Plant, Protocol):
+    """A plant whose dynamics the loop can integrate together with the control law
+    (continuous control): it gives Ẋ."""
+
+    def derivative(
+        self, X: np.ndarray, u_m: np.ndarray, gamma_b: np.ndarray, gamma_s: np.ndarray
+    ) -> np.ndarray:
+        """Ẋ at X for the given inputs."""
+        ...

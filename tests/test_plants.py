@@ -1,0 +1,52 @@
+"""Every plant against the Plant protocol and the one state layout, on every base kind."""
+
+import numpy as np
+import pytest
+
+from pathfollow.robot import KINDS
+from pathfollow.robot.model import world_from_base
+from pathfollow.sim.interface import ContinuousPlant, Plant
+from pathfollow.sim.mujoco_plant import MujocoPlant
+from pathfollow.sim.plant import NominalPlant
+from robots import random_state, robot_on
+
+# MuJoCo on a car-like base puts the arm higher than the model does (issue 12): not yet here
+PAIRS = [(kind, "model") for kind in KINDS] + [
+    (kind, "mujoco") for kind in KINDS if kind != "car-like"
+]
+
+
+def _plant(robot, engine):
+    return NominalPlant(robot) if engine == "model" else MujocoPlant(robot)
+
+
+@pytest.mark.parametrize("kind,engine", PAIRS, ids=[f"{k}-{e}" for k, e in PAIRS])
+def test_reset_state_round_trip_layout_and_the_plant_s_own_tool(kind, engine):
+    robot = robot_on(kind)
+    plant = _plant(robot, engine)
+    assert isinstance(plant, Plant)
+    assert isinstance(plant, ContinuousPlant) == (engine == "model")
+    rng = np.random.default_rng(7)
+    state, _ = random_state(robot, rng)
+    state.dq[:] = 0.0  # MuJoCo places the robot at rest
+    if kind == "fixed":
+        state.base[:] = (0.3, -0.2, 0.4)
+    X = plant.reset(state)
+    lay = plant.layout
+    assert lay == robot.state_layout and X.shape == (lay.size,)
+    np.testing.assert_array_equal(plant.state(), X)
+    back = lay.unpack(X)
+    # exact on the model; MuJoCo settles the chassis on its tyres for 0.2 s first (the arm
+    # held at q): a few µrad and µm of that remain
+    tol = 1e-12 if engine == "model" else 1e-5
+    np.testing.assert_allclose(back.q, state.q, atol=tol)
+    np.testing.assert_allclose(back.base[:2], state.base[:2], atol=tol)
+    turn = (back.base[2] - state.base[2] + np.pi) % (2 * np.pi) - np.pi
+    assert abs(turn) < tol
+    np.testing.assert_allclose(back.psi, state.psi, atol=tol)
+    assert lay.pack(back).tolist() == X.tolist()
+    assert lay.columns()[lay.theta] == "base_theta" and len(lay.columns()) == lay.size
+    # the plant's own tool against the model's output at the plant's state
+    expected = world_from_base(back.base, robot.ee_in_base(back.q))
+    np.testing.assert_allclose(plant.tool_position(), expected, atol=1e-3)
+    np.testing.assert_allclose(robot.output(back), expected, atol=1e-12)
