@@ -112,7 +112,7 @@ def test_the_closest_point_of_a_dense_loop_is_continuous_at_the_seam():
     assert path.project(before) == pytest.approx(-0.01, abs=1e-6)
     assert path.project(after) == pytest.approx(0.01, abs=1e-6)
     zero = np.zeros(3)
-    assert path.chart(before, zero).eta == pytest.approx(-0.01, abs=1e-6)
+    assert path.chart(before, zero).eta1 == pytest.approx(-0.01, abs=1e-6)
 
 
 # ------------------------------------------------------------------ runs that stop early
@@ -199,3 +199,18 @@ def test_force_replaces_a_previous_run_and_an_old_one_without_marker(tmp_path):
     proc = cli(*args, "--force")
     assert proc.returncode == 2 and "is not a pathfollow run" in proc.stderr
     assert (out / "my-notes.txt").read_text() == "mine" and (out / "summary.json").is_file()
+
+
+def test_a_signal_that_native_code_swallowed_is_raised_at_the_next_report(monkeypatch):
+    """A signal landing while numba compiles (a ctypes callback, which swallows exceptions)
+    must still end the run: it is kept and raised at the next progress report."""
+    from pathfollow import cli
+
+    monkeypatch.setattr(cli, "_PENDING", [])
+    try:
+        cli._on_signal(signal.SIGTERM, None)
+    except BaseException:  # swallowed, as the callback does
+        pass
+    report = cli._progress("run", quiet=True)
+    with pytest.raises(cli.Terminated):
+        report(0.5)

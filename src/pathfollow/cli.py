@@ -22,10 +22,24 @@ DEMO_ANIMATED = ("experiment-90-mujoco",)  # animation.gif too
 
 def _progress(
     label: str, quiet: bool, total: float = 100.0, unit: str = "%", what: str = "run"
-) -> Callable[[float], None] | None:
+) -> Callable[[float], None]:
     """A progress bar (tqdm) with the rate and the time left on a terminal (``total`` in
     ``unit``: the simulated seconds of a run, say); elsewhere (a CI log, a pipe) one line
-    when the work is done; nothing with ``--quiet``. The callback takes the fraction done."""
+    when the work is done; nothing with ``--quiet``. The callback takes the fraction done,
+    and raises a signal that arrived where it could not be raised (see :func:`_on_signal`)."""
+    shown = _shown_progress(label, quiet, total, unit, what)
+
+    def report(fraction: float) -> None:
+        _raise_pending()
+        if shown is not None:
+            shown(fraction)
+
+    return report
+
+
+def _shown_progress(
+    label: str, quiet: bool, total: float, unit: str, what: str
+) -> Callable[[float], None] | None:
     if quiet:
         return None
     if not sys.stderr.isatty():
@@ -323,8 +337,20 @@ class Terminated(BaseException):
     half-written run directory is removed on the way out."""
 
 
+_PENDING: list[int] = []  # signals received
+
+
 def _on_signal(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+    """Raise the signal's exception where Python is. A signal that lands in native code which
+    swallows exceptions (numba compiling through a ctypes callback, on a first run) is kept,
+    and raised again at the next progress report or seen by :func:`main`."""
+    _PENDING.append(signum)
+    _raise_pending()
+
+
+def _raise_pending() -> None:
+    if _PENDING:
+        raise KeyboardInterrupt if _PENDING[0] == signal.SIGINT else Terminated
 
 
 def _ignore_signals() -> None:
@@ -338,7 +364,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _on_signal)
     signal.signal(signal.SIGTERM, _on_signal)
     try:
-        return int(args.run(args))
+        try:
+            return int(args.run(args))
+        except Exception:
+            _raise_pending()  # an error that a swallowed signal left behind is the signal
+            raise
     except PathfollowError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
