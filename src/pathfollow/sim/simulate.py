@@ -204,7 +204,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
         t = log.t = k * dt
         start = time.perf_counter()
         try:
-            k1, command = rates(Z, t)
+            r1, command = rates(Z, t)
         except MeasurementError:
             log.reason = f"state not finite at t = {t:.3f} s"
             return
@@ -219,13 +219,13 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
             break
         before = Z[:nx]
         try:
-            k2, _ = rates(Z + 0.5 * dt * k1, t + 0.5 * dt)
-            k3, _ = rates(Z + 0.5 * dt * k2, t + 0.5 * dt)
-            k4, _ = rates(Z + dt * k3, t + dt)
+            r2, _ = rates(Z + 0.5 * dt * r1, t + 0.5 * dt)
+            r3, _ = rates(Z + 0.5 * dt * r2, t + 0.5 * dt)
+            r4, _ = rates(Z + dt * r3, t + dt)
         except MeasurementError:
             log.reason = f"state not finite at t = {t + dt:.3f} s"
             return
-        Z = Z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        Z = Z + (dt / 6.0) * (r1 + 2.0 * r2 + 2.0 * r3 + r4)  # the stages' rates r1 … r4
         log.moved(k, before, Z[:nx])
         if not np.all(np.isfinite(Z[:nx])):
             log.reason = f"state not finite at t = {t + dt:.3f} s"
