@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..compiled import bind
 from ..errors import PathfollowError, ScenarioError, shown
 from ..layout import size as record_size
 from ..layout import slices
@@ -37,7 +38,6 @@ from .step import (
     DIAGNOSTICS,
     Gains,
     StateArrays,
-    bind,
     control_step,
     evaluate_law,
     make_plan,

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ..compiled import bind
 from ..errors import PathError, shown
 from ..layout import size, slices
 from .chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets, frame_kernel
@@ -64,6 +66,7 @@ class Path:
         else:
             self._nx, self._ncoeffs = normals.x, normals.coeffs
         self._offsets = chart_offsets(spline.dim)
+        self._chart: Any = None
         self._size = size(CHART_FIELDS, spline.dim)
         self._slices = slices(CHART_FIELDS, spline.dim)
         self._jac_shape = (spline.dim, spline.dim)
@@ -221,7 +224,10 @@ class Path:
     def chart_array(self, y: np.ndarray, ydot: np.ndarray, guess: float) -> np.ndarray:
         """The chart as one flat array (fields: :data:`pathfollow.path.chart.CHART_FIELDS`)."""
         out = np.empty(self._size)
-        chart_kernel(self.data, self._offsets, y, ydot, float(guess), out)
+        args = (self.data, self._offsets, y, ydot, float(guess), out)
+        if self._chart is None:  # bound once: numba's per-call typing of the records is slow
+            self._chart = bind(chart_kernel, *args, loose=(2, 3))
+        self._chart(*args)
         return out
 
     # ------------------------------------------------------------------- helpers

@@ -11,7 +11,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from ..control.step import bind
+from ..compiled import bind
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
 
