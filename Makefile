@@ -12,6 +12,7 @@ $(BIN)/pathfollow: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pathfollow compile
 	touch $(BIN)/pathfollow
 
 setup: $(BIN)/pathfollow

@@ -146,3 +146,10 @@ def test_progress_is_one_line_per_run_in_a_log_and_nothing_with_quiet(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("example1: run done in "), err
     code, out, err = cli(*args, "--out", str(tmp_path / "b"), "--quiet")
     assert code == 0 and err == "" and out.startswith("example1: completed")
+
+
+def test_compile_loads_or_builds_every_kernel_and_says_so():
+    code, out, err = cli("compile")
+    assert code == 0, err
+    assert out.startswith("pathfollow: kernels compiled and cached in ")
+    assert cli("compile", "--quiet")[:2] == (0, "")

@@ -91,6 +91,39 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_COMPLETED if result.termination == "completed" else EXIT_STOPPED_EARLY
 
 
+def _compile(args: argparse.Namespace) -> int:
+    """Compile (or load from numba's cache) every kernel a run uses: a held and a continuous
+    run of example1 for a few steps. The kernels' types do not depend on the robot, the base
+    or the output dimension, so this serves every scenario."""
+    import time as clock
+
+    from .run import run_scenario
+    from .scenarios import load_scenario
+
+    start = clock.perf_counter()
+    for extra in ([], ["continuous_control=true"]):
+        run_scenario(load_scenario("example1", ["duration=0.01", "log_rate=100", *extra]))
+    if not args.quiet:
+        print(f"pathfollow: kernels compiled and cached in {clock.perf_counter() - start:.1f} s")
+    return EXIT_COMPLETED
+
+
+def _compile_notice(quiet: bool) -> None:
+    """On a terminal, one line before the first kernel compiles (a first run)."""
+    if quiet or not sys.stderr.isatty():
+        return
+    from .compiled import NOTICES
+
+    def notice(name: str) -> None:
+        if not told:
+            print("pathfollow: compiling the controller for this machine, once (about 20 s; "
+                  "`pathfollow compile` does it ahead)", file=sys.stderr, flush=True)  # fmt: skip
+            told.append(name)
+
+    told: list[str] = []
+    NOTICES.append(notice)
+
+
 def _demo(args: argparse.Namespace) -> int:
     from .run import run_scenario, write_result
     from .rundir import run_directory
@@ -324,6 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--force", action="store_true", help="replace RUN_DIR/bag if it exists")
     export.add_argument("--quiet", action="store_true", help="no progress")
     export.set_defaults(run=_export)
+    warm = sub.add_parser("compile", help="compile the kernels once, ahead of a first run")
+    warm.add_argument("--quiet", action="store_true", help="no message")
+    warm.set_defaults(run=_compile)
     return parser
 
 
@@ -361,6 +397,7 @@ def _ignore_signals() -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    _compile_notice(getattr(args, "quiet", False))
     signal.signal(signal.SIGINT, _on_signal)
     signal.signal(signal.SIGTERM, _on_signal)
     try:

@@ -1,7 +1,14 @@
-"""Calling compiled (numba) functions from Python at the cost of their arguments only."""
+"""Calling compiled (numba) functions from Python at the cost of their arguments only; and
+telling the user when a kernel has to be compiled (a first run on this machine).
+
+numba keeps what it compiles in ``__pycache__`` beside the sources (``cache=True``), so only
+the first run after an install compiles: ``make setup`` does that once, with
+``pathfollow compile``.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numba as nb
@@ -17,5 +24,22 @@ def bind(dispatcher: Any, *args: Any, loose: tuple[int, ...] = ()) -> Any:
     for i in loose:
         sig[i] = types.Array(sig[i].dtype, sig[i].ndim, "A")
     signature = tuple(sig)
+    if signature not in dispatcher.overloads and NOTICES and not _in_cache(dispatcher, signature):
+        for notice in NOTICES:
+            notice(dispatcher.__name__)
     dispatcher.compile(signature)
     return dispatcher.overloads[signature].entry_point
+
+
+#: called with a kernel's name just before numba compiles it (not found in its cache)
+NOTICES: list[Callable[[str], None]] = []
+
+
+def _in_cache(dispatcher: Any, signature: tuple) -> bool:
+    """Whether numba's on-disk cache has ``signature`` (numba's own lookup, which
+    ``compile`` repeats; an unreadable cache counts as a miss)."""
+    try:
+        cache = dispatcher._cache
+        return cache.load_overload(signature, dispatcher.targetctx) is not None
+    except Exception:  # numba's internals moved: say nothing rather than fail
+        return True

@@ -100,26 +100,36 @@ def _complete_jet(E):
     m = p - 1
     rows = np.empty((m, p))
     tmp = np.empty(p)
-    for r in range(m):
-        rows[r] = E[r, 0]
+    # (element loops, not slice assignments: those compile a shape check with its message)
+    _rows_of(E, -1, -1, rows, 0)
     _gcross(rows, tmp)
-    E[p - 1, 0] = tmp
-    E[p - 1, 1] = 0.0
-    E[p - 1, 2] = 0.0
+    for k in range(p):
+        E[p - 1, 0, k] = tmp[k]
+        E[p - 1, 1, k] = 0.0
+        E[p - 1, 2, k] = 0.0
     for i in range(m):
-        for r in range(m):
-            rows[r] = E[r, 1] if r == i else E[r, 0]
+        _rows_of(E, i, -1, rows, 1)
         _gcross(rows, tmp)
-        E[p - 1, 1] += tmp
-        for r in range(m):
-            rows[r] = E[r, 2] if r == i else E[r, 0]
+        for k in range(p):
+            E[p - 1, 1, k] += tmp[k]
+        _rows_of(E, i, -1, rows, 2)
         _gcross(rows, tmp)
-        E[p - 1, 2] += tmp
+        for k in range(p):
+            E[p - 1, 2, k] += tmp[k]
         for j in range(i + 1, m):
-            for r in range(m):
-                rows[r] = E[r, 1] if (r == i or r == j) else E[r, 0]
+            _rows_of(E, i, j, rows, 1)
             _gcross(rows, tmp)
-            E[p - 1, 2] += 2.0 * tmp
+            for k in range(p):
+                E[p - 1, 2, k] += 2.0 * tmp[k]
+
+
+@nb.njit(cache=True)
+def _rows_of(E, i, j, rows, order):
+    """rows[r] = E[r, order] for r in (i, j), E[r, 0] for the others."""
+    for r in range(rows.shape[0]):
+        d = order if (r == i or r == j) else 0
+        for k in range(rows.shape[1]):
+            rows[r, k] = E[r, d, k]
 
 
 @nb.njit(cache=True)
@@ -134,7 +144,9 @@ def frame_jets(G, E):
     w = np.empty((3, p))
     worst = 1.0
     for j in range(m):
-        w[:, :] = G[j]
+        for d in range(3):
+            for k in range(p):
+                w[d, k] = G[j, d, k]
         for i in range(j):
             c0 = 0.0
             c1 = 0.0
@@ -188,10 +200,12 @@ def generator_jets(x, coeffs, period, mode, nx, ncoeffs, lam, sig, nsig, G):
     if mode == FRENET:
         for j in range(m):
             for d in range(3):
-                G[j, d] = sig[j + 1 + d]
+                for k in range(p):
+                    G[j, d, k] = sig[j + 1 + d, k]
     else:
         for d in range(3):
-            G[0, d] = sig[1 + d]
+            for k in range(p):
+                G[0, d, k] = sig[1 + d, k]
         if m > 1:
             derivatives(nx, ncoeffs, period, lam, 2, nsig)
             for j in range(1, m):

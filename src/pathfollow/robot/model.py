@@ -53,7 +53,7 @@ class Mount:
         return np.array([self.x, self.y, self.z])
 
 
-@dataclass
+@dataclass(slots=True)
 class RobotState:
     """Joint angles q [rad], rates dq [rad/s], base pose (x [m], y [m], θ [rad]), steering ψ."""
 

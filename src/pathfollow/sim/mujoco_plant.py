@@ -53,6 +53,7 @@ STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N�
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 BASE_ACTUATORS = {"diff-drive": 4, "car-like": 4, "omni": 3, "fixed": 0}
 WHEELED = ("diff-drive", "car-like")
+LARGEST_COMMAND = 1e6  # any input or actuator command at least this large means a diverged run
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
 #: experiment-90-mujoco at 100 Hz, 0.5 / 1 / 2 / 3 ms steps give 2.0 / 2.1 / 7.9 / 31 mm
@@ -115,11 +116,10 @@ class MujocoPlant:
             reason = " ".join(str(err).split())
             raise ScenarioError(f"plant.engine: MuJoCo cannot build this robot: {reason}") from None
         self.data = mujoco.MjData(self.model)
-        self._arm_q = np.array(
-            [self.model.joint(name).qposadr[0] for name in robot.arm.joint_names]
-        )
-        self._arm_v = np.array([self.model.joint(name).dofadr[0] for name in robot.arm.joint_names])
-        self._integral = np.zeros(2)
+        names = robot.arm.joint_names
+        self._arm_q = _as_slice(np.array([self.model.joint(j).qposadr[0] for j in names]))
+        self._arm_v = _as_slice(np.array([self.model.joint(j).dofadr[0] for j in names]))
+        self._integral = [0.0, 0.0]  # the base loop's PI integrals (speed, yaw rate)
         self._nb = BASE_ACTUATORS[self.kind]
         self._psi_ref = 0.0
         if self.kind == "car-like":
@@ -151,7 +151,7 @@ class MujocoPlant:
             return self.state()
         d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
         d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
-        self._integral[:] = 0.0
+        self._integral = [0.0, 0.0]
         if self.kind == "car-like":
             self._psi_ref = float(state.psi[0])
             d.qpos[self._steer_q] = ackermann(self._psi_ref, self.robot.base.wheelbase)
@@ -171,17 +171,20 @@ class MujocoPlant:
     def state(self) -> np.ndarray:
         """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a
         car-like base only)."""
-        d = self.data
-        arm = (d.qpos[self._arm_q], d.qvel[self._arm_v])
+        d, lay = self.data, self.layout
+        X = np.empty(lay.size)
+        X[lay.q] = d.qpos[self._arm_q]
+        X[lay.dq] = d.qvel[self._arm_v]
         if self.kind == "omni":
-            return np.concatenate((*arm, d.qpos[:3]))
-        if self.kind == "fixed":
+            X[lay.base] = d.qpos[:3]
+        elif self.kind == "fixed":
             pos, quat = self.model.body_pos[self._base_id], self.model.body_quat[self._base_id]
-            return np.concatenate((*arm, pos[:2], [2.0 * np.arctan2(quat[3], quat[0])]))
-        yaw = self._yaw()
-        if self.kind == "car-like":
-            return np.concatenate((*arm, d.qpos[:2], [yaw, self._bicycle_angle()]))
-        return np.concatenate((*arm, d.qpos[:2], [yaw]))
+            X[lay.base] = (pos[0], pos[1], 2.0 * math.atan2(quat[3], quat[0]))
+        else:
+            X[lay.base] = (d.qpos[0], d.qpos[1], self._yaw())
+            if self.kind == "car-like":
+                X[lay.psi] = self._bicycle_angle()
+        return X
 
     def tool_position(self) -> np.ndarray:
         """The engine's own tool site, in the world [m]."""
@@ -189,32 +192,36 @@ class MujocoPlant:
 
     def body_velocity(self) -> tuple[float, float]:
         """Forward speed [m/s] and yaw rate [rad/s] of the chassis (wheeled bases)."""
-        d, yaw = self.data, self._yaw()
-        speed = np.cos(yaw) * d.qvel[0] + np.sin(yaw) * d.qvel[1]
-        return float(speed), float(d.qvel[5])
+        yaw = self._yaw()
+        vx, vy, _, _, _, wz = self.data.qvel[:6].tolist()
+        return math.cos(yaw) * vx + math.sin(yaw) * vy, wz
 
     def _yaw(self) -> float:
         """Heading of a wheeled chassis from its free joint's quaternion [rad], in (−π, π]."""
-        w, qx, qy, qz = self.data.qpos[3:7]
-        return float(np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
+        w, qx, qy, qz = self.data.qpos[3:7].tolist()
+        return math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold u_m on the arm's motors and γ_b on the base's low-level loop for dt [s]; a
         state of NaN once the run has diverged (MuJoCo is never handed an absurd command)."""
         mj, m, d = self._mj, self.model, self.data
         steps = self._substeps(dt)
+        gamma, steer = np.asarray(gamma_b).tolist(), np.asarray(gamma_s).tolist()
+        inputs = (*np.asarray(u_m).tolist(), *gamma, *steer)
+        if not all(map(LARGEST_COMMAND.__gt__, map(abs, inputs))):  # NaN or absurd
+            return np.full(self.layout.size, np.nan)
         d.ctrl[self._nb : self._nb + self.n] = u_m
-        unstable = mj.mjtWarning.mjWARN_BADQACC
+        warning = d.warning[mj.mjtWarning.mjWARN_BADQACC]
+        step = m.opt.timestep
         for _ in range(steps):
-            self._drive_base(gamma_b, gamma_s, m.opt.timestep)
-            if not np.all(np.abs(d.ctrl) < 1e6):  # NaN or absurd
-                return np.full(len(self.state()), np.nan)
+            if not self._drive_base(gamma, steer, step):
+                return np.full(self.layout.size, np.nan)
             mj.mj_step(m, d)
-            if d.warning[unstable].number:  # MuJoCo would reset the model
+            if warning.number:  # MuJoCo would reset the model
                 self.failure = (f"MuJoCo's simulation became unstable (bad accelerations) at "
-                                f"t = {d.time:.3f} s with a {m.opt.timestep:g} s step; a smaller "
+                                f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
                                 "plant.timestep may help")  # fmt: skip
-                return np.full(len(self.state()), np.nan)
+                return np.full(self.layout.size, np.nan)
         return self.state()
 
     def _substeps(self, dt: float) -> int:
@@ -229,35 +236,52 @@ class MujocoPlant:
 
     def _bicycle_angle(self) -> float:
         """ψ from the measured front wheel angles (the inverse of :func:`ackermann`)."""
-        tl, tr = np.tan(self.data.qpos[self._steer_q])
-        return float(np.arctan(2.0 * tl * tr / (tl + tr))) if tl * tr > 1e-12 else 0.5 * (tl + tr)
+        tl, tr = np.tan(self.data.qpos[self._steer_q]).tolist()
+        return math.atan(2.0 * tl * tr / (tl + tr)) if tl * tr > 1e-12 else 0.5 * (tl + tr)
 
-    def _drive_base(self, gamma_b, gamma_s, step: float) -> None:
+    def _drive_base(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
         """The base's own loop, once per MuJoCo step: wheel-speed targets from a PI loop on
         the body velocity (diff-drive; car-like, with the steering angle γ_s integrates to),
-        or the servo's world-frame targets (omni)."""
-        d = self.data
+        or the servo's world-frame targets (omni). False when a command is absurd (a run
+        gone unstable)."""
+        d, kp, ki = self.data, LOOP_GAINS[0], LOOP_GAINS[1]
         if self.kind == "car-like":
             limit = self.robot.base.steering_limit
-            self._psi_ref = float(np.clip(self._psi_ref + gamma_s[0] * step, -limit, limit))
+            self._psi_ref = min(max(self._psi_ref + gamma_s[0] * step, -limit), limit)
             speed, _ = self.body_velocity()
             error = gamma_b[0] - speed
             self._integral[0] += error * step
-            command = gamma_b[0] + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral[0]
+            command = gamma_b[0] + kp * error + ki * self._integral[0]
+            if not abs(command) < LARGEST_COMMAND:
+                return False
             d.ctrl[:2] = command / WHEEL_RADIUS
             d.ctrl[2:4] = ackermann(self._psi_ref, self.robot.base.wheelbase)
         elif self.kind == "diff-drive":
             speed, yaw_rate = self.body_velocity()
-            error = np.array([gamma_b[0] - speed, gamma_b[1] - yaw_rate])
-            self._integral += error * step
-            command = np.asarray(gamma_b) + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral
-            left = (command[0] - 0.5 * TRACK * command[1]) / WHEEL_RADIUS
-            right = (command[0] + 0.5 * TRACK * command[1]) / WHEEL_RADIUS
+            integral = self._integral
+            e0, e1 = gamma_b[0] - speed, gamma_b[1] - yaw_rate
+            integral[0] += e0 * step
+            integral[1] += e1 * step
+            c0 = gamma_b[0] + kp * e0 + ki * integral[0]
+            c1 = gamma_b[1] + kp * e1 + ki * integral[1]
+            left = (c0 - 0.5 * TRACK * c1) / WHEEL_RADIUS
+            right = (c0 + 0.5 * TRACK * c1) / WHEEL_RADIUS
+            if not (abs(left) < LARGEST_COMMAND and abs(right) < LARGEST_COMMAND):
+                return False
             d.ctrl[:4] = (left, left, right, right)
         elif self.kind == "omni":
-            c, s = np.cos(d.qpos[2]), np.sin(d.qpos[2])
+            yaw = float(d.qpos[2])
+            c, s = math.cos(yaw), math.sin(yaw)
             vx, vy, w = gamma_b
             d.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)
+        return True
+
+
+def _as_slice(index: np.ndarray) -> np.ndarray | slice:
+    """Consecutive indices as a slice (a view, no gather), others as they are."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
 
 
 def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:

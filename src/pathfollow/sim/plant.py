@@ -6,24 +6,41 @@ the Husky's low-level loop does), γ_s (steering rate).
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from ..compiled import bind
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
 
 
-class HeldInputs(NamedTuple):
-    """The inputs held over one step: the joint drive A u_m [N·m], the back-EMF damping D,
-    γ_b and γ_s."""
+@structref.register
+class IntegratorType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
-    drive: np.ndarray
-    damping: np.ndarray
-    gamma_b: np.ndarray
-    gamma_s: np.ndarray
+
+class Integrator(structref.StructRefProxy):
+    """The buffers of one RK4 step of the nominal plant, passed to the compiled stages as one
+    pointer: the step's start X, the current stage's state, the four stages' rates, the q, q̇
+    and joint torque Pinocchio's ``aba`` reads, the held inputs (A, D, A u_m, γ_b, γ_s) and
+    the result."""
+
+
+_INTEGRATOR_FIELDS = ["robot", "work", "start", "stage", "rates", "q", "dq", "tau", "gain",
+                      "damping", "drive", "gamma_b", "gamma_s", "result"]  # fmt: skip
+structref.define_proxy(Integrator, IntegratorType, _INTEGRATOR_FIELDS)
+
+
+@nb.njit(cache=True)
+def _new_integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive, gamma_b,
+                    gamma_s, result):  # fmt: skip
+    return Integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive,
+                      gamma_b, gamma_s, result)  # fmt: skip
 
 
 class NominalPlant:
@@ -49,10 +66,21 @@ class NominalPlant:
         import pinocchio as pin
 
         self._aba, self._model, self._data = pin.aba, model, model.createData()
+        self._world = pin.Convention.WORLD  # (the faster of aba's two conventions)
         self._gain, self._damping = arm.actuator.gain, arm.actuator.damping
         self._work = robot.work()
         self._X = np.zeros(self.layout.size)
+        n, nx, base = robot.n, self.layout.size, robot.base
+        self._buffers = (np.zeros(n), np.zeros(n), np.zeros(n))  # a stage's q, q̇, torque
+        self._result = np.zeros(nx)
+        self._integrator = _new_integrator(
+            robot.data, self._work, np.zeros(nx), np.zeros(nx), np.zeros((4, nx)),
+            *self._buffers, np.ascontiguousarray(self._gain, float),
+            np.ascontiguousarray(self._damping, float), np.zeros(n), np.zeros(base.delta_b),
+            np.zeros(base.delta_s), self._result,
+        )  # fmt: skip
         self._rk4: Any = None
+        self._start: Any = None
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Start from ``state``; returns the state vector X."""
@@ -83,22 +111,16 @@ class NominalPlant:
         return out
 
     def rk4(self, X, dt, u_m, gamma_b, gamma_s) -> np.ndarray:
-        """One classical Runge-Kutta step of dt [s] with the inputs held."""
-        lay = self.layout
-        held = HeldInputs(self._gain * u_m, self._damping, np.ascontiguousarray(gamma_b, float),
-                          np.ascontiguousarray(gamma_s, float))  # fmt: skip
-        rates = np.empty((4, len(X)))
-        tau = held.drive - self._damping * X[lay.dq]
-        stage = X
-        aba, model, data = self._aba, self._model, self._data
-        robot, work = self.robot.data, self._work
+        """One classical Runge-Kutta step of dt [s] with the inputs held; a new array."""
+        plan, (q, dq, tau) = self._integrator, self._buffers
+        if self._rk4 is None:  # bound to the argument types once
+            self._start = bind(rk4_start, plan, X, u_m, gamma_b, gamma_s, loose=(1, 2, 3, 4))
+            self._rk4 = bind(rk4_stage, plan, q, 0, dt)
+        self._start(plan, X, u_m, gamma_b, gamma_s)
+        aba, model, data, stage, world = self._aba, self._model, self._data, self._rk4, self._world
         for i in range(4):
-            ddq = aba(model, data, stage[lay.q], stage[lay.dq], tau)
-            args = (X, stage, ddq, rates, i, dt, robot, work, held, tau)
-            if self._rk4 is None:
-                self._rk4 = bind(rk4_stage, *args, loose=(0, 1, 2))
-            stage = self._rk4(*args)
-        return stage
+            stage(plan, aba(model, data, q, dq, tau, world), i, dt)
+        return self._result.copy()
 
 
 def scaled_model(model, mass_scale: float, inertia_scale: float):
@@ -139,22 +161,40 @@ def base_rates(X, robot, work, gamma_b, gamma_s, ddq, out):
 
 
 @nb.njit(cache=True)
-def rk4_stage(X, stage, ddq, rates, i, dt, robot, work, held, tau):
-    """Stage i of RK4: its rates from the stage state and its q̈; returns the next stage's
-    state (or, after the fourth, the step's result) and writes the joint torque for the next
-    stage into ``tau``. ``held`` is a :class:`HeldInputs`."""
+def rk4_start(it, X, u_m, gamma_b, gamma_s):
+    """Hold the inputs (A u_m, γ_b, γ_s) and set the first stage at X."""
+    n = u_m.shape[0]
+    for j in range(X.shape[0]):
+        it.start[j] = X[j]
+        it.stage[j] = X[j]
+    for j in range(n):
+        it.drive[j] = it.gain[j] * u_m[j]
+        it.q[j] = X[j]
+        it.dq[j] = X[n + j]
+        it.tau[j] = it.drive[j] - it.damping[j] * X[n + j]
+    for j in range(gamma_b.shape[0]):
+        it.gamma_b[j] = gamma_b[j]
+    for j in range(gamma_s.shape[0]):
+        it.gamma_s[j] = gamma_s[j]
+
+
+@nb.njit(cache=True)
+def rk4_stage(it, ddq, i, dt):
+    """Stage i of RK4 from its q̈ (Pinocchio's ``aba`` at the stage): its rates, then the
+    next stage's state, q, q̇ and torque, or after the fourth stage the step's result."""
     n = ddq.shape[0]
-    base_rates(stage, robot, work, held.gamma_b, held.gamma_s, ddq, rates[i])
+    X, stage, rates = it.start, it.stage, it.rates
+    base_rates(stage, it.robot, it.work, it.gamma_b, it.gamma_s, ddq, rates[i])
     nx = X.shape[0]
-    out = np.empty(nx)
     if i == 3:
         for j in range(nx):
-            out[j] = X[j] + (dt / 6.0) * (rates[0, j] + 2.0 * rates[1, j] + 2.0 * rates[2, j]
-                                          + rates[3, j])  # fmt: skip
-        return out
+            it.result[j] = X[j] + (dt / 6.0) * (rates[0, j] + 2.0 * rates[1, j]
+                                                + 2.0 * rates[2, j] + rates[3, j])  # fmt: skip
+        return
     h = dt if i == 2 else 0.5 * dt
     for j in range(nx):
-        out[j] = X[j] + h * rates[i, j]
+        stage[j] = X[j] + h * rates[i, j]
     for j in range(n):
-        tau[j] = held.drive[j] - held.damping[j] * out[n + j]
-    return out
+        it.q[j] = stage[j]
+        it.dq[j] = stage[n + j]
+        it.tau[j] = it.drive[j] - it.damping[j] * stage[n + j]

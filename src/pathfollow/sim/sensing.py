@@ -10,6 +10,7 @@ filter of time constant ``localization_blend_s``, which bounds the drift.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -101,15 +102,18 @@ class Sensors:
             self._odom, self._true_prev = pose.copy(), pose.copy()
             return pose.copy()
         # the true motion over the step, in the body frame, plus a random walk
-        c, s = np.cos(self._true_prev[2]), np.sin(self._true_prev[2])
-        dx, dy = pose[0] - self._true_prev[0], pose[1] - self._true_prev[1]
+        x0, y0, th0 = self._true_prev.tolist()
+        x, y, th = pose.tolist()
+        c, s = math.cos(th0), math.sin(th0)
+        dx, dy = x - x0, y - y0
         forward, lateral = c * dx + s * dy, -s * dx + c * dy
-        turn = (pose[2] - self._true_prev[2] + np.pi) % (2.0 * np.pi) - np.pi  # yaw may wrap
-        walk = self._rng.normal(scale=sigma * np.sqrt(self.dt), size=3) * np.array([1, 1, 2.0])
-        forward, lateral, turn = forward + walk[0], lateral + walk[1], turn + walk[2]
-        c, s = np.cos(self._odom[2]), np.sin(self._odom[2])
-        self._odom = self._odom + np.array([c * forward - s * lateral, s * forward + c * lateral,
-                                            turn])  # fmt: skip
+        turn = (th - th0 + math.pi) % (2.0 * math.pi) - math.pi  # yaw may wrap
+        w0, w1, w2 = self._rng.normal(scale=sigma * math.sqrt(self.dt), size=3).tolist()
+        forward, lateral, turn = forward + w0, lateral + w1, turn + 2.0 * w2
+        ox, oy, oth = self._odom.tolist()
+        c, s = math.cos(oth), math.sin(oth)
+        self._odom = np.array([ox + (c * forward - s * lateral), oy + (s * forward + c * lateral),
+                               oth + turn])  # fmt: skip
         self._true_prev = pose.copy()
         self._steps += 1
         if fix_sigma > 0.0 and self._steps % self._fix_every == 0:

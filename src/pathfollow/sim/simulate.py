@@ -44,8 +44,7 @@ class _Log:
         self.t = 0.0  # the step being taken [s]
         self.yaw_variation = 0.0
         sl = controller.diagnostics_slices
-        self._in_tube, self._margin = sl["in_tube"].start, sl["tube_margin"].start
-        self._theta = controller.robot.state_layout.theta
+        self.in_tube_index, self._margin = sl["in_tube"].start, sl["tube_margin"].start
 
     def record(self, k: int, t: float, diag, X, gamma_b, u) -> bool:
         """Log step k if due; False when the output has left the tube (the run ends there,
@@ -53,19 +52,21 @@ class _Log:
         logging = k % self.every == 0 or k == self.steps
         if logging:
             self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
-        if diag[self._in_tube] < 0.5:
+        if diag[self.in_tube_index] < 0.5:
             self.reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[self._margin]:.3g})"
             if not logging:
                 self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
             return False
         return True
 
-    def moved(self, k: int, before: np.ndarray, after: np.ndarray) -> None:
+    def moved(self, k: int, theta_before: float, theta_after: float) -> None:
         """After a step: the yaw's variation (MuJoCo's yaw is wrapped to (−π, π]), progress."""
-        turn = float(after[self._theta] - before[self._theta])
-        if math.isfinite(turn):  # (a diverged state ends the run at the next step)
+        turn = float(theta_after) - float(theta_before)
+        if -math.pi < turn < math.pi:  # the common case, no wrap
+            self.yaw_variation += abs(turn)
+        elif math.isfinite(turn):  # (a diverged state ends the run at the next step)
             self.yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
-        if self.progress is not None and k % self.report_every == 0:
+        if k % self.report_every == 0 and self.progress is not None:
             self.progress(k / self.steps)
 
 
@@ -152,12 +153,14 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
                sensors: Sensors | None) -> None:  # fmt: skip
     """The controller every dt, its command held while the plant advances over dt."""
     lay = plant.layout
+    in_tube, theta = log.in_tube_index, lay.theta
+    gamma_now = controller.state.arrays.gamma_b  # advanced in place by each step
+    now = X.copy()  # the plant's state, copied in each step, and the measurement's views of it
+    truth = Measurement(now[lay.q], now[lay.dq], now[lay.base], now[lay.psi])
     for k in range(log.steps + 1):
         t = log.t = k * dt
-        measurement = Measurement(X[lay.q], X[lay.dq], X[lay.base], X[lay.psi])
-        if sensors is not None:
-            measurement = sensors.measure(measurement)
-        gamma_b = controller.state.gamma_b
+        measurement = truth if sensors is None else sensors.measure(truth)
+        gamma_b = gamma_now.copy()  # γ_b before the step, for the log
         start = time.perf_counter()
         try:
             command = controller.step(measurement, dt)
@@ -167,11 +170,15 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
                 log.reason += f" ({plant.failure})"
             return
         log.step_seconds.append(time.perf_counter() - start)
-        if not log.record(k, t, command.diagnostics, X, gamma_b, command.u) or k == log.steps:
+        if k % log.every == 0 or k == log.steps or command.record[in_tube] < 0.5:
+            if not log.record(k, t, command.diagnostics, X, gamma_b, command.u):
+                return
+        if k == log.steps:
             return
-        before = X
+        turn_from = X[theta]
         X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
-        log.moved(k, before, X)
+        now[:] = X
+        log.moved(k, turn_from, X[theta])
 
 
 def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarray, dt: float,
@@ -217,7 +224,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
             return
         if k == log.steps:
             break
-        before = Z[:nx]
+        turn_from = Z[lay.theta]
         try:
             r2, _ = rates(Z + 0.5 * dt * r1, t + 0.5 * dt)
             r3, _ = rates(Z + 0.5 * dt * r2, t + 0.5 * dt)
@@ -226,7 +233,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
             log.reason = f"state not finite at t = {t + dt:.3f} s"
             return
         Z = Z + (dt / 6.0) * (r1 + 2.0 * r2 + 2.0 * r3 + r4)  # the stages' rates r1 … r4
-        log.moved(k, before, Z[:nx])
+        log.moved(k, turn_from, Z[lay.theta])
         if not np.all(np.isfinite(Z[:nx])):
             log.reason = f"state not finite at t = {t + dt:.3f} s"
             return
