@@ -29,4 +29,4 @@ def run() -> None:
         cold = _wall_s(cache, Path(tmp) / "cold")
         warm = _wall_s(cache, Path(tmp) / "warm")
     report("first run, compile caches empty (example1, 1 s)", cold, "s", 10.0)
-    report("  the same run again, caches warm", warm, "s")
+    report("  first run after `pathfollow compile` (make's set-up): warm", warm, "s")

@@ -10,7 +10,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def cholesky_solve(upper, rhs, chol):
     """rhs ← M⁻¹ rhs in place, M symmetric positive definite given by its upper triangle
     ``upper`` (N, N); ``chol`` (N, N) receives the lower Cholesky factor. A matrix that is not

@@ -21,7 +21,7 @@ def linearize(jacobian: np.ndarray, drift: np.ndarray, a: np.ndarray, B: np.ndar
     return alpha, beta
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def alpha_beta(jacobian, drift, a, B, alpha, beta):
     """α and β of eqs. (23)-(24) into ``alpha``, ``beta``; ``jacobian`` is Dφ flat, row-major."""
     p, ni = B.shape

@@ -63,7 +63,7 @@ def transversal_gains(poles, name: str) -> tuple[float, float, float]:
     return float(coeffs[3]), float(coeffs[2]), float(coeffs[1])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def transversal_loop(xi_int, xi, xi_dot, k0, k1, k2, approach_speed, v_xi) -> bool:
     """v_ξ of every chain into ``v_xi``; True when ∫ξ should hold: the approach speed clips
     the reference and the output is closing in (so the integral does not wind up on the way,
@@ -96,7 +96,7 @@ class Reference(NamedTuple):
     lap: float  # the loop's length when the target is a place on a closed path [m], else 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def speed_reference(t, prof_t, prof_v):
     """Piecewise-linear speed profile at t: (η2ref [m/s], η̇2ref [m/s²]); held past its ends."""
     n = prof_t.shape[0]
@@ -111,7 +111,7 @@ def speed_reference(t, prof_t, prof_v):
     return prof_v[i] + slope * (t - prof_t[i]), slope
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def tangential_reference(t, eta, eta_dot, reference, k_stop):
     """η2ref and its time derivative for a :class:`Reference`, with the brake onto its target.
 

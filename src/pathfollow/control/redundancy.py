@@ -34,7 +34,7 @@ class Limits(NamedTuple):
     steering_rate_limit: float
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def preferred_input(q, dq, psi, limits, r):
     """r(x) of eqs. (31)-(32) for :class:`Limits`, plus an optional joint-rate term −k_d q̇;
     the steering entries biased toward ψ = 0: r = −(γ_s,max / ψ_max) ψ."""
@@ -67,7 +67,7 @@ def redundancy_work(p: int, ni: int) -> RedundancyWork:
                           np.zeros((p, p)), np.zeros((ni, ni)), np.zeros((3, 3)))  # fmt: skip
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def smallest_eigenvalue(S, k, scratch):
     """λ_min of the leading k × k block of a symmetric matrix: closed form for k <= 3, cyclic
     Jacobi rotations otherwise (``scratch`` (≥k, ≥k) is overwritten)."""
@@ -95,7 +95,7 @@ def smallest_eigenvalue(S, k, scratch):
     return _jacobi_smallest(S, k, scratch)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _jacobi_smallest(S, k, A):
     """λ_min by cyclic Jacobi rotations (Golub & Van Loan, Alg. 8.5.3) on a copy in A."""
     for i in range(k):
@@ -132,7 +132,7 @@ def _jacobi_smallest(S, k, A):
     return low
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def steering_weights(w_inv, psi, psi_max, out):
     """W⁻¹ into ``out`` with each steering rate's weight raised as its angle nears ±ψ_max: its
     weight is divided by 1 − (ψ/ψ_max)² (floored at 1e-3), so steering further costs more.
@@ -156,7 +156,7 @@ def steering_weights(w_inv, psi, psi_max, out):
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def base_sigma_min(beta, n, gram):
     """Smallest singular value of β's base and steering columns (0 without a base): zero
     when the base alone cannot move the output in every direction it has, e.g. a car-like
@@ -174,7 +174,7 @@ def base_sigma_min(beta, n, gram):
     return np.sqrt(max(smallest_eigenvalue(gram, k, gram), 0.0))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
     """Eq. (33) with damping; writes u and returns (σ_min(β), μ²). ``work``: a
     :class:`RedundancyWork`."""

@@ -52,7 +52,7 @@ def robust_parameters(
     return RobustTerm(float(bound), float(layer), float(P[2, 0]), float(P[2, 1]), float(P[2, 2]))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def lyapunov_redesign(xi_int, xi, xi_dot, term, v_xi):
     """Add the robust term (a :class:`RobustTerm`) to ``v_xi`` in place."""
     m = xi.shape[0]

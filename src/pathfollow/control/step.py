@@ -145,7 +145,7 @@ _PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _new_plan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass, nle,
               state):  # fmt: skip
     return StepPlan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass,
@@ -164,7 +164,7 @@ def make_plan(
                      mass, nle, state)  # fmt: skip
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def control_step(plan, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
     """:func:`control_law` in the plan's own state, advanced by dt when the result is finite;
     Pinocchio's frame terms given, its M and Cq̇ + G read where it wrote them."""
@@ -172,14 +172,14 @@ def control_step(plan, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
     return control_law(plan, plan.state, arm, q, dq, base, psi, dt, True)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def evaluate_law(plan, state, position, rotation, jacobian, jdq, q, dq, base, psi):
     """:func:`control_law` in ``state`` (a :class:`StateArrays`), advancing nothing."""
     arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
     return control_law(plan, state, arm, q, dq, base, psi, 0.0, False)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
     """One evaluation of the control law in controller state ``state`` (a
     :class:`StateArrays`, whose λ* is the projection's warm start); writes ``plan.work``'s u

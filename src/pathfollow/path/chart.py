@@ -66,7 +66,7 @@ def chart_offsets(p: int):
     return offsets(ChartOffsets, CHART_FIELDS, p)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def chart_kernel(path, lay, y, ydot, guess, out):
     """Project y on ``path`` (a :class:`ChartData`) from ``guess``, then write φ, φ̇, Dφ and
     the drift into ``out`` at the offsets ``lay`` (:func:`chart_offsets`)."""
@@ -139,7 +139,7 @@ def chart_kernel(path, lay, y, ydot, guess, out):
     out[lay.tube_margin] = margin
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def frame_kernel(path, lam, E):
     """The frame and its two λ-derivatives at λ into ``E`` (p, 3, p); returns the framing ratio."""
     p = path.coeffs.shape[2]

@@ -33,7 +33,7 @@ _RMF_SAMPLES_PER_SEGMENT = 8
 # ------------------------------------------------------------------ jet arithmetic
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _det(a):
     n = a.shape[0]
     if n == 1:
@@ -67,7 +67,7 @@ def _det(a):
     return det
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _gcross(rows, out):
     """Generalized cross product of p − 1 rows in R^p: out·x = det[rows; x] for every x."""
     m, p = rows.shape
@@ -92,7 +92,7 @@ def _gcross(rows, out):
         out[k] = sign * _det(minor)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _complete_jet(E):
     """E[p−1] := generalized cross product of E[0..p−2], with its first two derivatives
     (multilinearity: (X)' = Σ X(…a_i'…), (X)'' = Σ X(…a_i''…) + 2 Σ_{i<j} X(…a_i'…a_j'…))."""
@@ -123,7 +123,7 @@ def _complete_jet(E):
                 E[p - 1, 2, k] += 2.0 * tmp[k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _rows_of(E, i, j, rows, order):
     """rows[r] = E[r, order] for r in (i, j), E[r, 0] for the others."""
     for r in range(rows.shape[0]):
@@ -132,7 +132,7 @@ def _rows_of(E, i, j, rows, order):
             rows[r, k] = E[r, d, k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def frame_jets(G, E):
     """Gram-Schmidt on generator jets ``G`` (p−1, 3, p), completion by orientation.
 
@@ -186,7 +186,7 @@ def frame_jets(G, E):
     return worst
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def generator_jets(x, coeffs, period, mode, nx, ncoeffs, lam, sig, nsig, G):
     """Fill ``sig`` (6, p) with σ … σ^(5) at λ and ``G`` with the generator jets of the frame.
 
@@ -254,7 +254,7 @@ def _initial_normals(t0: np.ndarray, count: int) -> np.ndarray:
     return np.array(basis[1:])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _double_reflection(pts, tan, r0):
     n, p = pts.shape
     m = r0.shape[0]

@@ -17,7 +17,7 @@ MAX_ITERATIONS = 60
 STEP_TOLERANCE = 1e-9  # stop after a Newton step below this fraction of a knot span
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def closest_point(x, coeffs, period, y, lam, sig):
     """Newton on g(λ) = ⟨σ'(λ), y − σ(λ)⟩ = 0 from ``lam``; ``sig`` (≥3, p) is scratch.
 

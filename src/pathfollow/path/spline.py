@@ -92,7 +92,7 @@ def segment_arc_lengths(knots: np.ndarray, coeffs: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- compiled evaluation
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def wrap(x: np.ndarray, period: float, lam: float) -> float:
     """λ taken into ``[x_0, x_0 + period)`` for closed curves; unchanged for open ones."""
     if period > 0.0:
@@ -100,7 +100,7 @@ def wrap(x: np.ndarray, period: float, lam: float) -> float:
     return lam
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def segment(x: np.ndarray, lam: float) -> int:
     """Index i of the segment with ``x_i <= λ < x_{i+1}`` (end segments extend outward)."""
     n = x.shape[0] - 1
@@ -118,7 +118,7 @@ def segment(x: np.ndarray, lam: float) -> int:
     return lo
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def derivatives(x, coeffs, period, lam, order, out):
     """Write σ(λ), σ'(λ), …, σ^(order)(λ) into ``out[0..order]`` (rows of length p)."""
     lam = wrap(x, period, lam)
@@ -136,7 +136,7 @@ def derivatives(x, coeffs, period, lam, order, out):
             out[d, j] = acc
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def arc_length(x, coeffs, arc, period, lam):
     """Arc length from ``x_0`` to λ [m] (eq. 15); on closed curves it counts whole laps."""
     laps = 0.0

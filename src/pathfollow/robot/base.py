@@ -78,7 +78,7 @@ class Base:
         return S, dS
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def sigma_matrix(kind, wheelbase, psi, S, dS):
     """Fill Σ(ψ) and ∂Σ/∂ψ for base ``kind`` (see the table above)."""
     if kind == DIFF_DRIVE:

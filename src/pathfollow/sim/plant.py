@@ -36,7 +36,7 @@ _INTEGRATOR_FIELDS = ["robot", "work", "start", "stage", "rates", "q", "dq", "ta
 structref.define_proxy(Integrator, IntegratorType, _INTEGRATOR_FIELDS)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _new_integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive, gamma_b,
                     gamma_s, result):  # fmt: skip
     return Integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive,
@@ -137,7 +137,7 @@ def scaled_model(model, mass_scale: float, inertia_scale: float):
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def base_rates(X, robot, work, gamma_b, gamma_s, ddq, out):
     """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ(ψ) γ_b (eq. 3), ψ̇ = γ_s (eq. 4)."""
     n = ddq.shape[0]
@@ -160,7 +160,7 @@ def base_rates(X, robot, work, gamma_b, gamma_s, ddq, out):
         out[2 * n + 3 + i] = gamma_s[i]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def rk4_start(it, X, u_m, gamma_b, gamma_s):
     """Hold the inputs (A u_m, γ_b, γ_s) and set the first stage at X."""
     n = u_m.shape[0]
@@ -178,7 +178,7 @@ def rk4_start(it, X, u_m, gamma_b, gamma_s):
         it.gamma_s[j] = gamma_s[j]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def rk4_stage(it, ddq, i, dt):
     """Stage i of RK4 from its q̈ (Pinocchio's ``aba`` at the stage): its rates, then the
     next stage's state, q, q̇ and torque, or after the fourth stage the step's result."""
