@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..robot.model import world_from_base
 from ..sim.result import Result
 
 LAP_COLORS = ["tab:blue", "tab:purple", "tab:orange", "tab:green"]
@@ -37,22 +38,21 @@ def _lap_index(result: Result, k: int) -> int:
 def _arm_world(result: Result, k: int) -> np.ndarray:
     robot = result.robot
     q = result.block("q")[k]
-    links = robot.arm.link_positions(q) @ robot.mount.rotation().T + robot.mount.translation()
+    links = robot.mount.to_base(robot.arm.link_positions(q))
     links = np.vstack((np.array([robot.mount.x, robot.mount.y, 0.0]), links))
-    th = result["base_theta"][k]
-    c, s = np.cos(th), np.sin(th)
-    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return links @ R.T + np.array([result["base_x"][k], result["base_y"][k], 0.0])
+    return world_from_base(_base_pose(result, k), links)
+
+
+def _base_pose(result: Result, k: int) -> np.ndarray:
+    return np.array([result["base_x"][k], result["base_y"][k], result["base_theta"][k]])
 
 
 def _footprint(result: Result, k: int) -> np.ndarray:
     length, width = result.robot.base.footprint
-    x, y, th = result["base_x"][k], result["base_y"][k], result["base_theta"][k]
-    corners = np.array([[length / 2, width / 2], [length / 2, -width / 2],
-                        [-length / 2, -width / 2], [-length / 2, width / 2],
-                        [length / 2, width / 2]])  # fmt: skip
-    c, s = np.cos(th), np.sin(th)
-    return corners @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+    corners = np.array([[length / 2, width / 2, 0.0], [length / 2, -width / 2, 0.0],
+                        [-length / 2, -width / 2, 0.0], [-length / 2, width / 2, 0.0],
+                        [length / 2, width / 2, 0.0]])  # fmt: skip
+    return world_from_base(_base_pose(result, k), corners)[:, :2]
 
 
 def top_view(result: Result, interval: float = 2.0) -> Any:

@@ -52,6 +52,10 @@ class Mount:
     def translation(self) -> np.ndarray:
         return np.array([self.x, self.y, self.z])
 
+    def to_base(self, points: np.ndarray) -> np.ndarray:
+        """Points (3,) or (K, 3) given in the arm's root, in the base frame [m]."""
+        return np.asarray(points, float) @ self.rotation().T + self.translation()
+
 
 @dataclass(slots=True)
 class RobotState:
@@ -176,8 +180,7 @@ class MobileManipulator:
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
         position, rotation = self.arm.pose(state.q)
-        h = self.data.mount_rotation @ position + self.data.mount_translation
-        y = world_from_base(state.base, h)
+        y = world_from_base(state.base, self.mount.to_base(position))
         if self.p == 4:
             axis = self.data.mount_rotation @ rotation[:, self.data.pitch_axis]
             return np.append(y, np.arcsin(np.clip(axis[2], -1.0, 1.0)))
@@ -185,7 +188,7 @@ class MobileManipulator:
 
     def ee_in_base(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the base frame [m]."""
-        return self.data.mount_rotation @ self.arm.position(q) + self.data.mount_translation
+        return self.mount.to_base(self.arm.position(q))
 
     def kinematics(
         self, state: RobotState, gamma_b: np.ndarray, rho: float
@@ -216,7 +219,7 @@ def world_from_base(base: np.ndarray, point: np.ndarray) -> np.ndarray:
 AXES = ("x", "y", "z")
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def output_kinematics(robot, arm, dq, base, psi, gamma_b, rho, work, y, yd, a, B):
     """Write y, ẏ, a, B (p rows) for the formulas in the module docstring, from the robot's
     constants ``robot`` (:class:`RobotData`), Pinocchio's ``arm`` (:class:`ArmTerms`), the
@@ -333,7 +336,7 @@ def output_kinematics(robot, arm, dq, base, psi, gamma_b, rho, work, y, yd, a, B
         _pitch_rows(robot, arm, dq, sol, y, yd, a, B)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _pitch_rows(robot, arm, dq, sol, y, yd, a, B):
     """Row 4 (p = 4): the pitch φ of the end-effector axis over the ground (module docstring).
     ``sol`` holds M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ] (J_ω in the base frame)."""

@@ -22,6 +22,7 @@ from ..control.controller import Controller, ControllerConfig
 from ..errors import PathfollowError, ScenarioError, shown
 from ..path import Path
 from ..robot import MobileManipulator, Mount, RobotState, make_robot
+from ..robot.model import world_from_base
 
 # key -> (kind, default, meaning); kinds: number, positive, bool, string, list, table
 SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
@@ -363,9 +364,8 @@ class Scenario:
         elif ini["ee_xy"] is not None:
             ex, ey = _numbers(ini["ee_xy"], "initial.ee_xy", 2)
             th = math.radians(float(ini["heading_deg"]))
-            h = robot.ee_in_base(q)
-            c, s = math.cos(th), math.sin(th)
-            base = np.array([ex - (c * h[0] - s * h[1]), ey - (s * h[0] + c * h[1]), th])
+            hx, hy, _ = world_from_base(np.array([0.0, 0.0, th]), robot.ee_in_base(q))
+            base = np.array([ex - hx, ey - hy, th])
         else:
             base = np.zeros(3)
         ds = robot.base.delta_s
