@@ -186,13 +186,8 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
             for k in range(ni):
                 acc += beta[i, k] * w_inv[k, j]
             bw[i, j] = acc
-    for i in range(p):  # βW⁻¹βᵀ, and v − α − β r
-        for j in range(i, p):
-            acc = 0.0
-            for k in range(ni):
-                acc += bw[i, k] * beta[j, k]
-            S[i, j] = acc
-            S[j, i] = acc
+    _times_transposed(bw, beta, S)  # βW⁻¹βᵀ
+    for i in range(p):  # v − α − β r
         acc = v[i] - alpha[i]
         for k in range(ni):
             acc -= beta[i, k] * r[k]
@@ -207,12 +202,19 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
         for i in range(p):
             acc += bw[i, j] * rhs[i, 0]
         u[j] = acc
-    for i in range(p):  # ββᵀ, for σ_min(β)
+    _times_transposed(beta, beta, S)  # ββᵀ, for σ_min(β)
+    sig2 = smallest_eigenvalue(S, p, work.eig)
+    return np.sqrt(max(sig2, 0.0)), mu2
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _times_transposed(a, b, S):
+    """S = a bᵀ for a product known to be symmetric (its upper triangle, mirrored)."""
+    p, ni = a.shape
+    for i in range(p):
         for j in range(i, p):
             acc = 0.0
             for k in range(ni):
-                acc += beta[i, k] * beta[j, k]
+                acc += a[i, k] * b[j, k]
             S[i, j] = acc
             S[j, i] = acc
-    sig2 = smallest_eigenvalue(S, p, work.eig)
-    return np.sqrt(max(sig2, 0.0)), mu2
