@@ -68,14 +68,17 @@ def run() -> None:
     with tempfile.TemporaryDirectory() as folder:
         urdf = FilePath(folder) / "chain12.urdf"
         urdf.write_text(chain_urdf(12))
+        tiago = load_scenario("tiago")
         calls = {
             "panda-omni": stepper(panda, path),
+            "tiago": stepper(tiago.build_robot(), tiago.build_path()),
             4: stepper(load_scenario("example1").build_robot(), path),
             7: stepper(make_robot(arm="panda", ee_frame="panda_hand_tcp"), path),
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
         }
         t = interleaved_us(calls)
     report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 15.0)
+    report("controller.step, warm, TIAGo (8 joints, diff-drive)", t["tiago"], "µs", 15.0)
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
     report("  ratio 7 / 4 joints", t[7] / t[4], "x")

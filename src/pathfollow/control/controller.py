@@ -388,8 +388,17 @@ class Controller:
         """
         lam = self._state.arrays.lam
         known = lam[0] == lam[0]  # λ* known (not NaN): a warm start
-        fits = known and self._fits(measurement)  # the first step: every check
-        m = measurement if fits else self._checked(measurement)
+        m, f64, (sq, sb, sp) = measurement, _F64, self._sizes
+        try:  # the fast path, as _fits (inline: this is the 1 kHz loop)
+            fits = known and (
+                m.q.dtype == f64 and m.dq.dtype == f64 and m.base.dtype == f64
+                and m.psi.dtype == f64 and m.q.shape == sq and m.dq.shape == sq
+                and m.base.shape == sb and m.psi.shape == sp
+            )  # fmt: skip
+        except AttributeError:
+            fits = False
+        if not fits:  # the first step, or anything else: every check
+            m = self._checked(measurement)
         if dt != self._dt:
             _check_dt(dt)
             self._dt = dt
