@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from pathfollow.scenarios import SCHEMA, builtin_names, load_scenario
@@ -120,6 +121,73 @@ def test_every_schema_key_is_documented():
     for table, keys in SCHEMA.items():
         for key in keys:
             assert f"`{key}`" in doc, f"{table}.{key} is not in docs/scenarios.md"
+
+
+def _documented_defaults() -> dict[tuple[str, str], str]:
+    """(table, key) -> the default column of docs/scenarios.md's tables."""
+    from pathlib import Path
+
+    out, table = {}, None
+    for line in (Path(__file__).parents[1] / "docs" / "scenarios.md").read_text().splitlines():
+        if line.startswith("## "):
+            heading = line[3:].strip()
+            table = (
+                "" if heading == "Top level" else heading.strip("`[]") if "[" in heading else None
+            )
+        elif table is not None and line.startswith("| `"):
+            key, default = (cell.strip() for cell in line.strip("|").split("|")[:2])
+            out[table, key.strip("`")] = default
+    return out
+
+
+def _read_default(cell: str):
+    """The value a docs cell starts with (a number, a list, a quoted string, true/false), or
+    None when the cell is prose ("the joint limits", "see below")."""
+    import ast
+
+    token = cell.split(" (")[0].strip().strip("`")
+    if token in ("true", "false"):
+        return token == "true"
+    try:
+        return ast.literal_eval(token)
+    except (ValueError, SyntaxError):
+        return None
+
+
+def test_every_documented_default_is_the_schema_s():
+    """docs/scenarios.md against the schema, whose defaults come from the configuration
+    dataclasses (ControllerConfig, Base, PlantConfig, SensingConfig)."""
+    documented = _documented_defaults()
+    checked = 0
+    for table, keys in SCHEMA.items():
+        for key, (_, default, _) in keys.items():
+            if default is None:
+                continue
+            value = _read_default(documented[table, key])
+            assert value is not None, f"{table}.{key}: the docs give {documented[table, key]!r}"
+            if isinstance(default, list):
+                np.testing.assert_allclose(value, default, err_msg=f"{table}.{key}")
+            else:
+                assert value == default, f"{table}.{key}: docs {value!r}, schema {default!r}"
+            checked += 1
+    assert checked >= 30  # every numeric, boolean and string default is compared
+
+
+def test_the_schema_s_defaults_are_the_dataclasses():
+    import dataclasses
+    import math
+
+    from pathfollow.control import ControllerConfig
+    from pathfollow.robot import Base
+    from pathfollow.sim.mujoco_plant import PlantConfig
+    from pathfollow.sim.sensing import SensingConfig
+
+    assert SCHEMA["controller"]["transversal_poles"][1] == list(ControllerConfig.transversal_poles)
+    assert SCHEMA["robot"]["wheelbase"][1] == Base.wheelbase
+    assert math.radians(SCHEMA["robot"]["steering_limit_deg"][1]) == Base.steering_limit
+    assert SCHEMA["plant"]["timestep"][1] == PlantConfig.timestep
+    for f in dataclasses.fields(SensingConfig):
+        assert SCHEMA["sensing"][f.name][1] == f.default, f.name
 
 
 def test_builtins_load():

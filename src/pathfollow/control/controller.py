@@ -74,7 +74,7 @@ class ControllerConfig:
 
     speed: float | list = 0.1
     target_eta: float | None = None
-    transversal_poles: tuple[float, ...] = (-2.0, -3.0)
+    transversal_poles: tuple[float, ...] = (-4.0, -5.0)
     tangential_poles: tuple[float, float] = (-2.0, -3.0)
     stop_gain: float = 0.5
     rho: float = -10.0

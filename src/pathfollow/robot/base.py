@@ -15,6 +15,7 @@ fixed           0   0  (none: the arm alone)                       —
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -40,9 +41,9 @@ class Base:
     """
 
     kind: str = "diff-drive"
-    wheelbase: float = 0.0
+    wheelbase: float = 0.8
     footprint: tuple[float, float] = (0.99, 0.67)
-    steering_limit: float = 0.6
+    steering_limit: float = math.radians(35.0)
     steering_rate_limit: float = 1.0
 
     def __post_init__(self) -> None:

@@ -8,6 +8,7 @@ Unknown keys and wrong values raise :class:`ScenarioError` naming the key and th
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import tomllib
@@ -21,8 +22,11 @@ import numpy as np
 from ..control.controller import Controller, ControllerConfig
 from ..errors import PathfollowError, ScenarioError, shown
 from ..path import Path
-from ..robot import MobileManipulator, Mount, RobotState, make_robot
+from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
+
+#: a default that is the configuration dataclass's own (see :data:`CONFIG_FIELDS`)
+OWN: Any = object()
 
 # key -> (kind, default, meaning); kinds: number, positive, bool, string, list, table
 SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
@@ -44,12 +48,16 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
         "locked_joints": ("names", None, "joints on the chain to hold at neutral, by name"),
         "armature": ("nonnegs", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
-        "base": ("string", "diff-drive", "'diff-drive', 'omni', 'car-like' or 'fixed'"),
-        "wheelbase": ("positive", 0.8, "car-like: rear axle to front axle [m]"),
-        "steering_limit_deg": ("positive", 35.0, "car-like: |ψ| the steering bias keeps [°]"),
+        "base": ("string", OWN, "'diff-drive', 'omni', 'car-like' or 'fixed'"),
+        "wheelbase": ("positive", OWN, "car-like: rear axle to front axle [m]"),
+        "steering_limit_deg": (
+            "positive",
+            OWN,
+            "car-like: |ψ| the steering bias keeps [°]",
+        ),
         "steering_rate_limit": (
             "positive",
-            1.0,
+            OWN,
             "car-like: γ_s scale of the steering bias [rad/s]",
         ),
         "mount": ("numbers", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
@@ -63,20 +71,28 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
     },
     "controller": {
-        "speed": ("speed", 0.1, "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]"),
+        "speed": (
+            "speed",
+            OWN,
+            "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]",
+        ),
         "target_eta": ("number", None, "position mode: stop at this arc length η1 [m]"),
         "transversal_poles": (
             "numbers",
-            [-4.0, -5.0],
+            OWN,
             "two negative poles of each ξ chain [1/s]; three add ∫ξ action",
         ),
         "tangential_poles": (
             "numbers",
-            [-2.0, -3.0],
+            OWN,
             "two negative poles of the PI speed loop [1/s]",
         ),
-        "stop_gain": ("positive", 0.5, "gain of the brake onto a target or an open end [1/s]"),
-        "rho": ("number", -10.0, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
+        "stop_gain": (
+            "positive",
+            OWN,
+            "gain of the brake onto a target or an open end [1/s]",
+        ),
+        "rho": ("number", OWN, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
         "W": ("weights", None, "weights of eq. (30): diagonal, full matrix, or {arm, base}"),
         "joint_intervals_deg": (
             "intervals",
@@ -89,27 +105,47 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
             "u_max per arm input for eq. (31) (default: actuators)",
         ),
         "posture_damping": ("nonnegs", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
-        "damping_threshold": ("positive", 1e-3, "ε of the damped inverse of βW⁻¹βᵀ"),
-        "robust_bound": ("nonneg", 0.0, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
-        "boundary_layer": ("positive", 0.01, "ε_b of the Lyapunov-redesign term"),
-        "approach_speed": ("nonneg", 0.0, "closing speed onto a far path [m/s] (0 = linear)"),
+        "damping_threshold": ("positive", OWN, "ε of the damped inverse of βW⁻¹βᵀ"),
+        "robust_bound": ("nonneg", OWN, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
+        "boundary_layer": ("positive", OWN, "ε_b of the Lyapunov-redesign term"),
+        "approach_speed": (
+            "nonneg",
+            OWN,
+            "closing speed onto a far path [m/s] (0 = linear)",
+        ),
     },
     "plant": {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
-        "mass_scale": ("positive", 1.0, "factor on the arm's link masses (model error)"),
-        "inertia_scale": ("positive", 1.0, "further factor on their rotational inertias"),
-        "friction_scale": ("positive", 1.0, "factor on wheel-ground friction (mujoco)"),
-        "timestep": ("positive", 0.0005, "the longest MuJoCo step [s], at most 0.001"),
+        "mass_scale": ("positive", OWN, "factor on the arm's link masses (model error)"),
+        "inertia_scale": ("positive", OWN, "further factor on their rotational inertias"),
+        "friction_scale": ("positive", OWN, "factor on wheel-ground friction (mujoco)"),
+        "timestep": ("positive", OWN, "the longest MuJoCo step [s], at most 0.001"),
     },
     "sensing": {
-        "encoder_counts_per_rev": ("count", 0.0, "joint encoder counts per revolution (0: exact)"),
-        "odometry_noise": ("nonneg", 0.0, "σ of the odometry random walk [m/√s] (0: exact)"),
-        "latency_s": ("nonneg", 0.0, "age of every measurement [s]"),
-        "seed": ("count", 0, "seed of the noise"),
-        "velocity_filter_hz": ("positive", 30.0, "low-pass on differentiated encoders [Hz]"),
-        "localization_noise": ("nonneg", 0.0, "σ of absolute pose fixes [m] (0: odometry alone)"),
-        "localization_rate_hz": ("positive", 10.0, "rate of the pose fixes [Hz]"),
-        "localization_blend_s": ("positive", 1.0, "time constant of the pull to the fixes [s]"),
+        "encoder_counts_per_rev": (
+            "count",
+            OWN,
+            "joint encoder counts per revolution (0: exact)",
+        ),
+        "odometry_noise": (
+            "nonneg",
+            OWN,
+            "σ of the odometry random walk [m/√s] (0: exact)",
+        ),
+        "latency_s": ("nonneg", OWN, "age of every measurement [s]"),
+        "seed": ("count", OWN, "seed of the noise"),
+        "velocity_filter_hz": ("positive", OWN, "low-pass on differentiated encoders [Hz]"),
+        "localization_noise": (
+            "nonneg",
+            OWN,
+            "σ of absolute pose fixes [m] (0: odometry alone)",
+        ),
+        "localization_rate_hz": ("positive", OWN, "rate of the pose fixes [Hz]"),
+        "localization_blend_s": (
+            "positive",
+            OWN,
+            "time constant of the pull to the fixes [s]",
+        ),
     },
     "initial": {
         "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
@@ -126,6 +162,40 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     },
 }
 ROBOTS = ("paper",)
+
+
+def _config_fields() -> dict[tuple[str, str], tuple[type, str, Any]]:
+    """(table, key) -> (dataclass, field, conversion to the scenario's unit) of every key
+    whose default is a configuration dataclass's: one place for each default."""
+    from ..sim.mujoco_plant import PlantConfig
+    from ..sim.sensing import SensingConfig
+
+    same, as_list = (lambda v: v), (lambda v: [float(x) for x in v])
+    out: dict[tuple[str, str], tuple[type, str, Any]] = {
+        ("robot", "base"): (Base, "kind", same),
+        ("robot", "wheelbase"): (Base, "wheelbase", same),
+        ("robot", "steering_limit_deg"): (Base, "steering_limit", math.degrees),
+        ("robot", "steering_rate_limit"): (Base, "steering_rate_limit", same),
+        ("controller", "transversal_poles"): (ControllerConfig, "transversal_poles", as_list),
+        ("controller", "tangential_poles"): (ControllerConfig, "tangential_poles", as_list),
+    }
+    for key in ("speed", "stop_gain", "rho", "damping_threshold", "robust_bound",
+                "boundary_layer", "approach_speed"):  # fmt: skip
+        out["controller", key] = (ControllerConfig, key, same)
+    for key in ("mass_scale", "inertia_scale", "friction_scale", "timestep"):
+        out["plant", key] = (PlantConfig, key, same)
+    for f in dataclasses.fields(SensingConfig):
+        out["sensing", f.name] = (SensingConfig, f.name, same)
+    return out
+
+
+CONFIG_FIELDS = _config_fields()
+for (_table, _key), (_cls, _field, _convert) in CONFIG_FIELDS.items():
+    _kind, _default, _meaning = SCHEMA[_table][_key]
+    assert _default is OWN, f"{_table}.{_key}: its default belongs to {_cls.__name__}"
+    _value = next(f.default for f in dataclasses.fields(_cls) if f.name == _field)
+    SCHEMA[_table][_key] = (_kind, _convert(_value), _meaning)
+assert not [k for t in SCHEMA.values() for k, v in t.items() if v[1] is OWN]
 
 
 def builtin_names() -> list[str]:
