@@ -101,7 +101,7 @@ def test_pitch_output_p4_closed_loop():
     ss = result.t > s["settle_s"]
     pitch = result["y_4"][ss]
     lam = result["lam"][ss]
-    np.testing.assert_allclose(pitch, result.controller.path.point(lam)[:, 3], atol=1e-3)
+    np.testing.assert_allclose(pitch, result.path.point(lam)[:, 3], atol=1e-3)
 
 
 def test_wrong_ee_frame_lists_the_frames(tmp_path):

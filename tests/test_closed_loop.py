@@ -19,7 +19,7 @@ def linear_deviation(result):
     """Largest distance of the logged ξ1 and η2 from the linear closed loops they must obey,
     relative to their largest values: ξ̈ + k2 ξ̇ + k1 ξ (+ k0 ∫ξ) = 0 and the PI loop on
     η2 − η2ref."""
-    ctrl = result.controller
+    ctrl = result
     t = result.t
     xi, xi_dot = result.block("xi1"), result.block("xi2")
     # (∫ξ, ξ, ξ̇): with two poles k0 = 0 and ∫ξ does not act
@@ -45,7 +45,7 @@ def test_linearization_is_exact_with_continuous_control(poles):
                  f"controller.transversal_poles={poles}")  # fmt: skip
     assert np.abs(result.block("xi1")[0]).max() > 0.2  # the transient is really far out
     assert linear_deviation(result) < 1e-6
-    if result.controller.gains.k0:
+    if result.gains.k0:
         np.testing.assert_allclose(result.block("xi_integral"),
                                    cumulative_trapezoid(result.block("xi1"), result.t, axis=0,
                                                         initial=0.0), atol=1e-6)  # fmt: skip
@@ -116,7 +116,7 @@ def test_pf3_internal_dynamics_stay_bounded_with_damping(example1):
 
 def _lateral_side(result):
     """Signed planar distance of the base origin from the path (left of the path positive)."""
-    path = result.controller.path
+    path = result.path
     out = []
     for x, y, lam in zip(result["base_x"], result["base_y"], result["lam"], strict=True):
         point, tangent = path.point(lam)[:2], path.point(lam, 1)[:2]
@@ -164,7 +164,7 @@ def test_open_path_end_is_reached_gracefully():
     waypoints = "[[1.5, 0.0, 0.65], [1.3, 0.5, 0.7], [0.75, 0.87, 0.7], [0.0, 1.0, 0.65]]"
     result = run("example1", f"path.waypoints={waypoints}", "path.closed=false",
                  "duration=40.0")  # fmt: skip
-    length = result.controller.path.length
+    length = result.path.length
     assert result["eta1"][-1] == pytest.approx(length, abs=2e-3)
     assert result["eta1"].max() < length + 1e-3
     assert abs(result["eta2"][-1]) < 2e-3

@@ -75,7 +75,7 @@ def test_a_start_just_before_the_seam_has_a_slightly_negative_eta():
     """Before: η1 started at 7.89 m (one lap) and the summary said 1.03 laps after 0.3 m."""
     result = run("example1", "duration=3.0", "initial.ee_xy=[1.7, -0.12]")
     eta = result["eta1"]
-    length = result.controller.path.length
+    length = result.path.length
     assert -0.3 < eta[0] < 0.0
     assert np.abs(np.diff(eta)).max() < 0.01  # continuous through the seam
     assert eta[-1] > 0.0  # and it was crossed

@@ -146,7 +146,7 @@ def _write_once(result: Result, msgs: _Messages, put: Callable[[str, int, Any], 
     fixed.append(msgs.transform(stamp, tool_parent(robot), TOOL, placement.translation,
                                 (quat.x, quat.y, quat.z, quat.w)))  # fmt: skip
     put("/tf_static", stamp, msgs.t["tf2_msgs/msg/TFMessage"](transforms=fixed))
-    path = result.controller.path
+    path = result.path
     lo, hi = path.lam_range
     lam = np.linspace(lo, hi, max(2, int(PATH_SAMPLES_PER_M * path.length) + 1))
     points = _xyz(path.point(lam))

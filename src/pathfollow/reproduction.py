@@ -21,7 +21,7 @@ def base_side(result: Result) -> np.ndarray:
     """Signed horizontal distance of the base origin from the path [m], at every row:
     positive to the left of the path's direction of travel, negative to its right. Measured
     from the path point closest to the end-effector (λ*), across the path's tangent."""
-    path = result.controller.path
+    path = result.path
     lam = result["lam"]
     point, tangent = path.point(lam)[:, :2], path.point(lam, 1)[:, :2]
     tangent = tangent / np.linalg.norm(tangent, axis=1)[:, None]
@@ -31,7 +31,7 @@ def base_side(result: Result) -> np.ndarray:
 
 def path_curvature(result: Result) -> np.ndarray:
     """Curvature of the path's horizontal projection at λ* [1/m], at every row."""
-    path = result.controller.path
+    path = result.path
     d1, d2 = path.point(result["lam"], 1)[:, :2], path.point(result["lam"], 2)[:, :2]
     return np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.linalg.norm(d1, axis=1) ** 3
 
@@ -66,7 +66,7 @@ def reversals(result: Result, after_s: float = 0.0, min_s: float = 0.5) -> list[
     t, v = result.t, forward_speed(result)
     back = (v < -REVERSING_SPEED) & (t >= after_s)
     edges = np.flatnonzero(np.diff(np.r_[0, back.astype(int), 0]))
-    length = result.controller.path.length
+    length = result.path.length
     out = []
     for i, j in zip(edges[::2], edges[1::2] - 1, strict=True):
         if t[j] - t[i] >= min_s:

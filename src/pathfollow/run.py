@@ -119,7 +119,9 @@ def load_result(folder: str | FilePath) -> tuple[Scenario, Result]:
     except ValueError:
         raise RunDirError(f"RUN_DIR: {str(files['trajectory.csv'])!r} has a damaged row") from None
     result = Result(
-        name=scenario.name, columns=columns, data=data, controller=controller,
+        name=scenario.name, columns=columns, data=data, robot=controller.robot,
+        path=controller.path, config=controller.config, gains=controller.gains,
+        limits=controller.limits,
         control_rate=summary["control_rate_hz"], duration=summary["duration_s"],
         termination=summary["termination"],
         base_yaw_total_variation=summary["base_yaw_total_variation"],

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..plots.run_figures import _plt
+from ..plots.drawing import pyplot
 
 
 def write_sweep_figures(
@@ -39,7 +39,7 @@ def _values(rows: list[dict[str, Any]], key: str) -> np.ndarray:
 
 
 def _heat_map(rows, x_key: str, y_key: str, color: str, folder: FilePath) -> str:
-    plt = _plt()
+    plt = pyplot()
     xs = sorted({float(r[x_key]) for r in rows})
     ys = sorted({float(r[y_key]) for r in rows})
     grid = np.full((len(ys), len(xs)), np.nan)
@@ -65,7 +65,7 @@ def _heat_map(rows, x_key: str, y_key: str, color: str, folder: FilePath) -> str
 
 
 def _scatter(rows, random_keys: list[str], color: str, folder: FilePath) -> str:
-    plt = _plt()
+    plt = pyplot()
     x = _values(rows, random_keys[0])
     y = _values(rows, random_keys[1]) if len(random_keys) > 1 else _values(rows, color)
     c = _values(rows, color)
@@ -85,7 +85,7 @@ def _scatter(rows, random_keys: list[str], color: str, folder: FilePath) -> str:
 
 def attraction_map(rows: list[dict[str, Any]], path: Any, folder: FilePath) -> str:
     """The starts on the top view of the path: converged, or not and why."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 6))
     lo, hi = path.lam_range
     pts = path.point(np.linspace(lo, hi, 600))

@@ -7,17 +7,17 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from ..sim.result import Result
-from .run_figures import _arm_world, _footprint, _plt
+from .drawing import arm_in_world, footprint, pyplot
 
 
 def animate_top_view(result: Result, file: str | FilePath, frame_every: float = 1.0,
                      fps: int = 15, dpi: int = 70) -> int:  # fmt: skip
     """Write the base, the arm and the end-effector trace moving over the path, one frame
     every ``frame_every`` simulated seconds; returns the number of frames."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    path = result.controller.path
+    path = result.path
     t = result.t
     frames = np.unique(np.searchsorted(t, np.arange(0.0, t[-1] + 1e-9, frame_every)))
     frames = frames.clip(0, len(t) - 1)
@@ -39,9 +39,9 @@ def animate_top_view(result: Result, file: str | FilePath, frame_every: float = 
 
     def draw(k: int):
         trace.set_data(y[: k + 1, 0], y[: k + 1, 1])
-        fp = _footprint(result, k)
+        fp = footprint(result, k)
         body.set_data(fp[:, 0], fp[:, 1])
-        links = _arm_world(result, k)
+        links = arm_in_world(result, k)
         arm.set_data(links[:, 0], links[:, 1])
         title.set_text(f"{result.name}: t = {t[k]:5.1f} s, η1 = {result['eta1'][k]:5.2f} m")
         return trace, body, arm, title

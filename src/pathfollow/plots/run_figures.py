@@ -8,19 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from ..robot.model import world_from_base
+from ..sim.metrics import iso9283_summary
 from ..sim.result import Result
+from .drawing import arm_in_world, footprint, pyplot
 
 LAP_COLORS = ["tab:blue", "tab:purple", "tab:orange", "tab:green"]
-
-
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _snapshots(result: Result, interval: float) -> np.ndarray:
@@ -31,34 +23,14 @@ def _snapshots(result: Result, interval: float) -> np.ndarray:
 
 
 def _lap_index(result: Result, k: int) -> int:
-    path = result.controller.path
+    path = result.path
     return max(int(result["eta1"][k] // path.length), 0) if path.closed else 0
-
-
-def _arm_world(result: Result, k: int) -> np.ndarray:
-    robot = result.robot
-    q = result.block("q")[k]
-    links = robot.mount.to_base(robot.arm.link_positions(q))
-    links = np.vstack((np.array([robot.mount.x, robot.mount.y, 0.0]), links))
-    return world_from_base(_base_pose(result, k), links)
-
-
-def _base_pose(result: Result, k: int) -> np.ndarray:
-    return np.array([result["base_x"][k], result["base_y"][k], result["base_theta"][k]])
-
-
-def _footprint(result: Result, k: int) -> np.ndarray:
-    length, width = result.robot.base.footprint
-    corners = np.array([[length / 2, width / 2, 0.0], [length / 2, -width / 2, 0.0],
-                        [-length / 2, -width / 2, 0.0], [-length / 2, width / 2, 0.0],
-                        [length / 2, width / 2, 0.0]])  # fmt: skip
-    return world_from_base(_base_pose(result, k), corners)[:, :2]
 
 
 def top_view(result: Result, interval: float = 2.0) -> Any:
     """Path, end-effector trace and base snapshots every ``interval`` s, coloured by lap."""
-    plt = _plt()
-    path = result.controller.path
+    plt = pyplot()
+    path = result.path
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
     lam = np.linspace(*path.lam_range, 800)
     pts = path.point(lam)
@@ -72,14 +44,14 @@ def top_view(result: Result, interval: float = 2.0) -> Any:
     ax.plot(result["base_x"], result["base_y"], color="0.55", lw=0.8, ls="--", label="base origin")
     for k in _snapshots(result, interval):
         color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
-        fp = _footprint(result, k)
+        fp = footprint(result, k)
         ax.fill(fp[:, 0], fp[:, 1], color=color, alpha=0.08)
         ax.plot(fp[:, 0], fp[:, 1], color=color, lw=0.8)
         x, yb, th = result["base_x"][k], result["base_y"][k], result["base_theta"][k]
         length = result.robot.base.footprint[0]
         ax.plot([x, x + 0.5 * length * np.cos(th)], [yb, yb + 0.5 * length * np.sin(th)],
                 color=color, lw=1.2)  # fmt: skip
-        arm = _arm_world(result, k)
+        arm = arm_in_world(result, k)
         ax.plot(arm[:, 0], arm[:, 1], color=color, lw=1.6, alpha=0.9)
         ax.plot(arm[-1, 0], arm[-1, 1], "o", color=color, ms=3)
     laps = {_lap_index(result, k) for k in range(len(result.t))}
@@ -97,8 +69,8 @@ def top_view(result: Result, interval: float = 2.0) -> Any:
 
 def view_3d(result: Result, interval: float = 4.0) -> Any:
     """Path and end-effector in 3-D, with the arm drawn at snapshots."""
-    plt = _plt()
-    path = result.controller.path
+    plt = pyplot()
+    path = result.path
     fig = plt.figure(figsize=(8, 6.5))
     ax: Any = fig.add_subplot(projection="3d")
     lam = np.linspace(*path.lam_range, 800)
@@ -112,9 +84,9 @@ def view_3d(result: Result, interval: float = 4.0) -> Any:
             ls="--", label="base origin")  # fmt: skip
     for k in _snapshots(result, interval):
         color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
-        arm = _arm_world(result, k)
+        arm = arm_in_world(result, k)
         ax.plot(arm[:, 0], arm[:, 1], arm[:, 2], color=color, lw=1.5, alpha=0.8)
-        fp = _footprint(result, k)
+        fp = footprint(result, k)
         ax.plot(fp[:, 0], fp[:, 1], np.zeros(len(fp)), color=color, lw=0.6, alpha=0.6)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -129,15 +101,15 @@ def view_3d(result: Result, interval: float = 4.0) -> Any:
 
 def joints(result: Result) -> Any:
     """Joint positions over time [°], with the preferred intervals and the joint limits."""
-    plt = _plt()
-    robot, ctrl = result.robot, result.controller
+    plt = pyplot()
+    robot, limits = result.robot, result.limits
     q = result.block("q")
     t = result.t
     fig, axes = plt.subplots(robot.n, 1, figsize=(8, 1.9 * robot.n + 0.6), sharex=True)
     for i, ax in enumerate(np.atleast_1d(axes)):
         linear = robot.arm.prismatic[i]
         scale, unit = (1.0, "m") if linear else (180.0 / np.pi, "°")
-        ax.axhspan(scale * ctrl.limits.q_min[i], scale * ctrl.limits.q_max[i], color="tab:green",
+        ax.axhspan(scale * limits.q_min[i], scale * limits.q_max[i], color="tab:green",
                    alpha=0.15, label="preferred interval")  # fmt: skip
         for lim in (robot.arm.lower[i], robot.arm.upper[i]):
             ax.axhline(scale * lim, color="tab:red", ls=":", lw=1)
@@ -154,12 +126,12 @@ def joints(result: Result) -> Any:
 def virtual_outputs(result: Result) -> Any:
     """η1, η2 (with its reference), ξ1 [mm] and ξ2 [mm/s] over time, as the controller
     measured them; with [sensing], also the true end-effector's ‖ξ1‖."""
-    plt = _plt()
+    plt = pyplot()
     t = result.t
     fig, axes = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True)
     axes[0].plot(t, result["eta1"], color="tab:blue")
     axes[0].set_ylabel("η1 [m]")
-    path = result.controller.path
+    path = result.path
     if path.closed:
         for lap in range(1, int(result["eta1"].max() // path.length) + 1):
             axes[0].axhline(lap * path.length, color="0.6", ls=":", lw=1)
@@ -201,7 +173,7 @@ def iso9283_figure(result: Result) -> Any:
     st = result.iso9283_stations()
     if st is None:
         return None
-    plt = _plt()
+    plt = pyplot()
     fig, (top, along) = plt.subplots(2, 1, figsize=(8, 8.5),
                                      gridspec_kw={"height_ratios": [3, 2]})  # fmt: skip
     for i, lap in enumerate(st.attained):
@@ -214,7 +186,7 @@ def iso9283_figure(result: Result) -> Any:
     top.set_ylabel("y [m]")
     top.legend(fontsize=8)
     top.grid(alpha=0.3)
-    iso = result.iso9283() or {}
+    iso = iso9283_summary(result) or {}
     along.plot(
         st.eta, 1e3 * st.accuracy, label=f"accuracy ‖G − C‖ (AT_p {1e3 * iso['AT_p']:.3g} mm)"
     )
@@ -236,7 +208,7 @@ def write_figures(result: Result, folder: FilePath, snapshot_interval: float) ->
     """Write the four figures into ``folder``: top view (paper Figs. 4, 7, 10), 3-D view
     (Fig. 6), joints (Fig. 8), virtual outputs (Fig. 9), and iso9283.png when the ISO 9283
     characteristics apply; returns the file names."""
-    plt = _plt()
+    plt = pyplot()
     figs = {
         "top_view.png": top_view(result, snapshot_interval),
         "view_3d.png": view_3d(result, 2.0 * snapshot_interval),

@@ -1,0 +1,218 @@
+"""The numbers of a run, from its :class:`~pathfollow.sim.result.Result`: the summary
+(summary.json), the diagnosis, and the true end-effector against what the controller measured.
+
+With [sensing], what the controller logged (``xi1_*``, ``y_*``, ``speed_error``) is what it
+computed from its measurements; the "true" figures come from the plant's logged state.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .result import Result
+
+#: a steady cross-track error above this is reported in the diagnosis [m]
+CROSS_TRACK_LARGE = 0.015
+#: a steady rms speed error above this is reported in the diagnosis [m/s]
+SPEED_ERROR_LARGE = 0.01
+
+
+class _Truth(NamedTuple):
+    """The true end-effector at every logged instant, against the path and the estimate."""
+
+    cross: np.ndarray  # ‖ξ1‖ [m]
+    eta: np.ndarray  # η1 [m]
+    estimate: np.ndarray  # ‖y − ŷ‖, position only [m]
+    y: np.ndarray  # (T, p)
+
+
+def summary(result: Result) -> dict[str, Any]:
+    """The numbers of the run (see docs/scenarios.md for each field)."""
+    path, arm = result.path, result.robot.arm
+    t = result.t
+    settle = result.steady_start()
+    ss = t >= settle
+    cross = true_cross_track(result)
+    speed_err = result["speed_error"]
+    true_speed = true_speed_error(result)
+    q = result.block("q")
+    violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
+    logged = len(t) > 0
+    eta = result["eta1"]
+    eta_end = float(eta[-1]) if logged else None
+    eta_start = float(eta[0]) if logged else None
+    ref = result.config.speed
+    return {
+        "scenario": result.name,
+        "termination": result.termination,
+        "duration_s": result.duration,
+        "simulated_s": float(t[-1]) if len(t) else 0.0,
+        "control_rate_hz": result.control_rate,
+        "continuous_control": result.continuous,
+        "settle_s": settle,
+        "cross_track_max_ss": float(cross[ss].max()) if ss.any() else None,
+        "cross_track_rms_ss": float(np.sqrt(np.mean(cross[ss] ** 2))) if ss.any() else None,
+        "cross_track_max_ss_measured": float(np.linalg.norm(result.block("xi1"), axis=1)[ss].max())
+        if ss.any()
+        else None,
+        "estimate_error_max_ss": float(estimate_error(result)[ss].max()) if ss.any() else None,
+        "speed_ref": ref if isinstance(ref, int | float) else [[float(v) for v in r] for r in ref],
+        "speed_error_rms_ss": float(np.sqrt(np.mean(true_speed[ss] ** 2))) if ss.any() else None,
+        "speed_error_rms_ss_measured": float(np.sqrt(np.mean(speed_err[ss] ** 2)))
+        if ss.any()
+        else None,
+        "base_yaw_total_variation": float(result.base_yaw_total_variation),
+        "joint_limit_violation_max": float(max(violation, 0.0)),
+        "sigma_min_beta_min": float(result["sigma_min_beta"].min()) if logged else None,
+        "left_tube": bool(np.any(result["in_tube"] < 0.5)) or "left the tube" in result.termination,
+        # laps travelled, whatever the start: η1 is continuous across the seam
+        "laps": float((eta_end - eta_start) / path.length)
+        if path.closed and eta_end is not None and eta_start is not None
+        else 0.0,
+        "eta1_initial": eta_start,
+        "eta1_final": eta_end,
+        "path_length": path.length,
+        "wall_s": float(result.wall_s),
+        "controller_step_us_median": float(np.median(result.step_seconds) * 1e6)
+        if len(result.step_seconds)
+        else None,
+        "input_saturation_fraction": _saturation(result)[0],
+        "iso9283": iso9283_summary(result),
+        "diagnosis": diagnosis(result),
+    }
+
+
+def true_cross_track(result: Result) -> np.ndarray:
+    """‖ξ1‖ of the true end-effector [m], from the plant's logged state. The logged
+    ``xi1_*`` are what the controller computed from its measurements; without [sensing]
+    the two agree."""
+    if result.sensing_exact:
+        return np.linalg.norm(result.block("xi1"), axis=1)
+    return _truth(result).cross
+
+
+def true_speed_error(result: Result) -> np.ndarray:
+    """η2 − η2ref of the true end-effector [m/s]: with [sensing], η2 is the central
+    difference of the true η1 at the log rate; without, the logged value."""
+    if result.sensing_exact:
+        return result["speed_error"]
+    eta = _truth(result).eta
+    return np.gradient(eta, result.t) - result["eta2_ref"]
+
+
+def iso9283_summary(result: Result) -> dict[str, float | int] | None:
+    """ISO 9283 path characteristics of the true end-effector after settling, over the
+    whole laps that follow (:mod:`pathfollow.sim.iso9283`); None when they do not apply."""
+    from .iso9283 import iso9283
+
+    st, speed = iso9283_stations(result), result.config.speed
+    return iso9283(st, speed) if st is not None and isinstance(speed, int | float) else None
+
+
+def iso9283_stations(result: Result) -> Any:
+    """The attained paths at every station behind :meth:`iso9283`, or None."""
+    from .iso9283 import stations
+
+    args = _iso9283_args(result)
+    return None if args is None else stations(*args)
+
+
+def _iso9283_args(result: Result) -> tuple | None:
+    cfg = result.config
+    if not len(result.t) or not isinstance(cfg.speed, int | float) or cfg.target_eta is not None:
+        return None  # no rows, a speed profile or position mode: no constant command
+    eta = result["eta1"] if result.sensing_exact else _truth(result).eta
+    speed = true_speed_error(result) + result["eta2_ref"]
+    return (result.t, eta, true_output(result), speed, float(cfg.speed), result.path,
+            result.steady_start())  # fmt: skip
+
+
+def true_output(result: Result) -> np.ndarray:
+    """y of the true end-effector, (T, p), from the plant's logged state; the logged
+    ``y_*`` are where the controller put it from its measurements."""
+    if result.sensing_exact:
+        return result.block("y")
+    return _truth(result).y
+
+
+def estimate_error(result: Result) -> np.ndarray:
+    """‖y − ŷ‖ [m]: how far the true end-effector is from where the controller, from its
+    measurements, put it (odometry drift, encoder resolution, latency). The true
+    cross-track error is at most the measured one plus this."""
+    if result.sensing_exact:
+        return np.zeros(len(result.t))
+    return _truth(result).estimate
+
+
+def _truth(result: Result) -> _Truth:
+    """The true end-effector from the plant's logged state (computed once)."""
+    cached = result.__dict__.get("_truth_values")
+    if cached is not None and len(cached.cross) == len(result.t):
+        return cached
+    from ..robot.model import RobotState
+
+    robot, path = result.robot, result.path
+    q, dq = result.block("q"), result.block("dq")
+    base = np.c_[result["base_x"], result["base_y"], result["base_theta"]]
+    psi = result.block("psi") if robot.base.delta_s else np.zeros((len(q), 0))
+    zero = np.zeros(robot.p)
+    cross, eta = np.empty(len(q)), np.empty(len(q))
+    y_true = np.empty((len(q), robot.p))
+    for k in range(len(q)):
+        y_true[k] = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
+        chart = path.chart(y_true[k], zero, guess=float(result["lam"][k]))
+        cross[k], eta[k] = np.linalg.norm(chart.xi1), chart.eta1
+    estimate = np.linalg.norm((y_true - result.block("y"))[:, :3], axis=1)
+    truth = _Truth(cross, eta, estimate, y_true)
+    result.__dict__["_truth_values"] = truth
+    return truth
+
+
+def _saturation(result: Result) -> tuple[float, float | None]:
+    """Fraction of logged instants where an arm input exceeds its limit, and the first."""
+    n = result.robot.n
+    if not len(result.t):
+        return 0.0, None
+    u_m = result.block("u")[:, :n]
+    over = np.any(np.abs(u_m) > result.robot.arm.actuator.limit * (1 + 1e-9), axis=1)
+    first = float(result.t[np.argmax(over)]) if over.any() else None
+    return float(np.mean(over)), first
+
+
+def diagnosis(result: Result) -> list[str]:
+    """What went wrong, with when: leaving the tube, a non-finite state, rank loss of β,
+    arm inputs beyond their limits, a cross-track error that never settled."""
+    out = []
+    if result.termination != "completed":
+        out.append(f"stopped early: {result.termination}")
+    if not len(result.t):
+        return out
+    sigma = result["sigma_min_beta"]
+    low = sigma < result.config.damping_threshold
+    if low.any():
+        out.append(f"rank loss of β (σ_min < damping threshold) from t = "
+                   f"{result.t[np.argmax(low)]:.3f} s")  # fmt: skip
+    fraction, first = _saturation(result)
+    if first is not None:
+        out.append(f"arm inputs beyond their limits in {100 * fraction:.0f} % of the logged "
+                   f"instants, first at t = {first:.3f} s (the nominal plant does not clip "
+                   "them; MuJoCo's actuators do)")  # fmt: skip
+    cross = true_cross_track(result)
+    ss = result.t >= result.steady_start()
+    if ss.any() and cross[ss].max() > CROSS_TRACK_LARGE:
+        line = (f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "
+                f"most after {result.steady_start():g} s")  # fmt: skip
+        measured = np.linalg.norm(result.block("xi1"), axis=1)[ss].max()
+        if not result.sensing_exact and measured <= CROSS_TRACK_LARGE:
+            off = 1e3 * estimate_error(result)[ss].max()
+            line += (f"; as measured, {1e3 * measured:.1f} mm: the rest is the estimate of "
+                     f"the end-effector, off by up to {off:.1f} mm (odometry drift, "
+                     "encoders, latency)")  # fmt: skip
+        out.append(line)
+    speed = true_speed_error(result)
+    if ss.any() and np.sqrt(np.mean(speed[ss] ** 2)) > SPEED_ERROR_LARGE:
+        out.append(f"the speed error stays large: {1e3 * np.sqrt(np.mean(speed[ss] ** 2)):.1f}"
+                   f" mm/s rms after {result.steady_start():g} s")  # fmt: skip
+    return out

@@ -1,0 +1,54 @@
+"""The scenario loader, in-process: overrides, extends, defaults, the record round trip, and
+the one-line errors that name the key."""
+
+import math
+
+import pytest
+
+from pathfollow.errors import ScenarioError
+from pathfollow.scenarios import SCHEMA, load_scenario
+from pathfollow.scenarios.loader import scenario_from_record
+
+
+def test_overrides_reach_the_built_objects_and_defaults_fill_the_rest():
+    scenario = load_scenario("example1", ["controller.rho=-5", "duration=2.5",
+                                          "controller.speed=0.2"])  # fmt: skip
+    assert scenario.top("duration") == 2.5
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+    assert controller.gains.rho == -5.0 and controller.config.speed == 0.2
+    assert controller.config.stop_gain == SCHEMA["controller"]["stop_gain"][1]
+
+
+def test_a_car_like_base_takes_the_documented_steering_default():
+    scenario = load_scenario("example1", ["robot.base=car-like", "controller.W=[1, 1, 1, 1, 1, 1]"])
+    robot = scenario.build_robot()
+    assert robot.base.kind == "car-like"
+    assert robot.base.steering_limit == math.radians(SCHEMA["robot"]["steering_limit_deg"][1])
+    assert robot.base.wheelbase == SCHEMA["robot"]["wheelbase"][1]
+
+
+def test_the_record_round_trips():
+    scenario = load_scenario("experiment-90", ["controller.speed=0.07"])
+    again = scenario_from_record(scenario.record())
+    assert again.record() == scenario.record()
+    assert again.values["controller"]["speed"] == 0.07
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["controller.rho=1"], "controller.rho: got 1"),
+        (["controller.nope=1"], "controller.nope"),
+        (["robot.base=tank"], "robot.base: got 'tank'"),
+        (["duration=-1"], "duration: got -1"),
+    ],
+    ids=["rho", "unknown-key", "base", "duration"],
+)
+def test_a_bad_key_is_one_line_naming_it(overrides, needle):
+    with pytest.raises(ScenarioError) as info:
+        scenario = load_scenario("example1", overrides)
+        robot = scenario.build_robot()
+        scenario.build_controller(robot, scenario.build_path())
+    message = str(info.value)
+    assert needle in message and "\n" not in message

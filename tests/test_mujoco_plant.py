@@ -1,0 +1,146 @@
+"""The MuJoCo plant: built from the same description, its base loop, its refusals, its tyres."""
+
+import numpy as np
+import pytest
+
+from pathfollow.errors import ScenarioError
+from pathfollow.robot import RobotState
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+
+
+def test_mujoco_plant_is_built_from_the_same_description():
+    import mujoco
+
+    from pathfollow.sim.mujoco_plant import WHEEL_RADIUS, MujocoPlant
+
+    scenario = load_scenario("experiment-90-mujoco")
+    robot = scenario.build_robot()
+    plant = MujocoPlant(robot)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q = rng.uniform(robot.arm.lower * 0.5, robot.arm.upper * 0.5)
+        state = RobotState(q, np.zeros(4), np.array([*rng.normal(size=2), rng.uniform(-3, 3)]))
+        X = plant.reset(state)
+        plant.data.qpos[plant._arm_q] = q
+        mujoco.mj_forward(plant.model, plant.data)
+        tool = plant.data.site_xpos[plant.model.site("tool").id]
+        settled = RobotState(X[:4], X[4:8], X[8:11])
+        sag = WHEEL_RADIUS - plant.data.qpos[2]  # the tyres' contacts give a little
+        assert 0.0 <= sag < 1e-3
+        # what remains is the chassis tilting on its tyres (tens of µm at the tool)
+        lifted = tool + np.array([0.0, 0.0, sag])
+        np.testing.assert_allclose(lifted, robot.output(settled), atol=5e-5)
+
+
+def test_mujoco_base_turns_without_judder_and_tracks_its_command():
+    """Skid-steering on rigid wheels judders at 30-60 Hz; the compliant tyres must not, and the
+    base's own loop must deliver the commanded speed and yaw rate."""
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    scenario = load_scenario("experiment-160-mujoco")
+    robot = scenario.build_robot()
+    plant = MujocoPlant(robot)
+    q0 = np.radians([160.0, 45.0, -80.0, 0.0])
+    plant.reset(RobotState(q0, np.zeros(4), np.zeros(3)))
+    dt, command = 1e-3, np.array([0.165, 0.083])  # as the 160° run on its outer loop
+    rates, body = [], []
+    for _ in range(6000):
+        X = plant.state()
+        hold = np.clip(50.0 * (q0 - X[:4]) - 5.0 * X[4:8], -24.0, 24.0)
+        X = plant.advance(dt, hold, command, np.zeros(0))
+        rates.append(X[4:8])
+        body.append(plant.body_velocity())
+    rates, body = np.array(rates[2000:]), np.array(body[2000:])
+    assert np.sqrt(np.mean(np.diff(rates, axis=0) ** 2)) / dt < 0.5  # joint accel [rad/s²]
+    np.testing.assert_allclose(body.mean(axis=0), command, rtol=0.02)
+
+
+def test_mujoco_plant_refuses_an_absurd_command_instead_of_stepping():
+    import mujoco
+
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    robot = load_scenario("experiment-90-mujoco").build_robot()
+    plant = MujocoPlant(robot)
+    plant.reset(RobotState(np.radians([90.0, 45.0, -80.0, 0.0]), np.zeros(4), np.zeros(3)))
+    X = plant.advance(1e-3, np.zeros(4), np.array([np.nan, 0.0]), np.zeros(0))
+    assert np.all(np.isnan(X))  # the simulation loop then stops: "state not finite"
+    assert plant.data.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number == 0
+
+
+@pytest.mark.parametrize(
+    "name,overrides,settled_s,bound",
+    [
+        ("panda-fixed", ["duration=10.0"], 5.0, 2e-4),
+        (
+            "panda-omni",
+            ["duration=20.0", "controller.transversal_poles=[-2.0, -4.0, -5.0]"],
+            15.0,
+            5e-4,
+        ),
+        (
+            "ur5-car",
+            ["duration=30.0", "controller.transversal_poles=[-2.0, -4.0, -5.0]"],
+            15.0,
+            5e-4,
+        ),
+    ],
+    ids=["fixed", "omni", "car-like"],
+)
+def test_a_torque_arm_on_mujoco_follows_the_path(name, overrides, settled_s, bound):
+    """A torque arm whose dynamics MuJoCo integrates (the controller's are Pinocchio's): the
+    Panda fixed and on an omni base, the UR5 on a car-like base on steered, tyred wheels."""
+    result = run_scenario(load_scenario(name, ["plant.engine='mujoco'", *overrides]))
+    assert result.termination == "completed", result.summary()["diagnosis"]
+    late = result.t >= settled_s
+    assert result.true_cross_track()[late].max() < bound
+    assert np.sqrt(np.mean(result.true_speed_error()[late] ** 2)) < 1e-3
+    assert result.summary()["joint_limit_violation_max"] == 0.0
+
+
+def test_ackermann_wheels_turn_about_one_point_and_give_back_the_steering_angle():
+    from pathfollow.sim.mujoco_plant import TRACK, ackermann
+
+    wheelbase = 0.8
+    for psi in np.radians([-30.0, -5.0, 0.5, 20.0, 34.0]):
+        left, right = ackermann(psi, wheelbase)
+        radius = wheelbase / np.tan(psi)  # of the rear axle's middle
+        assert wheelbase / np.tan(left) == pytest.approx(radius - 0.5 * TRACK)
+        assert wheelbase / np.tan(right) == pytest.approx(radius + 0.5 * TRACK)
+        tl, tr = np.tan(left), np.tan(right)
+        assert np.arctan(2 * tl * tr / (tl + tr)) == pytest.approx(psi)
+    with pytest.raises(ScenarioError, match="inner wheel past 90°"):
+        ackermann(np.radians(80.0), 0.3)
+
+
+def test_experiment_on_mujoco_with_sensing_follows_the_path():
+    result = run_scenario(load_scenario("experiment-90-mujoco", ["duration=20.0"]))
+    s = result.summary()
+    assert s["termination"] == "completed", s["diagnosis"]
+    assert s["cross_track_max_ss"] < 0.015  # the paper's steady-state figure
+    assert s["joint_limit_violation_max"] == 0.0
+    assert s["speed_error_rms_ss"] < 0.005
+    # what the controller saw was not the truth: the odometry drifted from the true pose; the
+    # true error is bounded by the measured one plus how far off the estimate was
+    assert 0.0 < s["estimate_error_max_ss"] < 0.015
+    assert s["cross_track_max_ss_measured"] < 0.005
+    assert s["cross_track_max_ss"] <= (s["cross_track_max_ss_measured"]
+                                       + s["estimate_error_max_ss"] + 1e-4)  # fmt: skip
+    # PF3 on the real base: the waist settles at its preferred 90°, the base bounded
+    ss = result.t >= s["settle_s"]
+    assert np.abs(np.degrees(result["q_1"][ss]) - 90.0).max() < 5.0
+    assert np.hypot(result["base_x"], result["base_y"]).max() < 2.5
+
+
+def test_yaw_crossing_pi_on_mujoco_is_a_small_turn_not_a_lap():
+    """MuJoCo's yaw is wrapped to (−π, π]: the base's total yaw variation and the odometry must
+    count the turn across ±π as the few milliradians it is."""
+    overrides = ["duration=5.0", "initial.heading_deg=179.0", "initial.ee_xy=[-1.5, 0.0]",
+                 "controller.approach_speed=0.0"]  # fmt: skip
+    result = run_scenario(load_scenario("experiment-90-mujoco", overrides))
+    heading = result["base_theta"]
+    assert heading.max() > 3.0 and heading.min() < -3.0  # it did cross
+    commanded = np.sum(np.abs(result["gamma_2"][:-1]) * np.diff(result.t))
+    assert result.base_yaw_total_variation < 1.5 * commanded + 0.05
+    assert result.summary()["estimate_error_max_ss"] < 0.005  # and the estimate stays close

@@ -1,0 +1,48 @@
+"""What a run reports: a failing run says when and why; the animation of a run."""
+
+import json
+
+import pytest
+
+from test_cli import cli
+
+
+@pytest.mark.parametrize(
+    "name,overrides,cause",
+    [
+        # the car-like Panda reaches its workspace edge on a tight loop
+        ("panda-omni", ["robot.base='car-like'", "duration=20.0"], "stopped early"),
+        # without the approach speed, from 0.25 m the real base's transient saturates the arm
+        # and the physics blows up
+        (
+            "experiment-160-mujoco",
+            ["controller.approach_speed=0.0", "duration=5.0"],
+            "arm inputs beyond their limits",
+        ),
+    ],
+    ids=["nominal", "mujoco"],
+)
+def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path, name, overrides, cause):
+    out = tmp_path / "run"
+    sets = [arg for key in overrides for arg in ("--set", key)]
+    code, stdout, err = cli("simulate", name, "--out", str(out), "--quiet", *sets)
+    assert code == 3, err  # stopped early: its own exit code, its folder written
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"].startswith("state not finite at t = ")
+    assert any("stopped early" in line for line in summary["diagnosis"])
+    assert any(line.startswith(cause) for line in summary["diagnosis"])
+    assert "stopped early" in stdout
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) > 100  # everything logged until then
+    assert (out / "top_view.png").exists()
+
+
+def test_animation_of_a_run(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    code, _, err = cli("simulate", "experiment-90", "--out", str(out), "--quiet", "--animate",
+                       "--set", "duration=5.0")  # fmt: skip
+    assert code == 0, err
+    with Image.open(out / "animation.gif") as gif:
+        assert gif.n_frames == 6  # one a second, both ends
