@@ -52,3 +52,28 @@ def test_a_bad_key_is_one_line_naming_it(overrides, needle):
         scenario.build_controller(robot, scenario.build_path())
     message = str(info.value)
     assert needle in message and "\n" not in message
+
+
+def test_a_library_error_has_fields_and_the_loader_gives_it_the_scenario_key():
+    from pathfollow import Path
+    from pathfollow.control import Controller, ControllerConfig
+    from pathfollow.errors import ConfigError
+    from pathfollow.robot import paper_robot
+
+    robot = paper_robot()
+    path = Path.from_waypoints([[0.0, 0.0, 0.5], [1.0, 0.5, 0.5], [2.0, 0.0, 0.5]])
+    with pytest.raises(ConfigError) as info:
+        Controller(robot, path, ControllerConfig(weights=[1, 1, 1, 1, 1, -1]))
+    error = info.value
+    assert (error.name, error.key, error.value) == ("weights[5]", "weights", -1.0)
+    assert error.requirement == "every weight must be positive"
+    assert str(error) == "weights[5]: got -1.0; every weight must be positive"
+    # through a scenario: the key the user wrote (controller.W), not the library's name
+    not_definite = [[1, 2, 0, 0, 0, 0], [2, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0],
+                    [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]]  # fmt: skip
+    scenario = load_scenario("example1", [f"controller.W={not_definite}"])
+    with pytest.raises(ScenarioError, match=r"^controller\.W: got .*positive definite$"):
+        scenario.build_controller(scenario.build_robot(), scenario.build_path())
+    scenario = load_scenario("example1", ["controller.rho=2"])
+    with pytest.raises(ScenarioError, match=r"^controller\.rho: got 2"):
+        scenario.build_controller(scenario.build_robot(), scenario.build_path())

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pathfollow.errors import ScenarioError
+from pathfollow.errors import ConfigError
 from pathfollow.robot import RobotState
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -110,7 +110,7 @@ def test_ackermann_wheels_turn_about_one_point_and_give_back_the_steering_angle(
         assert wheelbase / np.tan(right) == pytest.approx(radius + 0.5 * TRACK)
         tl, tr = np.tan(left), np.tan(right)
         assert np.arctan(2 * tl * tr / (tl + tr)) == pytest.approx(psi)
-    with pytest.raises(ScenarioError, match="inner wheel past 90°"):
+    with pytest.raises(ConfigError, match=r"^steering_limit: got 80°; .*inner wheel past 90°"):
         ackermann(np.radians(80.0), 0.3)
 
 

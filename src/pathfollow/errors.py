@@ -33,3 +33,30 @@ class RobotError(PathfollowError):
 
 class ScenarioError(PathfollowError):
     """A scenario key that does not exist, or a value it cannot take."""
+
+
+class ConfigError(PathfollowError):
+    """A configuration value the library cannot take, with its fields.
+
+    Attributes:
+        name: the argument or field as the library calls it (``"transversal_poles"``,
+            ``"weights[3]"``); the scenario loader maps it to the key the user wrote.
+        value: what was given.
+        requirement: what would be valid (``"expected two negative real poles [1/s]"``).
+        shown_value: how the message writes ``value`` (default :func:`shown`).
+    """
+
+    def __init__(self, name: str, value: Any, requirement: str, shown_value: str | None = None):
+        self.name, self.value, self.requirement = name, value, requirement
+        self.shown_value = shown(value) if shown_value is None else shown_value
+        super().__init__(f"{name}: got {self.shown_value}; {requirement}")
+
+    @property
+    def key(self) -> str:
+        """``name`` without its index or note: ``"weights[3]"`` → ``"weights"``."""
+        return self.name.split("[")[0].split(" ")[0]
+
+    def renamed(self, key: str) -> ScenarioError:
+        """The same error under the scenario key ``key`` (its index and note kept)."""
+        return ScenarioError(f"{key}{self.name[len(self.key):]}: got {self.shown_value}; "
+                             f"{self.requirement}")  # fmt: skip

@@ -10,8 +10,10 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
+from .errors import ConfigError
 from .rundir import BAG, RunDirError, run_directory
 from .scenarios import Scenario, scenario_from_record
+from .scenarios.loader import scenario_error
 from .sim import Result, simulate
 from .sim.result import column_names
 
@@ -24,7 +26,19 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     initial = scenario.initial_state(robot, controller)
     plant, sensing = scenario.build_plant(robot)
     start = time.perf_counter()
-    result = simulate(
+    try:
+        result = _simulate(scenario, controller, initial, plant, sensing, progress)
+    except ConfigError as exc:  # a combination the loader let through: the user's key
+        raise scenario_error(exc, "") from None
+    result.wall_s = time.perf_counter() - start
+    result.settle_s = scenario.top("settle_s")
+    return result
+
+
+def _simulate(scenario: Scenario, controller, initial, plant, sensing, progress) -> Result:
+    """:func:`pathfollow.sim.simulate` with the scenario's settings."""
+    robot = controller.robot
+    return simulate(
         controller,
         initial,
         duration=scenario.top("duration"),
@@ -37,9 +51,6 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         plant=plant,
         sensing=sensing,
     )
-    result.wall_s = time.perf_counter() - start
-    result.settle_s = scenario.top("settle_s")
-    return result
 
 
 def write_run(

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..compiled import bind
-from ..errors import PathfollowError, ScenarioError, shown
+from ..errors import ConfigError, PathfollowError, shown
 from ..layout import size as record_size
 from ..layout import slices
 from ..path import Path
@@ -295,19 +295,19 @@ class Controller:
 
     def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig):
         if path.dim != robot.p:
-            raise ScenarioError(
-                f"path.waypoints: have {path.dim} coordinates but robot.output_dim is {robot.p}"
-            )
+            raise ConfigError("path", path, f"a path in R^{robot.p}, the robot's output dimension",
+                              f"a path in R^{path.dim}")  # fmt: skip
         self.robot, self.path, self.config = robot, path, config
         n, ni = robot.n, robot.n_inputs
         k0, k1, k2 = transversal_gains(config.transversal_poles, "transversal_poles")
         ki, kp = gains_from_poles(config.tangential_poles, "tangential_poles")
         if not config.rho <= 0.0:
-            raise ScenarioError(f"rho: got {config.rho}; the damping of eq. (8) must be <= 0")
+            raise ConfigError("rho", config.rho, "the damping of eq. (8) must be <= 0")
         if not (math.isfinite(config.approach_speed) and config.approach_speed >= 0.0):
-            raise ScenarioError(
-                f"controller.approach_speed: got {config.approach_speed}; expected a speed >= 0 "
-                "[m/s] (0: the linear loop everywhere)"
+            raise ConfigError(
+                "approach_speed",
+                config.approach_speed,
+                "expected a speed >= 0 [m/s] (0: the linear loop everywhere)",
             )
         _scalar(config.stop_gain, "stop_gain", "a positive gain [1/s]", lambda v: v > 0)
         _scalar(config.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
@@ -517,9 +517,11 @@ def _reference(config: ControllerConfig, path: Path) -> Reference:
     if config.target_eta is not None:
         target = float(config.target_eta)
         if not path.closed and not 0.0 <= target <= path.length:
-            raise ScenarioError(
-                f"target_eta: got {target:g}; on an open path the arc length η1 runs from "
-                f"0 to its length, {path.length:.4g} m"
+            raise ConfigError(
+                "target_eta",
+                target,
+                f"on an open path the arc length η1 runs from 0 to its length, {path.length:.4g} m",
+                f"{target:g}",
             )
         lap = path.length if path.closed else 0.0
         return Reference(times, speeds, STOP_AT_TARGET, target, lap)
@@ -551,104 +553,107 @@ def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(speed, int | float | np.floating | np.integer) and not isinstance(speed, bool):
         value = float(speed)
         if not math.isfinite(value):
-            raise ScenarioError(f"controller.speed: got {speed!r}; expected a finite speed [m/s]")
+            raise ConfigError("speed", speed, "expected a finite speed [m/s]", repr(speed))
         return np.array([0.0]), np.array([value])
-    arr = _array(speed, "controller.speed")
+    arr = _array(speed, "speed")
     if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1:
-        raise ScenarioError(
-            f"controller.speed: got {shown(speed)}; expected a speed [m/s] or [[t, v], ...] rows"
-        )
+        raise ConfigError("speed", speed, "expected a speed [m/s] or [[t, v], ...] rows")
     if np.any(np.diff(arr[:, 0]) <= 0.0):
-        raise ScenarioError(
-            f"controller.speed: got times {shown(arr[:, 0])}; profile times must increase strictly"
-        )
+        raise ConfigError("speed", speed, "profile times must increase strictly",
+                          f"times {shown(arr[:, 0])}")  # fmt: skip
     return arr[:, 0].copy(), arr[:, 1].copy()
 
 
 def _weights(weights, n: int) -> np.ndarray:
     if weights is None:
         return np.eye(n)
-    W = _array(weights, "W")
+    W = _array(weights, "weights")
     if W.ndim == 1:
         if W.shape != (n,):
-            raise ScenarioError(
-                f"W: got {W.size} numbers; expected {n} (the diagonal of W: one weight per "
-                f"input u = (u_m, u_b, γ_s)) or a {n}×{n} matrix"
-            )
+            raise ConfigError("weights", weights, f"expected {n} (the diagonal of W: one weight "
+                              f"per input u = (u_m, u_b, γ_s)) or a {n}×{n} matrix",
+                              f"{W.size} numbers")  # fmt: skip
         bad = np.flatnonzero(~(W > 0.0))
         if len(bad):
             i = int(bad[0])
-            raise ScenarioError(f"W[{i}]: got {float(W[i])}; every weight must be positive")
+            raise ConfigError(f"weights[{i}]", float(W[i]), "every weight must be positive")
         W = np.diag(W)
     if W.shape != (n, n):
-        raise ScenarioError(
-            f"W: got a {'×'.join(str(d) for d in W.shape)} array; expected {n} numbers (the "
-            f"diagonal) or a {n}×{n} matrix"
+        raise ConfigError(
+            "weights",
+            weights,
+            f"expected {n} numbers (the diagonal) or a {n}×{n} matrix",
+            f"a {'×'.join(str(d) for d in W.shape)} array",
         )
     if not np.allclose(W, W.T) or np.linalg.eigvalsh(0.5 * (W + W.T))[0] <= 0.0:
-        raise ScenarioError("W: the matrix must be symmetric positive definite")
+        raise ConfigError("weights", weights, "the matrix must be symmetric positive definite")
     return W
 
 
 def _array(value, name: str) -> np.ndarray:
-    """``value`` as a finite real array, or a :class:`ScenarioError` naming ``name``."""
+    """``value`` as a finite real array, or a :class:`ConfigError` naming ``name``."""
     try:
         if np.iscomplexobj(value):
             raise TypeError("complex")
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ScenarioError(f"{name}: got {shown(value)}; expected real numbers") from None
+        raise ConfigError(name, value, "expected real numbers") from None
     if not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name}: got {shown(value)}; every entry must be finite")
+        raise ConfigError(name, value, "every entry must be finite")
     return arr
 
 
 def _scalar(value, name: str, what: str, ok) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ScenarioError(f"{name}: got {value!r}; expected {what}")
+        raise ConfigError(name, value, f"expected {what}", repr(value))
     if not (math.isfinite(value) and ok(value)):
-        raise ScenarioError(f"{name}: got {float(value)}; expected {what}")
+        raise ConfigError(name, value, f"expected {what}", str(float(value)))
 
 
 def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
     if intervals is not None:
         if len(intervals) != robot.n:
-            raise ScenarioError(
-                f"joint_intervals: got {len(intervals)} rows; the arm has "
-                f"{robot.n} joints ({', '.join(robot.arm.joint_names)})"
+            raise ConfigError(
+                "joint_intervals",
+                intervals,
+                f"the arm has {robot.n} joints ({', '.join(robot.arm.joint_names)})",
+                f"{len(intervals)} rows",
             )
         for i, row in enumerate(intervals):
             if row is None:
                 continue
             a, b = _vector(row, 2, f"joint_intervals[{i}]")
             if not a < b:
-                raise ScenarioError(
-                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]}): got [{a:g}, {b:g}] rad "
-                    f"= [{math.degrees(a):g}, {math.degrees(b):g}]°; need lower < upper"
+                raise ConfigError(
+                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]})",
+                    row,
+                    "need lower < upper",
+                    f"[{a:g}, {b:g}] rad = [{math.degrees(a):g}, {math.degrees(b):g}]°",
                 )
             low, high = robot.arm.lower[i], robot.arm.upper[i]
             if not low <= 0.5 * (a + b) <= high:
-                raise ScenarioError(
-                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]}): got [{a:g}, {b:g}] rad; "
-                    f"its middle, the preferred angle, is outside the joint's limits "
-                    f"[{low:.4g}, {high:.4g}] rad"
+                raise ConfigError(
+                    f"joint_intervals[{i}] ({robot.arm.joint_names[i]})",
+                    row,
+                    "its middle, the preferred angle, is outside the joint's limits "
+                    f"[{low:.4g}, {high:.4g}] rad",
+                    f"[{a:g}, {b:g}] rad",
                 )
             lo[i], hi[i] = a, b
     if not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi <= lo):
-        raise ScenarioError(
-            "joint_intervals: the arm's limits are not finite; give an interval for every joint"
-        )
+        raise ConfigError("joint_intervals", intervals, "the arm's limits are not finite: "
+                          "give an interval for every joint")  # fmt: skip
     return lo, hi
 
 
 def _vector(value, n: int, name: str, positive: bool = False, nonneg: bool = False) -> np.ndarray:
     arr = _array(value, name).ravel()
     if arr.shape != (n,):
-        raise ScenarioError(f"{name}: got {shown(value)}; expected {n} finite numbers")
+        raise ConfigError(name, value, f"expected {n} finite numbers")
     bad = np.flatnonzero(~(arr > 0.0) if positive else ~(arr >= 0.0) if nonneg else arr != arr)
     if len(bad):
         i = int(bad[0])
         what = "positive" if positive else ">= 0"
-        raise ScenarioError(f"{name}[{i}]: got {float(arr[i])}; every entry must be {what}")
+        raise ConfigError(f"{name}[{i}]", float(arr[i]), f"every entry must be {what}")
     return arr

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from ..errors import ScenarioError, shown
+from ..errors import ConfigError
 
 #: How the tangential reference ends (:func:`tangential_reference`): it does not (a closed
 #: path followed for ever), it stops at a target η1, or at an open path's end.
@@ -38,7 +38,7 @@ def _pole_array(poles, name: str, what: str) -> np.ndarray:
             raise TypeError
         return np.array(poles, dtype=float).ravel()
     except (TypeError, ValueError):
-        raise ScenarioError(f"{name}: got {poles!r}; expected {what}") from None
+        raise ConfigError(name, poles, f"expected {what}", repr(poles)) from None
 
 
 def gains_from_poles(poles, name: str) -> tuple[float, float]:
@@ -46,7 +46,7 @@ def gains_from_poles(poles, name: str) -> tuple[float, float]:
     what = "two negative real poles [1/s]"
     arr = _pole_array(poles, name, what)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(f"{name}: got {shown(arr)}; expected {what}")
+        raise ConfigError(name, arr, f"expected {what}")
     return float(arr[0] * arr[1]), float(-(arr[0] + arr[1]))
 
 
@@ -56,7 +56,7 @@ def transversal_gains(poles, name: str) -> tuple[float, float, float]:
     what = "two negative real poles [1/s] (a PD loop) or three (with integral action)"
     arr = _pole_array(poles, name, what)
     if arr.shape not in ((2,), (3,)) or not np.all(np.isfinite(arr)) or np.any(arr >= 0.0):
-        raise ScenarioError(f"{name}: got {shown(arr)}; expected {what}")
+        raise ConfigError(name, arr, f"expected {what}")
     coeffs = np.poly(arr)  # monic, highest power first
     if len(arr) == 2:
         return 0.0, float(coeffs[2]), float(coeffs[1])

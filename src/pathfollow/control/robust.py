@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from ..errors import ScenarioError
+from ..errors import ConfigError
 
 
 class RobustTerm(NamedTuple):
@@ -40,9 +40,8 @@ def robust_parameters(
 ) -> RobustTerm:
     """The :class:`RobustTerm` for gains (k0, k1, k2)."""
     if not (bound >= 0.0 and layer > 0.0):
-        raise ScenarioError(
-            f"controller.robust_bound: got ϱ = {bound}, ε_b = {layer}; need ϱ >= 0 and ε_b > 0"
-        )
+        raise ConfigError("robust_bound", (bound, layer), "need ϱ >= 0 and ε_b > 0",
+                          f"ϱ = {bound}, ε_b = {layer}")  # fmt: skip
     if k0 == 0.0:
         A = np.array([[0.0, 1.0], [-k1, -k2]])
         P = solve_continuous_lyapunov(A.T, -np.eye(2))

@@ -21,11 +21,36 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..errors import RobotError
+from ..errors import ConfigError
 
-FIXED, DIFF_DRIVE, OMNI, CAR_LIKE = 0, 1, 2, 3
-KINDS = {"fixed": FIXED, "diff-drive": DIFF_DRIVE, "omni": OMNI, "car-like": CAR_LIKE}
-_DIMS = {FIXED: (0, 0), DIFF_DRIVE: (2, 0), OMNI: (3, 0), CAR_LIKE: (1, 1)}
+FIXED, DIFF_DRIVE, OMNI, CAR_LIKE = 0, 1, 2, 3  # codes in the compiled step (sigma_matrix)
+
+
+@dataclass(frozen=True)
+class BaseKind:
+    """What one kind of base is, in one place: its name, its code in the compiled step (whose
+    :func:`sigma_matrix` holds its Σ(ψ)), δb = dim γ_b, δs = dim ψ, the footprint it is drawn
+    with by default [m], and whether it rolls on wheels (then the MuJoCo plant gives it tyred
+    wheels and a low-level speed loop)."""
+
+    name: str
+    code: int
+    delta_b: int
+    delta_s: int
+    footprint: tuple[float, float]
+    wheeled: bool
+
+
+#: every kind of base, by name (the table in the module docstring)
+KINDS: dict[str, BaseKind] = {
+    k.name: k
+    for k in (
+        BaseKind("diff-drive", DIFF_DRIVE, 2, 0, (0.99, 0.67), wheeled=True),
+        BaseKind("omni", OMNI, 3, 0, (0.8, 0.6), wheeled=False),
+        BaseKind("car-like", CAR_LIKE, 1, 1, (1.0, 0.6), wheeled=True),
+        BaseKind("fixed", FIXED, 0, 0, (0.4, 0.4), wheeled=False),
+    )
+}
 
 
 @dataclass(frozen=True)
@@ -48,28 +73,36 @@ class Base:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise RobotError(f"base: got {self.kind!r}; valid bases are {', '.join(KINDS)}")
+            raise ConfigError("base", self.kind, f"valid bases are {', '.join(KINDS)}")
         if self.kind == "car-like" and not self.wheelbase > 0.0:
-            raise RobotError(f"wheelbase: got {self.wheelbase}; a car-like base needs > 0 [m]")
+            raise ConfigError("wheelbase", self.wheelbase, "a car-like base needs > 0 [m]")
         if not (0.0 < self.steering_limit < np.pi / 2 and self.steering_rate_limit > 0.0):
-            raise RobotError(
-                f"steering_limit_deg: got {np.degrees(self.steering_limit):.4g}° with rate "
-                f"limit {self.steering_rate_limit} rad/s; need 0 < ψ_max < 90° and a rate > 0"
+            raise ConfigError(
+                "steering_limit",
+                self.steering_limit,
+                "need 0 < ψ_max < 90° and a rate > 0",
+                f"{np.degrees(self.steering_limit):.4g}° with rate limit "
+                f"{self.steering_rate_limit} rad/s",
             )
 
     @property
-    def code(self) -> int:
+    def spec(self) -> BaseKind:
+        """This base's :class:`BaseKind`."""
         return KINDS[self.kind]
+
+    @property
+    def code(self) -> int:
+        return self.spec.code
 
     @property
     def delta_b(self) -> int:
         """Degree of mobility δb = dim γ_b."""
-        return _DIMS[self.code][0]
+        return self.spec.delta_b
 
     @property
     def delta_s(self) -> int:
         """Degree of steerability δs = dim ψ."""
-        return _DIMS[self.code][1]
+        return self.spec.delta_s
 
     def sigma(self, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Σ(ψ) (3, δb) and ∂Σ/∂ψ (δs, 3, δb)."""

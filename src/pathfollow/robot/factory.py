@@ -9,12 +9,9 @@ import numpy as np
 
 from ..errors import RobotError
 from .arm import Actuator, Arm
-from .base import Base
+from .base import KINDS, Base
 from .model import MobileManipulator, Mount
-from .paper import FOOTPRINT, MOUNT, paper_arm
-
-FOOTPRINTS = {"diff-drive": FOOTPRINT, "omni": (0.8, 0.6), "car-like": (1.0, 0.6),
-              "fixed": (0.4, 0.4)}  # fmt: skip
+from .paper import MOUNT, paper_arm
 
 
 def make_robot(
@@ -56,11 +53,11 @@ def make_robot(
         default_mount = Mount()
         if armature is not None:
             chain = _with_armature(chain, armature)
-    if base not in FOOTPRINTS:
-        raise RobotError(f"base: got {base!r}; valid bases are {', '.join(FOOTPRINTS)}")
+    if base not in KINDS:
+        raise RobotError(f"base: got {base!r}; valid bases are {', '.join(KINDS)}")
     vehicle = Base(
         base, wheelbase=wheelbase if base == "car-like" else 0.0,
-        footprint=footprint or FOOTPRINTS[base], steering_limit=steering_limit,
+        footprint=footprint or KINDS[base].footprint, steering_limit=steering_limit,
         steering_rate_limit=steering_rate_limit,
     )  # fmt: skip
     return MobileManipulator(chain, vehicle, mount or default_mount, output_dim,

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
-from ..errors import PathfollowError, ScenarioError, shown
+from ..errors import ConfigError, PathfollowError, ScenarioError, shown
 from ..path import Path
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
@@ -362,7 +362,9 @@ class Scenario:
                 locked_joints=tuple(str(j) for j in rob["locked_joints"] or ()),
                 armature=rob["armature"],
             )  # fmt: skip
-        except PathfollowError as exc:
+        except ConfigError as exc:
+            raise scenario_error(exc, "robot") from None
+        except PathfollowError as exc:  # (a free-text robot error names its own argument)
             raise ScenarioError(f"robot.{exc}") from None
 
     def build_path(self) -> Path:
@@ -413,10 +415,8 @@ class Scenario:
         )
         try:
             return Controller(robot, path, cfg)
-        except ScenarioError as exc:
-            msg = str(exc)
-            known = msg.startswith(("controller.", "path."))
-            raise ScenarioError(msg if known else f"controller.{msg}") from None
+        except ConfigError as exc:
+            raise scenario_error(exc, "controller") from None
 
     def initial_state(self, robot: MobileManipulator, controller: Controller) -> RobotState:
         ini = self.values["initial"]
@@ -485,15 +485,35 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
     if pl["engine"] not in engines:
         raise ScenarioError(f"plant.engine: got {pl['engine']!r}; valid engines are model, mujoco")
     sensing = scenario.build_sensing()
-    if pl["engine"] == "mujoco":
-        config = PlantConfig(
-            mass_scale=pl["mass_scale"],
-            inertia_scale=pl["inertia_scale"],
-            friction_scale=pl["friction_scale"],
-            timestep=pl["timestep"],
-        )
-        return MujocoPlant(robot, config), sensing
-    return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
+    try:
+        if pl["engine"] == "mujoco":
+            config = PlantConfig(
+                mass_scale=pl["mass_scale"],
+                inertia_scale=pl["inertia_scale"],
+                friction_scale=pl["friction_scale"],
+                timestep=pl["timestep"],
+            )
+            return MujocoPlant(robot, config), sensing
+        return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
+    except ConfigError as exc:
+        raise scenario_error(exc, "plant") from None
+
+
+#: library names whose scenario key is not ``<table>.<name>``
+SCENARIO_KEYS = {
+    "weights": "controller.W",
+    "joint_intervals": "controller.joint_intervals_deg",
+    "steering_limit": "robot.steering_limit_deg",
+    "path": "path.waypoints",
+    "continuous": "continuous_control",
+}
+
+
+def scenario_error(exc: ConfigError, table: str) -> ScenarioError:
+    """A library's :class:`ConfigError` under the scenario key the user wrote: by
+    :data:`SCENARIO_KEYS`, else ``<table>.<name>`` (the library names a field as the scenario
+    does, inside its table; the top level has no table)."""
+    return exc.renamed(SCENARIO_KEYS.get(exc.key, f"{table}.{exc.key}" if table else exc.key))
 
 
 def scenario_from_record(record: dict[str, Any]) -> Scenario:
@@ -556,7 +576,10 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
         )
     from ..sim.mujoco_plant import check_timestep
 
-    check_timestep(values["plant"]["timestep"])
+    try:
+        check_timestep(values["plant"]["timestep"])
+    except ConfigError as exc:
+        raise scenario_error(exc, "plant") from None
     settle = top["settle_s"]
     if settle is not None and not settle < duration:
         raise ScenarioError(f"settle_s: got {shown(settle)}; expected a time in [0, duration = "

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 
 WHEEL_RADIUS = 0.165  # [m]
@@ -52,7 +52,6 @@ OMNI_YAW_INERTIA = 5.5  # [kg·m²]
 STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N·m·s/rad]
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 BASE_ACTUATORS = {"diff-drive": 4, "car-like": 4, "omni": 3, "fixed": 0}
-WHEELED = ("diff-drive", "car-like")
 LARGEST_COMMAND = 1e6  # any input or actuator command at least this large means a diverged run
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
@@ -82,19 +81,22 @@ class PlantConfig:
         for name in ("mass_scale", "inertia_scale", "friction_scale", "timestep"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ScenarioError(f"plant.{name}: got {value!r}; expected a positive number")
+                raise ConfigError(name, value, "expected a positive number", repr(value))
             if not (math.isfinite(value) and value > 0):
-                raise ScenarioError(f"plant.{name}: got {value!r}; expected a positive number")
+                raise ConfigError(name, value, "expected a positive number", repr(value))
         check_timestep(self.timestep)
 
 
 def check_timestep(timestep: float) -> None:
-    """Refuse a MuJoCo step longer than :data:`MAX_TIMESTEP` (a :class:`ScenarioError`)."""
+    """Refuse a MuJoCo step longer than :data:`MAX_TIMESTEP` (a :class:`ConfigError`)."""
     if timestep > MAX_TIMESTEP:
-        raise ScenarioError(
-            f"plant.timestep: got {timestep!r}; expected at most {MAX_TIMESTEP:g} s (a longer "
-            "MuJoCo step does not resolve the tyres and the wheel servos: at 2 ms the speed "
-            "error is 47 mm/s instead of 1 mm/s)"
+        raise ConfigError(
+            "timestep",
+            timestep,
+            f"expected at most {MAX_TIMESTEP:g} s (a longer MuJoCo step "
+            "does not resolve the tyres and the wheel servos: at 2 ms the speed error is 47 mm/s"
+            " instead of 1 mm/s)",
+            repr(timestep),
         )
 
 
@@ -114,7 +116,9 @@ class MujocoPlant:
             self.model = mujoco.MjModel.from_xml_string(mjcf(robot, self.config))
         except ValueError as err:  # MuJoCo's compiler refused the model
             reason = " ".join(str(err).split())
-            raise ScenarioError(f"plant.engine: MuJoCo cannot build this robot: {reason}") from None
+            raise ConfigError(
+                "engine", "mujoco", f"MuJoCo cannot build this robot: {reason}"
+            ) from None
         self.data = mujoco.MjData(self.model)
         names = robot.arm.joint_names
         self._arm_q = _as_slice(np.array([self.model.joint(j).qposadr[0] for j in names]))
@@ -146,7 +150,7 @@ class MujocoPlant:
             self.model.body_quat[self._base_id] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         elif self.kind == "omni":
             d.qpos[:3] = (x, y, th)
-        if self.kind not in WHEELED:
+        if not self.robot.base.spec.wheeled:
             mj.mj_forward(self.model, d)
             return self.state()
         d.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
@@ -289,10 +293,12 @@ def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:
     line, for the bicycle-equivalent steering angle ψ [rad]."""
     t, k = np.tan(psi), 0.5 * TRACK / wheelbase
     if abs(k * t) >= 1.0:
-        raise ScenarioError(
-            f"robot.steering_limit_deg: {np.degrees(abs(psi)):.4g}° with a {wheelbase} m "
-            f"wheelbase turns the inner wheel past 90° on the MuJoCo base ({TRACK} m track); "
-            f"keep tan ψ < {1.0 / k:.3g}"
+        raise ConfigError(
+            "steering_limit",
+            abs(psi),
+            f"with a {wheelbase} m wheelbase it turns the inner "
+            f"wheel past 90° on the MuJoCo base ({TRACK} m track); keep tan ψ < {1.0 / k:.3g}",
+            f"{np.degrees(abs(psi)):.4g}°",
         )
     return float(np.arctan(t / (1.0 - k * t))), float(np.arctan(t / (1.0 + k * t)))
 
@@ -314,7 +320,7 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
     depth = 1
     for i in range(1, model.njoints):
         if model.parents[i] != i - 1:
-            raise ScenarioError("plant.engine: the MuJoCo plant needs a serial arm")
+            raise ConfigError("engine", "mujoco", "the MuJoCo plant needs a serial arm")
         placement = model.jointPlacements[i]
         quat = pin.Quaternion(placement.rotation)
         inertia = model.inertias[i]
@@ -374,7 +380,7 @@ def mjcf(robot: MobileManipulator, config: PlantConfig) -> str:
         for name in ("fl", "rl", "fr", "rr")
     )
     length, width = robot.base.footprint
-    if kind in WHEELED:
+    if robot.base.spec.wheeled:
         middle = 0.5 * robot.base.wheelbase if kind == "car-like" else 0.0
         base = f"""<body name="base" pos="0 0 {WHEEL_RADIUS}">
       <freejoint/>

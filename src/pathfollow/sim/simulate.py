@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
-from ..errors import ScenarioError
+from ..errors import ConfigError
 from ..robot.model import RobotState
 from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
@@ -91,34 +91,40 @@ def simulate(
     for arg, value in (("duration", duration), ("control_rate", control_rate),
                        ("log_rate", log_rate)):  # fmt: skip
         if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-            raise ScenarioError(f"{arg}: got {value!r}; expected a positive number")
+            raise ConfigError(arg, value, "expected a positive number", repr(value))
         if not (math.isfinite(value) and value > 0):
-            raise ScenarioError(f"{arg}: got {value!r}; expected a positive number")
+            raise ConfigError(arg, value, "expected a positive number", repr(value))
     if log_rate > control_rate * (1 + 1e-9):
-        raise ScenarioError(f"log_rate: got {log_rate!r}; expected at most control_rate = "
-                            f"{control_rate!r} [Hz] (one row per control step)")  # fmt: skip
+        raise ConfigError(
+            "log_rate",
+            log_rate,
+            f"expected at most control_rate = {control_rate!r} [Hz] (one row per control step)",
+            repr(log_rate),
+        )
     initial = controller._checked(initial, "initial")
     robot = controller.robot
     plant = NominalPlant(robot) if plant is None else plant
     if not isinstance(plant, Plant):
-        raise ScenarioError(f"plant: got {type(plant).__name__}; expected a Plant "
-                            "(reset, advance, state, tool_position, layout, failure)")  # fmt: skip
+        raise ConfigError("plant", plant, "expected a Plant (reset, advance, state, "
+                          "tool_position, layout, failure)", type(plant).__name__)  # fmt: skip
     dt = 1.0 / control_rate
     steps = round(duration * control_rate)
     if steps < 1:
-        raise ScenarioError(f"duration: got {duration!r}; expected at least one control period, "
-                            f"1/control_rate = {dt:g} s")  # fmt: skip
+        raise ConfigError("duration", duration, "expected at least one control period, "
+                          f"1/control_rate = {dt:g} s", repr(duration))  # fmt: skip
     if continuous and not isinstance(plant, ContinuousPlant):
-        raise ScenarioError(
-            "continuous_control: true integrates the law with the plant, which needs the "
-            "nominal model (plant.engine = 'model')"
-        )
+        raise ConfigError("continuous", True, "continuous control integrates the law with the "
+                          "plant, which needs a plant that gives its derivative (the nominal "
+                          "model)", "true")  # fmt: skip
     sensors = None
     if sensing is not None and not sensing.exact:
         if continuous:
-            raise ScenarioError(
-                "continuous_control: true evaluates the law on the exact state; it cannot be "
-                "combined with [sensing]"
+            raise ConfigError(
+                "continuous",
+                True,
+                "continuous control evaluates the law on the "
+                "exact state; it cannot be combined with sensing",
+                "true",
             )
         sensors = Sensors(sensing, dt)
     controller.reset(gamma_b0)
