@@ -77,3 +77,20 @@ def test_a_library_error_has_fields_and_the_loader_gives_it_the_scenario_key():
     scenario = load_scenario("example1", ["controller.rho=2"])
     with pytest.raises(ScenarioError, match=r"^controller\.rho: got 2"):
         scenario.build_controller(scenario.build_robot(), scenario.build_path())
+
+
+def test_path_and_robot_errors_are_config_errors_with_fields():
+    from pathfollow import Path
+    from pathfollow.errors import ConfigError, PathError, RobotError
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(PathError) as info:
+        Path.from_waypoints([[0.0, 0.0], [1.0, float("nan")]])
+    assert isinstance(info.value, ConfigError)
+    assert (info.value.name, info.value.key) == ("waypoints[1][1]", "waypoints")
+    with pytest.raises(RobotError) as robot_info:
+        make_robot(arm="panda", ee_frame="no_such_frame")
+    assert robot_info.value.key == "ee_frame"
+    twice = "path.waypoints=[[0, 0, 0.5], [0, 0, 0.5], [1, 0, 0.5]]"  # Path's own check
+    with pytest.raises(ScenarioError, match=r"^path\.waypoints\[0\] and waypoints\[1\]: repeated"):
+        load_scenario("example1", [twice, "path.closed=false"]).build_path()

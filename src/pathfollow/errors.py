@@ -23,33 +23,34 @@ class PathfollowError(ValueError):
     """Root of every error pathfollow raises on bad input."""
 
 
-class PathError(PathfollowError):
-    """Bad waypoints, an unknown frame, or a curve the chosen frame cannot describe."""
-
-
-class RobotError(PathfollowError):
-    """An unknown robot, frame or joint, or an inconsistent robot description."""
-
-
 class ScenarioError(PathfollowError):
     """A scenario key that does not exist, or a value it cannot take."""
 
 
+_UNSET: Any = object()
+
+
 class ConfigError(PathfollowError):
-    """A configuration value the library cannot take, with its fields.
+    """A value the library cannot take, with its fields.
 
     Attributes:
         name: the argument or field as the library calls it (``"transversal_poles"``,
             ``"weights[3]"``); the scenario loader maps it to the key the user wrote.
-        value: what was given.
+        value: what was given (absent for a message of its own, see ``detail``).
         requirement: what would be valid (``"expected two negative real poles [1/s]"``).
         shown_value: how the message writes ``value`` (default :func:`shown`).
+        detail: everything after ``name:`` in the message; by default
+            ``got <shown_value>; <requirement>``.
     """
 
-    def __init__(self, name: str, value: Any, requirement: str, shown_value: str | None = None):
+    def __init__(
+        self, name: str, value: Any = _UNSET, requirement: str = "",
+        shown_value: str | None = None, detail: str | None = None,
+    ):  # fmt: skip
         self.name, self.value, self.requirement = name, value, requirement
         self.shown_value = shown(value) if shown_value is None else shown_value
-        super().__init__(f"{name}: got {self.shown_value}; {requirement}")
+        self.detail = f"got {self.shown_value}; {requirement}" if detail is None else detail
+        super().__init__(f"{name}: {self.detail}")
 
     @property
     def key(self) -> str:
@@ -58,5 +59,12 @@ class ConfigError(PathfollowError):
 
     def renamed(self, key: str) -> ScenarioError:
         """The same error under the scenario key ``key`` (its index and note kept)."""
-        return ScenarioError(f"{key}{self.name[len(self.key):]}: got {self.shown_value}; "
-                             f"{self.requirement}")  # fmt: skip
+        return ScenarioError(f"{key}{self.name[len(self.key) :]}: {self.detail}")
+
+
+class PathError(ConfigError):
+    """Bad waypoints, an unknown frame, or a curve the chosen frame cannot describe."""
+
+
+class RobotError(ConfigError):
+    """An unknown robot, frame or joint, or an inconsistent robot description."""

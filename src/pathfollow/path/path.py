@@ -96,14 +96,15 @@ class Path:
                 Frenet frame cannot describe.
         """
         if not isinstance(closed, bool | np.bool_):
-            raise PathError(f"closed: got {closed!r}; expected True or False")
+            raise PathError("closed", detail=f"got {closed!r}; expected True or False")
         pts = _check_waypoints(points, bool(closed))
         if frame not in FRAMES:
-            raise PathError(f"frame: got {frame!r}; valid frames are {', '.join(FRAMES)}")
+            raise PathError("frame", detail=f"got {frame!r}; valid frames are {', '.join(FRAMES)}")
         if frame == "frenet" and pts.shape[1] > 4:
             raise PathError(
-                f"frame: 'frenet' needs p <= 4 (the quintic has 5 derivatives), got p = "
-                f"{pts.shape[1]}; use frame='rotation-minimizing'"
+                "frame",
+                detail=f"'frenet' needs p <= 4 (the quintic has 5 derivatives), got p = "
+                f"{pts.shape[1]}; use frame='rotation-minimizing'",
             )
         return cls(fit_quintic(pts, closed), frame, pts)
 
@@ -138,10 +139,11 @@ class Path:
             at = float(lam[where])
             near = int(np.argmin(np.abs(x - at)))
             raise PathError(
-                f"frame: 'frenet' needs a framed curve (Assumption 3.1), but σ', …, σ^({p - 1})"
+                "frame",
+                detail=f"'frenet' needs a framed curve (Assumption 3.1), but σ', …, σ^({p - 1})"
                 f" are dependent at λ = {at:.4g} m, near waypoint {near} "
                 f"{np.array2string(self.waypoints[near], precision=4)} (a straight stretch "
-                f"or an inflection); use frame='rotation-minimizing'"
+                f"or an inflection); use frame='rotation-minimizing'",
             )
 
     # ------------------------------------------------------------------- geometry
@@ -172,10 +174,14 @@ class Path:
             or not isinstance(order, int | np.integer)
             or not 0 <= order <= DEGREE
         ):
-            raise PathError(f"order: got {order!r}; valid orders are 0..{DEGREE} (an integer)")
+            raise PathError(
+                "order", detail=f"got {order!r}; valid orders are 0..{DEGREE} (an integer)"
+            )
         lam_arr = _real_array(lam, "lam")
         if not np.isfinite(lam_arr).all():
-            raise PathError(f"lam: got {shown(lam_arr.ravel())}; every λ must be finite [m]")
+            raise PathError(
+                "lam", detail=f"got {shown(lam_arr.ravel())}; every λ must be finite [m]"
+            )
         return evaluate(self.spline, lam_arr, int(order))
 
     def frame(self, lam: float) -> np.ndarray:
@@ -248,7 +254,7 @@ class Path:
         else:
             arr = _real_array(v, name)
             if arr.shape != (self.dim,):
-                raise PathError(f"{name}: expected shape ({self.dim},), got {arr.shape}")
+                raise PathError(name, detail=f"expected shape ({self.dim},), got {arr.shape}")
             arr = np.ascontiguousarray(arr)
         return arr
 
@@ -258,7 +264,9 @@ class Path:
         input up front would cost the warm chart a third of its time)."""
         for name, value in inputs.items():
             if not np.isfinite(value).all():
-                raise PathError(f"{name}: got {value.tolist()}; every coordinate must be finite")
+                raise PathError(
+                    name, detail=f"got {value.tolist()}; every coordinate must be finite"
+                )
 
     def __repr__(self) -> str:
         kind = "closed" if self.closed else "open"
@@ -277,43 +285,46 @@ def _real_array(value: npt.ArrayLike, name: str) -> np.ndarray:
             raise TypeError("a string")
         return np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise PathError(f"{name}: cannot be read as real numbers ({exc})") from None
+        raise PathError(name, detail=f"cannot be read as real numbers ({exc})") from None
 
 
 def _finite(value: object, name: str) -> float:
     if type(value) is float and math.isfinite(value):  # the warm start: a float from λ*
         return value
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise PathError(f"{name}: got {value!r}; expected a finite λ [m]")
+        raise PathError(name, detail=f"got {value!r}; expected a finite λ [m]")
     if not math.isfinite(value):
-        raise PathError(f"{name}: got {float(value)}; expected a finite λ [m]")
+        raise PathError(name, detail=f"got {float(value)}; expected a finite λ [m]")
     return float(value)
 
 
 def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
     pts = _real_array(points, "waypoints")
     if pts.ndim != 2:
-        raise PathError(f"waypoints: expected an (M, p) array, got shape {pts.shape}")
+        raise PathError("waypoints", detail=f"expected an (M, p) array, got shape {pts.shape}")
     m, p = pts.shape
     if p < 2:
-        raise PathError(f"waypoints: need p >= 2 coordinates per waypoint, got p = {p}")
+        raise PathError("waypoints", detail=f"need p >= 2 coordinates per waypoint, got p = {p}")
     need = 4 if closed else 2
     if m < need:
         what = "a closed path needs at least 4 (3 distinct, then the first again)"
         raise PathError(
-            f"waypoints: got {m} waypoint(s); "
-            + (what if closed else "an open path needs at least 2")
+            "waypoints",
+            detail=f"got {m} waypoint(s); " + (what if closed else "an open path needs at least 2"),
         )
     bad = np.argwhere(~np.isfinite(pts))
     if len(bad):
         i, j = (int(v) for v in bad[0])
-        raise PathError(f"waypoints[{i}][{j}]: got {pts[i, j]}; every coordinate must be finite")
+        raise PathError(
+            f"waypoints[{i}][{j}]", detail=f"got {pts[i, j]}; every coordinate must be finite"
+        )
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     scale = max(float(np.max(np.abs(pts))), 1.0)
     if closed and np.linalg.norm(pts[-1] - pts[0]) > 1e-9 * scale:
         raise PathError(
-            f"waypoints: a closed path must end where it starts, but waypoints[0] = "
-            f"{pts[0].tolist()} and waypoints[{m - 1}] = {pts[-1].tolist()}"
+            "waypoints",
+            detail=f"a closed path must end where it starts, but waypoints[0] = "
+            f"{pts[0].tolist()} and waypoints[{m - 1}] = {pts[-1].tolist()}",
         )
     if closed:
         pts[-1] = pts[0]
@@ -321,9 +332,9 @@ def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
     if len(rep):
         i = int(rep[0])
         raise PathError(
-            f"waypoints[{i}] and waypoints[{i + 1}]: repeated consecutive waypoint "
-            f"{pts[i].tolist()}; remove one"
+            f"waypoints[{i}] and waypoints[{i + 1}]",
+            detail=f"repeated consecutive waypoint {pts[i].tolist()}; remove one",
         )
     if closed and m - 1 < 3:
-        raise PathError("waypoints: a closed path needs at least 3 distinct waypoints")
+        raise PathError("waypoints", detail="a closed path needs at least 3 distinct waypoints")
     return pts

@@ -109,13 +109,13 @@ class Arm:
         import pinocchio as pin
 
         if not FilePath(urdf).is_file():
-            raise RobotError(f"urdf: no file {str(urdf)!r}")
+            raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
         _check_urdf_xml(FilePath(urdf))
         try:
             with _c_stderr_silenced():  # urdfdom prints its own parse errors to fd 2
                 model = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError, OSError) as exc:
-            raise RobotError(f"urdf: cannot load {str(urdf)!r} ({exc})") from None
+            raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({exc})") from None
         return cls(_chain_model(model, ee_frame, FilePath(urdf).name, locked), ee_frame, actuator)
 
     @classmethod
@@ -127,10 +127,12 @@ class Arm:
         names = example_robot_names()
         if not names:
             raise RobotError(
-                "arm: example-robot-data is not installed; pip install example-robot-data-loaders"
+                "arm",
+                detail="example-robot-data is not installed; "
+                "pip install example-robot-data-loaders",
             )
         if name not in names:
-            raise RobotError(f"arm: no robot {name!r} in example-robot-data; robots are "
+            raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; robots are "
                              + ", ".join(names))  # fmt: skip
         import example_robot_data as erd
 
@@ -145,8 +147,9 @@ class Arm:
         _check_frame(model, ee_frame, "the model")
         if model.nq != model.nv:
             raise RobotError(
-                f"arm: a joint's configuration is not a plain angle or distance "
-                f"(nq = {model.nq}, nv = {model.nv}); only revolute and prismatic joints"
+                "arm",
+                detail=f"a joint's configuration is not a plain angle or distance "
+                f"(nq = {model.nq}, nv = {model.nv}); only revolute and prismatic joints",
             )
         self.data = self.model.createData()
         self.ee_frame = ee_frame
@@ -165,14 +168,16 @@ class Arm:
             limit = np.array(self.model.effortLimit, float)
             if not np.all(np.isfinite(limit) & (limit > 0.0)):
                 raise RobotError(
-                    f"arm: the model's effort limits are not all positive ({limit.tolist()});"
-                    " give input_limits"
+                    "arm",
+                    detail=f"the model's effort limits are not all positive ({limit.tolist()});"
+                    " give input_limits",
                 )
             actuator = Actuator.torque(limit)
         self.actuator = actuator
         if len(self.actuator.gain) != self.n:
             raise RobotError(
-                f"actuator: {len(self.actuator.gain)} entries for an arm of {self.n} joints"
+                "actuator",
+                detail=f"{len(self.actuator.gain)} entries for an arm of {self.n} joints",
             )
         self.model.armature = np.array(self.model.armature) + self.actuator.armature
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -235,11 +240,13 @@ def _check_urdf_xml(file: FilePath) -> None:
     try:
         root = ET.parse(file).getroot()
     except ET.ParseError as exc:
-        raise RobotError(f"urdf: {str(file)!r} is not XML ({exc})") from None
+        raise RobotError("urdf", detail=f"{str(file)!r} is not XML ({exc})") from None
     except OSError as exc:
-        raise RobotError(f"urdf: cannot read {str(file)!r} ({exc.strerror})") from None
+        raise RobotError("urdf", detail=f"cannot read {str(file)!r} ({exc.strerror})") from None
     if root.tag != "robot":
-        raise RobotError(f"urdf: {str(file)!r} has root element <{root.tag}>; a URDF's is <robot>")
+        raise RobotError(
+            "urdf", detail=f"{str(file)!r} has root element <{root.tag}>; a URDF's is <robot>"
+        )
 
 
 @contextlib.contextmanager
@@ -274,7 +281,7 @@ def frame_id(model, name: str, where: str = "the model") -> int:
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     if not ids:
         names = [f.name for f in model.frames if f.name != "universe"]
-        raise RobotError(f"ee_frame: no frame {name!r} in {where}; frames are "
+        raise RobotError("ee_frame", detail=f"no frame {name!r} in {where}; frames are "
                          + ", ".join(dict.fromkeys(names)))  # fmt: skip
     for kind in _FRAME_PREFERENCE:
         typed = [i for i in ids if model.frames[i].type == getattr(pin.FrameType, kind)]
@@ -283,8 +290,11 @@ def frame_id(model, name: str, where: str = "the model") -> int:
         if typed:
             candidates = ", ".join(f"#{i} (parent joint {model.names[model.frames[i].parentJoint]})"
                                    for i in typed)  # fmt: skip
-            raise RobotError(f"ee_frame: {len(typed)} {kind.lower()} frames are named {name!r} "
-                             f"in {where}: {candidates}; rename one in the URDF")  # fmt: skip
+            raise RobotError(
+                "ee_frame",
+                detail=f"{len(typed)} {kind.lower()} frames are named {name!r} in {where}: "
+                f"{candidates}; rename one in the URDF",
+            )
     return ids[0]
 
 
@@ -297,7 +307,7 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
     names = [model.names[j] for j in range(1, model.njoints)]
     for name in locked_names:
         if name not in names:
-            raise RobotError(f"locked_joints: no joint {name!r} in {where}; joints are "
+            raise RobotError("locked_joints", detail=f"no joint {name!r} in {where}; joints are "
                              + ", ".join(names))  # fmt: skip
     joint = model.frames[frame_id(model, ee_frame, where)].parentJoint
     chain = set()
@@ -305,12 +315,13 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
         chain.add(joint)
         joint = model.parents[joint]
     if not chain:
-        raise RobotError(f"ee_frame: {ee_frame!r} is not moved by any joint of {where}")
+        raise RobotError("ee_frame", detail=f"{ee_frame!r} is not moved by any joint of {where}")
     for j in sorted(chain):
         if model.joints[j].nq != model.joints[j].nv:
             raise RobotError(
-                f"arm: joint {model.names[j]!r} of {where} is continuous or spherical; only "
-                "revolute and prismatic joints with limits are supported"
+                "arm",
+                detail=f"joint {model.names[j]!r} of {where} is continuous or spherical; only "
+                "revolute and prismatic joints with limits are supported",
             )
     locked = [j for j in range(1, model.njoints)
               if j not in chain or model.names[j] in locked_names]  # fmt: skip

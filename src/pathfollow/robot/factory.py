@@ -37,14 +37,16 @@ def make_robot(
     rarely carry it; a link with almost no inertia otherwise makes the dynamics stiff).
     """
     if arm is not None and urdf is not None:
-        raise RobotError(f"arm: give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
+        raise RobotError("arm", detail=f"give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
     if arm is None and urdf is None:
         if ee_frame not in (None, "tool"):
-            raise RobotError(f"ee_frame: got {ee_frame!r}; the paper's arm has only 'tool'")
+            raise RobotError(
+                "ee_frame", detail=f"got {ee_frame!r}; the paper's arm has only 'tool'"
+            )
         chain, name, default_mount = paper_arm(), "paper", MOUNT
     else:
         if not ee_frame:
-            raise RobotError("ee_frame: missing; name the end-effector frame of the arm")
+            raise RobotError("ee_frame", detail="missing; name the end-effector frame of the arm")
         if arm is not None:
             chain, name = Arm.from_example_robot_data(arm, ee_frame, locked=locked_joints), arm
         else:
@@ -54,7 +56,7 @@ def make_robot(
         if armature is not None:
             chain = _with_armature(chain, armature)
     if base not in KINDS:
-        raise RobotError(f"base: got {base!r}; valid bases are {', '.join(KINDS)}")
+        raise RobotError("base", detail=f"got {base!r}; valid bases are {', '.join(KINDS)}")
     vehicle = Base(
         base, wheelbase=wheelbase if base == "car-like" else 0.0,
         footprint=footprint or KINDS[base].footprint, steering_limit=steering_limit,
@@ -68,8 +70,9 @@ def _with_armature(arm: Arm, armature: list[float]) -> Arm:
     values = np.asarray(armature, dtype=float)
     if values.shape != (arm.n,) or not np.all(np.isfinite(values) & (values >= 0.0)):
         raise RobotError(
-            f"armature: got {list(armature)}; expected {arm.n} non-negative numbers [kg·m²]"
-            f" for {', '.join(arm.joint_names)}"
+            "armature",
+            detail=f"got {list(armature)}; expected {arm.n} non-negative numbers [kg·m²]"
+            f" for {', '.join(arm.joint_names)}",
         )
     actuator = Actuator.torque(arm.actuator.limit, values)
     model = arm.model.copy()

@@ -151,14 +151,15 @@ class MobileManipulator:
         pitch_axis: str = "z",
     ):  # fmt: skip
         if output_dim not in (2, 3, 4):
-            raise RobotError(f"output_dim: got {output_dim}; valid values are 2, 3, 4")
+            raise RobotError("output_dim", detail=f"got {output_dim}; valid values are 2, 3, 4")
         if pitch_axis not in AXES:
-            raise RobotError(f"pitch_axis: got {pitch_axis!r}; valid axes are x, y, z")
+            raise RobotError("pitch_axis", detail=f"got {pitch_axis!r}; valid axes are x, y, z")
         self.pitch_axis = pitch_axis
         if arm.n + base.delta_b < output_dim:
             raise RobotError(
-                f"output_dim: {output_dim} outputs need N + δb >= {output_dim} (Assumption 2.1)"
-                f", but the arm has N = {arm.n} joints and the base δb = {base.delta_b}"
+                "output_dim",
+                detail=f"{output_dim} outputs need N + δb >= {output_dim} (Assumption 2.1)"
+                f", but the arm has N = {arm.n} joints and the base δb = {base.delta_b}",
             )
         self.arm, self.base, self.mount, self.p, self.name = arm, base, mount, output_dim, name
         self.n = arm.n

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
-from ..errors import ConfigError, PathfollowError, ScenarioError, shown
+from ..errors import ConfigError, ScenarioError, shown
 from ..path import Path
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
@@ -362,10 +362,8 @@ class Scenario:
                 locked_joints=tuple(str(j) for j in rob["locked_joints"] or ()),
                 armature=rob["armature"],
             )  # fmt: skip
-        except ConfigError as exc:
+        except ConfigError as exc:  # (RobotError is one)
             raise scenario_error(exc, "robot") from None
-        except PathfollowError as exc:  # (a free-text robot error names its own argument)
-            raise ScenarioError(f"robot.{exc}") from None
 
     def build_path(self) -> Path:
         pth = self.values["path"]
@@ -373,8 +371,8 @@ class Scenario:
             raise ScenarioError("path.waypoints: missing; give an (M, p) list of waypoints [m]")
         try:
             return Path.from_waypoints(pth["waypoints"], closed=pth["closed"], frame=pth["frame"])
-        except PathfollowError as exc:
-            raise ScenarioError(f"path.{exc}") from None
+        except ConfigError as exc:  # (PathError is one)
+            raise scenario_error(exc, "path") from None
 
     def build_controller(self, robot: MobileManipulator, path: Path) -> Controller:
         c = self.values["controller"]
