@@ -4,6 +4,8 @@ import json
 
 import pytest
 
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
 from test_cli import cli
 
 
@@ -46,3 +48,14 @@ def test_animation_of_a_run(tmp_path):
     assert code == 0, err
     with Image.open(out / "animation.gif") as gif:
         assert gif.n_frames == 6  # one a second, both ends
+
+
+def test_every_signal_says_what_it_is_and_its_unit():
+    result = run_scenario(load_scenario("ur5-car", ["duration=0.05"]))
+    described = {c: result.describe(c) for c in result.columns}  # every column, no KeyError
+    assert described["xi1_1"][1] == "m" and "cross-track" in described["xi1_1"][0]
+    assert described["eta2"][1] == "m/s" and described["t"] == ("time", "s")
+    assert described["psi_1"][1] == "rad" and described["u_1"][1] == "N·m"
+    assert result.label("xi2_1") == "xi2_1 [m/s]"
+    with pytest.raises(KeyError, match="no signal 'nope'"):
+        result.describe("nope")

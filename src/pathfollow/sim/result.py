@@ -72,6 +72,41 @@ class Result:
     def t(self) -> np.ndarray:
         return self["t"]
 
+    def describe(self, column: str) -> tuple[str, str]:
+        """(meaning, unit) of a column, from the spec it comes from: the step's
+        :data:`~pathfollow.control.step.DIAGNOSTICS`, the state X, γ_b or u. Raises KeyError
+        for a column the run does not have."""
+        if column not in self.columns:
+            raise KeyError(f"no signal {column!r}; signals are {', '.join(self.columns)}")
+        name, _, index = column.rpartition("_")
+        stem = name if index.isdigit() else column
+        for f in DIAGNOSTICS:
+            if f.name == stem:
+                return f.meaning, f.unit
+        n, prismatic = self.robot.n, self.robot.arm.prismatic
+        joint = int(index) - 1 if index.isdigit() else 0
+        arm_unit = "m" if stem in ("q", "dq") and prismatic[joint] else "rad"
+        units = {
+            "t": ("time", "s"),
+            "q": ("joint position", arm_unit),
+            "dq": ("joint rate", arm_unit + "/s"),
+            "base_x": ("base position x", "m"),
+            "base_y": ("base position y", "m"),
+            "base_theta": ("base heading θ", "rad"),
+            "psi": ("steering angle ψ", "rad"),
+            "gamma": ("base velocity input γ_b (state of eq. 8)", ""),
+            "u": ("input u = (u_m, u_b, γ_s) of eq. (33)", ""),
+        }
+        meaning, unit = units[stem]
+        if stem == "u" and joint < n:
+            unit = self.robot.arm.actuator.unit
+        return meaning, unit
+
+    def label(self, column: str) -> str:
+        """A figure label for ``column``: its name and unit, e.g. ``"xi1_1 [m]"``."""
+        unit = self.describe(column)[1]
+        return f"{column} [{unit}]" if unit else column
+
     def steady_start(self) -> float:
         """Start of the steady-state window [s]: ``settle_s`` if set, else the later of
         10 time constants of the slowest outer-loop pole and a fifth of the duration."""
