@@ -339,10 +339,8 @@ class Controller:
             path.data, robot.data, self.gains, self.reference, self.limits, self.w_inv,
             self._work, arm.mass, arm.nle, self._state.arrays,
         )  # fmt: skip
-        self._slices = slices(DIAGNOSTICS, robot.p)
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = self._work.output[: self._layout.gamma_b.stop]
-        self._n, self._db = n, base.delta_b
         self._frame_terms = robot.arm.frame_terms
         self._pitch = robot.p == 4
         self._evaluate: Any = None
@@ -358,13 +356,8 @@ class Controller:
         db = self.robot.base.delta_b
         gamma = np.zeros(db) if gamma_b is None else _vector(gamma_b, db, "gamma_b")
         st = self._state
-        st.gamma_b, st.speed_integral, st.xi_integral, st.t, st.lam = (
-            gamma,
-            0.0,
-            0.0,
-            float(t),
-            None,
-        )
+        st.gamma_b, st.xi_integral = gamma, 0.0
+        st.speed_integral, st.t, st.lam = 0.0, float(t), None
 
     @property
     def state(self) -> ControllerState:
@@ -376,7 +369,7 @@ class Controller:
     def diagnostics_slices(self) -> dict[str, slice]:
         """Where each of :data:`~pathfollow.control.step.DIAGNOSTICS` sits in
         ``Command.diagnostics``."""
-        return self._slices
+        return self._layout.fields
 
     def step(self, measurement: Measurement, dt: float) -> Command:
         """One control step of length dt [s]: compute u, then advance the controller's state
@@ -388,17 +381,8 @@ class Controller:
         """
         lam = self._state.arrays.lam
         known = lam[0] == lam[0]  # λ* known (not NaN): a warm start
-        m, f64, (sq, sb, sp) = measurement, _F64, self._sizes
-        try:  # the fast path, as _fits (inline: this is the 1 kHz loop)
-            fits = known and (
-                m.q.dtype == f64 and m.dq.dtype == f64 and m.base.dtype == f64
-                and m.psi.dtype == f64 and m.q.shape == sq and m.dq.shape == sq
-                and m.base.shape == sb and m.psi.shape == sp
-            )  # fmt: skip
-        except AttributeError:
-            fits = False
-        if not fits:  # the first step, or anything else: every check
-            m = self._checked(measurement)
+        fits = known and self._fits(measurement)  # the first step: every check
+        m = measurement if fits else self._checked(measurement)
         if dt != self._dt:
             _check_dt(dt)
             self._dt = dt
