@@ -12,7 +12,8 @@ from pathfollow.scenarios import load_scenario
 def test_mujoco_plant_is_built_from_the_same_description():
     import mujoco
 
-    from pathfollow.sim.mujoco_plant import WHEEL_RADIUS, MujocoPlant
+    from pathfollow.sim.mujoco_bases import WHEEL_RADIUS
+    from pathfollow.sim.mujoco_plant import MujocoPlant
 
     scenario = load_scenario("experiment-90-mujoco")
     robot = scenario.build_robot()
@@ -50,7 +51,7 @@ def test_mujoco_base_turns_without_judder_and_tracks_its_command():
         hold = np.clip(50.0 * (q0 - X[:4]) - 5.0 * X[4:8], -24.0, 24.0)
         X = plant.advance(dt, hold, command, np.zeros(0))
         rates.append(X[4:8])
-        body.append(plant.body_velocity())
+        body.append(plant.base.body_velocity())
     rates, body = np.array(rates[2000:]), np.array(body[2000:])
     assert np.sqrt(np.mean(np.diff(rates, axis=0) ** 2)) / dt < 0.5  # joint accel [rad/s²]
     np.testing.assert_allclose(body.mean(axis=0), command, rtol=0.02)
@@ -100,7 +101,7 @@ def test_a_torque_arm_on_mujoco_follows_the_path(name, overrides, settled_s, bou
 
 
 def test_ackermann_wheels_turn_about_one_point_and_give_back_the_steering_angle():
-    from pathfollow.sim.mujoco_plant import TRACK, ackermann
+    from pathfollow.sim.mujoco_bases import TRACK, ackermann
 
     wheelbase = 0.8
     for psi in np.radians([-30.0, -5.0, 0.5, 20.0, 34.0]):

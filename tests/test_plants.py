@@ -10,10 +10,7 @@ from pathfollow.sim.mujoco_plant import MujocoPlant
 from pathfollow.sim.plant import NominalPlant
 from robots import random_state, robot_on
 
-# MuJoCo on a car-like base puts the arm higher than the model does (issue 12): not yet here
-PAIRS = [(kind, "model") for kind in KINDS] + [
-    (kind, "mujoco") for kind in KINDS if kind != "car-like"
-]
+PAIRS = [(kind, engine) for engine in ("model", "mujoco") for kind in KINDS]
 
 
 def _plant(robot, engine):
