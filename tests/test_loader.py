@@ -5,9 +5,12 @@ import math
 
 import pytest
 
-from pathfollow.errors import ScenarioError
+from pathfollow.control import ControllerConfig
+from pathfollow.errors import ConfigError, ScenarioError
 from pathfollow.scenarios import SCHEMA, load_scenario
 from pathfollow.scenarios.loader import scenario_from_record
+from pathfollow.sim.mujoco_plant import PlantConfig
+from pathfollow.sim.sensing import SensingConfig
 
 
 def test_overrides_reach_the_built_objects_and_defaults_fill_the_rest():
@@ -94,3 +97,45 @@ def test_path_and_robot_errors_are_config_errors_with_fields():
     twice = "path.waypoints=[[0, 0, 0.5], [0, 0, 0.5], [1, 0, 0.5]]"  # Path's own check
     with pytest.raises(ScenarioError, match=r"^path\.waypoints\[0\] and waypoints\[1\]: repeated"):
         load_scenario("example1", [twice, "path.closed=false"]).build_path()
+
+
+def test_a_configuration_field_declares_its_scenario_key_once():
+    """The keys of ControllerConfig, Base, PlantConfig and SensingConfig are their fields:
+    each is in the schema with the field's kind and meaning, and the defaults of a scenario
+    build the dataclass's own defaults, unit conversions included (steering_limit_deg)."""
+    import dataclasses
+
+    from pathfollow.scenarios.loader import CONFIGS
+    from pathfollow.settings import from_scenario, scenario_keys
+
+    defaults = load_scenario("example1", ["robot.base=car-like"]).values
+    for table, cls in CONFIGS.items():
+        keys = scenario_keys(cls)
+        assert keys, cls
+        for key, spec in keys.items():
+            kind, _, meaning = SCHEMA[table][key]
+            assert (kind, meaning) == (spec.kind, spec.meaning), f"{table}.{key}"
+        if cls.__name__ in ("PlantConfig", "SensingConfig"):
+            table_defaults = {k: SCHEMA[table][k][1] for k in keys}
+            assert from_scenario(cls, table_defaults) == cls()
+    base = CONFIGS["robot"]
+    built = from_scenario(base, defaults["robot"], kind="car-like")
+    for f in dataclasses.fields(base):
+        if f.name in ("wheelbase", "steering_limit", "steering_rate_limit"):
+            assert getattr(built, f.name) == pytest.approx(f.default, rel=1e-15), f.name
+
+
+@pytest.mark.parametrize(
+    "config,fields,needle",
+    [
+        (SensingConfig, {"odometry_noise": -0.1}, "odometry_noise: got -0.1; expected a number"),
+        (SensingConfig, {"encoder_counts_per_rev": 100.5}, "encoder_counts_per_rev: got 100.5"),
+        (PlantConfig, {"friction_scale": math.nan}, "friction_scale: got nan; expected a positive"),
+        (ControllerConfig, {"stop_gain": 0.0}, "stop_gain: got 0.0; expected a positive gain"),
+    ],
+    ids=["sensing-noise", "sensing-counts", "plant-friction", "controller-stop-gain"],
+)
+def test_the_configuration_dataclasses_check_their_values_when_built(config, fields, needle):
+    with pytest.raises(ConfigError) as info:
+        config(**fields)
+    assert str(info.value).startswith(needle)

@@ -24,6 +24,7 @@ from ..layout import size as record_size
 from ..layout import slices
 from ..path import Path
 from ..robot.model import MobileManipulator, RobotState
+from ..settings import setting
 from .loops import (
     CRUISE,
     STOP_AT_END,
@@ -72,20 +73,58 @@ class ControllerConfig:
             is far from (:mod:`pathfollow.control.loops`); 0 = the linear loop everywhere.
     """
 
-    speed: float | list = 0.1
-    target_eta: float | None = None
-    transversal_poles: tuple[float, ...] = (-4.0, -5.0)
-    tangential_poles: tuple[float, float] = (-2.0, -3.0)
-    stop_gain: float = 0.5
-    rho: float = -10.0
-    weights: npt.ArrayLike | None = None
-    joint_intervals: list | None = None
-    input_limits: npt.ArrayLike | None = None
-    posture_damping: npt.ArrayLike | None = None
-    damping_threshold: float = 1e-3
-    robust_bound: float = 0.0
-    boundary_layer: float = 0.01
-    approach_speed: float = 0.0
+    speed: float | list = setting(
+        0.1, "speed", "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]"
+    )
+    target_eta: float | None = setting(
+        None, "number", "position mode: stop at this arc length η1 [m]"
+    )
+    transversal_poles: tuple[float, ...] = setting(
+        (-4.0, -5.0), "numbers", "two negative poles of each ξ chain [1/s]; three add ∫ξ action"
+    )
+    tangential_poles: tuple[float, float] = setting(
+        (-2.0, -3.0), "numbers", "two negative poles of the PI speed loop [1/s]"
+    )
+    stop_gain: float = setting(
+        0.5, "positive", "gain of the brake onto a target or an open end [1/s]"
+    )
+    rho: float = setting(-10.0, "number", "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]")
+    weights: npt.ArrayLike | None = setting(
+        None, "weights", "weights of eq. (30): diagonal, full matrix, or {arm, base}", key="W"
+    )
+    joint_intervals: list | None = setting(
+        None, "intervals", "preferred interval per joint name [°], eq. (31)",
+        key="joint_intervals_deg",
+    )  # fmt: skip
+    input_limits: npt.ArrayLike | None = setting(
+        None, "positives", "u_max per arm input for eq. (31) (default: actuators)"
+    )
+    posture_damping: npt.ArrayLike | None = setting(
+        None, "nonnegs", "extra −k_d q̇ in r(x) per joint (default 0)"
+    )
+    damping_threshold: float = setting(1e-3, "positive", "ε of the damped inverse of βW⁻¹βᵀ")
+    robust_bound: float = setting(0.0, "nonneg", "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)")
+    boundary_layer: float = setting(0.01, "positive", "ε_b of the Lyapunov-redesign term")
+    approach_speed: float = setting(
+        0.0, "nonneg", "closing speed onto a far path [m/s] (0 = linear)"
+    )
+
+    def __post_init__(self) -> None:
+        """The checks that need no robot and no path (the rest: :class:`Controller`)."""
+        if not (isinstance(self.rho, int | float) and self.rho <= 0.0):
+            raise ConfigError("rho", self.rho, "the damping of eq. (8) must be <= 0")
+        if not (math.isfinite(self.approach_speed) and self.approach_speed >= 0.0):
+            raise ConfigError(
+                "approach_speed",
+                self.approach_speed,
+                "expected a speed >= 0 [m/s] (0: the linear loop everywhere)",
+            )
+        _scalar(self.stop_gain, "stop_gain", "a positive gain [1/s]", lambda v: v > 0)
+        _scalar(self.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
+        _scalar(self.boundary_layer, "boundary_layer", "a positive ε_b", lambda v: v > 0)
+        _scalar(self.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
+        if self.target_eta is not None:
+            _scalar(self.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -301,20 +340,6 @@ class Controller:
         n, ni = robot.n, robot.n_inputs
         k0, k1, k2 = transversal_gains(config.transversal_poles, "transversal_poles")
         ki, kp = gains_from_poles(config.tangential_poles, "tangential_poles")
-        if not config.rho <= 0.0:
-            raise ConfigError("rho", config.rho, "the damping of eq. (8) must be <= 0")
-        if not (math.isfinite(config.approach_speed) and config.approach_speed >= 0.0):
-            raise ConfigError(
-                "approach_speed",
-                config.approach_speed,
-                "expected a speed >= 0 [m/s] (0: the linear loop everywhere)",
-            )
-        _scalar(config.stop_gain, "stop_gain", "a positive gain [1/s]", lambda v: v > 0)
-        _scalar(config.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
-        _scalar(config.boundary_layer, "boundary_layer", "a positive ε_b", lambda v: v > 0)
-        _scalar(config.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
-        if config.target_eta is not None:
-            _scalar(config.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
         self.gains = Gains(
             float(config.rho), k0, k1, k2, kp, ki, float(config.stop_gain),
             float(config.damping_threshold) ** 2, float(config.approach_speed),

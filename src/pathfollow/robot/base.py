@@ -22,6 +22,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import ConfigError
+from ..settings import setting
 
 FIXED, DIFF_DRIVE, OMNI, CAR_LIKE = 0, 1, 2, 3  # codes in the compiled step (sigma_matrix)
 
@@ -65,11 +66,18 @@ class Base:
         steering_rate_limit: |γ_s| scale of that bias [rad/s], car-like only.
     """
 
-    kind: str = "diff-drive"
-    wheelbase: float = 0.8
+    kind: str = setting(
+        "diff-drive", "string", "'diff-drive', 'omni', 'car-like' or 'fixed'", key="base"
+    )
+    wheelbase: float = setting(0.8, "positive", "car-like: rear axle to front axle [m]")
     footprint: tuple[float, float] = (0.99, 0.67)
-    steering_limit: float = math.radians(35.0)
-    steering_rate_limit: float = 1.0
+    steering_limit: float = setting(
+        math.radians(35.0), "positive", "car-like: |ψ| the steering bias keeps [°]",
+        key="steering_limit_deg", to_scenario=math.degrees, from_scenario=math.radians,
+    )  # fmt: skip
+    steering_rate_limit: float = setting(
+        1.0, "positive", "car-like: γ_s scale of the steering bias [rad/s]"
+    )
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

@@ -1,14 +1,15 @@
 """Scenario files (TOML): the validating loader, ``--set`` overrides, and the built-ins.
 
-Every key is declared once in :data:`SCHEMA` with its type, default and meaning; the
-reference page ``docs/scenarios.md`` documents the same keys (a test keeps the two in step).
+Every key is declared once with its kind, default and meaning: on its configuration dataclass
+when the library has one (:func:`pathfollow.settings.setting`: ``ControllerConfig``, ``Base``,
+``PlantConfig``, ``SensingConfig``), else here; :data:`SCHEMA` gathers them. The reference page
+``docs/scenarios.md`` documents the same keys (a test keeps the two in step).
 Unknown keys and wrong values raise :class:`ScenarioError` naming the key and the value.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 import difflib
 import math
 import tomllib
@@ -24,11 +25,12 @@ from ..errors import ConfigError, ScenarioError, shown
 from ..path import Path
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
+from ..settings import EXPECTED, SCALAR, from_scenario, is_number, scenario_keys, scenario_values
+from ..sim.mujoco_plant import PlantConfig, check_timestep
+from ..sim.sensing import SensingConfig
 
-#: a default that is the configuration dataclass's own (see :data:`CONFIG_FIELDS`)
-OWN: Any = object()
-
-# key -> (kind, default, meaning); kinds: number, positive, bool, string, list, table
+# key -> (kind, default, meaning), kinds as in pathfollow.settings.EXPECTED: the keys that no
+# configuration dataclass declares (those follow, from CONFIGS)
 SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     "": {
         "extends": ("string", None, "a built-in scenario (or file) whose keys this one overrides"),
@@ -48,18 +50,6 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
         "locked_joints": ("names", None, "joints on the chain to hold at neutral, by name"),
         "armature": ("nonnegs", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
-        "base": ("string", OWN, "'diff-drive', 'omni', 'car-like' or 'fixed'"),
-        "wheelbase": ("positive", OWN, "car-like: rear axle to front axle [m]"),
-        "steering_limit_deg": (
-            "positive",
-            OWN,
-            "car-like: |ψ| the steering bias keeps [°]",
-        ),
-        "steering_rate_limit": (
-            "positive",
-            OWN,
-            "car-like: γ_s scale of the steering bias [rad/s]",
-        ),
         "mount": ("numbers", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
         "footprint": ("positives", None, "base length and width for drawing [m]"),
         "output_dim": ("count", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
@@ -70,83 +60,11 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "closed": ("bool", False, "periodic path, laps counted"),
         "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
     },
-    "controller": {
-        "speed": (
-            "speed",
-            OWN,
-            "η2ref [m/s], or a profile [[t, v], ...] over time [s, m/s]",
-        ),
-        "target_eta": ("number", None, "position mode: stop at this arc length η1 [m]"),
-        "transversal_poles": (
-            "numbers",
-            OWN,
-            "two negative poles of each ξ chain [1/s]; three add ∫ξ action",
-        ),
-        "tangential_poles": (
-            "numbers",
-            OWN,
-            "two negative poles of the PI speed loop [1/s]",
-        ),
-        "stop_gain": (
-            "positive",
-            OWN,
-            "gain of the brake onto a target or an open end [1/s]",
-        ),
-        "rho": ("number", OWN, "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]"),
-        "W": ("weights", None, "weights of eq. (30): diagonal, full matrix, or {arm, base}"),
-        "joint_intervals_deg": (
-            "intervals",
-            None,
-            "preferred interval per joint name [°], eq. (31)",
-        ),
-        "input_limits": (
-            "positives",
-            None,
-            "u_max per arm input for eq. (31) (default: actuators)",
-        ),
-        "posture_damping": ("nonnegs", None, "extra −k_d q̇ in r(x) per joint (default 0)"),
-        "damping_threshold": ("positive", OWN, "ε of the damped inverse of βW⁻¹βᵀ"),
-        "robust_bound": ("nonneg", OWN, "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)"),
-        "boundary_layer": ("positive", OWN, "ε_b of the Lyapunov-redesign term"),
-        "approach_speed": (
-            "nonneg",
-            OWN,
-            "closing speed onto a far path [m/s] (0 = linear)",
-        ),
-    },
+    "controller": {},
     "plant": {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
-        "mass_scale": ("positive", OWN, "factor on the arm's link masses (model error)"),
-        "inertia_scale": ("positive", OWN, "further factor on their rotational inertias"),
-        "friction_scale": ("positive", OWN, "factor on wheel-ground friction (mujoco)"),
-        "timestep": ("positive", OWN, "the longest MuJoCo step [s], at most 0.001"),
     },
-    "sensing": {
-        "encoder_counts_per_rev": (
-            "count",
-            OWN,
-            "joint encoder counts per revolution (0: exact)",
-        ),
-        "odometry_noise": (
-            "nonneg",
-            OWN,
-            "σ of the odometry random walk [m/√s] (0: exact)",
-        ),
-        "latency_s": ("nonneg", OWN, "age of every measurement [s]"),
-        "seed": ("count", OWN, "seed of the noise"),
-        "velocity_filter_hz": ("positive", OWN, "low-pass on differentiated encoders [Hz]"),
-        "localization_noise": (
-            "nonneg",
-            OWN,
-            "σ of absolute pose fixes [m] (0: odometry alone)",
-        ),
-        "localization_rate_hz": ("positive", OWN, "rate of the pose fixes [Hz]"),
-        "localization_blend_s": (
-            "positive",
-            OWN,
-            "time constant of the pull to the fixes [s]",
-        ),
-    },
+    "sensing": {},
     "initial": {
         "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
         "dq": ("numbers", None, "joint rates [rad/s] (default 0)"),
@@ -164,38 +82,17 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
 ROBOTS = ("paper",)
 
 
-def _config_fields() -> dict[tuple[str, str], tuple[type, str, Any]]:
-    """(table, key) -> (dataclass, field, conversion to the scenario's unit) of every key
-    whose default is a configuration dataclass's: one place for each default."""
-    from ..sim.mujoco_plant import PlantConfig
-    from ..sim.sensing import SensingConfig
-
-    same, as_list = (lambda v: v), (lambda v: [float(x) for x in v])
-    out: dict[tuple[str, str], tuple[type, str, Any]] = {
-        ("robot", "base"): (Base, "kind", same),
-        ("robot", "wheelbase"): (Base, "wheelbase", same),
-        ("robot", "steering_limit_deg"): (Base, "steering_limit", math.degrees),
-        ("robot", "steering_rate_limit"): (Base, "steering_rate_limit", same),
-        ("controller", "transversal_poles"): (ControllerConfig, "transversal_poles", as_list),
-        ("controller", "tangential_poles"): (ControllerConfig, "tangential_poles", as_list),
-    }
-    for key in ("speed", "stop_gain", "rho", "damping_threshold", "robust_bound",
-                "boundary_layer", "approach_speed"):  # fmt: skip
-        out["controller", key] = (ControllerConfig, key, same)
-    for key in ("mass_scale", "inertia_scale", "friction_scale", "timestep"):
-        out["plant", key] = (PlantConfig, key, same)
-    for f in dataclasses.fields(SensingConfig):
-        out["sensing", f.name] = (SensingConfig, f.name, same)
-    return out
-
-
-CONFIG_FIELDS = _config_fields()
-for (_table, _key), (_cls, _field, _convert) in CONFIG_FIELDS.items():
-    _kind, _default, _meaning = SCHEMA[_table][_key]
-    assert _default is OWN, f"{_table}.{_key}: its default belongs to {_cls.__name__}"
-    _value = next(f.default for f in dataclasses.fields(_cls) if f.name == _field)
-    SCHEMA[_table][_key] = (_kind, _convert(_value), _meaning)
-assert not [k for t in SCHEMA.values() for k, v in t.items() if v[1] is OWN]
+#: the configuration dataclass whose :func:`~pathfollow.settings.setting` fields are (more of)
+#: each table's keys, with their kinds, defaults and meanings
+CONFIGS: dict[str, type] = {
+    "robot": Base,
+    "controller": ControllerConfig,
+    "plant": PlantConfig,
+    "sensing": SensingConfig,
+}
+for _table, _config in CONFIGS.items():
+    for _key, _spec in scenario_keys(_config).items():
+        SCHEMA[_table][_key] = (_spec.kind, _spec.default, _spec.meaning)
 
 
 def builtin_names() -> list[str]:
@@ -352,13 +249,12 @@ class Scenario:
         footprint = None
         if rob["footprint"] is not None:
             footprint = _pair(rob["footprint"], "robot.footprint")
+        base = scenario_values(Base, rob)
         try:
             return make_robot(
-                arm=rob["arm"], urdf=rob["urdf"], ee_frame=rob["ee_frame"], base=rob["base"],
-                mount=mount, output_dim=p, pitch_axis=rob["pitch_axis"],
-                wheelbase=rob["wheelbase"],
-                steering_limit=math.radians(rob["steering_limit_deg"]),
-                steering_rate_limit=rob["steering_rate_limit"], footprint=footprint,
+                arm=rob["arm"], urdf=rob["urdf"], ee_frame=rob["ee_frame"],
+                base=base.pop("kind"), **base, mount=mount, output_dim=p,
+                pitch_axis=rob["pitch_axis"], footprint=footprint,
                 locked_joints=tuple(str(j) for j in rob["locked_joints"] or ()),
                 armature=rob["armature"],
             )  # fmt: skip
@@ -395,22 +291,14 @@ class Scenario:
                         f"limits [{low:.4g}, {high:.4g}]°"
                     )
                 intervals[i] = np.radians([lo, hi])
-        cfg = ControllerConfig(
-            speed=c["speed"],
-            target_eta=c["target_eta"],
-            transversal_poles=_poles(c["transversal_poles"], "controller.transversal_poles"),
-            tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
-            stop_gain=c["stop_gain"],
-            rho=c["rho"],
-            weights=_weights(c["W"], robot),
-            joint_intervals=intervals,
-            input_limits=c["input_limits"],
-            posture_damping=c["posture_damping"],
-            damping_threshold=c["damping_threshold"],
-            robust_bound=c["robust_bound"],
-            boundary_layer=c["boundary_layer"],
-            approach_speed=c["approach_speed"],
-        )
+        try:
+            cfg = from_scenario(
+                ControllerConfig, c, joint_intervals=intervals, weights=_weights(c["W"], robot),
+                transversal_poles=_poles(c["transversal_poles"], "controller.transversal_poles"),
+                tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
+            )  # fmt: skip
+        except ConfigError as exc:
+            raise scenario_error(exc, "controller") from None
         try:
             return Controller(robot, path, cfg)
         except ConfigError as exc:
@@ -449,19 +337,10 @@ class Scenario:
 
     def build_sensing(self) -> Any:
         """The :class:`~pathfollow.sim.sensing.SensingConfig` of ``[sensing]``."""
-        from ..sim.sensing import SensingConfig
-
-        se = self.values["sensing"]
-        return SensingConfig(
-            encoder_counts_per_rev=float(se["encoder_counts_per_rev"]),
-            odometry_noise=float(se["odometry_noise"]),
-            latency_s=float(se["latency_s"]),
-            seed=int(se["seed"]),
-            velocity_filter_hz=float(se["velocity_filter_hz"]),
-            localization_noise=float(se["localization_noise"]),
-            localization_rate_hz=float(se["localization_rate_hz"]),
-            localization_blend_s=float(se["localization_blend_s"]),
-        )
+        try:
+            return from_scenario(SensingConfig, self.values["sensing"])
+        except ConfigError as exc:
+            raise scenario_error(exc, "sensing") from None
 
     def build_plant(self, robot: MobileManipulator) -> tuple[Any, Any]:
         """(plant, sensing config) of ``[plant]`` and ``[sensing]``."""
@@ -475,7 +354,7 @@ class Scenario:
 
 def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[Any, Any]:
     """The plant (nominal or MuJoCo, with its model error) and the sensing of a scenario."""
-    from ..sim.mujoco_plant import MujocoPlant, PlantConfig
+    from ..sim.mujoco_plant import MujocoPlant
     from ..sim.plant import NominalPlant
 
     pl = scenario.values["plant"]
@@ -485,13 +364,7 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
     sensing = scenario.build_sensing()
     try:
         if pl["engine"] == "mujoco":
-            config = PlantConfig(
-                mass_scale=pl["mass_scale"],
-                inertia_scale=pl["inertia_scale"],
-                friction_scale=pl["friction_scale"],
-                timestep=pl["timestep"],
-            )
-            return MujocoPlant(robot, config), sensing
+            return MujocoPlant(robot, from_scenario(PlantConfig, pl)), sensing
         return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
     except ConfigError as exc:
         raise scenario_error(exc, "plant") from None
@@ -572,8 +445,6 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
             "divided by a whole number (a row every k control steps), e.g. "
             f"{rate / max(1, round(rate / top['log_rate'])):g}"
         )
-    from ..sim.mujoco_plant import check_timestep
-
     try:
         check_timestep(values["plant"]["timestep"])
     except ConfigError as exc:
@@ -617,25 +488,6 @@ def _check(table: str, key: str, value: Any) -> Any:
     return value
 
 
-#: what each kind of value accepts, as the error says it
-EXPECTED = {
-    "number": "a finite number",
-    "positive": "a positive number",
-    "nonneg": "a number >= 0",
-    "count": "a whole number >= 0",
-    "bool": "true or false",
-    "string": "a string",
-    "names": "a list of names",
-    "numbers": "a list of finite numbers",
-    "positives": "a list of positive numbers",
-    "nonnegs": "a list of numbers >= 0",
-    "rows": "a list of rows of finite numbers, [[x, y, z], ...]",
-    "speed": "a speed [m/s] or a list of [t, v] rows",
-    "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",
-    "intervals": "a table joint_name = [lower, upper] [°]",
-}
-
-
 def _check_kind(kind: str, full: str, value: Any) -> None:
     """Raise :class:`ScenarioError` naming ``full`` unless ``value`` is of ``kind``; inside
     lists, the first wrong element is named by its index (``controller.W[2]``)."""
@@ -643,14 +495,7 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     def fail(name: str = full, got: Any = value, what: str = EXPECTED[kind]) -> None:
         raise ScenarioError(f"{name}: got {shown(got)}; expected {what}")
 
-    scalar = {
-        "number": _is_number,
-        "positive": lambda v: _is_number(v) and v > 0,
-        "nonneg": lambda v: _is_number(v) and v >= 0,
-        "count": lambda v: _is_number(v) and v >= 0 and float(v).is_integer(),
-        "bool": lambda v: isinstance(v, bool),
-        "string": lambda v: isinstance(v, str),
-    }
+    scalar = SCALAR
     element = {"numbers": "number", "positives": "positive", "nonnegs": "nonneg"}
     if kind in scalar:
         if not scalar[kind](value):
@@ -670,7 +515,7 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     elif kind == "rows":
         _check_rows(full, value, None)
     elif kind == "speed":
-        if not _is_number(value):
+        if not is_number(value):
             if not isinstance(value, list) or not value:
                 fail()
             _check_rows(full, value, 2)
@@ -679,7 +524,7 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
             for part, v in value.items():
                 if part not in ("arm", "base"):
                     raise ScenarioError(f"{full}.{part}: unknown key; valid keys are arm, base")
-                if not (_is_number(v) and v > 0):
+                if not (is_number(v) and v > 0):
                     _check_kind("positives", f"{full}.{part}", v)
         elif isinstance(value, list) and value and all(isinstance(r, list) for r in value):
             _check_rows(full, value, len(value))
@@ -705,7 +550,7 @@ def _check_rows(full: str, value: Any, width: int | None) -> None:
         if not isinstance(row, list):
             raise ScenarioError(f"{full}[{i}]: got {shown(row)}; expected a row of numbers")
         for j, v in enumerate(row):
-            if not _is_number(v):
+            if not is_number(v):
                 raise ScenarioError(f"{full}[{i}][{j}]: got {shown(v)}; expected a finite number")
         want = width if width is not None else len(value[0])
         if len(row) != want:
@@ -715,15 +560,11 @@ def _check_rows(full: str, value: Any, width: int | None) -> None:
             )
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _numbers(value: Any, name: str, count: int) -> list[float]:
     if (
         not isinstance(value, list | tuple | np.ndarray)
         or len(value) != count
-        or not all(_is_number(v) for v in value)
+        or not all(is_number(v) for v in value)
     ):
         raise ScenarioError(f"{name}: got {shown(value)}; expected {count} finite numbers")
     return [float(v) for v in value]
@@ -742,7 +583,7 @@ def _weights(value: Any, robot: MobileManipulator) -> Any:
         if count == 0:
             continue  # a fixed base has no base inputs to weigh
         part = value.get(key, 1.0)
-        if _is_number(part):
+        if is_number(part):
             part = [part] * count
         parts.extend(_numbers(part, f"controller.W.{key}", count))
     return parts

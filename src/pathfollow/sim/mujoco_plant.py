@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
+from ..settings import check_settings, setting
 from .mujoco_bases import LARGEST_COMMAND, MUJOCO_BASES, WHEEL_FRICTION, MujocoBase
 
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
@@ -43,18 +44,15 @@ class PlantConfig:
             period is split into equal steps no longer than this.
     """
 
-    mass_scale: float = 1.0
-    inertia_scale: float = 1.0
-    friction_scale: float = 1.0
-    timestep: float = 0.0005
+    mass_scale: float = setting(1.0, "positive", "factor on the arm's link masses (model error)")
+    inertia_scale: float = setting(1.0, "positive", "further factor on their rotational inertias")
+    friction_scale: float = setting(1.0, "positive", "factor on wheel-ground friction (mujoco)")
+    timestep: float = setting(
+        0.0005, "positive", f"the longest MuJoCo step [s], at most {MAX_TIMESTEP:g}"
+    )
 
     def __post_init__(self) -> None:
-        for name in ("mass_scale", "inertia_scale", "friction_scale", "timestep"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(name, value, "expected a positive number", repr(value))
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(name, value, "expected a positive number", repr(value))
+        check_settings(self)
         check_timestep(self.timestep)
 
 

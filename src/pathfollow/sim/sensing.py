@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..robot.model import RobotState
+from ..settings import check_settings, setting
 
 
 @dataclass(frozen=True)
@@ -38,14 +39,27 @@ class SensingConfig:
         localization_blend_s: time constant of the pull toward the fixes [s].
     """
 
-    encoder_counts_per_rev: float = 0.0
-    odometry_noise: float = 0.0
-    latency_s: float = 0.0
-    seed: int = 0
-    velocity_filter_hz: float = 30.0
-    localization_noise: float = 0.0
-    localization_rate_hz: float = 10.0
-    localization_blend_s: float = 1.0
+    encoder_counts_per_rev: float = setting(
+        0.0, "count", "joint encoder counts per revolution (0: exact)"
+    )
+    odometry_noise: float = setting(
+        0.0, "nonneg", "σ of the odometry random walk [m/√s] (0: exact)"
+    )
+    latency_s: float = setting(0.0, "nonneg", "age of every measurement [s]")
+    seed: int = setting(0, "count", "seed of the noise")
+    velocity_filter_hz: float = setting(
+        30.0, "positive", "low-pass on differentiated encoders [Hz]"
+    )
+    localization_noise: float = setting(
+        0.0, "nonneg", "σ of absolute pose fixes [m] (0: odometry alone)"
+    )
+    localization_rate_hz: float = setting(10.0, "positive", "rate of the pose fixes [Hz]")
+    localization_blend_s: float = setting(
+        1.0, "positive", "time constant of the pull to the fixes [s]"
+    )
+
+    def __post_init__(self) -> None:
+        check_settings(self)
 
     @property
     def exact(self) -> bool:

@@ -1,0 +1,133 @@
+"""Configuration fields that are also scenario keys: declared once, on the dataclass.
+
+A field made with :func:`setting` carries what the scenario loader needs besides its default:
+the kind of value it takes (:data:`EXPECTED`), its meaning with its unit, the scenario key when
+that is not the field's name, and the conversion between the field's unit and the scenario's
+(``steering_limit`` [rad] is ``robot.steering_limit_deg`` [°]). The loader builds its schema
+from these (:func:`scenario_keys`) and the dataclass from a scenario's table by name
+(:func:`from_scenario`); the dataclass checks the values in its constructor
+(:func:`check_settings`), so a library user and a scenario file get the same checks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+from .errors import ConfigError
+
+#: what each kind of value accepts, as an error says it
+EXPECTED = {
+    "number": "a finite number",
+    "positive": "a positive number",
+    "nonneg": "a number >= 0",
+    "count": "a whole number >= 0",
+    "bool": "true or false",
+    "string": "a string",
+    "names": "a list of names",
+    "numbers": "a list of finite numbers",
+    "positives": "a list of positive numbers",
+    "nonnegs": "a list of numbers >= 0",
+    "rows": "a list of rows of finite numbers, [[x, y, z], ...]",
+    "speed": "a speed [m/s] or a list of [t, v] rows",
+    "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",
+    "intervals": "a table joint_name = [lower, upper] [°]",
+}
+
+
+def is_number(v: Any) -> bool:
+    """A finite real number (not a bool)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+
+#: the scalar kinds' tests
+SCALAR: dict[str, Callable[[Any], bool]] = {
+    "number": is_number,
+    "positive": lambda v: is_number(v) and v > 0,
+    "nonneg": lambda v: is_number(v) and v >= 0,
+    "count": lambda v: is_number(v) and v >= 0 and float(v).is_integer(),
+    "bool": lambda v: isinstance(v, bool),
+    "string": lambda v: isinstance(v, str),
+}
+
+
+def _same(value: Any) -> Any:
+    return value
+
+
+class Setting(NamedTuple):
+    """What a :func:`setting` field says of itself (its ``metadata["setting"]``)."""
+
+    kind: str
+    meaning: str
+    key: str | None
+    to_scenario: Callable[[Any], Any]
+    from_scenario: Callable[[Any], Any]
+
+
+class ScenarioKey(NamedTuple):
+    """One scenario key that a configuration field backs."""
+
+    field: str
+    kind: str
+    default: Any  # in the scenario's unit
+    meaning: str
+    from_scenario: Callable[[Any], Any]
+
+
+def setting(
+    default: Any, kind: str, meaning: str, *, key: str | None = None,
+    to_scenario: Callable[[Any], Any] = _same, from_scenario: Callable[[Any], Any] = _same,
+) -> Any:  # fmt: skip
+    """A dataclass field with ``default`` that is the scenario key ``key`` (default: the
+    field's name) of ``kind`` (:data:`EXPECTED`), meaning ``meaning`` (with its unit);
+    ``to_scenario`` / ``from_scenario`` convert between the field's unit and the key's."""
+    if kind not in EXPECTED:
+        raise AssertionError(f"unknown kind {kind!r}")
+    spec = Setting(kind, meaning, key, to_scenario, from_scenario)
+    return dataclasses.field(default=default, metadata={"setting": spec})
+
+
+def _settings(cls: type) -> list[tuple[dataclasses.Field, Setting]]:
+    return [(f, f.metadata["setting"]) for f in dataclasses.fields(cls) if "setting" in f.metadata]
+
+
+def scenario_keys(cls: type) -> dict[str, ScenarioKey]:
+    """The scenario keys of ``cls``'s :func:`setting` fields, in their order."""
+    out = {}
+    for f, s in _settings(cls):
+        default = f.default if f.default is None else s.to_scenario(f.default)
+        if isinstance(default, tuple):
+            default = list(default)
+        out[s.key or f.name] = ScenarioKey(f.name, s.kind, default, s.meaning, s.from_scenario)
+    return out
+
+
+def scenario_values(cls: type, table: dict[str, Any]) -> dict[str, Any]:
+    """``cls``'s :func:`setting` fields by name, from a scenario table (its keys converted to
+    the fields' units)."""
+    out = {}
+    for key, spec in scenario_keys(cls).items():
+        value = table[key]
+        out[spec.field] = value if value is None else spec.from_scenario(value)
+    return out
+
+
+def from_scenario(cls: type, table: dict[str, Any], **given: Any) -> Any:
+    """``cls`` built by name from a scenario table; ``given`` are fields the caller works out
+    itself (they replace the table's)."""
+    return cls(**{**scenario_values(cls, table), **given})
+
+
+def check_settings(config: Any, skip: tuple[str, ...] = ()) -> None:
+    """Check every scalar :func:`setting` field of ``config`` against its kind (a
+    :class:`ConfigError` naming the field); None is allowed where it is the default."""
+    for f, s in _settings(type(config)):
+        value = getattr(config, f.name)
+        if f.name in skip or s.kind not in SCALAR or (value is None and f.default is None):
+            continue
+        if not SCALAR[s.kind](value):
+            raise ConfigError(f.name, value, f"expected {EXPECTED[s.kind]}")
