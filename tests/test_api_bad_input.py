@@ -198,6 +198,21 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
     assert needle in str(info.value)
 
 
+def test_sent_is_what_the_last_step_sends_and_the_command_keeps_its_copy(robot, path):
+    controller = _controller(robot, path)
+    u_m, gamma_b, gamma_s = controller.sent
+    first = controller.step(_good(), 1e-3)
+    for live, kept in ((u_m, first.u_m), (gamma_b, first.gamma_b), (gamma_s, first.gamma_s)):
+        np.testing.assert_array_equal(live, kept)
+    kept = first.gamma_b.copy()
+    moving = Measurement(GOOD_Q, np.full(4, 0.3), GOOD_BASE + np.array([0.0, 0.05, 0.0]))
+    second = controller.step(moving, 1e-3)
+    np.testing.assert_array_equal(u_m, second.u_m)  # overwritten in place by the next step
+    np.testing.assert_array_equal(gamma_b, second.gamma_b)
+    np.testing.assert_array_equal(first.gamma_b, kept)  # while a Command is a copy
+    assert not np.array_equal(first.u_m, second.u_m)
+
+
 def test_evaluate_is_the_step_s_law_and_leaves_the_state_alone(robot, path):
     controller = _controller(robot, path)
     controller.step(_good(), 1e-3)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -321,11 +321,22 @@ _FIELD_MEANING = {
 _LOOSE = (5, 6, 7, 8)  # control_step's arguments that may be views: q, q̇, base, ψ
 
 
+class SentInputs(NamedTuple):
+    """What the last :meth:`Controller.step` sends, as views of the controller's own buffer
+    that every step overwrites: for a loop that hands them on before the next step, at no
+    cost (a :class:`Command` is the step's copy, to keep)."""
+
+    u_m: np.ndarray  # the arm's inputs (volts or N·m)
+    gamma_b: np.ndarray  # the base velocity command [m/s, rad/s]
+    gamma_s: np.ndarray  # the steering rates [rad/s]
+
+
 class Controller:
     """Path-following controller for ``robot`` on ``path`` (paper Sec. 4).
 
     Attributes:
         state: the :class:`ControllerState` (γ_b, the integrals, the time, the warm start).
+        sent: the last step's :class:`SentInputs` (views each step overwrites).
         gains, reference, limits: the records the compiled step reads
             (:class:`~pathfollow.control.step.Gains`, :class:`~pathfollow.control.loops.Reference`,
             :class:`~pathfollow.control.redundancy.Limits`: q_min/q_max are eq. (31)'s
@@ -366,6 +377,9 @@ class Controller:
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = self._work.output[: self._layout.gamma_b.stop]
+        lay = self._layout
+        self.sent = SentInputs(self._output[lay.u_m], self._output[lay.gamma_b],
+                               self._output[lay.gamma_s])  # fmt: skip
         self._frame_terms = robot.arm.frame_terms
         self._pitch = robot.p == 4
         self._evaluate: Any = None

@@ -27,19 +27,19 @@ class IntegratorType(types.StructRef):
 class Integrator(structref.StructRefProxy):
     """The buffers of one RK4 step of the nominal plant, passed to the compiled stages as one
     pointer: the step's start X, the current stage's state, the four stages' rates, the q, q̇
-    and joint torque Pinocchio's ``aba`` reads, the held inputs (A, D, A u_m, γ_b, γ_s) and
-    the result."""
+    and joint torque Pinocchio's ``aba`` reads and the q̈ it writes (a view of its data), the
+    held inputs (A, D, A u_m, γ_b, γ_s) and the result."""
 
 
-_INTEGRATOR_FIELDS = ["robot", "work", "start", "stage", "rates", "q", "dq", "tau", "gain",
+_INTEGRATOR_FIELDS = ["robot", "work", "start", "stage", "rates", "q", "dq", "tau", "ddq", "gain",
                       "damping", "drive", "gamma_b", "gamma_s", "result"]  # fmt: skip
 structref.define_proxy(Integrator, IntegratorType, _INTEGRATOR_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _new_integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive, gamma_b,
-                    gamma_s, result):  # fmt: skip
-    return Integrator(robot, work, start, stage, rates, q, dq, tau, gain, damping, drive,
+def _new_integrator(robot, work, start, stage, rates, q, dq, tau, ddq, gain, damping, drive,
+                    gamma_b, gamma_s, result):  # fmt: skip
+    return Integrator(robot, work, start, stage, rates, q, dq, tau, ddq, gain, damping, drive,
                       gamma_b, gamma_s, result)  # fmt: skip
 
 
@@ -75,7 +75,7 @@ class NominalPlant:
         self._result = np.zeros(nx)
         self._integrator = _new_integrator(
             robot.data, self._work, np.zeros(nx), np.zeros(nx), np.zeros((4, nx)),
-            *self._buffers, np.ascontiguousarray(self._gain, float),
+            *self._buffers, self._data.ddq, np.ascontiguousarray(self._gain, float),
             np.ascontiguousarray(self._damping, float), np.zeros(n), np.zeros(base.delta_b),
             np.zeros(base.delta_s), self._result,
         )  # fmt: skip
@@ -115,11 +115,12 @@ class NominalPlant:
         plan, (q, dq, tau) = self._integrator, self._buffers
         if self._rk4 is None:  # bound to the argument types once
             self._start = bind(rk4_start, plan, X, u_m, gamma_b, gamma_s, loose=(1, 2, 3, 4))
-            self._rk4 = bind(rk4_stage, plan, q, 0, dt)
+            self._rk4 = bind(rk4_stage, plan, 0, dt)
         self._start(plan, X, u_m, gamma_b, gamma_s)
         aba, model, data, stage, world = self._aba, self._model, self._data, self._rk4, self._world
         for i in range(4):
-            stage(plan, aba(model, data, q, dq, tau, world), i, dt)
+            aba(model, data, q, dq, tau, world)  # q̈ into data.ddq, which the stage reads
+            stage(plan, i, dt)
         return self._result.copy()
 
 
@@ -179,9 +180,11 @@ def rk4_start(it, X, u_m, gamma_b, gamma_s):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def rk4_stage(it, ddq, i, dt):
-    """Stage i of RK4 from its q̈ (Pinocchio's ``aba`` at the stage): its rates, then the
-    next stage's state, q, q̇ and torque, or after the fourth stage the step's result."""
+def rk4_stage(it, i, dt):
+    """Stage i of RK4 from its q̈ (Pinocchio's ``aba`` at the stage, in ``it.ddq``): its rates,
+    then the next stage's state, q, q̇ and torque, or after the fourth stage the step's
+    result."""
+    ddq = it.ddq
     n = ddq.shape[0]
     X, stage, rates = it.start, it.stage, it.rates
     base_rates(stage, it.robot, it.work, it.gamma_b, it.gamma_s, ddq, rates[i])

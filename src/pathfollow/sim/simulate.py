@@ -61,7 +61,7 @@ class _Log:
 
     def moved(self, k: int, theta_before: float, theta_after: float) -> None:
         """After a step: the yaw's variation (MuJoCo's yaw is wrapped to (−π, π]), progress."""
-        turn = float(theta_after) - float(theta_before)
+        turn = theta_after - theta_before
         if -math.pi < turn < math.pi:  # the common case, no wrap
             self.yaw_variation += abs(turn)
         elif math.isfinite(turn):  # (a diverged state ends the run at the next step)
@@ -165,12 +165,14 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
     lay = plant.layout
     in_tube, theta = log.in_tube_index, lay.theta
     gamma_now = controller.state.arrays.gamma_b  # advanced in place by each step
+    gamma_before = gamma_now.copy()
+    u_m, gamma_b_sent, gamma_s = controller.sent  # views each step overwrites
     now = X.copy()  # the plant's state, copied in each step, and the measurement's views of it
     truth = Measurement(now[lay.q], now[lay.dq], now[lay.base], now[lay.psi])
     for k in range(log.steps + 1):
         t = log.t = k * dt
         measurement = truth if sensors is None else sensors.measure(truth)
-        gamma_b = gamma_now.copy()  # γ_b before the step, for the log
+        gamma_before[:] = gamma_now  # γ_b before the step, for the log
         start = time.perf_counter()
         try:
             command = controller.step(measurement, dt)
@@ -181,14 +183,14 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
             return
         log.step_seconds.append(time.perf_counter() - start)
         if k % log.every == 0 or k == log.steps or command.record[in_tube] < 0.5:
-            if not log.record(k, t, command.diagnostics, X, gamma_b, command.u):
+            if not log.record(k, t, command.diagnostics, X, gamma_before, command.u):
                 return
         if k == log.steps:
             return
-        turn_from = X[theta]
-        X = plant.advance(dt, command.u_m, command.gamma_b, command.gamma_s)
+        turn_from = X.item(theta)
+        X = plant.advance(dt, u_m, gamma_b_sent, gamma_s)
         now[:] = X
-        log.moved(k, turn_from, X[theta])
+        log.moved(k, turn_from, X.item(theta))
 
 
 def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarray, dt: float,
@@ -234,7 +236,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
             return
         if k == log.steps:
             break
-        turn_from = Z[lay.theta]
+        turn_from = Z.item(lay.theta)
         try:
             r2, _ = rates(Z + 0.5 * dt * r1, t + 0.5 * dt)
             r3, _ = rates(Z + 0.5 * dt * r2, t + 0.5 * dt)
@@ -243,7 +245,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
             log.reason = f"state not finite at t = {t + dt:.3f} s"
             return
         Z = Z + (dt / 6.0) * (r1 + 2.0 * r2 + 2.0 * r3 + r4)  # the stages' rates r1 … r4
-        log.moved(k, turn_from, Z[lay.theta])
+        log.moved(k, turn_from, Z.item(lay.theta))
         if not np.all(np.isfinite(Z[:nx])):
             log.reason = f"state not finite at t = {t + dt:.3f} s"
             return
