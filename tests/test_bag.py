@@ -132,19 +132,33 @@ def _matrix(tf) -> np.ndarray:
     return out
 
 
-def test_the_tf_tree_puts_the_tool_where_the_true_end_effector_is(mujoco_run):
+def test_the_tf_tree_puts_the_tool_where_the_logged_state_has_it(mujoco_run):
+    """/tf draws the logged state (joints, planar base pose): its tool is the model's at that
+    state exactly; /end_effector is the engine's own tool site, which differs from it by what
+    the planar pose leaves out (the chassis sits and tilts on its tyres: tenths of a mm)."""
+    from pathfollow.run import load_result
+
     _, messages = read_bag(mujoco_run / "bag")
+    _, result = load_result(mujoco_run)
+    robot = result.robot
+    states = [RobotState(q, dq, b, np.zeros(0)) for q, dq, b in zip(
+        result.block("q"), result.block("dq"),
+        np.c_[result["base_x"], result["base_y"], result["base_theta"]], strict=True)]  # fmt: skip
     static = {tf.child_frame_id: (tf.header.frame_id, _matrix(tf))
               for tf in messages["/tf_static"][0][1].transforms}  # fmt: skip
-    worst = 0.0
-    for (_, tfs), (_, point) in zip(messages["/tf"], messages["/end_effector"], strict=True):
+    to_model, to_engine = 0.0, 0.0
+    pairs = zip(messages["/tf"], messages["/end_effector"], states, strict=True)
+    for (_, tfs), (_, point), state in pairs:
         frames = dict(static)
         frames.update(
             {tf.child_frame_id: (tf.header.frame_id, _matrix(tf)) for tf in tfs.transforms}
         )
         tool = _compose(frames, "tool")[:3, 3]
-        worst = max(worst, np.abs(tool - [point.point.x, point.point.y, point.point.z]).max())
-    assert worst < 1e-9
+        to_model = max(to_model, np.abs(tool - robot.output(state)).max())
+        engine = [point.point.x, point.point.y, point.point.z]
+        to_engine = max(to_engine, np.abs(tool - engine).max())
+    assert to_model < 1e-6  # (the CSV's 10 significant digits)
+    assert to_engine < 1e-3
     urdf = messages["/robot_description"][0][1].data
     for frame in frames:  # the URDF's links are the frames of /tf, so that viewers draw it
         assert f'<link name="{frame}"' in urdf

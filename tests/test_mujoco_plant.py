@@ -145,3 +145,54 @@ def test_yaw_crossing_pi_on_mujoco_is_a_small_turn_not_a_lap():
     commanded = np.sum(np.abs(result["gamma_2"][:-1]) * np.diff(result.t))
     assert result.base_yaw_total_variation < 1.5 * commanded + 0.05
     assert result.summary()["estimate_error_max_ss"] < 0.005  # and the estimate stays close
+
+
+def test_the_true_figures_are_the_engine_s_tool_not_the_model_s():
+    """An engine whose arm sits 10 mm higher than the controller's model says: the controller
+    sees nothing wrong, the true figures (from MuJoCo's tool site) show the 10 mm."""
+    from pathfollow.robot import MobileManipulator, Mount
+    from pathfollow.sim import simulate
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    scenario = load_scenario("experiment-90-mujoco", ["sensing.encoder_counts_per_rev=0",
+                                                      "sensing.odometry_noise=0"])  # fmt: skip
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+    initial = scenario.initial_state(robot, controller)
+    m = robot.mount
+    higher = MobileManipulator(robot.arm, robot.base, Mount(m.x, m.y, m.z + 0.01, m.yaw), robot.p)
+    result = simulate(controller, initial, duration=6.0, plant=MujocoPlant(higher))
+    assert result.termination == "completed" and not result.truth_is_logged
+    late = result.t >= 4.0
+    measured = np.linalg.norm(result.block("xi1"), axis=1)[late]
+    assert measured.max() < 2e-3
+    true = result.true_cross_track()[late]
+    assert 0.008 < true.min() and true.max() < 0.012
+    np.testing.assert_allclose(result.estimate_error()[late], 0.01, atol=1e-3)
+    # the engine's own tool is what is logged as the true output
+    np.testing.assert_allclose(result.block("y_true")[:, 2] - result.block("y")[:, 2], 0.01,
+                               atol=1e-3)  # fmt: skip
+
+
+def test_a_car_like_base_turns_as_its_steering_angle_says():
+    """Rear wheels at one speed scrub in a turn (the car turned 12 % less than v tan ψ / L);
+    with the differential, speed and yaw rate are the bicycle model's."""
+    from pathfollow.robot import Base, MobileManipulator, Mount, paper_robot
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    arm = paper_robot().arm
+    robot = MobileManipulator(arm, Base("car-like", wheelbase=0.7), Mount(0.3, 0.0, 0.4, 0.0), 3)
+    plant = MujocoPlant(robot)
+    lay = plant.layout
+    q0 = np.radians([90.0, 45.0, -80.0, 0.0])
+    for psi in (-0.25, 0.15):
+        plant.reset(RobotState(q0, np.zeros(4), np.zeros(3), np.array([psi])))
+        yaw = []
+        for _ in range(5000):
+            X = plant.state()
+            hold = np.clip(50.0 * (q0 - X[lay.q]) - 5.0 * X[lay.dq], -24.0, 24.0)
+            plant.advance(1e-3, hold, np.array([0.12]), np.zeros(1))
+            yaw.append(plant.state()[lay.theta])
+        rate = np.diff(np.unwrap(yaw))[2000:].mean() / 1e-3
+        assert rate == pytest.approx(0.12 * np.tan(psi) / 0.7, rel=0.01)
+        assert plant.base.body_velocity()[0] == pytest.approx(0.12, rel=0.01)

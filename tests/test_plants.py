@@ -11,6 +11,8 @@ from pathfollow.sim.plant import NominalPlant
 from robots import random_state, robot_on
 
 PAIRS = [(kind, engine) for engine in ("model", "mujoco") for kind in KINDS]
+# the same with p = 4 (the tool's pitch is an output: the plant's tool orientation matters)
+PITCH = [("omni", "model"), ("omni", "mujoco"), ("car-like", "mujoco")]
 
 
 def _plant(robot, engine):
@@ -47,3 +49,36 @@ def test_reset_state_round_trip_layout_and_the_plant_s_own_tool(kind, engine):
     expected = world_from_base(back.base, robot.ee_in_base(back.q))
     np.testing.assert_allclose(plant.tool_position(), expected, atol=1e-3)
     np.testing.assert_allclose(robot.output(back), expected, atol=1e-12)
+    position, rotation = plant.tool_pose()
+    assert position.tolist() == plant.tool_position().tolist()
+    np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
+    np.testing.assert_allclose(robot.output_of_tool(position, rotation), robot.output(back),
+                               atol=1e-12 if engine == "model" else 1e-3)  # fmt: skip
+
+
+@pytest.mark.parametrize("kind,engine", PITCH, ids=[f"{k}-{e}-p4" for k, e in PITCH])
+def test_the_plant_s_own_tool_orientation_gives_the_model_s_pitch(kind, engine):
+    robot = robot_on(kind, p=4)
+    plant = _plant(robot, engine)
+    state, _ = random_state(robot, np.random.default_rng(3))
+    state.dq[:] = 0.0
+    back = plant.layout.unpack(plant.reset(state))
+    y = robot.output_of_tool(*plant.tool_pose())
+    assert y.shape == (4,)
+    np.testing.assert_allclose(y, robot.output(back), atol=1e-12 if engine == "model" else 1e-3)
+
+
+@pytest.mark.parametrize("continuous", [False, True], ids=["held", "continuous"])
+def test_on_the_model_the_logged_true_output_is_the_controller_s(continuous):
+    """The nominal plant's tool is the model's: y_true is the logged y (exact sensing), so
+    the true figures and the controller's view are one."""
+    from pathfollow.run import run_scenario
+    from pathfollow.scenarios import load_scenario
+
+    scenario = load_scenario(
+        "example1", ["duration=1.0", f"continuous_control={str(continuous).lower()}"]
+    )
+    result = run_scenario(scenario)
+    assert result.truth_is_logged and result.engine == "model"
+    np.testing.assert_allclose(result.block("y_true"), result.block("y"), atol=1e-12)
+    assert result.describe("y_true_1") == ("the true output y, from the plant's own tool pose", "m")

@@ -59,3 +59,20 @@ def test_every_signal_says_what_it_is_and_its_unit():
     assert result.label("xi2_1") == "xi2_1 [m/s]"
     with pytest.raises(KeyError, match="no signal 'nope'"):
         result.describe("nope")
+
+
+def test_a_figure_that_cannot_be_drawn_does_not_lose_the_run(tmp_path, monkeypatch):
+    from pathfollow.plots import run_figures
+    from pathfollow.run import write_run
+
+    def broken(*args, **kwargs):
+        raise ValueError("cannot convert float NaN to integer")
+
+    monkeypatch.setattr(run_figures, "write_figures", broken)
+    out = tmp_path / "run"
+    result = write_run(load_scenario("example1", ["duration=0.5"]), out)
+    summary = json.loads((out / "summary.json").read_text())
+    note = "the figures could not be drawn (ValueError: cannot convert float NaN to integer)"
+    assert note in summary["diagnosis"] and note in result.summary()["diagnosis"]
+    assert summary["termination"] == "completed"
+    assert len((out / "trajectory.csv").read_text().splitlines()) == 52  # header, 0 … 0.5 s

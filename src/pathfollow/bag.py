@@ -77,7 +77,7 @@ def topics(result: Result) -> dict[str, str]:
         "/path_marker": "visualization_msgs/msg/MarkerArray",
         "/end_effector": "geometry_msgs/msg/PointStamped",
     }
-    if not result.sensing_exact:
+    if not result.truth_is_logged:
         out["/end_effector/measured"] = "geometry_msgs/msg/PointStamped"
     if result.robot.base.delta_b:
         out["/cmd_vel"] = "geometry_msgs/msg/Twist"
@@ -177,7 +177,7 @@ def _write_rows(result: Result, msgs: _Messages, put, progress) -> None:
     base = np.c_[result["base_x"], result["base_y"], result["base_theta"]]
     gamma = result.block("gamma") if db else np.zeros((len(t), 0))
     true_y = result.true_output()
-    seen_y = None if result.sensing_exact else result.block("y")
+    seen_y = None if result.truth_is_logged else result.block("y")
     signals = [(f"/pathfollow/{c}", result[c]) for c in signal_columns(result)]
     tree = arm_tree(robot)
     names = list(robot.arm.joint_names)

@@ -255,11 +255,12 @@ def _report(result, out) -> None:
         f" {s['laps']:.2f} laps; {s['simulated_s']:g} of {s['duration_s']:g} s simulated;"
         f" wrote {out}/"
     )
-    if not result.sensing_exact and s["estimate_error_max_ss"] is not None:
+    if not result.truth_is_logged and s["estimate_error_max_ss"] is not None:
         print(
             f"  {s['scenario']}: as the controller measured it: cross-track max "
             f"{mm(s['cross_track_max_ss_measured'])} mm; its estimate of the end-effector was "
-            f"off by up to {mm(s['estimate_error_max_ss'])} mm (odometry, encoders, latency)"
+            f"off by up to {mm(s['estimate_error_max_ss'])} mm (sensing; the plant against "
+            "the model)"
         )
     for line in s["diagnosis"]:
         print(f"  {s['scenario']}: {line}")

@@ -7,6 +7,7 @@ import json
 import time
 from collections.abc import Callable
 from pathlib import Path as FilePath
+from typing import Any
 
 import numpy as np
 
@@ -78,24 +79,33 @@ def write_result(
     animation: bool = False, bag: bool = False,
 ) -> None:  # fmt: skip
     """summary.json, trajectory.csv, scenario.json, the figures, optionally animation.gif
-    and the bag, into ``folder``."""
-    result.write_summary(folder / "summary.json")
+    and the bag, into ``folder``. A figure that cannot be drawn does not lose the run: the
+    diagnosis says so and the rest is written."""
     result.to_csv(folder / "trajectory.csv")
     (folder / "scenario.json").write_text(json.dumps(scenario.record(), indent=2) + "\n")
     if bag:
         from .bag import write_bag
 
         write_bag(result, folder / BAG)
-    if not len(result.t):  # stopped before its first row: nothing to draw
-        return
-    if figures:
-        from .plots.run_figures import write_figures
+    if len(result.t):  # (a run stopped before its first row has nothing to draw)
+        if figures:
+            from .plots.run_figures import write_figures
 
-        write_figures(result, folder, scenario.top("snapshot_interval"))
-    if animation:
-        from .plots.animation import animate_top_view
+            _drawn(result, "the figures", write_figures, result, folder,
+                   scenario.top("snapshot_interval"))  # fmt: skip
+        if animation:
+            from .plots.animation import animate_top_view
 
-        animate_top_view(result, folder / "animation.gif")
+            _drawn(result, "the animation", animate_top_view, result, folder / "animation.gif")
+    result.write_summary(folder / "summary.json")
+
+
+def _drawn(result: Result, what: str, draw: Callable[..., Any], *args: Any) -> None:
+    """``draw(*args)``; an error becomes a line of the run's diagnosis."""
+    try:
+        draw(*args)
+    except Exception as exc:  # matplotlib on data it cannot lay out: keep the run
+        result.notes.append(f"{what} could not be drawn ({type(exc).__name__}: {exc})")
 
 
 def load_result(folder: str | FilePath) -> tuple[Scenario, Result]:
@@ -138,7 +148,7 @@ def load_result(folder: str | FilePath) -> tuple[Scenario, Result]:
         base_yaw_total_variation=summary["base_yaw_total_variation"],
         step_seconds=np.zeros(0), settle_s=summary["settle_s"], wall_s=summary["wall_s"],
         continuous=summary["continuous_control"],
-        sensing_exact=scenario.build_sensing().exact,
+        sensing_exact=scenario.build_sensing().exact, engine=scenario.values["plant"]["engine"],
     )  # fmt: skip
     return scenario, result
 

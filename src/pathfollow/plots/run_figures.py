@@ -37,7 +37,7 @@ def top_view(result: Result, interval: float = 2.0) -> Any:
     ax.plot(pts[:, 0], pts[:, 1], color="0.15", lw=2.2, label="path", zorder=3)
     y = result.true_output()
     ax.plot(y[:, 0], y[:, 1], color="tab:red", lw=1.0, label="end-effector", zorder=4)
-    if not result.sensing_exact:
+    if not result.truth_is_logged:
         seen = result.block("y")
         ax.plot(seen[:, 0], seen[:, 1], color="tab:green", lw=0.8, ls="--", zorder=4,
                 label="end-effector, as measured")  # fmt: skip
@@ -136,7 +136,7 @@ def virtual_outputs(result: Result) -> Any:
         for lap in range(1, int(result["eta1"].max() // path.length) + 1):
             axes[0].axhline(lap * path.length, color="0.6", ls=":", lw=1)
     axes[1].plot(t, result["eta2"], color="tab:blue", label="η2")
-    if not result.sensing_exact:
+    if not result.truth_is_logged:
         true_eta2 = result.true_speed_error() + result["eta2_ref"]
         axes[1].plot(t, true_eta2, color="tab:red", lw=0.8, label="η2 of the true end-effector")
     axes[1].plot(t, result["eta2_ref"], color="k", ls="--", lw=1, label="η2 ref")
@@ -146,7 +146,7 @@ def virtual_outputs(result: Result) -> Any:
     for j in range(xi1.shape[1]):
         axes[2].plot(t, xi1[:, j], label=f"ξ1^{j + 1}")
         axes[3].plot(t, xi2[:, j], label=f"ξ2^{j + 1}")
-    if not result.sensing_exact:
+    if not result.truth_is_logged:
         axes[2].plot(t, result.true_cross_track() * 1e3, color="k", lw=0.8,
                      label="‖ξ1‖ of the true end-effector")  # fmt: skip
     axes[2].set_ylabel("ξ1 [mm]")

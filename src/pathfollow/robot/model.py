@@ -187,6 +187,24 @@ class MobileManipulator:
             return np.append(y, np.arcsin(np.clip(axis[2], -1.0, 1.0)))
         return y[: self.p]
 
+    def output_of_tool(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """y of eq. (6) for an end-effector at ``position`` [m] with ``rotation`` (3, 3), both
+        in the world (a plant's own tool pose): the position (and for p = 4 the pitch of the
+        pitch axis [rad]; the base turns about z, so the world's pitch is the base frame's)."""
+        if self.p == 4:
+            pitch = np.arcsin(np.clip(rotation[2, self.data.pitch_axis], -1.0, 1.0))
+            return np.append(np.asarray(position, float), pitch)
+        return np.array(position[: self.p], float)
+
+    def tool_pose(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The end-effector's position [m] and rotation matrix in the world at ``state``
+        (the model's forward kinematics)."""
+        position, rotation = self.arm.pose(state.q)
+        c, s = np.cos(state.base[2]), np.sin(state.base[2])
+        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        world = world_from_base(state.base, self.mount.to_base(position))
+        return world, yaw @ self.data.mount_rotation @ rotation
+
     def ee_in_base(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the base frame [m]."""
         return self.mount.to_base(self.arm.position(q))

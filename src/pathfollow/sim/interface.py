@@ -43,6 +43,11 @@ class Plant(Protocol):
         engine's own tool site on MuJoCo)."""
         ...
 
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The end-effector's position [m] (3,) and orientation (a (3, 3) rotation matrix) in
+        the world, as the plant itself has it: what the run's "true" figures are made of."""
+        ...
+
 
 @runtime_checkable
 class ContinuousPlant(Plant, Protocol):

@@ -1,8 +1,11 @@
 """The numbers of a run, from its :class:`~pathfollow.sim.result.Result`: the summary
 (summary.json), the diagnosis, and the true end-effector against what the controller measured.
 
-With [sensing], what the controller logged (``xi1_*``, ``y_*``, ``speed_error``) is what it
-computed from its measurements; the "true" figures come from the plant's logged state.
+What the controller logged (``xi1_*``, ``y_*``, ``speed_error``) is what it computed from its
+measurements. The "true" figures come from the plant's own tool (``y_true_*``: MuJoCo's tool
+site on the MuJoCo plant), so that a mismatch between the controller's model and the physics
+shows as error; only with exact sensing on the controller's own model are the two the same
+(then the logged values are used as they are).
 """
 
 from __future__ import annotations
@@ -88,15 +91,15 @@ def true_cross_track(result: Result) -> np.ndarray:
     """‖ξ1‖ of the true end-effector [m], from the plant's logged state. The logged
     ``xi1_*`` are what the controller computed from its measurements; without [sensing]
     the two agree."""
-    if result.sensing_exact:
+    if result.truth_is_logged:
         return np.linalg.norm(result.block("xi1"), axis=1)
     return _truth(result).cross
 
 
 def true_speed_error(result: Result) -> np.ndarray:
-    """η2 − η2ref of the true end-effector [m/s]: with [sensing], η2 is the central
-    difference of the true η1 at the log rate; without, the logged value."""
-    if result.sensing_exact:
+    """η2 − η2ref of the true end-effector [m/s]: η2 is the central difference of the true η1
+    at the log rate (the logged value when that is the truth)."""
+    if result.truth_is_logged:
         return result["speed_error"]
     eta = _truth(result).eta
     return np.gradient(eta, result.t) - result["eta2_ref"]
@@ -123,46 +126,41 @@ def _iso9283_args(result: Result) -> tuple | None:
     cfg = result.config
     if not len(result.t) or not isinstance(cfg.speed, int | float) or cfg.target_eta is not None:
         return None  # no rows, a speed profile or position mode: no constant command
-    eta = result["eta1"] if result.sensing_exact else _truth(result).eta
+    eta = result["eta1"] if result.truth_is_logged else _truth(result).eta
     speed = true_speed_error(result) + result["eta2_ref"]
     return (result.t, eta, true_output(result), speed, float(cfg.speed), result.path,
             result.steady_start())  # fmt: skip
 
 
 def true_output(result: Result) -> np.ndarray:
-    """y of the true end-effector, (T, p), from the plant's logged state; the logged
+    """y of the true end-effector, (T, p): the plant's own tool (``y_true_*``); the logged
     ``y_*`` are where the controller put it from its measurements."""
-    if result.sensing_exact:
+    if result.truth_is_logged:
         return result.block("y")
     return _truth(result).y
 
 
 def estimate_error(result: Result) -> np.ndarray:
     """‖y − ŷ‖ [m]: how far the true end-effector is from where the controller, from its
-    measurements, put it (odometry drift, encoder resolution, latency). The true
-    cross-track error is at most the measured one plus this."""
-    if result.sensing_exact:
+    measurements, put it (odometry drift, encoder resolution, latency, and on another engine
+    than the model any kinematic difference). The true cross-track error is at most the
+    measured one plus this."""
+    if result.truth_is_logged:
         return np.zeros(len(result.t))
     return _truth(result).estimate
 
 
 def _truth(result: Result) -> _Truth:
-    """The true end-effector from the plant's logged state (computed once)."""
+    """The true end-effector from the plant's own tool, logged as ``y_true_*`` (computed
+    once)."""
     cached = result.__dict__.get("_truth_values")
     if cached is not None and len(cached.cross) == len(result.t):
         return cached
-    from ..robot.model import RobotState
-
-    robot, path = result.robot, result.path
-    q, dq = result.block("q"), result.block("dq")
-    base = np.c_[result["base_x"], result["base_y"], result["base_theta"]]
-    psi = result.block("psi") if robot.base.delta_s else np.zeros((len(q), 0))
-    zero = np.zeros(robot.p)
-    cross, eta = np.empty(len(q)), np.empty(len(q))
-    y_true = np.empty((len(q), robot.p))
-    for k in range(len(q)):
-        y_true[k] = robot.output(RobotState(q[k], dq[k], base[k], psi[k]))
-        chart = path.chart(y_true[k], zero, guess=float(result["lam"][k]))
+    path, y_true, lam = result.path, result.block("y_true"), result["lam"]
+    zero = np.zeros(result.robot.p)
+    cross, eta = np.empty(len(y_true)), np.empty(len(y_true))
+    for k in range(len(y_true)):
+        chart = path.chart(y_true[k], zero, guess=float(lam[k]))
         cross[k], eta[k] = np.linalg.norm(chart.xi1), chart.eta1
     estimate = np.linalg.norm((y_true - result.block("y"))[:, :3], axis=1)
     truth = _Truth(cross, eta, estimate, y_true)
@@ -187,6 +185,7 @@ def diagnosis(result: Result) -> list[str]:
     out = []
     if result.termination != "completed":
         out.append(f"stopped early: {result.termination}")
+    out.extend(result.notes)
     if not len(result.t):
         return out
     sigma = result["sigma_min_beta"]

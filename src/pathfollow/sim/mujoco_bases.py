@@ -324,7 +324,12 @@ class AckermannChassis(SkidSteerChassis):
         command = self.speed_loop(gamma_b[0], speed, 0, step)
         if not abs(command) < LARGEST_COMMAND:
             return False
-        self.data.ctrl[:2] = command / WHEEL_RADIUS
+        # an electronic differential: in a turn the inner rear wheel rolls slower than the
+        # outer one (at one speed the axle scrubs: at ψ = 0.2 the car turned 12 % less than
+        # v tan ψ / L, and the end-effector ran 2 % slow)
+        spread = 0.5 * TRACK * math.tan(self._psi_ref) / base.wheelbase
+        rear_left = (1.0 - spread) * command / WHEEL_RADIUS
+        self.data.ctrl[:2] = (rear_left, (1.0 + spread) * command / WHEEL_RADIUS)
         self.data.ctrl[2:4] = ackermann(self._psi_ref, base.wheelbase)
         return True
 

@@ -76,6 +76,8 @@ class MujocoPlant:
         base: the engine's side of the base kind (:mod:`pathfollow.sim.mujoco_bases`).
     """
 
+    engine = "mujoco"  # (the scenario's plant.engine)
+
     def __init__(self, robot: MobileManipulator, config: PlantConfig | None = None):
         import mujoco
 
@@ -138,6 +140,11 @@ class MujocoPlant:
     def tool_position(self) -> np.ndarray:
         """The engine's own tool site, in the world [m]."""
         return np.array(self.data.site_xpos[self._tool_id])
+
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The engine's own tool site: position [m] and rotation matrix, in the world."""
+        rotation = np.array(self.data.site_xmat[self._tool_id]).reshape(3, 3)
+        return self.tool_position(), rotation
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold u_m on the arm's motors and γ_b, γ_s on the base's own loop for dt [s]; a
@@ -216,8 +223,13 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase) -> str
             f'{rot[0, 2]:.6g} {rot[1, 2]:.6g}"/>'
         )
         depth += 1
-    tool = model.frames[arm.frame_id].placement.translation
-    body.append(f'<site name="tool" pos="{_v(tool)}" size="0.01"/>')
+    tool = model.frames[arm.frame_id].placement  # in the last joint's body
+    if model.frames[arm.frame_id].parentJoint != model.njoints - 1:
+        raise ConfigError("engine", "mujoco", "the MuJoCo plant needs the end-effector frame "
+                          "on the arm's last joint")  # fmt: skip
+    turn = pin.Quaternion(tool.rotation)
+    quat = f"{turn.w:.9f} {turn.x:.9f} {turn.y:.9f} {turn.z:.9f}"
+    body.append(f'<site name="tool" pos="{_v(tool.translation)}" quat="{quat}" size="0.01"/>')
     body.append("</body>" * depth)
     act = robot.arm.actuator
     arm_actuators = "".join(

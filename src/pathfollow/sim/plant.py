@@ -54,6 +54,8 @@ class NominalPlant:
         inertia_scale: a further factor on every link's rotational inertia.
     """
 
+    engine = "model"  # (the scenario's plant.engine)
+
     def __init__(self, robot: MobileManipulator, mass_scale: float = 1.0,
                  inertia_scale: float = 1.0):  # fmt: skip
         self.robot = robot
@@ -94,6 +96,11 @@ class NominalPlant:
         """The end-effector in the world [m]: the model's forward kinematics at X."""
         state = self.layout.unpack(self._X, copy=False)
         return world_from_base(state.base, self.robot.ee_in_base(state.q))
+
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The end-effector's position [m] and rotation in the world: the model's forward
+        kinematics at X."""
+        return self.robot.tool_pose(self.layout.unpack(self._X, copy=False))
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold the inputs for dt [s] (one RK4 step); returns X."""

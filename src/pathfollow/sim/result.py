@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
 
@@ -26,11 +26,13 @@ if TYPE_CHECKING:
 def column_names(robot: MobileManipulator) -> list[str]:
     """Columns of the log, in order: t, the step's diagnostics
     (:data:`pathfollow.control.step.DIAGNOSTICS`), the plant's state X
-    (:class:`pathfollow.robot.model.StateLayout`), γ_b and u."""
+    (:class:`pathfollow.robot.model.StateLayout`), γ_b, u, and the true output y_true (the
+    plant's own tool pose as y: MuJoCo's tool site on the MuJoCo plant)."""
     db, ni = robot.base.delta_b, robot.n_inputs
     return [
         "t", *columns(DIAGNOSTICS, robot.p), *robot.state_layout.columns(),
         *(f"gamma_{i + 1}" for i in range(db)), *(f"u_{i + 1}" for i in range(ni)),
+        *(f"y_true_{i + 1}" for i in range(robot.p)),
     ]  # fmt: skip
 
 
@@ -55,6 +57,19 @@ class Result:
     wall_s: float = 0.0
     continuous: bool = False
     sensing_exact: bool = True
+    #: the plant: "model" (the controller's own, whose tool is where the controller computes
+    #: it when sensing is exact) or another engine ("mujoco"), whose tool pose is the truth
+    engine: str = "model"
+    #: what went wrong after the run, in writing its outputs (a figure that could not be
+    #: drawn): part of the diagnosis
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def truth_is_logged(self) -> bool:
+        """Whether the controller's logged view (``xi1_*``, ``eta1``, ``speed_error``) is the
+        truth: exact sensing on the controller's own model. Otherwise the true figures come
+        from ``y_true_*``, the plant's own tool (:mod:`pathfollow.sim.metrics`)."""
+        return self.sensing_exact and self.engine == "model"
 
     def __getitem__(self, column: str) -> np.ndarray:
         try:
@@ -96,6 +111,10 @@ class Result:
             "psi": ("steering angle ψ", "rad"),
             "gamma": ("base velocity input γ_b (state of eq. 8)", ""),
             "u": ("input u = (u_m, u_b, γ_s) of eq. (33)", ""),
+            "y_true": (
+                "the true output y, from the plant's own tool pose",
+                "rad" if index == "4" else "m",
+            ),
         }
         meaning, unit = units[stem]
         if stem == "u" and joint < n:

@@ -31,11 +31,16 @@ from .sensing import SensingConfig, Sensors
 
 
 class _Log:
-    """The run's rows (t, diagnostics, X, γ_b, u), every ``every``-th step and the last; the
-    yaw's total variation; the step times; and why the run ended."""
+    """The run's rows (t, diagnostics, X, γ_b, u, the true output), every ``every``-th step
+    and the last; the yaw's total variation; the step times; and why the run ended.
+
+    The true output is the plant's own: ``true_output()`` is called for the rows logged only
+    (it asks the plant for its tool pose)."""
 
     def __init__(self, controller: Controller, every: int, steps: int,
-                 progress: Callable[[float], None] | None):  # fmt: skip
+                 progress: Callable[[float], None] | None,
+                 true_output: Callable[[], np.ndarray]):  # fmt: skip
+        self.true_output = true_output
         self.rows: list[np.ndarray] = []
         self.step_seconds: list[float] = []
         self.every, self.steps, self.progress = every, steps, progress
@@ -48,26 +53,34 @@ class _Log:
 
     def record(self, k: int, t: float, diag, X, gamma_b, u) -> bool:
         """Log step k if due; False when the output has left the tube (the run ends there,
-        with that row kept)."""
+        with that row kept), or when the plant's state is not finite (what the controller
+        measured may be older, with latency: the run ends before that row)."""
         logging = k % self.every == 0 or k == self.steps
+        if logging and not np.isfinite(X).all():
+            self.reason = f"state not finite at t = {t:.3f} s"
+            return False
         if logging:
-            self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+            self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output())))
         if diag[self.in_tube_index] < 0.5:
             self.reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[self._margin]:.3g})"
             if not logging:
-                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u)))
+                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output())))
             return False
         return True
 
-    def moved(self, k: int, theta_before: float, theta_after: float) -> None:
-        """After a step: the yaw's variation (MuJoCo's yaw is wrapped to (−π, π]), progress."""
+    def moved(self, k: int, theta_before: float, theta_after: float) -> bool:
+        """After a step: the yaw's variation (MuJoCo's yaw is wrapped to (−π, π]), progress.
+        False when the heading is not finite (the plant diverged)."""
         turn = theta_after - theta_before
         if -math.pi < turn < math.pi:  # the common case, no wrap
             self.yaw_variation += abs(turn)
-        elif math.isfinite(turn):  # (a diverged state ends the run at the next step)
+        elif math.isfinite(turn):
             self.yaw_variation += abs((turn + math.pi) % (2.0 * math.pi) - math.pi)
+        else:
+            return False
         if k % self.report_every == 0 and self.progress is not None:
             self.progress(k / self.steps)
+        return True
 
 
 def simulate(
@@ -128,8 +141,12 @@ def simulate(
             )
         sensors = Sensors(sensing, dt)
     controller.reset(gamma_b0)
-    log = _Log(controller, max(1, round(control_rate / log_rate)), steps, progress)
     X = plant.reset(initial)
+
+    def true_output() -> np.ndarray:  # the plant's own tool, as y
+        return robot.output_of_tool(*plant.tool_pose())
+
+    log = _Log(controller, max(1, round(control_rate / log_rate)), steps, progress, true_output)
     try:
         if continuous:
             assert isinstance(plant, ContinuousPlant)
@@ -156,6 +173,7 @@ def simulate(
         step_seconds=np.array(log.step_seconds),
         continuous=continuous,
         sensing_exact=sensors is None,
+        engine=getattr(plant, "engine", type(plant).__name__),
     )
 
 
@@ -190,7 +208,11 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
         turn_from = X.item(theta)
         X = plant.advance(dt, u_m, gamma_b_sent, gamma_s)
         now[:] = X
-        log.moved(k, turn_from, X.item(theta))
+        if not log.moved(k, turn_from, X.item(theta)):  # the plant's pose diverged
+            log.reason = f"state not finite at t = {t + dt:.3f} s"
+            if plant.failure:
+                log.reason += f" ({plant.failure})"
+            return
 
 
 def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarray, dt: float,
@@ -205,6 +227,8 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
     sl = controller.diagnostics_slices
     Z = np.concatenate((X, controller.state.gamma_b, [0.0], np.zeros(m)))
     guess: float | None = None
+    # the loop integrates the plant's state itself: the true output is the model's at Z
+    log.true_output = lambda: controller.robot.output(lay.unpack(Z[:nx]))
 
     def rates(Zs: np.ndarray, ts: float):
         """Ż at Zs and the command there."""
