@@ -38,3 +38,14 @@ def cholesky_solve(upper, rhs, chol):
             for k in range(i + 1, n):
                 v -= chol[k, i] * rhs[k, c]
             rhs[i, c] = v / chol[i, i]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def subtract_symmetric_product(upper, x, out):
+    """out ← out − M x, M symmetric given by its upper triangle ``upper`` (N, N)."""
+    n = upper.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += (upper[i, j] if i <= j else upper[j, i]) * x[j]
+        out[i] -= acc

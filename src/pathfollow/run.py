@@ -51,6 +51,7 @@ def _simulate(scenario: Scenario, controller, initial, plant, sensing, progress)
         name=scenario.name,
         plant=plant,
         sensing=sensing,
+        estimation=scenario.build_estimation(),
     )
 
 

@@ -22,6 +22,7 @@ from ..compiled import bind
 from ..errors import ConfigError, PathfollowError, shown
 from ..layout import size as record_size
 from ..layout import slices
+from ..linalg import subtract_symmetric_product
 from ..path import Path
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import setting
@@ -410,9 +411,14 @@ class Controller:
         ``Command.diagnostics``."""
         return self._layout.fields
 
-    def step(self, measurement: Measurement, dt: float) -> Command:
+    def step(self, measurement: Measurement, dt: float,
+             disturbance: np.ndarray | None = None) -> Command:  # fmt: skip
         """One control step of length dt [s]: compute u, then advance the controller's state
         (γ_b by eq. 8 with u_b held, exactly; the integrals; the warm start; the time).
+
+        ``disturbance``: a joint acceleration [rad/s²] (n,) float64 the model misses, as an
+        estimator has it (:attr:`pathfollow.estimation.Estimator.disturbance`): it enters the
+        model as the torque M d, so the linearization cancels it.
 
         Raises:
             MeasurementError: a measurement of the wrong shape or type, or not finite; dt not
@@ -428,6 +434,12 @@ class Controller:
         if not known:
             lam[0] = self.path.project(self.robot.output(m))
         frame = self._frame_terms(m.q, m.dq, self._pitch)
+        if disturbance is not None:
+            if disturbance.shape != self._sizes[0] or disturbance.dtype != _F64:
+                raise MeasurementError(f"disturbance: got {shown(disturbance)}; expected "
+                                       f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
+            arm = self.robot.arm
+            subtract_symmetric_product(arm.mass, disturbance, arm.nle)  # Cq̇ + G − M d
         if self._kernel is None:  # bound to the argument types once
             self._kernel = bind(control_step, self._plan, *frame, m.q, m.dq, m.base, m.psi, dt,
                                 loose=_LOOSE)  # fmt: skip

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
 from ..errors import ConfigError, ScenarioError, shown
+from ..estimation import EstimationConfig
 from ..path import Path
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
@@ -65,6 +66,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
     },
     "sensing": {},
+    "estimation": {},
     "initial": {
         "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
         "dq": ("numbers", None, "joint rates [rad/s] (default 0)"),
@@ -89,6 +91,7 @@ CONFIGS: dict[str, type] = {
     "controller": ControllerConfig,
     "plant": PlantConfig,
     "sensing": SensingConfig,
+    "estimation": EstimationConfig,
 }
 for _table, _config in CONFIGS.items():
     for _key, _spec in scenario_keys(_config).items():
@@ -341,6 +344,22 @@ class Scenario:
             return from_scenario(SensingConfig, self.values["sensing"])
         except ConfigError as exc:
             raise scenario_error(exc, "sensing") from None
+
+    def build_estimation(self) -> EstimationConfig:
+        """The :class:`~pathfollow.estimation.EstimationConfig` of ``[estimation]``, checked
+        against the sensing and the control period (a joint filter that has a steady state)."""
+        from ..estimation.joints import steady_state_gain
+
+        try:
+            config = from_scenario(EstimationConfig, self.values["estimation"])
+            sensing = self.build_sensing()
+            if config.joints == "kalman" and sensing.resolution > 0.0:
+                dt = 1.0 / self.top("control_rate")
+                noise = (config.joint_accel_noise, config.joint_disturbance_drift)
+                steady_state_gain(dt, sensing.resolution, *noise)
+        except ConfigError as exc:
+            raise scenario_error(exc, "estimation") from None
+        return config
 
     def build_plant(self, robot: MobileManipulator) -> tuple[Any, Any]:
         """(plant, sensing config) of ``[plant]`` and ``[sensing]``."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
 from .result import Result, column_names
 from .sensing import SensingConfig, Sensors
+
+if TYPE_CHECKING:
+    from ..estimation import EstimationConfig
 
 
 class _Log:
@@ -95,11 +99,13 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     name: str = "",
     sensing: SensingConfig | None = None,
+    estimation: EstimationConfig | None = None,
 ) -> Result:
     """Run ``controller`` on ``plant`` (the nominal model by default) for ``duration`` s.
 
-    ``sensing`` (hold mode only) makes the controller see encoder counts, differentiated
-    rates, drifting odometry and a latency instead of the true state.
+    ``sensing`` (hold mode only) gives the controller what sensors read (encoder counts,
+    drifting odometry, a gyro, pose fixes, a latency) instead of the true state, which
+    ``estimation`` (:mod:`pathfollow.estimation`) turns into its state estimate.
     """
     for arg, value in (("duration", duration), ("control_rate", control_rate),
                        ("log_rate", log_rate)):  # fmt: skip
@@ -139,7 +145,9 @@ def simulate(
                 "exact state; it cannot be combined with sensing",
                 "true",
             )
-        sensors = Sensors(sensing, dt)
+        from ..estimation import Estimator
+
+        sensors = _Sensing(Sensors(sensing, dt), Estimator(robot, sensing, estimation, dt))
     controller.reset(gamma_b0)
     X = plant.reset(initial)
 
@@ -177,23 +185,35 @@ def simulate(
     )
 
 
+class _Sensing(NamedTuple):
+    """The sensors on the plant and the estimator the controller's measurement comes from."""
+
+    sensors: Sensors
+    estimator: Any
+
+    def measure(self, truth: RobotState, sent: tuple) -> RobotState:
+        return self.estimator.update(self.sensors.read(truth), *sent)
+
+
 def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, log: _Log,
-               sensors: Sensors | None) -> None:  # fmt: skip
+               sensors: _Sensing | None) -> None:  # fmt: skip
     """The controller every dt, its command held while the plant advances over dt."""
     lay = plant.layout
     in_tube, theta = log.in_tube_index, lay.theta
     gamma_now = controller.state.arrays.gamma_b  # advanced in place by each step
     gamma_before = gamma_now.copy()
-    u_m, gamma_b_sent, gamma_s = controller.sent  # views each step overwrites
+    sent = controller.sent  # views each step overwrites
+    u_m, gamma_b_sent, gamma_s = sent
     now = X.copy()  # the plant's state, copied in each step, and the measurement's views of it
     truth = Measurement(now[lay.q], now[lay.dq], now[lay.base], now[lay.psi])
     for k in range(log.steps + 1):
         t = log.t = k * dt
-        measurement = truth if sensors is None else sensors.measure(truth)
+        measurement = truth if sensors is None else sensors.measure(truth, sent)
+        disturbance = None if sensors is None else sensors.estimator.disturbance
         gamma_before[:] = gamma_now  # γ_b before the step, for the log
         start = time.perf_counter()
         try:
-            command = controller.step(measurement, dt)
+            command = controller.step(measurement, dt, disturbance)
         except MeasurementError:  # the plant's state (or what was sensed) went bad
             log.reason = f"state not finite at t = {t:.3f} s"
             if plant.failure:

@@ -1,0 +1,291 @@
+"""The robot's state from its sensors' readings, for the controller: joints by a Kalman filter
+through the arm's model (:mod:`.joints`), the base pose by an EKF on odometry, gyro and fixes
+(:mod:`.pose`), and the latency compensated by predicting forward with the commands already
+sent.
+
+Readings arrive ``d = latency / dt`` periods late. The filters run at the readings' time; the
+estimate the controller gets is that state carried forward over the last d periods: the joints
+with the model's accelerations under the commands sent then (each computed once, when its
+command was sent, at the estimate of that time, plus the filter's disturbance estimate), the
+base with the base velocity commands through Σ(ψ) (eq. 3) and the steering rates. So one
+Pinocchio ``aba`` a period, whatever the latency.
+
+Use it in a loop of your own::
+
+    estimator = Estimator(robot, sensing, EstimationConfig(), dt)
+    while running:
+        estimate = estimator.update(readings, *controller.sent)  # what was sent last period
+        command = controller.step(estimate, dt)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from ..errors import ConfigError
+from ..robot.base import sigma_matrix
+from ..robot.model import MobileManipulator, RobotState
+from ..settings import check_settings, setting
+from ..sim.sensing import Readings, SensingConfig
+from .joints import correct_joints, predict_joints, steady_state_gain
+from .pose import bias_gain, correct_pose, heading_weight, predict_pose
+
+JOINT_FILTERS = ("kalman", "difference")
+POSE_FILTERS = ("ekf", "odometry")
+
+
+@dataclass(frozen=True)
+class EstimationConfig:
+    """How readings become the controller's state (see the module docstring).
+
+    ``joints = "difference"`` and ``base = "odometry"`` with ``latency_compensation = false``
+    are the simple alternatives: the encoders' backward difference low-passed at
+    ``velocity_filter_hz``, the odometry's pose pulled toward each fix over
+    ``localization_blend_s``, the readings as old as they are.
+    """
+
+    joints: str = setting("kalman", "string", "'kalman' (through the arm's model) or 'difference'")
+    joint_accel_noise: float = setting(
+        0.05, "positive", "kalman: σ of the model's joint acceleration error [rad/s²]"
+    )
+    joint_disturbance_drift: float = setting(
+        0.1, "positive", "kalman: walk of the unmodelled joint acceleration [rad/s²/√s]"
+    )
+    velocity_filter_hz: float = setting(
+        30.0, "positive", "difference: low-pass on the differentiated encoders [Hz]"
+    )
+    base: str = setting("ekf", "string", "'ekf' (odometry, gyro, fixes) or 'odometry'")
+    localization_blend_s: float = setting(
+        1.0, "positive", "odometry: time constant of the pull toward the fixes [s]"
+    )
+    latency_compensation: bool = setting(
+        True, "bool", "predict over the latency with the commands sent"
+    )
+    count_interval: float = setting(
+        1.0, "nonneg", "kalman: the share of a count within which a prediction needs no "
+        "correction (0: every difference corrects)",
+    )  # fmt: skip
+    disturbance_feedforward: bool = setting(
+        True, "bool", "kalman: hand the unmodelled joint acceleration to the controller"
+    )
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+        if self.joints not in JOINT_FILTERS:
+            raise ConfigError("joints", self.joints, f"expected one of {', '.join(JOINT_FILTERS)}")
+        if self.base not in POSE_FILTERS:
+            raise ConfigError("base", self.base, f"expected one of {', '.join(POSE_FILTERS)}")
+
+
+class _Drive(NamedTuple):
+    gain: np.ndarray  # A (n,)
+    damping: np.ndarray  # D (n,)
+    tau: np.ndarray  # A u_m − D q̇ (n,)
+
+
+class _Joints(NamedTuple):
+    fq: np.ndarray  # the filter's q at the readings' time
+    fv: np.ndarray  # … its q̇
+    fd: np.ndarray  # … its disturbance acceleration
+    q: np.ndarray  # the estimate now
+    v: np.ndarray
+    accel: np.ndarray  # (d + 1, n) the model's accelerations of the last d + 1 periods
+
+
+class _Pose(NamedTuple):
+    pose: np.ndarray  # the filter's pose at the readings' time
+    P: np.ndarray  # its covariance
+    bias: np.ndarray  # (1,) the gyro's bias
+    odometry: np.ndarray  # the last odometry reading
+    work: np.ndarray  # (2, 3, 3)
+    now: np.ndarray  # the estimate now
+    psi_now: np.ndarray
+    gamma: np.ndarray  # (d + 1, δb) the base velocity commands of the last d + 1 periods
+    steer: np.ndarray  # (d + 1, δs) the steering rates
+    sigma: np.ndarray  # Σ(ψ) buffer
+    dsigma: np.ndarray
+
+
+class Estimator:
+    """The state estimate from :class:`~pathfollow.sim.sensing.Readings`, once a control
+    period of ``dt`` [s] (see the module docstring). :meth:`update` returns a
+    :class:`RobotState` whose arrays the next update overwrites."""
+
+    def __init__(self, robot: MobileManipulator, sensing: SensingConfig,
+                 config: EstimationConfig | None = None, dt: float = 1e-3):  # fmt: skip
+        import pinocchio as pin
+
+        config = config or EstimationConfig()
+        self.robot, self.sensing, self.config, self.dt = robot, sensing, config, dt
+        n, base = robot.n, robot.base
+        self.delay = sensing.delay_steps(dt) if config.latency_compensation else 0
+        ring = self.delay + 1
+        self._kalman = config.joints == "kalman" and sensing.resolution > 0.0
+        self._difference = config.joints == "difference" and sensing.resolution > 0.0
+        self._gain = (steady_state_gain(dt, sensing.resolution, config.joint_accel_noise,
+                                        config.joint_disturbance_drift)
+                      if self._kalman else np.zeros(3))  # fmt: skip
+        self._half_count = 0.5 * sensing.resolution * config.count_interval
+        self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.velocity_filter_hz * dt)
+        # the arm's model, with data of its own (the controller's is the controller's)
+        self._aba, self._model = pin.aba, robot.arm.model
+        self._data = self._model.createData()
+        self._world = pin.Convention.WORLD
+        act = robot.arm.actuator
+        self._drive = _Drive(np.ascontiguousarray(act.gain, float),
+                             np.ascontiguousarray(act.damping, float), np.zeros(n))  # fmt: skip
+        self._joints = _Joints(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+                               np.zeros((ring, n)))  # fmt: skip
+        # the pose filter
+        so, sg = sensing.odometry_noise, sensing.gyro_noise
+        self._ekf = config.base == "ekf"
+        self._weight = heading_weight(so, sg) if self._ekf else 0.0
+        self._bias_k = bias_gain(dt, so, sg, sensing.gyro_bias_drift) if self._ekf else 0.0
+        fused = (4.0 * so * so * sg * sg / (4.0 * so * so + sg * sg)) if so * sg > 0 else 0.0
+        self._q_xy, self._q_turn = so * so * dt, fused * dt
+        sf = sensing.localization_noise
+        self._r_xy, self._r_turn = sf * sf, 4.0 * sf * sf
+        fix_every = max(1, round(1.0 / (sensing.localization_rate_hz * dt)))
+        self._blend = 1.0 - math.exp(-fix_every * dt / config.localization_blend_s)
+        self._pose = _Pose(np.zeros(3), np.zeros((3, 3)), np.zeros(1), np.zeros(3),
+                           np.zeros((2, 3, 3)), np.zeros(3), np.zeros(base.delta_s),
+                           np.zeros((ring, base.delta_b)), np.zeros((ring, base.delta_s)),
+                           np.zeros((3, base.delta_b)),
+                           np.zeros((base.delta_s, 3, base.delta_b)))  # fmt: skip
+        self._base = (base.code, float(base.wheelbase))
+        self.estimate = RobotState(self._joints.q, self._joints.v, self._pose.now,
+                                   self._pose.psi_now)  # fmt: skip
+        self._k = 0
+
+    @property
+    def disturbance(self) -> np.ndarray | None:
+        """The joint filter's estimate of the acceleration the model misses [rad/s²] (a view
+        the next update overwrites), for :meth:`Controller.step`; None unless the Kalman
+        filter runs with ``disturbance_feedforward``."""
+        return self._joints.fd if self._kalman and self.config.disturbance_feedforward else None
+
+    def reset(self) -> None:
+        """Forget everything: the next update starts from its readings."""
+        self._k = 0
+
+    def update(self, readings: Readings, u_m: np.ndarray, gamma_b: np.ndarray,
+               gamma_s: np.ndarray) -> RobotState:  # fmt: skip
+        """The estimate now, from the readings just received (of ``latency`` ago) and the
+        commands sent over the last period (u_m, γ_b, γ_s)."""
+        j, p, k, d, dt = self._joints, self._pose, self._k, self.delay, self.dt
+        if k == 0:
+            self._start(readings)
+            return self.estimate
+        ring = d + 1
+        # the model's acceleration over the last period, at the estimate of its start
+        if self._kalman or d:
+            drive_torque(self._drive, u_m, j.v)
+            self._aba(self._model, self._data, j.q, j.v, self._drive.tau, self._world)
+            j.accel[(k - 1) % ring] = self._data.ddq
+        p.gamma[(k - 1) % ring] = gamma_b
+        p.steer[(k - 1) % ring] = gamma_s
+        # the filters, at the readings' time
+        if self._kalman:
+            predict_joints(j.fq, j.fv, j.fd, j.accel[k % ring], dt)
+            correct_joints(j.fq, j.fv, j.fd, readings.q, self._gain, self._half_count)
+        elif self._difference:
+            j.fv[:] += self._alpha * ((readings.q - j.fq) / dt - j.fv)
+            j.fq[:] = readings.q
+        else:  # exact encoders
+            j.fq[:] = readings.q
+            if readings.dq is not None:
+                j.fv[:] = readings.dq
+        self._pose_filter(readings)
+        # carried forward over the latency
+        chain_joints(j.q, j.v, j.fq, j.fv, j.fd, j.accel, k, d, dt)
+        base_kind, wheelbase = self._base
+        chain_pose(p.now, p.psi_now, p.pose, readings.psi, p.gamma, p.steer, k, d, dt,
+                   base_kind, wheelbase, p.sigma, p.dsigma)  # fmt: skip
+        self._k = k + 1
+        return self.estimate
+
+    def _start(self, r: Readings) -> None:
+        j, p = self._joints, self._pose
+        j.fq[:] = r.q
+        j.fv[:] = 0.0 if r.dq is None else r.dq
+        j.fd[:] = 0.0
+        j.q[:], j.v[:] = j.fq, j.fv
+        j.accel[:] = 0.0
+        p.pose[:] = r.odometry
+        p.odometry[:] = r.odometry
+        p.P[:] = 0.0
+        p.bias[:] = 0.0
+        p.gamma[:] = 0.0
+        p.steer[:] = 0.0
+        p.now[:], p.psi_now[:] = r.odometry, r.psi
+        self._k = 1
+
+    def _pose_filter(self, r: Readings) -> None:
+        p = self._pose
+        if r.exact_pose:
+            p.pose[:] = r.odometry
+        else:
+            predict_pose(p.pose, p.P, p.bias, p.odometry, r.odometry, r.gyro, self._weight,
+                         self._bias_k, self._q_xy, self._q_turn, self.dt)  # fmt: skip
+            if r.fix is not None:
+                if self._ekf:
+                    correct_pose(p.pose, p.P, r.fix, self._r_xy, self._r_turn, p.work)
+                else:  # pulled toward the fix
+                    gap = r.fix - p.pose
+                    gap[2] = (gap[2] + math.pi) % (2.0 * math.pi) - math.pi
+                    p.pose[:] += self._blend * gap
+        p.odometry[:] = r.odometry
+
+
+@nb.njit(cache=True, error_model="numpy")
+def drive_torque(drive, u_m, dq):
+    """τ = A u_m − D q̇, the arm's torque under the held command."""
+    for i in range(u_m.shape[0]):
+        drive.tau[i] = drive.gain[i] * u_m[i] - drive.damping[i] * dq[i]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def chain_joints(q, v, fq, fv, fd, accel, k, d, dt):
+    """(q, q̇) now: the filter's state carried over the last d periods with the model's
+    accelerations then (plus the disturbance estimate)."""
+    ring = d + 1
+    for i in range(q.shape[0]):
+        q[i], v[i] = fq[i], fv[i]
+    for step in range(d):
+        row = (k - d + step) % ring
+        for i in range(q.shape[0]):
+            a = accel[row, i] + fd[i]
+            q[i] += dt * v[i] + 0.5 * dt * dt * a
+            v[i] += dt * a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def chain_pose(pose_now, psi_now, pose, psi, gamma, steer, k, d, dt, base_kind, wheelbase, S,
+               dS):  # fmt: skip
+    """The base pose and ψ now: the filter's carried over the last d periods with the base
+    velocity commands through Σ(ψ) (eq. 3) and the steering rates."""
+    ring = d + 1
+    for i in range(3):
+        pose_now[i] = pose[i]
+    for i in range(psi.shape[0]):
+        psi_now[i] = psi[i]
+    for step in range(d):
+        row = (k - d + step) % ring
+        sigma_matrix(base_kind, wheelbase, psi_now, S, dS)
+        b0, b1, b2 = 0.0, 0.0, 0.0
+        for m in range(gamma.shape[1]):
+            b0 += S[0, m] * gamma[row, m]
+            b1 += S[1, m] * gamma[row, m]
+            b2 += S[2, m] * gamma[row, m]
+        mid = pose_now[2] + 0.5 * dt * b2
+        c, s = math.cos(mid), math.sin(mid)
+        pose_now[0] += dt * (c * b0 - s * b1)
+        pose_now[1] += dt * (s * b0 + c * b1)
+        pose_now[2] += dt * b2
+        for i in range(psi_now.shape[0]):
+            psi_now[i] += dt * steer[row, i]
