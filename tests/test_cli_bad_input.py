@@ -52,6 +52,26 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         "sensing.encoder_counts_per_rev: got 1000.5; expected a whole number >= 0",
     ),
     ("refused", ["--set", "sensing.odometry_noise=-0.1"], {}, "sensing.odometry_noise: got -0.1"),
+    ("refused", ["--set", "sensing.gyro_noise=nan"], {}, "sensing.gyro_noise: got nan; expected"),
+    (
+        "refused",
+        ["--set", "estimation.joints=median"],
+        {},
+        "estimation.joints: got 'median'; expected one of kalman, difference",
+    ),
+    (
+        "refused",
+        [
+            "--set",
+            "sensing.encoder_counts_per_rev=1024",
+            "--set",
+            "estimation.joint_accel_noise=1e-300",
+            "--set",
+            "estimation.joint_disturbance_drift=1e-300",
+        ],
+        {},
+        "estimation.joint_accel_noise: got 1e-300; the joint filter would be unstable",
+    ),
     (
         "refused",
         ["--set", "sensing.localization_noise=0.005", "--set", "sensing.localization_rate_hz=3"],
