@@ -10,12 +10,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bench_bag
 import bench_cold
 import bench_controller
+import bench_estimation
 import bench_path
 import bench_robots
 import bench_sweep
 from common import FAILURES, machine
 
-SUITES = [bench_path, bench_controller, bench_robots, bench_bag, bench_sweep, bench_cold]
+SUITES = [bench_path, bench_controller, bench_estimation, bench_robots, bench_bag, bench_sweep,
+          bench_cold]  # fmt: skip
 
 
 def main() -> int:

@@ -22,11 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
+from ..compiled import bind
 from ..errors import ConfigError
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState
@@ -157,7 +160,18 @@ class Estimator:
                            np.zeros((ring, base.delta_b)), np.zeros((ring, base.delta_s)),
                            np.zeros((3, base.delta_b)),
                            np.zeros((base.delta_s, 3, base.delta_b)))  # fmt: skip
-        self._base = (base.code, float(base.wheelbase))
+        mode = KALMAN if self._kalman else DIFFERENCE if self._difference else EXACT
+        self._params = _Params(
+            mode, EKF if self._ekf else BLEND, np.ascontiguousarray(self._gain, float),
+            float(self._half_count), float(self._alpha), float(self._weight),
+            float(self._bias_k), float(self._q_xy), float(self._q_turn), float(self._r_xy),
+            float(self._r_turn), float(self._blend), int(self.delay), float(dt), int(base.code),
+            float(base.wheelbase),
+        )  # fmt: skip
+        self._bundle = _new_bundle(self._joints, self._pose, self._params, self._drive)
+        self._model_needed = self._kalman or self.delay > 0
+        self._kernels: Any = None
+        self._no_fix, self._no_rate = np.zeros(3), np.zeros(n)
         self.estimate = RobotState(self._joints.q, self._joints.v, self._pose.now,
                                    self._pose.psi_now)  # fmt: skip
         self._k = 0
@@ -177,36 +191,25 @@ class Estimator:
                gamma_s: np.ndarray) -> RobotState:  # fmt: skip
         """The estimate now, from the readings just received (of ``latency`` ago) and the
         commands sent over the last period (u_m, γ_b, γ_s)."""
-        j, p, k, d, dt = self._joints, self._pose, self._k, self.delay, self.dt
-        if k == 0:
-            self._start(readings)
+        j, r = self._joints, readings
+        if self._k == 0:
+            self._start(r)
             return self.estimate
-        ring = d + 1
-        # the model's acceleration over the last period, at the estimate of its start
-        if self._kalman or d:
-            drive_torque(self._drive, u_m, j.v)
+        fix = self._no_fix if r.fix is None else r.fix
+        dq = self._no_rate if r.dq is None else r.dq
+        bundle = self._bundle
+        args = (bundle, self._data.ddq, r.q, dq, r.dq is not None, r.odometry, float(r.gyro),
+                fix, r.fix is not None, r.exact_pose, r.psi, gamma_b, gamma_s, self._k)  # fmt: skip
+        if self._kernels is None:  # bound to the argument types once
+            loose = (2, 3, 5, 7, 10, 11, 12)  # the readings' and the commands' arrays
+            self._kernels = (bind(drive_torque, bundle, u_m, loose=(1,)),
+                             bind(estimate_step, *args, loose=loose))  # fmt: skip
+        torque, step = self._kernels
+        if self._model_needed:  # the model's acceleration over the last period, at its start
+            torque(bundle, u_m)
             self._aba(self._model, self._data, j.q, j.v, self._drive.tau, self._world)
-            j.accel[(k - 1) % ring] = self._data.ddq
-        p.gamma[(k - 1) % ring] = gamma_b
-        p.steer[(k - 1) % ring] = gamma_s
-        # the filters, at the readings' time
-        if self._kalman:
-            predict_joints(j.fq, j.fv, j.fd, j.accel[k % ring], dt)
-            correct_joints(j.fq, j.fv, j.fd, readings.q, self._gain, self._half_count)
-        elif self._difference:
-            j.fv[:] += self._alpha * ((readings.q - j.fq) / dt - j.fv)
-            j.fq[:] = readings.q
-        else:  # exact encoders
-            j.fq[:] = readings.q
-            if readings.dq is not None:
-                j.fv[:] = readings.dq
-        self._pose_filter(readings)
-        # carried forward over the latency
-        chain_joints(j.q, j.v, j.fq, j.fv, j.fd, j.accel, k, d, dt)
-        base_kind, wheelbase = self._base
-        chain_pose(p.now, p.psi_now, p.pose, readings.psi, p.gamma, p.steer, k, d, dt,
-                   base_kind, wheelbase, p.sigma, p.dsigma)  # fmt: skip
-        self._k = k + 1
+        step(*args)
+        self._k += 1
         return self.estimate
 
     def _start(self, r: Readings) -> None:
@@ -225,26 +228,103 @@ class Estimator:
         p.now[:], p.psi_now[:] = r.odometry, r.psi
         self._k = 1
 
-    def _pose_filter(self, r: Readings) -> None:
-        p = self._pose
-        if r.exact_pose:
-            p.pose[:] = r.odometry
-        else:
-            predict_pose(p.pose, p.P, p.bias, p.odometry, r.odometry, r.gyro, self._weight,
-                         self._bias_k, self._q_xy, self._q_turn, self.dt)  # fmt: skip
-            if r.fix is not None:
-                if self._ekf:
-                    correct_pose(p.pose, p.P, r.fix, self._r_xy, self._r_turn, p.work)
-                else:  # pulled toward the fix
-                    gap = r.fix - p.pose
-                    gap[2] = (gap[2] + math.pi) % (2.0 * math.pi) - math.pi
-                    p.pose[:] += self._blend * gap
-        p.odometry[:] = r.odometry
+
+class _Params(NamedTuple):
+    """The estimator's constants, for the compiled step."""
+
+    joints: int  # EXACT, KALMAN or DIFFERENCE
+    pose: int  # EKF or BLEND
+    gain: np.ndarray  # K (3,) of the joint filter
+    half_count: float  # [rad]
+    alpha: float  # the difference's low-pass factor
+    weight: float  # the gyro's share of the heading increment
+    bias_k: float  # the gyro bias filter's gain
+    q_xy: float  # process noise of x, y a period [m²]
+    q_turn: float  # … of θ [rad²]
+    r_xy: float  # a fix's noise [m²]
+    r_turn: float  # [rad²]
+    blend: float  # the odometry's pull toward a fix
+    delay: int  # d, the latency in periods (0 without compensation)
+    dt: float
+    base_kind: int
+    wheelbase: float
+
+
+EXACT, KALMAN, DIFFERENCE = 0, 1, 2
+EKF, BLEND = 1, 2
 
 
 @nb.njit(cache=True, error_model="numpy")
-def drive_torque(drive, u_m, dq):
-    """τ = A u_m − D q̇, the arm's torque under the held command."""
+def estimate_step(bundle, ddq, z, dz, has_dz, odometry, gyro, fix, has_fix, exact_pose, psi,
+                  gamma_b, gamma_s, k):  # fmt: skip
+    """One period: record the commands sent and the model's acceleration under them
+    (``ddq``), run the filters at the readings' time, carry the result over the latency."""
+    j, p, par = bundle.joints, bundle.pose, bundle.params
+    d, dt = par.delay, par.dt
+    ring = d + 1
+    last = (k - 1) % ring
+    n = z.shape[0]
+    for i in range(n):
+        j.accel[last, i] = ddq[i]
+    for i in range(gamma_b.shape[0]):
+        p.gamma[last, i] = gamma_b[i]
+    for i in range(gamma_s.shape[0]):
+        p.steer[last, i] = gamma_s[i]
+    if par.joints == KALMAN:
+        predict_joints(j.fq, j.fv, j.fd, j.accel[k % ring], dt)
+        correct_joints(j.fq, j.fv, j.fd, z, par.gain, par.half_count)
+    elif par.joints == DIFFERENCE:
+        for i in range(n):
+            j.fv[i] += par.alpha * ((z[i] - j.fq[i]) / dt - j.fv[i])
+            j.fq[i] = z[i]
+    else:
+        for i in range(n):
+            j.fq[i] = z[i]
+            if has_dz:
+                j.fv[i] = dz[i]
+    if exact_pose:
+        for i in range(3):
+            p.pose[i] = odometry[i]
+    else:
+        predict_pose(p.pose, p.P, p.bias, p.odometry, odometry, gyro, par.weight, par.bias_k,
+                     par.q_xy, par.q_turn, dt)  # fmt: skip
+        if has_fix and par.pose == EKF:
+            correct_pose(p.pose, p.P, fix, par.r_xy, par.r_turn, p.work)
+        elif has_fix:  # pulled toward the fix
+            for i in range(3):
+                gap = fix[i] - p.pose[i]
+                if i == 2:
+                    gap = (gap + math.pi) % (2.0 * math.pi) - math.pi
+                p.pose[i] += par.blend * gap
+    for i in range(3):
+        p.odometry[i] = odometry[i]
+    chain_joints(j.q, j.v, j.fq, j.fv, j.fd, j.accel, k, d, dt)
+    chain_pose(p.now, p.psi_now, p.pose, psi, p.gamma, p.steer, k, d, dt, par.base_kind,
+               par.wheelbase, p.sigma, p.dsigma)  # fmt: skip
+
+
+@structref.register
+class _BundleType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class _Bundle(structref.StructRefProxy):
+    """The estimator's records, passed to the compiled step as one pointer."""
+
+
+structref.define_proxy(_Bundle, _BundleType, ["joints", "pose", "params", "drive"])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_bundle(joints, pose, params, drive):
+    return _Bundle(joints, pose, params, drive)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def drive_torque(bundle, u_m):
+    """τ = A u_m − D q̇ at the estimate: the arm's torque under the held command."""
+    drive, dq = bundle.drive, bundle.joints.v
     for i in range(u_m.shape[0]):
         drive.tau[i] = drive.gain[i] * u_m[i] - drive.damping[i] * dq[i]
 
