@@ -82,3 +82,23 @@ def test_on_the_model_the_logged_true_output_is_the_controller_s(continuous):
     assert result.truth_is_logged and result.engine == "model"
     np.testing.assert_allclose(result.block("y_true"), result.block("y"), atol=1e-12)
     assert result.describe("y_true_1") == ("the true output y, from the plant's own tool pose", "m")
+
+
+ARMS = [("panda-omni", kind) for kind in KINDS] + [("ur5-car", "car-like"), ("tiago", "diff-drive")]
+
+
+@pytest.mark.parametrize("scenario,kind", ARMS, ids=[f"{s}-{k}" for s, k in ARMS])
+def test_the_engine_s_tool_is_the_model_s_at_reset_for_real_arms(scenario, kind):
+    """Torque arms from example-robot-data on every base kind: MuJoCo's tool site against the
+    model's output at the engine's own state, to 1 mm (the chassis sits 0.4 mm into its tyres)."""
+    from pathfollow.scenarios import load_scenario
+
+    loaded = load_scenario(scenario, [f"robot.base='{kind}'", "controller.W={arm = 1.0}"])
+    robot = loaded.build_robot()
+    controller = loaded.build_controller(robot, loaded.build_path())
+    state = loaded.initial_state(robot, controller)
+    plant = MujocoPlant(robot)
+    back = plant.layout.unpack(plant.reset(state))
+    np.testing.assert_allclose(back.q, state.q, atol=1e-5)
+    y = robot.output_of_tool(*plant.tool_pose())
+    np.testing.assert_allclose(y, robot.output(back), atol=1e-3)
