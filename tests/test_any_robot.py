@@ -151,3 +151,73 @@ def test_a_missing_urdf_is_one_line(tmp_path):
     code, _, err = cli("simulate", "example1", "--out", str(tmp_path / "x"), "--set",
                        "robot.urdf='nowhere.urdf'", "--set", "robot.ee_frame='tool'")  # fmt: skip
     assert code == 2 and "robot.urdf: no file 'nowhere.urdf'" in err
+
+
+def test_continuous_joints_are_plain_angles_without_limits():
+    """Kinova's continuous joints (a cos/sin pair each in Pinocchio) become revolute joints
+    about the same axes: the same kinematics and dynamics at every angle, no position limit."""
+    import example_robot_data as erd
+    import pinocchio as pin
+
+    from pathfollow.robot.arm import Arm
+
+    arm = Arm.from_example_robot_data("kinova", "j2s6s200_end_effector")
+    original = erd.load("kinova").model
+    assert arm.model.nq == arm.model.nv == arm.n == 6
+    continuous = [i for i in range(arm.n) if "RUB" in original.joints[i + 1].shortname()]
+    assert continuous == [0, 3, 5]
+    assert np.all(np.isinf(arm.lower[continuous])) and np.all(np.isinf(arm.upper[continuous]))
+    data = original.createData()
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        q = rng.uniform(-4.0, 4.0, arm.n)  # beyond ±π too
+        q_pin = []
+        for i in range(arm.n):
+            q_pin += [np.cos(q[i]), np.sin(q[i])] if i in continuous else [q[i]]
+        pin.framesForwardKinematics(original, data, np.array(q_pin))
+        fid = original.getFrameId("j2s6s200_end_effector")
+        position, rotation = arm.pose(q)
+        np.testing.assert_allclose(position, data.oMf[fid].translation, atol=1e-12)
+        np.testing.assert_allclose(rotation, data.oMf[fid].rotation, atol=1e-12)
+        M = pin.crba(original, data, np.array(q_pin))
+        np.testing.assert_allclose(pin.crba(arm.model, arm.data, q), M, atol=1e-12)
+
+
+def test_a_floating_root_is_the_mount_and_a_continuous_arm_builds_on_mujoco():
+    """SO-101's free-flyer root joint is locked (the arm's root is the mount); Kinova with its
+    continuous joints builds on MuJoCo, those joints unlimited there too."""
+    from pathfollow.robot import Base, MobileManipulator, Mount, RobotState
+    from pathfollow.robot.arm import Arm
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    so101 = Arm.from_example_robot_data("so101", "gripper_frame_link")
+    assert so101.n == 5 and "root_joint" not in so101.joint_names
+    kinova = Arm.from_example_robot_data("kinova", "j2s6s200_end_effector")
+    robot = MobileManipulator(kinova, Base("omni"), Mount(0.2, 0.0, 0.5, 0.0), 3)
+    plant = MujocoPlant(robot)
+    assert plant.model.jnt_limited[plant.model.joint("j2s6s200_joint_1").id] == 0
+    assert plant.model.jnt_limited[plant.model.joint("j2s6s200_joint_2").id] == 1
+    q = np.radians([200.0, 180.0, 90.0, -300.0, 180.0, 45.0])
+    state = RobotState(q, np.zeros(6), np.zeros(3))
+    back = plant.layout.unpack(plant.reset(state))
+    np.testing.assert_allclose(back.q, q, atol=1e-9)
+    np.testing.assert_allclose(plant.tool_position(), robot.output(back), atol=1e-6)
+
+
+def test_a_spherical_joint_inside_the_chain_is_refused_by_name(tmp_path):
+    urdf = tmp_path / "ball.urdf"
+    urdf.write_text("""<robot name="ball">
+  <link name="base"/><link name="upper"><inertial><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"><inertial><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+  <joint name="wrist" type="floating"><parent link="upper"/><child link="tool"/></joint>
+</robot>""")
+    from pathfollow.errors import RobotError
+    from pathfollow.robot.arm import Arm
+
+    with pytest.raises(RobotError, match=r"^arm: joint 'wrist' of ball.urdf is a free-flyer "
+                       r"joint \(with 6 degrees of freedom\) inside the chain"):  # fmt: skip
+        Arm.from_urdf(urdf, "tool")

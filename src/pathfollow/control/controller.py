@@ -645,8 +645,16 @@ def _scalar(value, name: str, what: str, ok) -> None:
         raise ConfigError(name, value, f"expected {what}", str(float(value)))
 
 
+#: the preferred interval of a joint without position limits (continuous): a turn around 0
+UNBOUNDED_INTERVAL = (-math.pi, math.pi)
+
+
 def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (31)'s preferred intervals: given, or the joint's limits, or for a joint without
+    limits (continuous) a turn about its reference angle 0."""
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
+    unbounded = ~(np.isfinite(lo) & np.isfinite(hi))
+    lo[unbounded], hi[unbounded] = UNBOUNDED_INTERVAL
     if intervals is not None:
         if len(intervals) != robot.n:
             raise ConfigError(

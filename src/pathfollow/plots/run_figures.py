@@ -112,7 +112,8 @@ def joints(result: Result) -> Any:
         ax.axhspan(scale * limits.q_min[i], scale * limits.q_max[i], color="tab:green",
                    alpha=0.15, label="preferred interval")  # fmt: skip
         for lim in (robot.arm.lower[i], robot.arm.upper[i]):
-            ax.axhline(scale * lim, color="tab:red", ls=":", lw=1)
+            if np.isfinite(lim):  # (a continuous joint has no limits)
+                ax.axhline(scale * lim, color="tab:red", ls=":", lw=1)
         ax.plot(t, scale * q[:, i], color="tab:blue", lw=1.2)
         ax.set_ylabel(f"{robot.arm.joint_names[i]} [{unit}]", fontsize=8)
         ax.grid(alpha=0.3)

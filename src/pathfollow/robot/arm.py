@@ -300,7 +300,9 @@ def frame_id(model, name: str, where: str = "the model") -> int:
 
 def _chain_model(model, ee_frame: str, where: str, locked_names=()):
     """``model`` with every joint off the root-to-``ee_frame`` chain, and every joint named
-    in ``locked_names``, locked at neutral."""
+    in ``locked_names``, locked at neutral; a free-flyer or planar joint at the chain's root
+    (a floating base) is locked too, so the arm's root is the mount; continuous joints become
+    revolute joints without position limits (:func:`_plain_angles`)."""
     import pinocchio as pin
 
     _check_frame(model, ee_frame, where)
@@ -310,21 +312,75 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
             raise RobotError("locked_joints", detail=f"no joint {name!r} in {where}; joints are "
                              + ", ".join(names))  # fmt: skip
     joint = model.frames[frame_id(model, ee_frame, where)].parentJoint
-    chain = set()
+    chain: list[int] = []
     while joint > 0:
-        chain.add(joint)
+        chain.insert(0, joint)
         joint = model.parents[joint]
+    floating = [j for j in chain[:1] if _kind(model, j) in FLOATING]
+    chain = [j for j in chain if j not in floating]
     if not chain:
         raise RobotError("ee_frame", detail=f"{ee_frame!r} is not moved by any joint of {where}")
-    for j in sorted(chain):
-        if model.joints[j].nq != model.joints[j].nv:
+    for j in chain:
+        if model.joints[j].nv != 1:
             raise RobotError(
                 "arm",
-                detail=f"joint {model.names[j]!r} of {where} is continuous or spherical; only "
-                "revolute and prismatic joints with limits are supported",
+                detail=f"joint {model.names[j]!r} of {where} is a {_kind(model, j)} joint (with "
+                f"{model.joints[j].nv} degrees of freedom) inside the chain; only revolute, "
+                "continuous and prismatic joints are supported",
             )
     locked = [j for j in range(1, model.njoints)
               if j not in chain or model.names[j] in locked_names]  # fmt: skip
-    if not locked:
+    if locked:
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    return _plain_angles(model)
+
+
+#: root joints that are a floating base, locked at neutral: the arm's root is then the mount
+FLOATING = ("free-flyer", "planar")
+
+
+def _kind(model, j: int) -> str:
+    """A joint's kind in words: free-flyer, planar, spherical, continuous, revolute, …"""
+    short = model.joints[j].shortname()
+    for key, word in (("FreeFlyer", "free-flyer"), ("Planar", "planar"),
+                      ("Spherical", "spherical"), ("Unbounded", "continuous"),
+                      ("RUB", "continuous"), ("Translation", "translation")):  # fmt: skip
+        if key in short:
+            return word
+    return "prismatic" if short.startswith(("JointModelP", "JointModelPrismatic")) else "revolute"
+
+
+def _plain_angles(model):
+    """``model`` with its continuous joints (a cos/sin pair each in Pinocchio) as revolute
+    joints about the same axis without position limits, so that q is one angle a joint."""
+    import pinocchio as pin
+
+    if model.nq == model.nv:
         return model
-    return pin.buildReducedModel(model, locked, pin.neutral(model))
+    out = pin.Model()
+    out.name, out.gravity = model.name, model.gravity
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        short = joint.shortname()
+        v = slice(joint.idx_v, joint.idx_v + joint.nv)
+        q = slice(joint.idx_q, joint.idx_q + joint.nq)
+        if joint.nq == 2 and joint.nv == 1:  # continuous
+            if short.startswith("JointModelRUB"):  # about x, y or z
+                plain = getattr(pin, f"JointModelR{short[-1]}")()
+            else:  # about any axis
+                plain = pin.JointModelRevoluteUnaligned(np.array(joint.extract().axis))
+            lower, upper = np.array([-np.inf]), np.array([np.inf])
+        else:
+            plain = joint
+            lower, upper = model.lowerPositionLimit[q], model.upperPositionLimit[q]
+        limits = (model.effortLimit[v], model.velocityLimit[v], lower, upper)
+        added = out.addJoint(model.parents[j], plain, model.jointPlacements[j], model.names[j],
+                             *limits)  # fmt: skip
+        out.inertias[added] = model.inertias[j]
+    for name in ("armature", "damping", "friction", "rotorInertia", "rotorGearRatio"):
+        if hasattr(model, name) and len(getattr(model, name)) == model.nv:
+            setattr(out, name, np.array(getattr(model, name)))
+    for frame in list(model.frames)[1:]:
+        out.addFrame(pin.Frame(frame.name, frame.parentJoint, frame.parentFrame,
+                               frame.placement, frame.type, frame.inertia), False)  # fmt: skip
+    return out

@@ -213,11 +213,14 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase) -> str
         axis = S[:3] if prismatic else S[3:]
         joint = "slide" if prismatic else "hinge"
         lo, hi = arm.lower[i - 1], arm.upper[i - 1]
+        limits = 'limited="false"'  # a continuous joint has none
+        if np.isfinite(lo) and np.isfinite(hi):
+            limits = f'range="{lo:.6f} {hi:.6f}" limited="true"'
         body.append(
             f'<body name="{model.names[i]}_link" pos="{_v(placement.translation)}" '
             f'quat="{quat.w:.9f} {quat.x:.9f} {quat.y:.9f} {quat.z:.9f}">'
             f'<joint name="{model.names[i]}" type="{joint}" axis="{_v(axis)}" '
-            f'range="{lo:.6f} {hi:.6f}" limited="true" armature="{model.armature[i - 1]:.6g}"/>'
+            f'{limits} armature="{model.armature[i - 1]:.6g}"/>'
             f'<inertial pos="{_v(inertia.lever)}" mass="{inertia.mass * config.mass_scale:.6g}" '
             f'fullinertia="{rot[0, 0]:.6g} {rot[1, 1]:.6g} {rot[2, 2]:.6g} {rot[0, 1]:.6g} '
             f'{rot[0, 2]:.6g} {rot[1, 2]:.6g}"/>'
