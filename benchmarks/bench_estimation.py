@@ -4,6 +4,7 @@ encoders, odometry, gyro, 5 ms latency) and the harsh one (1024 counts, 10 ms, f
 from __future__ import annotations
 
 import numpy as np
+
 from common import median_seconds, report
 from pathfollow.estimation import Estimator
 from pathfollow.scenarios import load_scenario

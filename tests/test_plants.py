@@ -49,6 +49,12 @@ def test_reset_state_round_trip_layout_and_the_plant_s_own_tool(kind, engine):
     expected = world_from_base(back.base, robot.ee_in_base(back.q))
     np.testing.assert_allclose(plant.tool_position(), expected, atol=1e-3)
     np.testing.assert_allclose(robot.output(back), expected, atol=1e-12)
+    if engine == "mujoco":  # the reported state is the engine's own: joints and base body
+        data, body = plant.data, plant.model.body("base").id
+        np.testing.assert_array_equal(back.q, data.qpos[plant._arm_q])
+        np.testing.assert_allclose(back.base[:2], data.xpos[body][:2], atol=1e-12)
+        heading = np.arctan2(data.xmat[body][3], data.xmat[body][0])
+        assert abs((back.base[2] - heading + np.pi) % (2 * np.pi) - np.pi) < 1e-6
     position, rotation = plant.tool_pose()
     assert position.tolist() == plant.tool_position().tolist()
     np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
