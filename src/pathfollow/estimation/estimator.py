@@ -10,12 +10,14 @@ command was sent, at the estimate of that time, plus the filter's disturbance es
 base with the base velocity commands through Σ(ψ) (eq. 3) and the steering rates. So one
 Pinocchio ``aba`` a period, whatever the latency.
 
-Use it in a loop of your own::
+Use it in a loop of your own, with your robot's readings as a
+:class:`~pathfollow.sim.sensing.Readings` (encoder angles, the odometry's pose, the gyro's
+rate, a fix when one arrived, ψ) and ``sensing`` describing those sensors::
 
     estimator = Estimator(robot, sensing, EstimationConfig(), dt)
     while running:
         estimate = estimator.update(readings, *controller.sent)  # what was sent last period
-        command = controller.step(estimate, dt)
+        command = controller.step(estimate, dt, estimator.disturbance)
 """
 
 from __future__ import annotations
