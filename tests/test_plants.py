@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pathfollow.robot import KINDS
+from pathfollow.robot import KINDS, RobotState
 from pathfollow.robot.model import world_from_base
 from pathfollow.sim.interface import ContinuousPlant, Plant
 from pathfollow.sim.mujoco_plant import MujocoPlant
@@ -86,7 +86,11 @@ def test_on_the_model_the_logged_true_output_is_the_controller_s(continuous):
     )
     result = run_scenario(scenario)
     assert result.truth_is_logged and result.engine == "model"
-    np.testing.assert_allclose(result.block("y_true"), result.block("y"), atol=1e-12)
+    robot, base = result.robot, np.c_[result["base_x"], result["base_y"], result["base_theta"]]
+    fk = [robot.output(RobotState(q, dq, b)) for q, dq, b in zip(
+        result.block("q"), result.block("dq"), base, strict=True)]  # fmt: skip
+    np.testing.assert_allclose(result.block("y_true"), fk, atol=1e-12)  # Pinocchio's FK
+    np.testing.assert_allclose(result.block("y"), fk, atol=1e-12)
     assert result.describe("y_true_1") == ("the true output y, from the plant's own tool pose", "m")
 
 

@@ -386,6 +386,7 @@ class Controller:
         self._evaluate: Any = None
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         self._kernel: Any = None
+        self._subtract: Any = None
         self._dt = -1.0  # the last step length checked
         self.reset()
 
@@ -439,7 +440,10 @@ class Controller:
                 raise MeasurementError(f"disturbance: got {shown(disturbance)}; expected "
                                        f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
             arm = self.robot.arm
-            subtract_symmetric_product(arm.mass, disturbance, arm.nle)  # Cq̇ + G − M d
+            if self._subtract is None:  # bound to the argument types once
+                self._subtract = bind(subtract_symmetric_product, arm.mass, disturbance, arm.nle,
+                                      loose=(1,))  # fmt: skip
+            self._subtract(arm.mass, disturbance, arm.nle)  # Cq̇ + G − M d
         if self._kernel is None:  # bound to the argument types once
             self._kernel = bind(control_step, self._plan, *frame, m.q, m.dq, m.base, m.psi, dt,
                                 loose=_LOOSE)  # fmt: skip

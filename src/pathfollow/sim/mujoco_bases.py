@@ -264,7 +264,9 @@ class SkidSteerChassis(MujocoBase):
         right = (forward + 0.5 * TRACK * turn) / WHEEL_RADIUS
         if not (abs(left) < LARGEST_COMMAND and abs(right) < LARGEST_COMMAND):
             return False
-        self.data.ctrl[:4] = (left, left, right, right)
+        ctrl = self.data.ctrl  # (element by element: cheaper than a slice from a tuple)
+        ctrl[0] = ctrl[1] = left
+        ctrl[2] = ctrl[3] = right
         return True
 
 

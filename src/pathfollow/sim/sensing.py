@@ -100,14 +100,16 @@ class Sensors:
 
     def __init__(self, config: SensingConfig, dt: float):
         self.config, self.dt = config, dt
-        # the odometry and the fixes draw from the seed's stream, the gyro from one of its own
-        self._rng = np.random.default_rng(config.seed)
-        self._gyro_rng = np.random.default_rng(np.random.SeedSequence(config.seed).spawn(1)[0])
+        # the odometry draws from the seed's stream, the gyro and the fixes from their own
+        gyro, fixes = np.random.SeedSequence(config.seed).spawn(2)
+        self._odometry_noise = _Normals(np.random.default_rng(config.seed), 3)
+        self._gyro_noise = _Normals(np.random.default_rng(gyro), 2)
+        self._rng = np.random.default_rng(fixes)
         self._res = config.resolution
         self._delay = config.delay_steps(dt)
         self._queue: deque[Readings] = deque()
-        self._true_prev: np.ndarray | None = None
-        self._odom: np.ndarray | None = None
+        self._true_prev: list[float] | None = None
+        self._odom: list[float] | None = None
         self._bias = 0.0
         self._fix_every = max(1, round(1.0 / (config.localization_rate_hz * dt)))
         self._steps = 0
@@ -121,7 +123,8 @@ class Sensors:
 
     def _sense(self, truth: RobotState) -> Readings:
         if self._res:
-            q, dq = np.round(truth.q / self._res) * self._res, None
+            res = self._res
+            q, dq = np.array([round(v / res) * res for v in truth.q.tolist()]), None
         else:
             q, dq = truth.q.copy(), truth.dq.copy()
         exact_pose = self.config.odometry_noise == 0.0
@@ -136,29 +139,45 @@ class Sensors:
         """The wheel odometry's pose and the gyro's yaw rate, after the true motion since the
         last reading."""
         sigma, dt = self.config.odometry_noise, self.dt
-        if self._odom is None or self._true_prev is None:
-            self._odom, self._true_prev = pose.copy(), pose.copy()
-            return pose.copy(), 0.0
-        x0, y0, th0 = self._true_prev.tolist()
         x, y, th = pose.tolist()
+        if self._odom is None or self._true_prev is None:
+            self._odom, self._true_prev = [x, y, th], [x, y, th]
+            return pose.copy(), 0.0
+        x0, y0, th0 = self._true_prev
         turn = (th - th0 + math.pi) % (2.0 * math.pi) - math.pi  # the yaw may wrap
         self._steps += 1
-        gyro_noise, drift = self.config.gyro_noise, self.config.gyro_bias_drift
-        white, walk = self._gyro_rng.normal(size=2).tolist()
-        self._bias += drift * math.sqrt(dt) * walk
-        gyro = turn / dt + self._bias + gyro_noise / math.sqrt(dt) * white
-        self._true_prev = pose.copy()
+        white, walk = self._gyro_noise.next()
+        self._bias += self.config.gyro_bias_drift * math.sqrt(dt) * walk
+        gyro = turn / dt + self._bias + self.config.gyro_noise / math.sqrt(dt) * white
+        self._true_prev = [x, y, th]
         if sigma == 0.0:
-            self._odom = pose.copy()
             return pose.copy(), gyro
         # the true motion over the step, in the body frame, plus a random walk
         c, s = math.cos(th0), math.sin(th0)
         dx, dy = x - x0, y - y0
         forward, lateral = c * dx + s * dy, -s * dx + c * dy
-        w0, w1, w2 = self._rng.normal(scale=sigma * math.sqrt(dt), size=3).tolist()
-        forward, lateral, turn = forward + w0, lateral + w1, turn + 2.0 * w2
-        ox, oy, oth = self._odom.tolist()
+        w0, w1, w2 = self._odometry_noise.next()
+        scale = sigma * math.sqrt(dt)
+        forward, lateral, turn = forward + scale * w0, lateral + scale * w1, turn + 2 * scale * w2
+        ox, oy, oth = self._odom
         c, s = math.cos(oth), math.sin(oth)
-        self._odom = np.array([ox + (c * forward - s * lateral), oy + (s * forward + c * lateral),
-                               oth + turn])  # fmt: skip
-        return self._odom.copy(), gyro
+        self._odom = [ox + (c * forward - s * lateral), oy + (s * forward + c * lateral),
+                      oth + turn]  # fmt: skip
+        return np.array(self._odom), gyro
+
+
+class _Normals:
+    """Standard normal draws ``width`` at a time from ``rng``, fetched in batches (the same
+    numbers, in the same order, as one draw of ``width`` a call)."""
+
+    def __init__(self, rng: np.random.Generator, width: int, batch: int = 1024):
+        self._rng, self._width, self._batch = rng, width, batch
+        self._rows: list[list[float]] = []
+        self._next = 0
+
+    def next(self) -> list[float]:
+        if self._next == len(self._rows):
+            self._rows = self._rng.standard_normal((self._batch, self._width)).tolist()
+            self._next = 0
+        self._next += 1
+        return self._rows[self._next - 1]

@@ -38,12 +38,12 @@ class _Log:
     """The run's rows (t, diagnostics, X, γ_b, u, the true output), every ``every``-th step
     and the last; the yaw's total variation; the step times; and why the run ended.
 
-    The true output is the plant's own: ``true_output()`` is called for the rows logged only
-    (it asks the plant for its tool pose)."""
+    The true output is the plant's own: ``true_output(diagnostics)`` is called for the rows
+    logged only (it asks the plant for its tool pose)."""
 
     def __init__(self, controller: Controller, every: int, steps: int,
                  progress: Callable[[float], None] | None,
-                 true_output: Callable[[], np.ndarray]):  # fmt: skip
+                 true_output: Callable[[np.ndarray], np.ndarray]):  # fmt: skip
         self.true_output = true_output
         self.rows: list[np.ndarray] = []
         self.step_seconds: list[float] = []
@@ -64,11 +64,11 @@ class _Log:
             self.reason = f"state not finite at t = {t:.3f} s"
             return False
         if logging:
-            self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output())))
+            self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output(diag))))
         if diag[self.in_tube_index] < 0.5:
             self.reason = f"left the tube at t = {t:.3f} s (1 − κξ = {diag[self._margin]:.3g})"
             if not logging:
-                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output())))
+                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output(diag))))
             return False
         return True
 
@@ -151,8 +151,16 @@ def simulate(
     controller.reset(gamma_b0)
     X = plant.reset(initial)
 
-    def true_output() -> np.ndarray:  # the plant's own tool, as y
+    def true_output(diag: np.ndarray) -> np.ndarray:  # the plant's own tool, as y
         return robot.output_of_tool(*plant.tool_pose())
+
+    if sensors is None and getattr(plant, "engine", "") == "model":
+        # the controller's own model on the exact state: its y is the plant's tool (a test
+        # holds the two to 1e-12), so the log takes it from the step's diagnostics
+        y = controller.diagnostics_slices["y"]
+
+        def true_output(diag: np.ndarray) -> np.ndarray:
+            return diag[y]
 
     log = _Log(controller, max(1, round(control_rate / log_rate)), steps, progress, true_output)
     try:
@@ -248,7 +256,7 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
     Z = np.concatenate((X, controller.state.gamma_b, [0.0], np.zeros(m)))
     guess: float | None = None
     # the loop integrates the plant's state itself: the true output is the model's at Z
-    log.true_output = lambda: controller.robot.output(lay.unpack(Z[:nx]))
+    log.true_output = lambda diag: controller.robot.output(lay.unpack(Z[:nx]))
 
     def rates(Zs: np.ndarray, ts: float):
         """Ż at Zs and the command there."""
