@@ -56,10 +56,10 @@ class EstimationConfig:
 
     joints: str = setting("kalman", "string", "'kalman' (through the arm's model) or 'difference'")
     joint_accel_noise: float = setting(
-        0.05, "positive", "kalman: σ of the model's joint acceleration error [rad/s²]"
+        0.02, "positive", "kalman: σ of the model's joint acceleration error [rad/s²]"
     )
     joint_disturbance_drift: float = setting(
-        0.1, "positive", "kalman: walk of the unmodelled joint acceleration [rad/s²/√s]"
+        0.05, "positive", "kalman: walk of the unmodelled joint acceleration [rad/s²/√s]"
     )
     velocity_filter_hz: float = setting(
         30.0, "positive", "difference: low-pass on the differentiated encoders [Hz]"
