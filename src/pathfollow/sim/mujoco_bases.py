@@ -237,7 +237,8 @@ class SkidSteerChassis(MujocoBase):
         mujoco.mju_mulQuat(data.qpos[3:7], about_z, data.qpos[3:7].copy())
 
     def pose(self) -> tuple[float, float, float]:
-        return float(self.data.qpos[0]), float(self.data.qpos[1]), self.yaw()
+        x, y, _, w, qx, qy, qz = self.data.qpos[:7].tolist()
+        return x, y, math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def yaw(self) -> float:
         """Heading of the chassis from its free joint's quaternion [rad], in (−π, π]."""
@@ -245,10 +246,12 @@ class SkidSteerChassis(MujocoBase):
         return math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def body_velocity(self) -> tuple[float, float]:
-        """Forward speed [m/s] and yaw rate [rad/s] of the chassis."""
-        yaw = self.yaw()
+        """Forward speed [m/s] and yaw rate [rad/s] of the chassis: the free joint's world
+        velocity along the heading (the heading's cos and sin straight from the quaternion)."""
+        w, qx, qy, qz = self.data.qpos[3:7].tolist()
         vx, vy, _, _, _, wz = self.data.qvel[:6].tolist()
-        return math.cos(yaw) * vx + math.sin(yaw) * vy, wz
+        hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (w * qz + qx * qy)
+        return (hx * vx + hy * vy) / math.sqrt(hx * hx + hy * hy), wz
 
     def speed_loop(self, reference: float, measured: float, axis: int, step: float) -> float:
         """One PI loop of the chassis: the command for ``reference`` [m/s or rad/s]."""

@@ -101,6 +101,7 @@ class MujocoPlant:
         self._arm_v = _as_slice(np.array([self.model.joint(j).dofadr[0] for j in names]))
         self._arm_ctrl = slice(self.base.actuators, self.base.actuators + self.n)
         self._tool_id = self.model.site("tool").id
+        self._bad_accelerations = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._held_dt, self._held_steps = 0.0, 1
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
 
@@ -156,7 +157,7 @@ class MujocoPlant:
         if not all(map(LARGEST_COMMAND.__gt__, map(abs, inputs))):  # NaN or absurd
             return np.full(self.layout.size, np.nan)
         d.ctrl[self._arm_ctrl] = u_m
-        warning = d.warning[mj.mjtWarning.mjWARN_BADQACC]
+        warning = self._bad_accelerations
         step = m.opt.timestep
         drive = self.base.drive
         for _ in range(steps):
