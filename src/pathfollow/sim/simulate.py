@@ -199,9 +199,6 @@ class _Sensing(NamedTuple):
     sensors: Sensors
     estimator: Any
 
-    def measure(self, truth: RobotState, sent: tuple) -> RobotState:
-        return self.estimator.update(self.sensors.read(truth), *sent)
-
 
 def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, log: _Log,
                sensors: _Sensing | None) -> None:  # fmt: skip
@@ -214,10 +211,14 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
     u_m, gamma_b_sent, gamma_s = sent
     now = X.copy()  # the plant's state, copied in each step, and the measurement's views of it
     truth = Measurement(now[lay.q], now[lay.dq], now[lay.base], now[lay.psi])
+    if sensors is not None:
+        read, estimate = sensors.sensors.read, sensors.estimator.update
+        disturbance = sensors.estimator.disturbance  # a view each estimate overwrites, or None
+    else:
+        disturbance = None
     for k in range(log.steps + 1):
         t = log.t = k * dt
-        measurement = truth if sensors is None else sensors.measure(truth, sent)
-        disturbance = None if sensors is None else sensors.estimator.disturbance
+        measurement = truth if sensors is None else estimate(read(truth), *sent)
         gamma_before[:] = gamma_now  # γ_b before the step, for the log
         start = time.perf_counter()
         try:
