@@ -116,6 +116,27 @@ class _Pose(NamedTuple):
     dsigma: np.ndarray
 
 
+class _Params(NamedTuple):
+    """The estimator's constants, for the compiled step."""
+
+    joints: int  # EXACT, KALMAN or DIFFERENCE
+    pose: int  # EKF or BLEND
+    gain: np.ndarray  # K (3,) of the joint filter
+    half_count: float  # [rad]
+    alpha: float  # the difference's low-pass factor
+    weight: float  # the gyro's share of the heading increment
+    bias_k: float  # the gyro bias filter's gain
+    q_xy: float  # process noise of x, y a period [m²]
+    q_turn: float  # … of θ [rad²]
+    r_xy: float  # a fix's noise [m²]
+    r_turn: float  # [rad²]
+    blend: float  # the odometry's pull toward a fix
+    delay: int  # d, the latency in periods (0 without compensation)
+    dt: float
+    base_kind: int
+    wheelbase: float
+
+
 class Estimator:
     """The state estimate from :class:`~pathfollow.sim.sensing.Readings`, once a control
     period of ``dt`` [s] (see the module docstring). :meth:`update` returns a
@@ -130,13 +151,13 @@ class Estimator:
         n, base = robot.n, robot.base
         self.delay = sensing.delay_steps(dt) if config.latency_compensation else 0
         ring = self.delay + 1
-        self._kalman = config.joints == "kalman" and sensing.resolution > 0.0
-        self._difference = config.joints == "difference" and sensing.resolution > 0.0
-        self._gain = (steady_state_gain(dt, sensing.resolution, config.joint_accel_noise,
-                                        config.joint_disturbance_drift)
-                      if self._kalman else np.zeros(3))  # fmt: skip
-        self._half_count = 0.5 * sensing.resolution * config.count_interval
-        self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.velocity_filter_hz * dt)
+        counts = sensing.resolution > 0.0  # else the readings are the exact angles and rates
+        self._kalman = config.joints == "kalman" and counts
+        joints = KALMAN if self._kalman else DIFFERENCE if counts else EXACT
+        gain = np.zeros(3)
+        if self._kalman:
+            gain = steady_state_gain(dt, sensing.resolution, config.joint_accel_noise,
+                                     config.joint_disturbance_drift)  # fmt: skip
         # the arm's model, with data of its own (the controller's is the controller's)
         self._aba, self._model = pin.aba, robot.arm.model
         self._data = self._model.createData()
@@ -146,29 +167,26 @@ class Estimator:
                              np.ascontiguousarray(act.damping, float), np.zeros(n))  # fmt: skip
         self._joints = _Joints(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
                                np.zeros((ring, n)))  # fmt: skip
-        # the pose filter
-        so, sg = sensing.odometry_noise, sensing.gyro_noise
-        self._ekf = config.base == "ekf"
-        self._weight = heading_weight(so, sg) if self._ekf else 0.0
-        self._bias_k = bias_gain(dt, so, sg, sensing.gyro_bias_drift) if self._ekf else 0.0
-        fused = (4.0 * so * so * sg * sg / (4.0 * so * so + sg * sg)) if so * sg > 0 else 0.0
-        self._q_xy, self._q_turn = so * so * dt, fused * dt
-        sf = sensing.localization_noise
-        self._r_xy, self._r_turn = sf * sf, 4.0 * sf * sf
-        fix_every = max(1, round(1.0 / (sensing.localization_rate_hz * dt)))
-        self._blend = 1.0 - math.exp(-fix_every * dt / config.localization_blend_s)
         self._pose = _Pose(np.zeros(3), np.zeros((3, 3)), np.zeros(1), np.zeros(3),
                            np.zeros((2, 3, 3)), np.zeros(3), np.zeros(base.delta_s),
                            np.zeros((ring, base.delta_b)), np.zeros((ring, base.delta_s)),
                            np.zeros((3, base.delta_b)),
                            np.zeros((base.delta_s, 3, base.delta_b)))  # fmt: skip
-        mode = KALMAN if self._kalman else DIFFERENCE if self._difference else EXACT
+        so, sg, sf = sensing.odometry_noise, sensing.gyro_noise, sensing.localization_noise
+        ekf = config.base == "ekf"
+        weight = heading_weight(so, sg) if ekf else 0.0  # (the odometry's turn alone)
+        fix_every = max(1, round(1.0 / (sensing.localization_rate_hz * dt)))
         self._params = _Params(
-            mode, EKF if self._ekf else BLEND, np.ascontiguousarray(self._gain, float),
-            float(self._half_count), float(self._alpha), float(self._weight),
-            float(self._bias_k), float(self._q_xy), float(self._q_turn), float(self._r_xy),
-            float(self._r_turn), float(self._blend), int(self.delay), float(dt), int(base.code),
-            float(base.wheelbase),
+            joints=joints, pose=EKF if ekf else BLEND, gain=gain,
+            half_count=0.5 * sensing.resolution * config.count_interval,
+            alpha=1.0 - math.exp(-2.0 * math.pi * config.velocity_filter_hz * dt),
+            weight=weight,
+            bias_k=bias_gain(dt, so, sg, sensing.gyro_bias_drift) if ekf else 0.0,
+            q_xy=so * so * dt, q_turn=weight * sg * sg * dt,  # the fused turn's variance
+            r_xy=sf * sf, r_turn=4.0 * sf * sf,
+            blend=1.0 - math.exp(-fix_every * dt / config.localization_blend_s),
+            delay=int(self.delay), dt=float(dt), base_kind=int(base.code),
+            wheelbase=float(base.wheelbase),
         )  # fmt: skip
         self._bundle = _new_bundle(self._joints, self._pose, self._params, self._drive)
         self._model_needed = self._kalman or self.delay > 0
@@ -229,27 +247,6 @@ class Estimator:
         p.steer[:] = 0.0
         p.now[:], p.psi_now[:] = r.odometry, r.psi
         self._k = 1
-
-
-class _Params(NamedTuple):
-    """The estimator's constants, for the compiled step."""
-
-    joints: int  # EXACT, KALMAN or DIFFERENCE
-    pose: int  # EKF or BLEND
-    gain: np.ndarray  # K (3,) of the joint filter
-    half_count: float  # [rad]
-    alpha: float  # the difference's low-pass factor
-    weight: float  # the gyro's share of the heading increment
-    bias_k: float  # the gyro bias filter's gain
-    q_xy: float  # process noise of x, y a period [m²]
-    q_turn: float  # … of θ [rad²]
-    r_xy: float  # a fix's noise [m²]
-    r_turn: float  # [rad²]
-    blend: float  # the odometry's pull toward a fix
-    delay: int  # d, the latency in periods (0 without compensation)
-    dt: float
-    base_kind: int
-    wheelbase: float
 
 
 EXACT, KALMAN, DIFFERENCE = 0, 1, 2
