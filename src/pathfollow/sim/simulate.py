@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from .result import Result, column_names
 from .sensing import SensingConfig, Sensors
 
 if TYPE_CHECKING:
-    from ..estimation import EstimationConfig
+    from ..estimation import EstimationConfig, Estimator
 
 
 class _Log:
@@ -154,9 +154,10 @@ def simulate(
     def true_output(diag: np.ndarray) -> np.ndarray:  # the plant's own tool, as y
         return robot.output_of_tool(*plant.tool_pose())
 
-    if sensors is None and getattr(plant, "engine", "") == "model":
-        # the controller's own model on the exact state: its y is the plant's tool (a test
-        # holds the two to 1e-12), so the log takes it from the step's diagnostics
+    if continuous or (sensors is None and getattr(plant, "engine", "") == "model"):
+        # the controller's own model on the exact state (continuous control integrates that
+        # itself): its y is the plant's tool (a test holds the two to 1e-12), so the log
+        # takes it from the step's diagnostics
         y = controller.diagnostics_slices["y"]
 
         def true_output(diag: np.ndarray) -> np.ndarray:
@@ -197,7 +198,7 @@ class _Sensing(NamedTuple):
     """The sensors on the plant and the estimator the controller's measurement comes from."""
 
     sensors: Sensors
-    estimator: Any
+    estimator: Estimator
 
 
 def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, log: _Log,
@@ -256,8 +257,6 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
     sl = controller.diagnostics_slices
     Z = np.concatenate((X, controller.state.gamma_b, [0.0], np.zeros(m)))
     guess: float | None = None
-    # the loop integrates the plant's state itself: the true output is the model's at Z
-    log.true_output = lambda diag: controller.robot.output(lay.unpack(Z[:nx]))
 
     def rates(Zs: np.ndarray, ts: float):
         """Ż at Zs and the command there."""
