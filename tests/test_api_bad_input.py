@@ -198,6 +198,15 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
     assert needle in str(info.value)
 
 
+@pytest.mark.parametrize("disturbance", [[0.0, 0.0, 0.0, 0.0], np.zeros(3), np.zeros(4, int)])
+def test_a_bad_disturbance_is_refused_by_name_and_changes_nothing(robot, path, disturbance):
+    controller = _controller(robot, path)
+    before = repr(controller.state)
+    with pytest.raises(PathfollowError, match=r"^disturbance: got .*; expected 4 joint accel"):
+        controller.step(_good(), 1e-3, disturbance)
+    assert repr(controller.state) == before
+
+
 def test_sent_is_what_the_last_step_sends_and_the_command_keeps_its_copy(robot, path):
     controller = _controller(robot, path)
     u_m, gamma_b, gamma_s = controller.sent

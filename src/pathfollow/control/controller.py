@@ -432,13 +432,16 @@ class Controller:
         if dt != self._dt:
             _check_dt(dt)
             self._dt = dt
+        if disturbance is not None and (
+            not isinstance(disturbance, np.ndarray) or disturbance.shape != self._sizes[0]
+            or disturbance.dtype != _F64
+        ):  # fmt: skip
+            raise MeasurementError(f"disturbance: got {shown(disturbance)}; expected "
+                                   f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
         if not known:
             lam[0] = self.path.project(self.robot.output(m))
         frame = self._frame_terms(m.q, m.dq, self._pitch)
         if disturbance is not None:
-            if disturbance.shape != self._sizes[0] or disturbance.dtype != _F64:
-                raise MeasurementError(f"disturbance: got {shown(disturbance)}; expected "
-                                       f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
             arm = self.robot.arm
             if self._subtract is None:  # bound to the argument types once
                 self._subtract = bind(subtract_symmetric_product, arm.mass, disturbance, arm.nle,
