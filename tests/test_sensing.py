@@ -64,3 +64,10 @@ def test_pose_fixes_arrive_at_their_rate_with_their_noise():
     got = np.array([fixes[k] for k in arrived])
     np.testing.assert_allclose(np.std(got, axis=0), [0.005, 0.005, 0.01], rtol=0.1)
     np.testing.assert_allclose(np.mean(got, axis=0), pose, atol=1e-3)
+
+
+def test_a_diverged_state_reads_as_not_finite_instead_of_raising():
+    sensors = Sensors(SensingConfig(encoder_counts_per_rev=1000.0, odometry_noise=1e-3), dt=1e-3)
+    sensors.read(_still())
+    r = sensors.read(RobotState(np.array([np.nan]), np.zeros(1), np.array([np.nan, 0.0, 0.0])))
+    assert np.isnan(r.q).all() and np.isnan(r.odometry).any()

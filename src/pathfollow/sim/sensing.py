@@ -123,8 +123,8 @@ class Sensors:
 
     def _sense(self, truth: RobotState) -> Readings:
         if self._res:
-            res = self._res
-            q, dq = np.array([round(v / res) * res for v in truth.q.tolist()]), None
+            # (numpy's rounding: a diverged state reads NaN, and the run ends on it by name)
+            q, dq = np.rint(truth.q / self._res) * self._res, None
         else:
             q, dq = truth.q.copy(), truth.dq.copy()
         exact_pose = self.config.odometry_noise == 0.0
