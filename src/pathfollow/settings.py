@@ -35,6 +35,7 @@ EXPECTED = {
     "speed": "a speed [m/s] or a list of [t, v] rows",
     "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",
     "intervals": "a table joint_name = [lower, upper] [°]",
+    "joint_values": "a table joint_name = a positive number",
 }
 
 

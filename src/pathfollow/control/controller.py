@@ -12,7 +12,7 @@ warm-start λ* (which also counts laps) and the time.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -26,6 +26,8 @@ from ..linalg import subtract_symmetric_product
 from ..path import Path
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import setting
+from .constrained import constrained_work
+from .limits import LimitsConfig, hard_limits, limit_names
 from .loops import (
     CRUISE,
     STOP_AT_END,
@@ -72,6 +74,8 @@ class ControllerConfig:
         boundary_layer: ε_b of that term, where it turns from unit vector to linear.
         approach_speed: when > 0, the speed [m/s] at which the output closes in on a path it
             is far from (:mod:`pathfollow.control.loops`); 0 = the linear loop everywhere.
+        limits: the hard limits the step keeps (:class:`~pathfollow.control.limits.LimitsConfig`;
+            scenario table ``[limits]``).
     """
 
     speed: float | list = setting(
@@ -109,6 +113,7 @@ class ControllerConfig:
     approach_speed: float = setting(
         0.0, "nonneg", "closing speed onto a far path [m/s] (0 = linear)"
     )
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def __post_init__(self) -> None:
         """The checks that need no robot and no path (the rest: :class:`Controller`)."""
@@ -368,13 +373,27 @@ class Controller:
         base = robot.base
         self.limits = Limits(q_min, q_max, -u_max, u_max, kd, float(base.steering_limit),
                              float(base.steering_rate_limit))  # fmt: skip
-        self.w_inv = np.linalg.inv(_weights(config.weights, ni))
-        self._work = step_work(robot.p, ni, robot.work(), base.delta_b)
-        self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         arm = robot.arm
+        steering = base.delta_s > 0
+        self.hard_limits = hard_limits(
+            config.limits, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
+            -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,
+            base.steering_rate_limit if steering else np.inf,
+        )  # fmt: skip
+        #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
+        self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
+        self.w_inv = np.linalg.inv(_weights(config.weights, ni))
+        self._work = step_work(
+            robot.p,
+            ni,
+            robot.work(),
+            base.delta_b,
+            constrained_work(n, base.delta_b, base.delta_s, robot.p),
+        )
+        self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._plan = make_plan(
-            path.data, robot.data, self.gains, self.reference, self.limits, self.w_inv,
-            self._work, arm.mass, arm.nle, self._state.arrays,
+            path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
+            self.w_inv, self._work, arm.mass, arm.nle, self._state.arrays,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = self._work.output[: self._layout.gamma_b.stop]

@@ -26,8 +26,11 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-#: :func:`solve_qp`'s outcomes
-SOLVED, INFEASIBLE, ITERATION_LIMIT = 0, 1, 2
+#: :func:`solve_qp`'s outcomes: INACCURATE when the answer fails the final check (rows so
+#: nearly dependent that the active set's Gram matrix lost the solution's accuracy)
+SOLVED, INFEASIBLE, ITERATION_LIMIT, INACCURATE = 0, 1, 2, 3
+#: the final check's tolerance, per row, relative to (1 + |rhs|)
+CHECK_TOLERANCE = 1e-6
 
 
 class QPWork(NamedTuple):
@@ -97,7 +100,8 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
     rows of C x <= d (a row whose d is +inf is ignored). H must be positive definite; a row
     counts as violated beyond ``tol`` × (1 + |d_i|). Writes ``work.x`` and, for each
     inequality, its multiplier (>= 0) in ``work.multipliers[me:]``; returns (outcome,
-    iterations), outcome one of SOLVED, INFEASIBLE, ITERATION_LIMIT."""
+    iterations), outcome one of SOLVED, INFEASIBLE, ITERATION_LIMIT,
+    INACCURATE."""
     nv = g.shape[0]
     L, x, lam = work.chol, work.x, work.multipliers
     for i in range(lam.shape[0]):
@@ -136,7 +140,7 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
                     p, worst = me + i, s
         if p < 0:
             _scatter(work, k, me)
-            return SOLVED, iters
+            return _checked(E, f, me, C, d, mc, x), iters
         k, iters, outcome = _enter(H, E, f, C, d, me, p, 1.0, tol, k, iters, max_iter, work)
         if outcome != SOLVED:
             _scatter(work, k, me)
@@ -232,11 +236,24 @@ def _enter(H, E, f, C, d, me, p, sign, tol, k, iters, max_iter, work):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _is_active(active, k, row):
-    for a in range(k):
-        if active[a] == row:
-            return True
-    return False
+def _checked(E, f, me, C, d, mc, x):
+    """SOLVED if x meets every row to :data:`CHECK_TOLERANCE`, else INACCURATE."""
+    nv = x.shape[0]
+    for i in range(me):
+        acc = -f[i]
+        for j in range(nv):
+            acc += E[i, j] * x[j]
+        if abs(acc) > CHECK_TOLERANCE * (1.0 + abs(f[i])):
+            return INACCURATE
+    for i in range(mc):
+        if d[i] == np.inf:
+            continue
+        acc = -d[i]
+        for j in range(nv):
+            acc += C[i, j] * x[j]
+        if acc > CHECK_TOLERANCE * (1.0 + abs(d[i])):
+            return INACCURATE
+    return SOLVED
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -28,6 +28,8 @@ from ..layout import Field, offsets, offsets_type, size
 from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
 from ..robot.arm import ArmTerms
 from ..robot.model import KinematicsWork, RobotData, output_kinematics
+from .constrained import PATH_RELAXED, SPEED_RELAXED, ConstrainedWork, constrain
+from .limits import HardLimits
 from .linearization import alpha_beta
 from .loops import Reference, tangential_reference, transversal_loop
 from .redundancy import (
@@ -90,6 +92,17 @@ DIAGNOSTICS = (
     Field("speed_integral", "1", "m", "∫(η2 − η2ref) after the step"),
     Field("sigma_min_base", "1", "", "σ_min of β's base and steering columns"),
     Field("xi_integral", "m", "m·s", "∫ξ1 after the step (three transversal poles)"),
+    Field(
+        "limit_stage",
+        "1",
+        "",
+        "0 eq. (33); 1 limits held, path exact; 2 speed relaxed; "
+        "3 cross-track relaxed; 4 inputs only; 5 unsolved",
+    ),
+    Field("binding_limit", "1", "", "the limit row with the largest multiplier (−1: none)"),
+    Field("active_limits", "1", "", "how many limit rows are active"),
+    Field("eta_shortfall", "1", "m/s²", "v_η − η̈1: the tangential acceleration a limit took"),
+    Field("speed_limited", "1", "", "1 when a limit slowed the output (η's row relaxed)", True),
 )
 
 
@@ -112,19 +125,23 @@ class StepWork(NamedTuple):
     r: np.ndarray
     kinematics: KinematicsWork
     redundancy: RedundancyWork
+    constrained: ConstrainedWork
     u: np.ndarray  # (ni,): (u_m, u_b, γ_s), eq. (33)
     gamma_out: np.ndarray  # (2, δb): γ_b to send (half a period ahead), γ_b after the step
     diagnostics: np.ndarray  # DIAGNOSTICS
     output: np.ndarray  # (diagnostics, u, gamma_out[0], gamma_out[1])
 
 
-def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> StepWork:
+def step_work(
+    p: int, ni: int, kinematics: KinematicsWork, db: int, constrained: ConstrainedWork
+) -> StepWork:
     nd = size(DIAGNOSTICS, p)
     output = np.zeros(nd + ni + 2 * db)
     return StepWork(
         np.zeros(p), np.zeros(p), np.zeros(p), np.zeros((p, ni)), np.zeros(size(CHART_FIELDS, p)),
         np.zeros(p), np.zeros((p, ni)), np.zeros(p), np.zeros(ni), kinematics,
-        redundancy_work(p, ni), output[nd : nd + ni], output[nd + ni :].reshape(2, db),
+        redundancy_work(p, ni), constrained, output[nd : nd + ni],
+        output[nd + ni :].reshape(2, db),
         output[:nd], output,
     )  # fmt: skip
 
@@ -140,28 +157,29 @@ class StepPlan(structref.StructRefProxy):
     :func:`make_plan`; Python keeps the records it built it from."""
 
 
-_PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "w_inv",
-                "offsets", "work", "mass", "nle", "state"]  # fmt: skip
+_PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "hard",
+                "w_inv", "offsets", "work", "mass", "nle", "state"]  # fmt: skip
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _new_plan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass, nle,
-              state):  # fmt: skip
-    return StepPlan(chart, chart_lay, robot, gains, reference, limits, w_inv, lay, work, mass,
-                    nle, state)  # fmt: skip
+def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, w_inv, lay, work, mass,
+              nle, state):  # fmt: skip
+    return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, w_inv, lay, work,
+                    mass, nle, state)  # fmt: skip
 
 
 def make_plan(
     chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
-    w_inv: np.ndarray, work: StepWork, mass: np.ndarray, nle: np.ndarray, state: StateArrays,
+    hard: HardLimits, w_inv: np.ndarray, work: StepWork, mass: np.ndarray, nle: np.ndarray,
+    state: StateArrays,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass`` and ``nle`` are the views of Pinocchio's M and
     Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own."""
     p = work.y.shape[0]
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
-    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, w_inv, lay, work,
-                     mass, nle, state)  # fmt: skip
+    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard, w_inv, lay,
+                     work, mass, nle, state)  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -217,6 +235,15 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
     sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
     sigma_base = base_sigma_min(w.beta, n, w.redundancy.base_gram)
+    stage, binding, active, shortfall = 0, -1, 0, 0.0
+    if plan.hard.enabled:  # the limits: a QP when eq. (33)'s u passes one
+        kin = w.kinematics
+        stage, binding, active, shortfall = constrain(
+            plan.hard, w.constrained, w.beta, w.alpha, v, w.r, w_inv, mu2, q, dq, gamma_b, psi,
+            kin.cholesky, kin.solved, plan.robot.gain, plan.robot.damping, g.rho, dt, w.u,
+        )  # fmt: skip
+    slowed = stage >= SPEED_RELAXED
+    hold = hold or stage >= PATH_RELAXED  # (no wind-up of ∫ξ1 while ξ's rows give way)
 
     d = w.diagnostics
     d[lay.lam] = ch[cl.lam]
@@ -238,8 +265,14 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
         d[lay.y + j] = w.y[j]
         d[lay.ydot + j] = w.ydot[j]
         d[lay.alpha + j] = w.alpha[j]
-    d[lay.speed_integral] = speed_integral + dt * err
+    # conditional integration: no wind-up of the speed loop while a limit holds the speed back
+    d[lay.speed_integral] = speed_integral + (0.0 if slowed else dt * err)
     d[lay.sigma_min_base] = sigma_base
+    d[lay.limit_stage] = stage
+    d[lay.binding_limit] = binding
+    d[lay.active_limits] = active
+    d[lay.eta_shortfall] = shortfall
+    d[lay.speed_limited] = 1.0 if slowed else 0.0
 
     # eq. (8) with u_b held for τ: γ_b(t + τ) = e^{ρτ} γ_b(t) + (e^{ρτ} − 1)/ρ u_b
     rho = g.rho

@@ -40,15 +40,41 @@ class BaseKind:
     delta_s: int
     footprint: tuple[float, float]
     wheeled: bool
+    #: what each entry of γ_b is, with its unit (the table above)
+    gamma_names: tuple[str, ...] = ()
 
 
 #: every kind of base, by name (the table in the module docstring)
 KINDS: dict[str, BaseKind] = {
     k.name: k
     for k in (
-        BaseKind("diff-drive", DIFF_DRIVE, 2, 0, (0.99, 0.67), wheeled=True),
-        BaseKind("omni", OMNI, 3, 0, (0.8, 0.6), wheeled=False),
-        BaseKind("car-like", CAR_LIKE, 1, 1, (1.0, 0.6), wheeled=True),
+        BaseKind(
+            "diff-drive",
+            DIFF_DRIVE,
+            2,
+            0,
+            (0.99, 0.67),
+            wheeled=True,
+            gamma_names=("forward speed [m/s]", "yaw rate [rad/s]"),
+        ),
+        BaseKind(
+            "omni",
+            OMNI,
+            3,
+            0,
+            (0.8, 0.6),
+            wheeled=False,
+            gamma_names=("v_x [m/s]", "v_y [m/s]", "yaw rate [rad/s]"),
+        ),
+        BaseKind(
+            "car-like",
+            CAR_LIKE,
+            1,
+            1,
+            (1.0, 0.6),
+            wheeled=True,
+            gamma_names=("forward speed [m/s]",),
+        ),
         BaseKind("fixed", FIXED, 0, 0, (0.4, 0.4), wheeled=False),
     )
 }

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
+from ..control.limits import LimitsConfig
 from ..errors import ConfigError, ScenarioError, shown
 from ..estimation import EstimationConfig
 from ..path import Path
@@ -62,6 +63,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
     },
     "controller": {},
+    "limits": {},
     "plant": {
         "engine": ("string", "model", "'model' (the controller's own, RK4) or 'mujoco'"),
     },
@@ -89,6 +91,7 @@ ROBOTS = ("paper",)
 CONFIGS: dict[str, type] = {
     "robot": Base,
     "controller": ControllerConfig,
+    "limits": LimitsConfig,
     "plant": PlantConfig,
     "sensing": SensingConfig,
     "estimation": EstimationConfig,
@@ -294,9 +297,11 @@ class Scenario:
                         f"limits [{low:.4g}, {high:.4g}]°"
                     )
                 intervals[i] = np.radians([lo, hi])
+        limits = self.build_limits(robot)
         try:
             cfg = from_scenario(
                 ControllerConfig, c, joint_intervals=intervals, weights=_weights(c["W"], robot),
+                limits=limits,
                 transversal_poles=_poles(c["transversal_poles"], "controller.transversal_poles"),
                 tangential_poles=_pair(c["tangential_poles"], "controller.tangential_poles"),
             )  # fmt: skip
@@ -306,6 +311,30 @@ class Scenario:
             return Controller(robot, path, cfg)
         except ConfigError as exc:
             raise scenario_error(exc, "controller") from None
+
+    def build_limits(self, robot: MobileManipulator) -> LimitsConfig:
+        """The :class:`~pathfollow.control.limits.LimitsConfig` of ``[limits]``: its joint
+        tables by name, in the arm's joint order."""
+        lim = self.values["limits"]
+        names = robot.arm.joint_names
+        by_joint: dict[str, list | None] = {}
+        for key, convert in (("joint_position_deg", np.radians), ("joint_velocity", float)):
+            table = lim[key]
+            if table is None:
+                by_joint[key] = None
+                continue
+            rows: list = [None] * robot.n
+            for joint, value in table.items():
+                if joint not in names:
+                    raise ScenarioError(f"limits.{key}.{joint}: no such joint; joints are "
+                                        + ", ".join(names))  # fmt: skip
+                rows[names.index(joint)] = convert(value)
+            by_joint[key] = rows
+        try:
+            return from_scenario(LimitsConfig, lim, joint_position=by_joint["joint_position_deg"],
+                                 joint_velocity=by_joint["joint_velocity"])  # fmt: skip
+        except ConfigError as exc:
+            raise scenario_error(exc, "limits") from None
 
     def initial_state(self, robot: MobileManipulator, controller: Controller) -> RobotState:
         ini = self.values["initial"]
@@ -393,6 +422,8 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
 SCENARIO_KEYS = {
     "weights": "controller.W",
     "joint_intervals": "controller.joint_intervals_deg",
+    "joint_position": "limits.joint_position_deg",
+    "position_margin": "limits.position_margin_deg",
     "steering_limit": "robot.steering_limit_deg",
     "path": "path.waypoints",
     "continuous": "continuous_control",
@@ -557,6 +588,12 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
             _check_kind("numbers", name, rng)
             if len(rng) != 2 or not rng[0] < rng[1]:
                 fail(name, rng, "[lower, upper] with lower < upper [°]")
+    elif kind == "joint_values":
+        if not isinstance(value, dict):
+            fail()
+        for joint, v in value.items():
+            if not SCALAR["positive"](v):
+                fail(f"{full}.{joint}", v, EXPECTED["positive"])
     else:  # pragma: no cover - a kind SCHEMA uses but this function does not know
         raise AssertionError(kind)
 

@@ -33,15 +33,14 @@ class _Truth(NamedTuple):
 
 def summary(result: Result) -> dict[str, Any]:
     """The numbers of the run (see docs/scenarios.md for each field)."""
-    path, arm = result.path, result.robot.arm
+    path = result.path
     t = result.t
     settle = result.steady_start()
     ss = t >= settle
     cross = true_cross_track(result)
     speed_err = result["speed_error"]
     true_speed = true_speed_error(result)
-    q = result.block("q")
-    violation = np.maximum(q - arm.upper, arm.lower - q).max() if len(q) else 0.0
+    violations = limit_violations(result)
     logged = len(t) > 0
     eta = result["eta1"]
     eta_end = float(eta[-1]) if logged else None
@@ -67,7 +66,10 @@ def summary(result: Result) -> dict[str, Any]:
         if ss.any()
         else None,
         "base_yaw_total_variation": float(result.base_yaw_total_variation),
-        "joint_limit_violation_max": float(max(violation, 0.0)),
+        **violations,
+        "speed_limited_fraction": float(np.mean(result["speed_limited"][ss] > 0.5))
+        if ss.any()
+        else 0.0,
         "sigma_min_beta_min": float(result["sigma_min_beta"].min()) if logged else None,
         "left_tube": bool(np.any(result["in_tube"] < 0.5)) or "left the tube" in result.termination,
         # laps travelled, whatever the start: η1 is continuous across the seam
@@ -168,6 +170,65 @@ def _truth(result: Result) -> _Truth:
     return truth
 
 
+def limit_violations(result: Result) -> dict[str, float]:
+    """How far the run went past each kind of hard limit, at most (0 when they held), each
+    in its own unit: joint positions [rad or m], velocities [rad/s or m/s], the arm's inputs
+    [V or N·m], and the base's (γ_b [m/s, rad/s], γ̇_b [m/s², rad/s²], ψ [rad], γ_s [rad/s])
+    together. Position limits are the model's (or ``[limits] joint_position_deg``)."""
+    robot, hard = result.robot, result.hard_limits
+    n, db, ds = robot.n, robot.base.delta_b, robot.base.delta_s
+    arm = robot.arm
+    out = {"joint_limit_violation_max": 0.0, "joint_velocity_violation_max": 0.0,
+           "input_violation_max": 0.0, "base_limit_violation_max": 0.0}  # fmt: skip
+    if not len(result.t):
+        return out
+    q, dq, u = result.block("q"), result.block("dq"), result.block("u")
+    upper = arm.upper if hard is None else hard.q_upper_limit
+    lower = arm.lower if hard is None else hard.q_lower_limit
+    out["joint_limit_violation_max"] = _over(np.maximum(q - upper, lower - q))
+    if hard is None:
+        return out
+    out["joint_velocity_violation_max"] = _over(np.abs(dq) - hard.dq_limit)
+    u_m = u[:, :n]
+    out["input_violation_max"] = _over(np.maximum(u_m - hard.u_upper, hard.u_lower - u_m))
+    base = [0.0]
+    if db:
+        gamma = result.block("gamma")
+        base.append(_over(np.abs(gamma) - hard.gamma_max))
+        rate = result.gains.rho * gamma + u[:, n : n + db]
+        base.append(_over(np.abs(rate) - hard.gamma_dot_max))
+    if ds:
+        base.append(_over(np.abs(result.block("psi")) - hard.psi_max))
+        base.append(_over(np.abs(u[:, n + db :]) - hard.gamma_s_max))
+    out["base_limit_violation_max"] = max(base)
+    return out
+
+
+def _over(excess: np.ndarray) -> float:
+    """The largest positive entry (0 if none; an infinite limit gives −inf, not counted)."""
+    finite = excess[np.isfinite(excess)]
+    return float(max(finite.max(), 0.0)) if finite.size else 0.0
+
+
+def _slowdown(result: Result) -> str | None:
+    """Which limit slowed the output along the path, where (η1) and for how long."""
+    slowed = result["speed_limited"] > 0.5
+    if not slowed.any() or not result.limit_names:
+        return None
+    t, eta = result.t, result["eta1"]
+    rows = result["binding_limit"][slowed].astype(int)
+    rows = rows[rows >= 0]
+    first = int(np.argmax(slowed))
+    name = result.limit_names[int(np.bincount(rows).argmax())] if len(rows) else "a limit"
+    line = (f"a limit slowed the output along the path in {100 * np.mean(slowed):.0f} % of the "
+            f"logged instants, first at η1 = {eta[first]:.3f} m (t = {t[first]:.2f} s); the "
+            f"binding limit most of that time: {name}")  # fmt: skip
+    if slowed[-1] and abs(result["eta2"][-1]) < 1e-3 <= abs(result["eta2_ref"][-1]):
+        line += (f"; at the end the output waits on the path at η1 = {eta[-1]:.3f} m, held "
+                 "by that limit")  # fmt: skip
+    return line
+
+
 def _saturation(result: Result) -> tuple[float, float | None]:
     """Fraction of logged instants where an arm input exceeds its limit, and the first."""
     n = result.robot.n
@@ -198,6 +259,9 @@ def diagnosis(result: Result) -> list[str]:
         out.append(f"arm inputs beyond their limits in {100 * fraction:.0f} % of the logged "
                    f"instants, first at t = {first:.3f} s (the nominal plant does not clip "
                    "them; MuJoCo's actuators do)")  # fmt: skip
+    slowdown = _slowdown(result)
+    if slowdown:
+        out.append(slowdown)
     cross = true_cross_track(result)
     ss = result.t >= result.steady_start()
     if ss.any() and cross[ss].max() > CROSS_TRACK_LARGE:

@@ -18,6 +18,7 @@ from ..robot.model import MobileManipulator
 
 if TYPE_CHECKING:
     from ..control.controller import ControllerConfig
+    from ..control.limits import HardLimits
     from ..control.redundancy import Limits
     from ..control.step import Gains
     from ..path import Path
@@ -63,6 +64,10 @@ class Result:
     #: what went wrong after the run, in writing its outputs (a figure that could not be
     #: drawn): part of the diagnosis
     notes: list[str] = field(default_factory=list)
+    #: the hard limits the controller kept (:class:`~pathfollow.control.limits.HardLimits`)
+    #: and the name of each of its rows (the ``binding_limit`` column indexes them)
+    hard_limits: HardLimits | None = None
+    limit_names: list[str] = field(default_factory=list)
 
     @property
     def truth_is_logged(self) -> bool:

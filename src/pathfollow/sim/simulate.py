@@ -183,6 +183,8 @@ def simulate(
         config=controller.config,
         gains=controller.gains,
         limits=controller.limits,
+        hard_limits=controller.hard_limits,
+        limit_names=controller.limit_names,
         control_rate=control_rate,
         duration=duration,
         termination=log.reason,

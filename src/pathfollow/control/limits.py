@@ -1,0 +1,272 @@
+"""Hard limits as rows C u <= d that are linear in the step's input u = (u_m, u_b, γ_s).
+
+The paper keeps joint limits only as eq. (31)'s soft pull; here every limit is a row of the
+QP that replaces eq. (33) when the unconstrained solution would pass one
+(:mod:`pathfollow.control.step`, ``docs/limits.md``). Each row keeps a barrier h >= 0 from
+decreasing faster than the limit allows:
+
+* joint position (relative degree 2, q̈ = f_q + G_q u_m with G_q = M⁻¹A and
+  f_q = −M⁻¹(Cq̇ + G + Dq̇)): ḧ + 2k ḣ + k² h >= 0 for h = q_max − margin − q (and the lower
+  side), a critically damped exponential barrier of rate k;
+* joint velocity (relative degree 1): the velocity after one held period stays below
+  q̇_max (1 − margin), both signs. With the joint's own damping δ = (M⁻¹D)_ii (a voltage
+  input's back-EMF), q̈ = a − δ q̇ over the period gives q̇(dt) = q̇ + q̈ (1 − e^{−δdt})/δ,
+  so the row is q̈ <= (q̇_max − q̇) δ / (1 − e^{−δdt}) (→ (q̇_max − q̇)/dt without damping;
+  q̈ <= k (q̇_max − q̇) under continuous control);
+* the arm's inputs: u_min <= u_m <= u_max (volts or torques);
+* the base's velocity inputs γ_b (states of eq. 8), exact under the hold:
+  e^{ρdt} γ_b + (e^{ρdt} − 1)/ρ u_b <= γ_max, both signs; their accelerations
+  |ρ γ_b + u_b| <= a_max;
+* steering (car-like): ψ + dt γ_s <= ψ_max, exact under the hold, both signs, and the rate
+  |γ_s| <= γ_s,max.
+
+A start outside a limit (h < 0) is not infeasible: the row asks h to come back at the rate k.
+Rows come in a fixed order (:func:`limit_names`); an absent limit has d = +inf.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from ..errors import ConfigError
+from ..settings import check_settings, setting
+
+#: the rows of one joint, in order
+JOINT_ROWS = ("position upper", "position lower", "velocity upper", "velocity lower",
+              "input upper", "input lower")  # fmt: skip
+#: the rows of one base velocity input γ_b,j
+BASE_ROWS = ("speed upper", "speed lower", "acceleration upper", "acceleration lower")
+#: the rows of one steering angle
+STEERING_ROWS = ("angle upper", "angle lower", "rate upper", "rate lower")
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """Which hard limits the step keeps (scenario table ``[limits]``).
+
+    Attributes:
+        enabled: keep the limits below as hard rows of a QP; False: eq. (33) alone.
+        barrier_rate: k of the barriers [1/s]: how fast a limit may be approached.
+        position_margin: the distance kept from a joint's position limits [rad].
+        velocity_margin: the share of a joint's velocity limit kept free (0.02: 2 %).
+        joint_position: per joint, (lower, upper) [rad] replacing the model's position
+            limits; None (or a None row) keeps the model's.
+        joint_velocity: per joint, |q̇| bound [rad/s or m/s] replacing the model's; None
+            keeps the model's (a joint whose model gives none is not limited).
+        base_speed: per base velocity input γ_b (the base kind's order), its |bound|;
+            None: not limited.
+        base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: not limited.
+    """
+
+    enabled: bool = setting(True, "bool", "keep hard limits (a QP around eq. 33); false: eq. 33")
+    barrier_rate: float = setting(
+        10.0, "positive", "k of the limits' barriers: how fast a limit may be approached [1/s]"
+    )
+    position_margin: float = setting(
+        math.radians(0.5), "nonneg", "distance kept from joint position limits [°]",
+        key="position_margin_deg", to_scenario=math.degrees, from_scenario=math.radians,
+    )  # fmt: skip
+    velocity_margin: float = setting(
+        0.02, "nonneg", "share of each joint velocity limit kept free (0.02 = 2 %)"
+    )
+    joint_position: list | None = setting(
+        None, "intervals", "hard position limits per joint name [°] (default: the model's)",
+        key="joint_position_deg",
+    )  # fmt: skip
+    joint_velocity: list | None = setting(
+        None, "joint_values", "|q̇| limit per joint name [rad/s] (default: the model's)"
+    )
+    base_speed: list | None = setting(
+        None, "positives", "|γ_b| limit per base velocity input [m/s, rad/s] (default: none)"
+    )
+    base_acceleration: list | None = setting(
+        None, "positives", "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: none)"
+    )
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+        if not self.velocity_margin < 1.0:
+            raise ConfigError("velocity_margin", self.velocity_margin,
+                              "expected a share in [0, 1) of each velocity limit")  # fmt: skip
+
+
+class HardLimits(NamedTuple):
+    """The limits as the compiled step reads them (+inf where there is none)."""
+
+    enabled: bool
+    rate: float  # k [1/s]
+    q_upper: np.ndarray  # (n,) [rad], the margin taken off
+    q_lower: np.ndarray  # (n,)
+    dq_max: np.ndarray  # (n,), the margin taken off
+    u_upper: np.ndarray  # (n,) the arm's inputs
+    u_lower: np.ndarray  # (n,)
+    gamma_max: np.ndarray  # (δb,)
+    gamma_dot_max: np.ndarray  # (δb,)
+    psi_max: float  # [rad]
+    gamma_s_max: float  # [rad/s]
+    # the physical limits, without the margins (violations are measured against these)
+    q_upper_limit: np.ndarray
+    q_lower_limit: np.ndarray
+    dq_limit: np.ndarray
+
+
+def row_count(n: int, db: int, ds: int) -> int:
+    return len(JOINT_ROWS) * n + len(BASE_ROWS) * db + len(STEERING_ROWS) * ds
+
+
+def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int) -> list[str]:
+    """Every row's name, in the rows' order: ``"panda_joint4 position upper"``, ..."""
+    names = [f"{j} {r}" for j in joint_names for r in JOINT_ROWS]
+    names += [f"base {g.split(' [')[0]} {r}" for g in gamma_names for r in BASE_ROWS]
+    names += [f"steering {r}" for _ in range(ds) for r in STEERING_ROWS]
+    return names
+
+
+def hard_limits(
+    config: LimitsConfig, lower: np.ndarray, upper: np.ndarray, velocity: np.ndarray,
+    u_lower: np.ndarray, u_upper: np.ndarray, db: int, psi_max: float, gamma_s_max: float,
+) -> HardLimits:  # fmt: skip
+    """The :class:`HardLimits` of an arm with position limits ``lower``/``upper`` [rad]
+    (±inf: none), velocity limits ``velocity`` (inf or <= 0: none) and input bounds, on a base
+    with δb velocity inputs and steering range ψ_max, rate γ_s,max (inf: no steering)."""
+    n = len(lower)
+    lo, hi = np.array(lower, float), np.array(upper, float)
+    if config.joint_position is not None:
+        if len(config.joint_position) != n:
+            raise ConfigError("joint_position", config.joint_position, f"expected {n} rows")
+        for i, row in enumerate(config.joint_position):
+            if row is None:
+                continue
+            a, b = (float(v) for v in row)
+            if not (math.isfinite(a) and math.isfinite(b) and a < b):
+                raise ConfigError(f"joint_position[{i}]", row,
+                                  "expected [lower, upper] with lower < upper")  # fmt: skip
+            lo[i], hi[i] = a, b
+    vel = np.array(velocity, float)
+    vel[~(vel > 0.0)] = np.inf  # a model without a velocity limit says 0
+    if config.joint_velocity is not None:
+        if len(config.joint_velocity) != n:
+            raise ConfigError("joint_velocity", config.joint_velocity, f"expected {n} values")
+        for i, v in enumerate(config.joint_velocity):
+            if v is None:
+                continue
+            if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
+                raise ConfigError(f"joint_velocity[{i}]", v, "expected a limit > 0 [rad/s]")
+            vel[i] = float(v)
+    margin = config.position_margin
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    narrow = finite & (hi - lo <= 2.0 * margin)
+    if np.any(narrow):
+        i = int(np.flatnonzero(narrow)[0])
+        raise ConfigError(
+            f"joint_position[{i}]", [lo[i], hi[i]],
+            f"the limits leave no room inside the margin of {math.degrees(margin):g}° each side",
+        )  # fmt: skip
+    gamma = _per_input(config.base_speed, db, "base_speed")
+    gamma_dot = _per_input(config.base_acceleration, db, "base_acceleration")
+    return HardLimits(
+        bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin,
+        vel * (1.0 - config.velocity_margin), np.array(u_upper, float), np.array(u_lower, float),
+        gamma, gamma_dot, float(psi_max), float(gamma_s_max), hi, lo, vel,
+    )  # fmt: skip
+
+
+def _per_input(values, db: int, name: str) -> np.ndarray:
+    if values is None:
+        return np.full(db, np.inf)
+    arr = np.array(values, float).ravel()
+    if arr.shape != (db,):
+        raise ConfigError(name, values, f"expected {db} bounds, one per base velocity input "
+                          "(none for a fixed base)")  # fmt: skip
+    if not np.all(arr > 0.0):
+        i = int(np.flatnonzero(~(arr > 0.0))[0])
+        raise ConfigError(f"{name}[{i}]", float(arr[i]), "every bound must be positive")
+    return arr
+
+
+@nb.njit(cache=True, error_model="numpy")
+def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d):
+    """The rows C u <= d of :class:`HardLimits` ``lim`` at the state (module docstring):
+    ``minv`` M⁻¹ (n, n), ``fq`` = −M⁻¹(Cq̇ + G + Dq̇), ``gain`` A and ``damping`` D of the
+    actuators; ``dt`` the hold [s] (0: continuous, then the barrier rate stands in for 1/dt)."""
+    n = q.shape[0]
+    ni = C.shape[1]
+    db = gamma_b.shape[0]
+    ds = psi.shape[0]
+    k = lim.rate
+    fast = 1.0 / dt if dt > 0.0 else k  # the rows of relative degree 1: one held period
+    for r in range(C.shape[0]):
+        for j in range(ni):
+            C[r, j] = 0.0
+    for i in range(n):
+        r = 6 * i
+        for j in range(n):  # e_iᵀ G_q = row i of M⁻¹ A
+            gq = minv[i, j] * gain[j]
+            C[r, j] = gq
+            C[r + 1, j] = -gq
+            C[r + 2, j] = gq
+            C[r + 3, j] = -gq
+        d[r] = -fq[i] - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+        d[r + 1] = fq[i] + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+        if lim.q_upper[i] == np.inf:
+            d[r] = np.inf
+        if lim.q_lower[i] == -np.inf:
+            d[r + 1] = np.inf
+        vmax = lim.dq_max[i]
+        rate = fast
+        decay = minv[i, i] * damping[i] * dt  # δ dt
+        if dt > 0.0 and decay > 1e-9:
+            rate = minv[i, i] * damping[i] / (1.0 - np.exp(-decay))
+        d[r + 2] = -fq[i] + rate * (vmax - dq[i]) if vmax < np.inf else np.inf
+        d[r + 3] = fq[i] + rate * (vmax + dq[i]) if vmax < np.inf else np.inf
+        C[r + 4, i] = 1.0
+        d[r + 4] = lim.u_upper[i]
+        C[r + 5, i] = -1.0
+        d[r + 5] = -lim.u_lower[i]
+    hold = dt if dt > 0.0 else 1.0 / k
+    decay = np.exp(rho * hold)
+    reach = (decay - 1.0) / rho if rho != 0.0 else hold
+    for j in range(db):
+        r = 6 * n + 4 * j
+        c = n + j
+        g = gamma_b[j]
+        C[r, c] = reach
+        C[r + 1, c] = -reach
+        d[r] = lim.gamma_max[j] - decay * g
+        d[r + 1] = lim.gamma_max[j] + decay * g
+        C[r + 2, c] = 1.0
+        C[r + 3, c] = -1.0
+        d[r + 2] = lim.gamma_dot_max[j] - rho * g
+        d[r + 3] = lim.gamma_dot_max[j] + rho * g
+    for j in range(ds):
+        r = 6 * n + 4 * db + 4 * j
+        c = n + db + j
+        C[r, c] = 1.0
+        C[r + 1, c] = -1.0
+        C[r + 2, c] = 1.0
+        C[r + 3, c] = -1.0
+        d[r] = fast * (lim.psi_max - psi[j])
+        d[r + 1] = fast * (lim.psi_max + psi[j])
+        d[r + 2] = lim.gamma_s_max
+        d[r + 3] = lim.gamma_s_max
+
+
+@nb.njit(cache=True, error_model="numpy")
+def worst_violation(C, d, u):
+    """max over rows of (C u − d) / (1 + |d|) (rows with d = inf skipped; −inf if none)."""
+    worst = -np.inf
+    for r in range(C.shape[0]):
+        if d[r] == np.inf:
+            continue
+        acc = -d[r]
+        for j in range(u.shape[0]):
+            acc += C[r, j] * u[j]
+        acc /= 1.0 + abs(d[r])
+        if acc > worst:
+            worst = acc
+    return worst
