@@ -11,6 +11,7 @@ import numpy as np
 from common import median_seconds, report
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig, Measurement
+from pathfollow.control.limits import LimitsConfig
 from pathfollow.robot import make_robot
 from pathfollow.scenarios import load_scenario
 
@@ -34,12 +35,25 @@ def chain_urdf(joints: int) -> str:
     return "".join(parts)
 
 
-def stepper(robot, path: Path):
-    """A call of one warm ``controller.step`` on a frozen measurement."""
-    controller = Controller(robot, path, ControllerConfig(rho=-10.0))
+def stepper(robot, path: Path, limits: LimitsConfig | None = None, binding: bool = False):
+    """A call of one warm ``controller.step`` on a frozen measurement; with ``binding``, one
+    where limits bind: three joints at 99.5 % of their velocity limits, one 1° from its
+    upper position limit and moving toward it, the base at its speed limits."""
+    config = ControllerConfig(rho=-10.0, limits=limits or LimitsConfig())
+    controller = Controller(robot, path, config)
     q = 0.5 * (robot.arm.lower + robot.arm.upper)
-    meas = Measurement(q, np.zeros(robot.n), np.zeros(3), np.zeros(robot.base.delta_s))
+    dq = np.zeros(robot.n)
+    if binding:
+        hard = controller.hard_limits
+        dq[1:4] = 0.995 * hard.dq_limit[1:4]
+        q[4] = hard.q_upper_limit[4] - np.radians(1.0)
+        dq[4] = 0.5 * hard.dq_limit[4]
+    meas = Measurement(q, dq, np.zeros(3), np.zeros(robot.base.delta_s))
     controller.step(meas, 1e-3)  # warm start
+    if binding:
+        controller.state.gamma_b = 0.999 * controller.hard_limits.gamma_limit
+        command = controller.step(meas, 1e-3)
+        assert command.active_limits >= 2, command.active_limits  # the figure is of a QP
     state = controller.state
     gamma_b, lam = state.gamma_b, state.lam
 
@@ -69,9 +83,14 @@ def run() -> None:
         urdf = FilePath(folder) / "chain12.urdf"
         urdf.write_text(chain_urdf(12))
         tiago = load_scenario("tiago")
+        tiago_robot, tiago_path = tiago.build_robot(), tiago.build_path()
+        every = LimitsConfig(base_speed=[0.5, 1.0], base_acceleration=[1.0, 2.0])
         calls = {
             "panda-omni": stepper(panda, path),
-            "tiago": stepper(tiago.build_robot(), tiago.build_path()),
+            "tiago": stepper(tiago_robot, tiago_path),
+            "tiago-free": stepper(tiago_robot, tiago_path, LimitsConfig(enabled=False)),
+            "tiago-all": stepper(tiago_robot, tiago_path, every),
+            "tiago-binding": stepper(tiago_robot, tiago_path, every, binding=True),
             4: stepper(load_scenario("example1").build_robot(), path),
             7: stepper(make_robot(arm="panda", ee_frame="panda_hand_tcp"), path),
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
@@ -79,6 +98,9 @@ def run() -> None:
         t = interleaved_us(calls)
     report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 15.0)
     report("controller.step, warm, TIAGo (8 joints, diff-drive)", t["tiago"], "µs", 15.0)
+    report("  TIAGo, every limit on, none binding / limits off", t["tiago-all"] / t["tiago-free"],
+           "x", 1.3)  # fmt: skip
+    report("  TIAGo, every limit on, several binding (a QP)", t["tiago-binding"], "µs", 25.0)
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
     report("  ratio 7 / 4 joints", t[7] / t[4], "x")

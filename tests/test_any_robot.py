@@ -27,8 +27,11 @@ extends = "panda-omni"
 name = "panda-car"
 [robot]
 base = "car-like"
-wheelbase = 0.8
+wheelbase = 0.5
 mount = [0.3, 0.0, 0.35, 0.0]
+# a car that can make this tight loop: with a 0.8 m wheelbase and the default 1 rad/s steering
+# rate (hard limits now) the steering holds the output back along the path 99 % of the time
+steering_rate_limit = 2.0
 [path]
 waypoints = [
   [1.500, 0.000, 0.850], [1.299, 0.600, 0.893], [0.750, 1.039, 0.893], [0.000, 1.200, 0.850],

@@ -18,6 +18,43 @@ PATHFOLLOW = shutil.which("pathfollow", path=str(Path(sys.executable).parent)) o
 
 _E1 = 'extends = "example1"\n'
 CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
+    # hard limits that can never be met
+    (
+        "refused",
+        ["--set", "limits.joint_position_deg.elbow=[20, -20]"],
+        {},
+        "limits.joint_position_deg.elbow: got [20, -20]; expected [lower, upper] with lower <",
+    ),
+    (
+        "refused",
+        ["--set", "limits.joint_velocity.wrist=0"],
+        {},
+        "limits.joint_velocity.wrist: got 0; expected a positive number",
+    ),
+    (
+        "refused",
+        ["--set", "limits.base_speed=[0.5, -1]"],
+        {},
+        "limits.base_speed[1]: got -1; expected a positive number",
+    ),
+    (
+        "refused",
+        ["--set", "limits.base_acceleration=[0.5]"],
+        {},
+        "limits.base_acceleration: got [0.5]; expected 2 bounds, one per base velocity input",
+    ),
+    (
+        "refused",
+        ["--set", "limits.joint_position_deg.elbow=[-80.2, -80]"],
+        {},
+        "limits.joint_position_deg.elbow: got [-80.2, -80.0]; a range wider than twice",
+    ),
+    (
+        "refused",
+        ["--set", "limits.joint_velocity.elbo=1"],
+        {},
+        "limits.joint_velocity.elbo: no such joint; joints are waist, shoulder, elbow, wrist",
+    ),
     # values that were accepted and led to nonsense
     (
         "refused",

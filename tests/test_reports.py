@@ -12,13 +12,18 @@ from test_cli import cli
 @pytest.mark.parametrize(
     "name,overrides,cause",
     [
-        # the car-like Panda reaches its workspace edge on a tight loop
-        ("panda-omni", ["robot.base='car-like'", "duration=20.0"], "stopped early"),
+        # the car-like Panda reaches its workspace edge on a tight loop (without hard limits:
+        # with them it is held at the edge instead)
+        (
+            "panda-omni",
+            ["robot.base='car-like'", "duration=20.0", "limits.enabled=false"],
+            "stopped early",
+        ),
         # without the approach speed, from 0.25 m the real base's transient saturates the arm
         # and the physics blows up
         (
             "experiment-160-mujoco",
-            ["controller.approach_speed=0.0", "duration=5.0"],
+            ["controller.approach_speed=0.0", "duration=5.0", "limits.enabled=false"],
             "arm inputs beyond their limits",
         ),
     ],

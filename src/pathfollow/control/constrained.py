@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .limits import limit_rows, row_count, worst_violation
+from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_count
 from .qp import SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
@@ -46,6 +46,7 @@ class ConstrainedWork(NamedTuple):
     d: np.ndarray  # (mc,)
     minv: np.ndarray  # (n, n) M⁻¹
     fq: np.ndarray  # (n,) the joints' drift acceleration −M⁻¹(Cq̇ + G + Dq̇)
+    minv_diag: np.ndarray  # (n,) the diagonal of M⁻¹ (joints with damping only)
     column: np.ndarray  # (max(n, ni),)
     W: np.ndarray  # (ni, ni) W, the inverse of the W⁻¹ in use
     W_chol: np.ndarray  # (ni, ni)
@@ -57,11 +58,14 @@ class ConstrainedWork(NamedTuple):
     qp: QPWork
 
 
-def constrained_work(n: int, db: int, ds: int, p: int) -> ConstrainedWork:
+def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> ConstrainedWork:
+    """Buffers for an arm of n joints on a base with δb, δs inputs, p outputs; ``w_inv`` the
+    controller's W⁻¹ (W is kept, inverted once)."""
     ni = n + db + ds
     mc = row_count(n, db, ds)
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
-                           np.zeros(max(n, ni)), np.zeros((ni, ni)), np.zeros((ni, ni)),
+                           np.zeros(n), np.zeros(max(n, ni)), np.linalg.inv(w_inv),
+                           np.zeros((ni, ni)),
                            np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
                            np.zeros(p), qp_work(ni, p, mc))  # fmt: skip
 
@@ -76,6 +80,19 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
     n = q.shape[0]
     p, ni = beta.shape
     col = cw.column
+    # first the cheap check: q̈ of eq. (33)'s u (one solve) against each limit
+    for j in range(n):
+        col[j] = gain[j] * u[j]
+    _chol_solve(m_chol, n, col)
+    for j in range(n):
+        col[j] -= m_solved[j, 0]
+        cw.fq[j] = col[j]  # (q̈ for now)
+    diag = cw.minv_diag
+    if damping_any(damping):
+        _inverse_diagonal(m_chol, n, diag, col)
+    if not passes_a_limit(lim, q, dq, gamma_b, psi, cw.fq, diag, damping, u, rho, dt,
+                          TOLERANCE):  # fmt: skip
+        return UNCONSTRAINED, -1, 0, 0.0
     for c in range(n):  # M⁻¹ by columns, from the factor the kinematics made
         for j in range(n):
             col[j] = 0.0
@@ -86,18 +103,17 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
         cw.fq[c] = -m_solved[c, 0]
     C, d = cw.C, cw.d
     limit_rows(lim, q, dq, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt, C, d)
-    if worst_violation(C, d, u) <= TOLERANCE:
-        return UNCONSTRAINED, -1, 0, 0.0
     mc = C.shape[0]
-    W = cw.W  # W from the W⁻¹ in use (the steering barrier may have scaled it)
-    _cholesky(w_inv, ni, cw.W_chol)
-    for c in range(ni):
-        for j in range(ni):
-            col[j] = 0.0
-        col[c] = 1.0
-        _chol_solve(cw.W_chol, ni, col)
-        for j in range(ni):
-            W[j, c] = col[j]
+    W = cw.W  # W (the constant one, unless the steering barrier scaled W⁻¹: then its inverse)
+    if psi.shape[0] > 0:
+        _cholesky(w_inv, ni, cw.W_chol)
+        for c in range(ni):
+            for j in range(ni):
+                col[j] = 0.0
+            col[c] = 1.0
+            _chol_solve(cw.W_chol, ni, col)
+            for j in range(ni):
+                W[j, c] = col[j]
     scale = 0.0
     for j in range(ni):
         scale = max(scale, W[j, j])
@@ -129,6 +145,7 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
     x = cw.qp.x
     for j in range(ni):
         u[j] = x[j]
+    clip_to_boxes(lim, n, gamma_b.shape[0], u)
     lam = cw.qp.multipliers
     me_used = _equalities(stage, p, mu2)  # the inequalities' multipliers follow these
     binding, strongest, active = -1, 0.0, 0
@@ -146,6 +163,30 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
     for j in range(ni):
         achieved += beta[0, j] * u[j]
     return stage, binding, active, v[0] - achieved
+
+
+@nb.njit(cache=True, error_model="numpy")
+def damping_any(damping):
+    for i in range(damping.shape[0]):
+        if damping[i] != 0.0:
+            return True
+    return False
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _inverse_diagonal(L, n, out, z):
+    """diag(M⁻¹) = the squared column norms of L⁻¹, for M = L Lᵀ: z = L⁻¹ e_c by a forward
+    solve from row c down (its entries above c are 0); ``z`` (>= n,) is scratch."""
+    for c in range(n):
+        z[c] = 1.0 / L[c, c]
+        acc = z[c] * z[c]
+        for i in range(c + 1, n):
+            v = 0.0
+            for m in range(c, i):
+                v -= L[i, m] * z[m]
+            z[i] = v / L[i, i]
+            acc += z[i] * z[i]
+        out[c] = acc
 
 
 @nb.njit(cache=True, error_model="numpy")

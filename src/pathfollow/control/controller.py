@@ -378,7 +378,7 @@ class Controller:
         self.hard_limits = hard_limits(
             config.limits, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
             -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,
-            base.steering_rate_limit if steering else np.inf,
+            base.steering_rate_limit if steering else np.inf, arm.joint_names,
         )  # fmt: skip
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
         self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
@@ -388,7 +388,7 @@ class Controller:
             ni,
             robot.work(),
             base.delta_b,
-            constrained_work(n, base.delta_b, base.delta_s, robot.p),
+            constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv),
         )
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._plan = make_plan(

@@ -20,6 +20,10 @@ decreasing faster than the limit allows:
 * steering (car-like): ψ + dt γ_s <= ψ_max, exact under the hold, both signs, and the rate
   |γ_s| <= γ_s,max.
 
+The joints' position margin is kept from ψ_max too, and their velocity margin from γ_max; a
+QP's answer meets the rows to a tolerance, then is clipped to the bounds on u itself, so that
+the limits hold exactly on the controller's own model.
+
 A start outside a limit (h < 0) is not infeasible: the row asks h to come back at the rate k.
 Rows come in a fixed order (:func:`limit_names`); an absent limit has d = +inf.
 """
@@ -105,14 +109,16 @@ class HardLimits(NamedTuple):
     dq_max: np.ndarray  # (n,), the margin taken off
     u_upper: np.ndarray  # (n,) the arm's inputs
     u_lower: np.ndarray  # (n,)
-    gamma_max: np.ndarray  # (δb,)
+    gamma_max: np.ndarray  # (δb,), the velocity margin taken off
     gamma_dot_max: np.ndarray  # (δb,)
-    psi_max: float  # [rad]
+    psi_max: float  # [rad], the position margin taken off
     gamma_s_max: float  # [rad/s]
     # the physical limits, without the margins (violations are measured against these)
     q_upper_limit: np.ndarray
     q_lower_limit: np.ndarray
     dq_limit: np.ndarray
+    gamma_limit: np.ndarray
+    psi_limit: float
 
 
 def row_count(n: int, db: int, ds: int) -> int:
@@ -130,33 +136,40 @@ def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int) -
 def hard_limits(
     config: LimitsConfig, lower: np.ndarray, upper: np.ndarray, velocity: np.ndarray,
     u_lower: np.ndarray, u_upper: np.ndarray, db: int, psi_max: float, gamma_s_max: float,
+    joint_names: list[str],
 ) -> HardLimits:  # fmt: skip
     """The :class:`HardLimits` of an arm with position limits ``lower``/``upper`` [rad]
     (±inf: none), velocity limits ``velocity`` (inf or <= 0: none) and input bounds, on a base
-    with δb velocity inputs and steering range ψ_max, rate γ_s,max (inf: no steering)."""
+    with δb velocity inputs and steering range ψ_max, rate γ_s,max (inf: no steering).
+
+    Errors name the ``[limits]`` key (``limits.joint_position_deg.<joint>``), in its unit."""
     n = len(lower)
     lo, hi = np.array(lower, float), np.array(upper, float)
     if config.joint_position is not None:
         if len(config.joint_position) != n:
-            raise ConfigError("joint_position", config.joint_position, f"expected {n} rows")
+            raise ConfigError("limits.joint_position_deg", config.joint_position,
+                              f"expected {n} rows, one per joint")  # fmt: skip
         for i, row in enumerate(config.joint_position):
             if row is None:
                 continue
             a, b = (float(v) for v in row)
             if not (math.isfinite(a) and math.isfinite(b) and a < b):
-                raise ConfigError(f"joint_position[{i}]", row,
-                                  "expected [lower, upper] with lower < upper")  # fmt: skip
+                raise ConfigError(f"limits.joint_position_deg.{joint_names[i]}",
+                                  [math.degrees(a), math.degrees(b)],
+                                  "expected [lower, upper] with lower < upper [°]")  # fmt: skip
             lo[i], hi[i] = a, b
     vel = np.array(velocity, float)
     vel[~(vel > 0.0)] = np.inf  # a model without a velocity limit says 0
     if config.joint_velocity is not None:
         if len(config.joint_velocity) != n:
-            raise ConfigError("joint_velocity", config.joint_velocity, f"expected {n} values")
+            raise ConfigError("limits.joint_velocity", config.joint_velocity,
+                              f"expected {n} values, one per joint")  # fmt: skip
         for i, v in enumerate(config.joint_velocity):
             if v is None:
                 continue
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
-                raise ConfigError(f"joint_velocity[{i}]", v, "expected a limit > 0 [rad/s]")
+                raise ConfigError(f"limits.joint_velocity.{joint_names[i]}", v,
+                                  "expected a limit > 0 [rad/s]")  # fmt: skip
             vel[i] = float(v)
     margin = config.position_margin
     finite = np.isfinite(lo) & np.isfinite(hi)
@@ -164,15 +177,17 @@ def hard_limits(
     if np.any(narrow):
         i = int(np.flatnonzero(narrow)[0])
         raise ConfigError(
-            f"joint_position[{i}]", [lo[i], hi[i]],
-            f"the limits leave no room inside the margin of {math.degrees(margin):g}° each side",
+            f"limits.joint_position_deg.{joint_names[i]}",
+            [round(math.degrees(lo[i]), 6), round(math.degrees(hi[i]), 6)],
+            f"a range wider than twice limits.position_margin_deg = {math.degrees(margin):g}°",
         )  # fmt: skip
-    gamma = _per_input(config.base_speed, db, "base_speed")
-    gamma_dot = _per_input(config.base_acceleration, db, "base_acceleration")
+    gamma = _per_input(config.base_speed, db, "limits.base_speed")
+    gamma_dot = _per_input(config.base_acceleration, db, "limits.base_acceleration")
+    keep = 1.0 - config.velocity_margin
     return HardLimits(
-        bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin,
-        vel * (1.0 - config.velocity_margin), np.array(u_upper, float), np.array(u_lower, float),
-        gamma, gamma_dot, float(psi_max), float(gamma_s_max), hi, lo, vel,
+        bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin, vel * keep,
+        np.array(u_upper, float), np.array(u_lower, float), gamma * keep, gamma_dot,
+        float(psi_max) - margin, float(gamma_s_max), hi, lo, vel, gamma, float(psi_max),
     )  # fmt: skip
 
 
@@ -218,10 +233,7 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
         if lim.q_lower[i] == -np.inf:
             d[r + 1] = np.inf
         vmax = lim.dq_max[i]
-        rate = fast
-        decay = minv[i, i] * damping[i] * dt  # δ dt
-        if dt > 0.0 and decay > 1e-9:
-            rate = minv[i, i] * damping[i] / (1.0 - np.exp(-decay))
+        rate = velocity_rate(lim, i, minv[i, i], damping, dt)
         d[r + 2] = -fq[i] + rate * (vmax - dq[i]) if vmax < np.inf else np.inf
         d[r + 3] = fq[i] + rate * (vmax + dq[i]) if vmax < np.inf else np.inf
         C[r + 4, i] = 1.0
@@ -257,16 +269,72 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def worst_violation(C, d, u):
-    """max over rows of (C u − d) / (1 + |d|) (rows with d = inf skipped; −inf if none)."""
-    worst = -np.inf
-    for r in range(C.shape[0]):
-        if d[r] == np.inf:
-            continue
-        acc = -d[r]
-        for j in range(u.shape[0]):
-            acc += C[r, j] * u[j]
-        acc /= 1.0 + abs(d[r])
-        if acc > worst:
-            worst = acc
-    return worst
+def velocity_rate(lim, i, minv_ii, damping, dt):
+    """The joint velocity row's rate (module docstring): δ / (1 − e^{−δdt}), δ = (M⁻¹D)_ii;
+    1/dt without damping; the barrier rate under continuous control (dt = 0)."""
+    if dt <= 0.0:
+        return lim.rate
+    decay = minv_ii * damping[i] * dt
+    if decay > 1e-9:
+        return minv_ii * damping[i] / (1.0 - np.exp(-decay))
+    return 1.0 / dt
+
+
+@nb.njit(cache=True, error_model="numpy")
+def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt, tol):
+    """Whether ``u`` passes any row of :func:`limit_rows` by more than ``tol`` × (1 + |d|),
+    from the joint accelerations ``qdd`` it gives and the diagonal of M⁻¹ (used only where
+    a joint has damping): the same rows, row by row, without building C."""
+    n = q.shape[0]
+    k = lim.rate
+    fast = 1.0 / dt if dt > 0.0 else k
+    for i in range(n):
+        if lim.q_upper[i] < np.inf:
+            room = -2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+            if qdd[i] - room > tol * (1.0 + abs(room)):
+                return True
+        if lim.q_lower[i] > -np.inf:
+            room = 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+            if -qdd[i] - room > tol * (1.0 + abs(room)):
+                return True
+        vmax = lim.dq_max[i]
+        if vmax < np.inf:
+            rate = velocity_rate(lim, i, minv_diag[i], damping, dt)
+            if qdd[i] - rate * (vmax - dq[i]) > tol * (1.0 + rate * abs(vmax - dq[i])):
+                return True
+            if -qdd[i] - rate * (vmax + dq[i]) > tol * (1.0 + rate * abs(vmax + dq[i])):
+                return True
+        if u[i] - lim.u_upper[i] > tol * (1.0 + abs(lim.u_upper[i])):
+            return True
+        if lim.u_lower[i] - u[i] > tol * (1.0 + abs(lim.u_lower[i])):
+            return True
+    db = gamma_b.shape[0]
+    hold = dt if dt > 0.0 else 1.0 / k
+    decay = np.exp(rho * hold)
+    reach = (decay - 1.0) / rho if rho != 0.0 else hold
+    for j in range(db):
+        ub, g = u[n + j], gamma_b[j]
+        if abs(decay * g + reach * ub) - lim.gamma_max[j] > tol * (1.0 + lim.gamma_max[j]):
+            return True
+        if abs(rho * g + ub) - lim.gamma_dot_max[j] > tol * (1.0 + lim.gamma_dot_max[j]):
+            return True
+    for j in range(psi.shape[0]):
+        gs = u[n + db + j]
+        if fast * psi[j] + gs - fast * lim.psi_max > tol * (1.0 + fast * lim.psi_max):
+            return True
+        if -fast * psi[j] - gs - fast * lim.psi_max > tol * (1.0 + fast * lim.psi_max):
+            return True
+        if abs(gs) - lim.gamma_s_max > tol * (1.0 + lim.gamma_s_max):
+            return True
+    return False
+
+
+@nb.njit(cache=True, error_model="numpy")
+def clip_to_boxes(lim, n, db, u):
+    """u inside its bounds (the arm's inputs, the base's accelerations' box is a row of u_b
+    and γ_b, left to the QP; the steering rates): a QP's answer meets its rows to a
+    tolerance, and for a bound on u itself the last digits can be exact."""
+    for i in range(n):
+        u[i] = min(max(u[i], lim.u_lower[i]), lim.u_upper[i])
+    for j in range(n + db, u.shape[0]):
+        u[j] = min(max(u[j], -lim.gamma_s_max), lim.gamma_s_max)

@@ -102,7 +102,7 @@ class Base:
         key="steering_limit_deg", to_scenario=math.degrees, from_scenario=math.radians,
     )  # fmt: skip
     steering_rate_limit: float = setting(
-        1.0, "positive", "car-like: γ_s scale of the steering bias [rad/s]"
+        1.0, "positive", "car-like: |γ_s| limit, and the γ_s scale of the steering bias [rad/s]"
     )
 
     def __post_init__(self) -> None:

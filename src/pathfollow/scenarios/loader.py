@@ -434,6 +434,8 @@ def scenario_error(exc: ConfigError, table: str) -> ScenarioError:
     """A library's :class:`ConfigError` under the scenario key the user wrote: by
     :data:`SCENARIO_KEYS`, else ``<table>.<name>`` (the library names a field as the scenario
     does, inside its table; the top level has no table)."""
+    if exc.key.split(".")[0] in SCHEMA and "." in exc.key:  # already a scenario key
+        return exc.renamed(exc.key)
     return exc.renamed(SCENARIO_KEYS.get(exc.key, f"{table}.{exc.key}" if table else exc.key))
 
 

@@ -194,11 +194,11 @@ def limit_violations(result: Result) -> dict[str, float]:
     base = [0.0]
     if db:
         gamma = result.block("gamma")
-        base.append(_over(np.abs(gamma) - hard.gamma_max))
+        base.append(_over(np.abs(gamma) - hard.gamma_limit))
         rate = result.gains.rho * gamma + u[:, n : n + db]
         base.append(_over(np.abs(rate) - hard.gamma_dot_max))
     if ds:
-        base.append(_over(np.abs(result.block("psi")) - hard.psi_max))
+        base.append(_over(np.abs(result.block("psi")) - hard.psi_limit))
         base.append(_over(np.abs(u[:, n + db :]) - hard.gamma_s_max))
     out["base_limit_violation_max"] = max(base)
     return out

@@ -1,0 +1,101 @@
+"""Hard limits (pathfollow.control.limits, .constrained): they hold in closed loop, they leave
+eq. (33) alone when none binds, and when the path cannot be followed within them the output
+slows down on the path instead of leaving it."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pathfollow.control.qp import SOLVED, qp_work, solve_qp
+from pathfollow.run import run_scenario
+from pathfollow.scenarios import load_scenario
+
+VIOLATIONS = ("joint_limit_violation_max", "joint_velocity_violation_max",
+              "input_violation_max", "base_limit_violation_max")  # fmt: skip
+
+
+def _run(name, *overrides):
+    return run_scenario(load_scenario(name, list(overrides)))
+
+
+def test_no_binding_limit_leaves_eq33_bit_for_bit():
+    on = _run("example1", "duration=3")
+    off = _run("example1", "duration=3", "limits.enabled=false")
+    assert np.all(on["limit_stage"] == 0)  # no limit bound: the check alone ran
+    np.testing.assert_array_equal(on.data, off.data)
+
+
+@pytest.mark.parametrize("name", ["panda-omni", "tiago"])
+def test_builtin_robots_keep_their_velocity_limits(name):
+    off = _run(name, "duration=2", "limits.enabled=false").summary()
+    on = _run(name, "duration=2")
+    summary = on.summary()
+    assert off["joint_velocity_violation_max"] > 0.5  # the approach passed them by far
+    assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
+    assert summary["termination"] == "completed"
+    assert np.all(on["limit_stage"] <= 1)  # held with the path exact: no slow-down needed
+
+
+def test_steering_rate_and_angle_hold_on_a_car_like_base():
+    off = _run("ur5-car", "duration=4", "limits.enabled=false").summary()
+    on = _run("ur5-car", "duration=4").summary()
+    assert off["base_limit_violation_max"] > 0.5  # the steering rate, passed
+    assert on["base_limit_violation_max"] == 0.0
+    assert on["termination"] == "completed"
+
+
+def test_a_path_out_of_reach_stops_the_output_on_it_at_the_edge():
+    free = _run("panda-fixed-reach", "duration=6", "limits.enabled=false").summary()
+    assert "not finite" in free["termination"]  # without limits the arm diverges
+    result = _run("panda-fixed-reach", "duration=16")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
+    t = result.t
+    cross = np.linalg.norm(result.block("xi1"), axis=1)
+    assert cross[t > 8.0].max() <= 1e-3  # on the path while it waits
+    assert abs(result["eta2"][-1]) < 5e-3 and result["eta2_ref"][-1] == pytest.approx(0.1)
+    assert summary["speed_limited_fraction"] > 0.5
+    line = next(d for d in summary["diagnosis"] if "slowed the output" in d)
+    assert "waits on the path at η1" in line and "panda_joint" in line
+
+
+def test_a_start_outside_a_position_limit_comes_back():
+    # the elbow's upper limit is 0°: start 10° beyond it
+    result = _run("example1", "duration=3", "initial.q_deg=[10, 45, 10, 0]")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    upper = result.hard_limits.q_upper_limit[2]
+    assert result["q_3"][0] > upper + 0.17
+    assert result["q_3"][-1] <= upper  # back inside
+    assert summary["joint_velocity_violation_max"] == 0.0
+    assert summary["input_violation_max"] == 0.0
+
+
+def test_a_base_speed_limit_slows_the_output_on_the_path():
+    result = _run("experiment-90", "duration=40", "limits.base_speed=[0.05, 1.0]")
+    summary = result.summary()
+    assert summary["base_limit_violation_max"] == 0.0
+    assert np.abs(result["gamma_1"]).max() <= 0.05
+    assert summary["speed_limited_fraction"] > 0.5
+    t = result.t
+    steady = t > 20.0
+    cross = np.linalg.norm(result.block("xi1"), axis=1)
+    assert cross[steady].max() <= 1e-3  # slower, and still on the path
+    assert np.mean(result["eta2"][steady]) < 0.08  # below the 0.1 m/s asked
+    assert np.mean(result["eta2"][steady]) > 0.02  # but still moving along
+
+
+def test_the_solver_does_not_claim_a_solution_it_lost():
+    """A QP the step met at the Panda's reach edge (β nearly singular): daqp proves it
+    infeasible; the solver must not return SOLVED with a row passed."""
+    z = np.load(Path(__file__).with_name("nearly_dependent_qp.npz"))
+    H, g, E, f, C, d = (z[k] for k in ("H", "g", "E", "f", "C", "d"))
+    me = int(z["me"])
+    work = qp_work(len(g), E.shape[0], len(d))
+    outcome, _ = solve_qp(H, g, E, f, me, C, d, len(d), 1e-9, 200, work)
+    if outcome == SOLVED:
+        on = np.isfinite(d)
+        assert np.all(C[on] @ work.x <= d[on] + 1e-6 * (1 + np.abs(d[on])))
+        assert np.allclose(E[:me] @ work.x, f[:me], atol=1e-6)
