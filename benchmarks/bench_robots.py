@@ -4,6 +4,7 @@ with the number of joints (4: the paper's arm, 7: Panda, 12: a generated serial 
 from __future__ import annotations
 
 import tempfile
+from dataclasses import replace
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -13,6 +14,7 @@ from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig, Measurement
 from pathfollow.control.limits import LimitsConfig
 from pathfollow.robot import make_robot
+from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
 
 
@@ -35,34 +37,54 @@ def chain_urdf(joints: int) -> str:
     return "".join(parts)
 
 
-def stepper(robot, path: Path, limits: LimitsConfig | None = None, binding: bool = False):
-    """A call of one warm ``controller.step`` on a frozen measurement; with ``binding``, one
-    where limits bind: three joints at 99.5 % of their velocity limits, one 1° from its
-    upper position limit and moving toward it, the base at its speed limits."""
-    config = ControllerConfig(rho=-10.0, limits=limits or LimitsConfig())
-    controller = Controller(robot, path, config)
+def stepper(robot, path: Path):
+    """A call of one warm ``controller.step`` on a frozen measurement."""
+    controller = Controller(robot, path, ControllerConfig(rho=-10.0))
     q = 0.5 * (robot.arm.lower + robot.arm.upper)
-    dq = np.zeros(robot.n)
-    if binding:
-        hard = controller.hard_limits
-        dq[1:4] = 0.995 * hard.dq_limit[1:4]
-        q[4] = hard.q_upper_limit[4] - np.radians(1.0)
-        dq[4] = 0.5 * hard.dq_limit[4]
-    meas = Measurement(q, dq, np.zeros(3), np.zeros(robot.base.delta_s))
+    meas = Measurement(q, np.zeros(robot.n), np.zeros(3), np.zeros(robot.base.delta_s))
     controller.step(meas, 1e-3)  # warm start
-    if binding:
-        controller.state.gamma_b = 0.999 * controller.hard_limits.gamma_limit
-        command = controller.step(meas, 1e-3)
-        assert command.active_limits >= 2, command.active_limits  # the figure is of a QP
+    return _frozen(controller, meas)
+
+
+def _frozen(controller, meas):
     state = controller.state
-    gamma_b, lam = state.gamma_b, state.lam
+    gamma_b, lam, integral = state.gamma_b, state.lam, state.speed_integral
 
     def call():
         # the measurement is frozen: put the controller's own states back after each step
         controller.step(meas, 1e-3)
-        state.gamma_b, state.speed_integral, state.lam = gamma_b, 0.0, lam
+        state.gamma_b, state.speed_integral, state.lam = gamma_b, integral, lam
 
     return call
+
+
+def settled_stepper(name: str, limits: LimitsConfig, binding: bool = False):
+    """A step of scenario ``name`` at the state its run reaches after 8 s (on the path, as a
+    controller spends its time), with hard ``limits``; with ``binding``, that state pushed
+    into its limits: three joints at 99.5 % of their velocity limits, the base at its speed
+    limits."""
+    scenario = load_scenario(name, ["duration=8.0"])
+    result = run_scenario(scenario)
+    robot, path = scenario.build_robot(), scenario.build_path()
+    config = replace(scenario.build_controller(robot, path).config, limits=limits)
+    controller = Controller(robot, path, config)
+    last = -1
+    q, dq = result.block("q")[last].copy(), result.block("dq")[last].copy()
+    base = np.array([result["base_x"][last], result["base_y"][last], result["base_theta"][last]])
+    meas = Measurement(q, dq, base, result.block("psi")[last].copy())
+    state = controller.state
+    state.lam, state.gamma_b = float(result["lam"][last]), result.block("gamma")[last]
+    state.speed_integral, state.t = float(result["speed_integral"][last]), 8.0
+    if binding:
+        hard = controller.hard_limits
+        dq[1:4] = 0.995 * hard.dq_limit[1:4] * np.sign(dq[1:4] + 1e-9)
+        state.gamma_b = 0.999 * hard.gamma_limit
+    command = controller.step(meas, 1e-3)
+    if binding:
+        assert command.active_limits >= 2, command.active_limits  # the figure is of a QP
+    else:
+        assert command.limit_stage == 0, controller.limit_names[int(command.binding_limit)]
+    return _frozen(controller, meas)
 
 
 def interleaved_us(calls: dict, rounds: int = 3) -> dict:
@@ -83,14 +105,13 @@ def run() -> None:
         urdf = FilePath(folder) / "chain12.urdf"
         urdf.write_text(chain_urdf(12))
         tiago = load_scenario("tiago")
-        tiago_robot, tiago_path = tiago.build_robot(), tiago.build_path()
         every = LimitsConfig(base_speed=[0.5, 1.0], base_acceleration=[1.0, 2.0])
         calls = {
             "panda-omni": stepper(panda, path),
-            "tiago": stepper(tiago_robot, tiago_path),
-            "tiago-free": stepper(tiago_robot, tiago_path, LimitsConfig(enabled=False)),
-            "tiago-all": stepper(tiago_robot, tiago_path, every),
-            "tiago-binding": stepper(tiago_robot, tiago_path, every, binding=True),
+            "tiago": stepper(tiago.build_robot(), tiago.build_path()),
+            "tiago-free": settled_stepper("tiago", LimitsConfig(enabled=False)),
+            "tiago-all": settled_stepper("tiago", every),
+            "tiago-binding": settled_stepper("tiago", every, binding=True),
             4: stepper(load_scenario("example1").build_robot(), path),
             7: stepper(make_robot(arm="panda", ee_frame="panda_hand_tcp"), path),
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
@@ -98,8 +119,9 @@ def run() -> None:
         t = interleaved_us(calls)
     report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 15.0)
     report("controller.step, warm, TIAGo (8 joints, diff-drive)", t["tiago"], "µs", 15.0)
-    report("  TIAGo, every limit on, none binding / limits off", t["tiago-all"] / t["tiago-free"],
-           "x", 1.3)  # fmt: skip
+    report("TIAGo on its path: limits off", t["tiago-free"], "µs")
+    report("  every limit on, none binding / limits off", t["tiago-all"] / t["tiago-free"], "x",
+           1.3)  # fmt: skip
     report("  TIAGo, every limit on, several binding (a QP)", t["tiago-binding"], "µs", 25.0)
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")

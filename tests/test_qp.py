@@ -77,3 +77,25 @@ def test_no_violated_row_returns_the_equality_constrained_minimum():
     assert outcome == SOLVED and iterations == me
     np.testing.assert_allclose(work.x, x, rtol=1e-10, atol=1e-12)
     assert np.all(work.multipliers == 0.0)
+
+
+def test_a_warm_start_from_another_problem_changes_nothing():
+    """The rows active at the last solve are offered first: from an unrelated problem of the
+    same size that must not change the answer."""
+    rng = np.random.default_rng(11)
+    nv, me, mc = 10, 2, 40
+    work = qp_work(nv, me, mc)
+    compared, with_active = 0, 0
+    for _ in range(200):
+        Q = rng.normal(size=(nv, nv))
+        H, g = Q @ Q.T + 0.1 * np.eye(nv), rng.normal(size=nv)
+        E, f = rng.normal(size=(me, nv)), rng.normal(size=me)
+        C, d = rng.normal(size=(mc, nv)), rng.uniform(0.2, 2.0, size=mc)
+        outcome, _ = solve_qp(H, g, E, f, me, C, d, mc, 1e-10, 400, work)
+        x, exitflag = _daqp(H, g, E, f, me, C, d)
+        assert (exitflag == 1) == (outcome == SOLVED)
+        if outcome == SOLVED:
+            assert np.abs(work.x - x).max() <= 1e-6 * (1.0 + np.abs(x).max())
+            compared += 1
+            with_active += bool(np.any(work.multipliers[me:] > 0))
+    assert compared > 50 and with_active > 20  # warm starts with rows to offer were met

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_count
+from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_columns, row_count
 from .qp import SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
@@ -63,11 +63,12 @@ def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> Con
     controller's W⁻¹ (W is kept, inverted once)."""
     ni = n + db + ds
     mc = row_count(n, db, ds)
+    qp = qp_work(ni, p, mc)
+    qp.first[:], qp.last[:] = row_columns(n, db, ds)
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
                            np.zeros(n), np.zeros(max(n, ni)), np.linalg.inv(w_inv),
-                           np.zeros((ni, ni)),
-                           np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
-                           np.zeros(p), qp_work(ni, p, mc))  # fmt: skip
+                           np.zeros((ni, ni)), np.zeros((ni, ni)), np.zeros(ni),
+                           np.zeros((p, ni)), np.zeros(p), np.zeros(p), qp)  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -20,6 +20,11 @@ decreasing faster than the limit allows:
 * steering (car-like): ψ + dt γ_s <= ψ_max, exact under the hold, both signs, and the rate
   |γ_s| <= γ_s,max.
 
+The rows of relative degree 1 (joint and base velocities, steering angles) let one period
+reach the bound, not pass it; a state already past it (a start outside, a plant that
+overshoots) is asked back at the barrier's rate, h(t + dt) >= (1 − k dt) h(t), not all at
+once, which bounded accelerations could make infeasible.
+
 The joints' position margin is kept from ψ_max too, and their velocity margin from γ_max; a
 QP's answer meets the rows to a tolerance, then is clipped to the bounds on u itself, so that
 the limits hold exactly on the controller's own model.
@@ -125,6 +130,20 @@ def row_count(n: int, db: int, ds: int) -> int:
     return len(JOINT_ROWS) * n + len(BASE_ROWS) * db + len(STEERING_ROWS) * ds
 
 
+def row_columns(n: int, db: int, ds: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each row of :func:`limit_rows`, the columns of u it can be non-zero in,
+    [first, last): a joint's position and velocity rows the arm's inputs (through M⁻¹), its
+    input rows its own input, a base or steering row its own input."""
+    first, last = [], []
+    for i in range(n):
+        first += [0, 0, 0, 0, i, i]
+        last += [n, n, n, n, i + 1, i + 1]
+    for j in range(db + ds):
+        first += [n + j] * 4
+        last += [n + j + 1] * 4
+    return np.array(first, np.int64), np.array(last, np.int64)
+
+
 def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int) -> list[str]:
     """Every row's name, in the rows' order: ``"panda_joint4 position upper"``, ..."""
     names = [f"{j} {r}" for j in joint_names for r in JOINT_ROWS]
@@ -215,6 +234,7 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
     ds = psi.shape[0]
     k = lim.rate
     fast = 1.0 / dt if dt > 0.0 else k  # the rows of relative degree 1: one held period
+    keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0  # their return from past a bound
     for r in range(C.shape[0]):
         for j in range(ni):
             C[r, j] = 0.0
@@ -233,9 +253,10 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
         if lim.q_lower[i] == -np.inf:
             d[r + 1] = np.inf
         vmax = lim.dq_max[i]
-        rate = velocity_rate(lim, i, minv[i, i], damping, dt)
-        d[r + 2] = -fq[i] + rate * (vmax - dq[i]) if vmax < np.inf else np.inf
-        d[r + 3] = fq[i] + rate * (vmax + dq[i]) if vmax < np.inf else np.inf
+        rate = velocity_rate(k, minv[i, i], damping[i], dt)
+        up, down = relaxed(vmax, dq[i], keep), relaxed(vmax, -dq[i], keep)
+        d[r + 2] = -fq[i] + rate * (up - dq[i]) if vmax < np.inf else np.inf
+        d[r + 3] = fq[i] + rate * (down + dq[i]) if vmax < np.inf else np.inf
         C[r + 4, i] = 1.0
         d[r + 4] = lim.u_upper[i]
         C[r + 5, i] = -1.0
@@ -249,8 +270,8 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
         g = gamma_b[j]
         C[r, c] = reach
         C[r + 1, c] = -reach
-        d[r] = lim.gamma_max[j] - decay * g
-        d[r + 1] = lim.gamma_max[j] + decay * g
+        d[r] = relaxed(lim.gamma_max[j], g, keep) - decay * g
+        d[r + 1] = relaxed(lim.gamma_max[j], -g, keep) + decay * g
         C[r + 2, c] = 1.0
         C[r + 3, c] = -1.0
         d[r + 2] = lim.gamma_dot_max[j] - rho * g
@@ -262,21 +283,31 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
         C[r + 1, c] = -1.0
         C[r + 2, c] = 1.0
         C[r + 3, c] = -1.0
-        d[r] = fast * (lim.psi_max - psi[j])
-        d[r + 1] = fast * (lim.psi_max + psi[j])
+        d[r] = fast * (relaxed(lim.psi_max, psi[j], keep) - psi[j])
+        d[r + 1] = fast * (relaxed(lim.psi_max, -psi[j], keep) + psi[j])
         d[r + 2] = lim.gamma_s_max
         d[r + 3] = lim.gamma_s_max
 
 
 @nb.njit(cache=True, error_model="numpy")
-def velocity_rate(lim, i, minv_ii, damping, dt):
+def relaxed(bound, value, keep):
+    """The bound a row of relative degree 1 holds the next period's value to: the bound itself
+    while ``value`` is inside it (one period may reach it, not pass it); past it, a return
+    h(t + dt) >= keep · h(t), keep = 1 − k dt, rather than all at once (which the
+    accelerations' bounds may not allow)."""
+    return bound + keep * max(value - bound, 0.0)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
     """The joint velocity row's rate (module docstring): δ / (1 − e^{−δdt}), δ = (M⁻¹D)_ii;
-    1/dt without damping; the barrier rate under continuous control (dt = 0)."""
+    1/dt without damping; the barrier rate under continuous control (dt = 0). (Scalars only:
+    a record of arrays as argument costs more than the arithmetic, called once a joint.)"""
     if dt <= 0.0:
-        return lim.rate
-    decay = minv_ii * damping[i] * dt
+        return barrier_rate
+    decay = minv_ii * damping_i * dt
     if decay > 1e-9:
-        return minv_ii * damping[i] / (1.0 - np.exp(-decay))
+        return minv_ii * damping_i / (1.0 - np.exp(-decay))
     return 1.0 / dt
 
 
@@ -288,6 +319,7 @@ def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt
     n = q.shape[0]
     k = lim.rate
     fast = 1.0 / dt if dt > 0.0 else k
+    keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
     for i in range(n):
         if lim.q_upper[i] < np.inf:
             room = -2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
@@ -299,10 +331,12 @@ def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt
                 return True
         vmax = lim.dq_max[i]
         if vmax < np.inf:
-            rate = velocity_rate(lim, i, minv_diag[i], damping, dt)
-            if qdd[i] - rate * (vmax - dq[i]) > tol * (1.0 + rate * abs(vmax - dq[i])):
+            rate = velocity_rate(k, minv_diag[i], damping[i], dt)
+            room = rate * (relaxed(vmax, dq[i], keep) - dq[i])
+            if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
-            if -qdd[i] - rate * (vmax + dq[i]) > tol * (1.0 + rate * abs(vmax + dq[i])):
+            room = rate * (relaxed(vmax, -dq[i], keep) + dq[i])
+            if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if u[i] - lim.u_upper[i] > tol * (1.0 + abs(lim.u_upper[i])):
             return True
@@ -314,15 +348,21 @@ def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt
     reach = (decay - 1.0) / rho if rho != 0.0 else hold
     for j in range(db):
         ub, g = u[n + j], gamma_b[j]
-        if abs(decay * g + reach * ub) - lim.gamma_max[j] > tol * (1.0 + lim.gamma_max[j]):
+        bound = lim.gamma_max[j]
+        nxt = decay * g + reach * ub
+        if nxt - relaxed(bound, g, keep) > tol * (1.0 + bound):
+            return True
+        if -nxt - relaxed(bound, -g, keep) > tol * (1.0 + bound):
             return True
         if abs(rho * g + ub) - lim.gamma_dot_max[j] > tol * (1.0 + lim.gamma_dot_max[j]):
             return True
     for j in range(psi.shape[0]):
         gs = u[n + db + j]
-        if fast * psi[j] + gs - fast * lim.psi_max > tol * (1.0 + fast * lim.psi_max):
+        room = fast * (relaxed(lim.psi_max, psi[j], keep) - psi[j])
+        if gs - room > tol * (1.0 + abs(room)):
             return True
-        if -fast * psi[j] - gs - fast * lim.psi_max > tol * (1.0 + fast * lim.psi_max):
+        room = fast * (relaxed(lim.psi_max, -psi[j], keep) + psi[j])
+        if -gs - room > tol * (1.0 + abs(room)):
             return True
         if abs(gs) - lim.gamma_s_max > tol * (1.0 + lim.gamma_s_max):
             return True

@@ -49,6 +49,14 @@ class QPWork(NamedTuple):
     z: np.ndarray  # (nv,): the primal step direction
     hp: np.ndarray  # (nv,): H⁻¹ n_p
     tmp: np.ndarray  # (nv + 1,)
+    # the columns each inequality row can be non-zero in, [first, last): every column by
+    # default; a caller whose rows are sparse by construction narrows them (fewer flops)
+    first: np.ndarray  # (mc,) int
+    last: np.ndarray  # (mc,) int
+    # the inequalities active at the last solve, offered first next time (a warm start: a
+    # limit that binds tends to bind at the next step too); previous_count[0] of them
+    previous: np.ndarray  # (nv,) int
+    previous_count: np.ndarray  # (1,) int
 
 
 def qp_work(nv: int, me_max: int, mc: int) -> QPWork:
@@ -56,7 +64,8 @@ def qp_work(nv: int, me_max: int, mc: int) -> QPWork:
     return QPWork(np.zeros((nv, nv)), np.zeros(nv), np.zeros(me_max + mc),
                   np.zeros(nv, np.int64), np.zeros(k), np.zeros((nv, k)), np.zeros((nv, k)),
                   np.zeros((k, k)), np.zeros((k, k)), np.zeros(k), np.zeros(nv), np.zeros(nv),
-                  np.zeros(k))  # fmt: skip
+                  np.zeros(k), np.zeros(mc, np.int64), np.full(mc, nv, np.int64),
+                  np.zeros(nv, np.int64), np.zeros(1, np.int64))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -100,10 +109,15 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
     rows of C x <= d (a row whose d is +inf is ignored). H must be positive definite; a row
     counts as violated beyond ``tol`` × (1 + |d_i|). Writes ``work.x`` and, for each
     inequality, its multiplier (>= 0) in ``work.multipliers[me:]``; returns (outcome,
-    iterations), outcome one of SOLVED, INFEASIBLE, ITERATION_LIMIT,
-    INACCURATE."""
+    iterations), outcome one of SOLVED, INFEASIBLE, ITERATION_LIMIT, INACCURATE.
+
+    One function, its steps written out: a helper taking the work record costs more, in
+    reference counting its arrays, than an iteration's arithmetic."""
     nv = g.shape[0]
     L, x, lam = work.chol, work.x, work.multipliers
+    active, alam, N, Y = work.active, work.active_lam, work.normals, work.hinv_n
+    G, GL, r, z, hp = work.gram, work.gram_chol, work.r, work.z, work.hp
+    first, last = work.first, work.last
     for i in range(lam.shape[0]):
         lam[i] = 0.0
     if not _cholesky(H, nv, L):
@@ -113,130 +127,146 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
     for j in range(nv):  # the unconstrained minimum −H⁻¹g
         x[j] = -g[j]
     _chol_solve(L, nv, x)
-    k, iters = 0, 0
-    for p in range(me):  # the equalities enter first, each with a full step; none leaves
-        s = -f[p]
-        for j in range(nv):
-            s += E[p, j] * x[j]
-        sign = -1.0 if s > 0.0 else 1.0  # E x − f > 0: enter as −E x >= −f
-        k, iters, outcome = _enter(H, E, f, C, d, me, p, sign, tol, k, iters, max_iter, work)
-        if outcome != SOLVED:
-            _scatter(work, k, me)
-            return outcome, iters
-    while True:  # then the most violated inequality, until none is
-        p, worst = -1, 0.0
-        for i in range(mc):  # (written out: a helper's call costs more than a row)
-            if d[i] == np.inf:
-                continue
-            acc = d[i]
-            for j in range(nv):
-                acc -= C[i, j] * x[j]
-            s = acc / (1.0 + abs(d[i]))
-            if s < -tol and s < worst:
-                member = False
-                for a in range(k):
-                    member = member or work.active[a] == me + i
-                if not member:
-                    p, worst = me + i, s
-        if p < 0:
-            _scatter(work, k, me)
-            return _checked(E, f, me, C, d, mc, x), iters
-        k, iters, outcome = _enter(H, E, f, C, d, me, p, 1.0, tol, k, iters, max_iter, work)
-        if outcome != SOLVED:
-            _scatter(work, k, me)
-            return outcome, iters
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _enter(H, E, f, C, d, me, p, sign, tol, k, iters, max_iter, work):
-    """Make row p (its normal times ``sign``) active, dropping active inequalities whose
-    multipliers reach zero on the way (Goldfarb-Idnani's step 2); returns (k, iters,
-    outcome)."""
-    nv = work.x.shape[0]
-    L, x = work.chol, work.x
-    active, alam, N, Y = work.active, work.active_lam, work.normals, work.hinv_n
-    G, GL, r, z, hp = work.gram, work.gram_chol, work.r, work.z, work.hp
-    lam_p = 0.0
+    k, iters, entered = 0, 0, 0
+    offered = 0  # of the previous solve's active rows
+    worst = 0.0
     while True:
-        iters += 1
-        if iters > max_iter:
-            return k, iters, ITERATION_LIMIT
-        s = 0.0  # nᵀx − b of row p as it enters (< 0), and its normal into N[:, k]
-        for j in range(nv):
-            nj = sign * E[p, j] if p < me else -C[p - me, j]
-            hp[j] = nj
-            N[j, k] = nj
-            s += nj * x[j]
-        s -= sign * f[p] if p < me else -d[p - me]
-        _chol_solve(L, nv, hp)  # H⁻¹ n_p
-        for a in range(k):  # r = (NᵀH⁻¹N)⁻¹ Nᵀ H⁻¹ n_p over the active rows
-            acc = 0.0
+        # the row to enter: the equalities first, each once (none leaves); then the most
+        # violated inequality, until none is
+        if entered < me:
+            p = entered
+            entered += 1
+            s = -f[p]
             for j in range(nv):
-                acc += N[j, a] * hp[j]
-            r[a] = acc
-        if k > 0:
-            if not _cholesky(G, k, GL):
-                return k, iters, INFEASIBLE
-            _chol_solve(GL, k, r)
-        zn, hn = 0.0, 0.0  # z = H⁻¹n_p − H⁻¹N r, the primal direction
-        for j in range(nv):
-            acc = hp[j]
-            for a in range(k):
-                acc -= Y[j, a] * r[a]
-            z[j] = acc
-            zn += acc * N[j, k]
-            hn += hp[j] * N[j, k]
-        t1, drop = np.inf, -1  # the dual step: an active inequality's multiplier reaches 0
-        for a in range(k):
-            if active[a] >= me and r[a] > 0.0:
-                ratio = alam[a] / r[a]
-                if ratio < t1:
-                    t1, drop = ratio, a
-        independent = k < nv and zn > 1e-12 * hn  # (nv active rows span every direction)
-        if p < me and not independent:  # an equality that depends on the ones before it
-            if abs(s) <= tol * (1.0 + abs(f[p])):
-                return k, iters, SOLVED  # consistent: nothing to add
-            return k, iters, INFEASIBLE
-        t2 = -s / zn if independent else np.inf
-        t = min(t1, t2)
-        if t == np.inf:  # n_p depends on the active rows and none can leave: infeasible
-            return k, iters, INFEASIBLE
-        if t2 < np.inf:
+                s += E[p, j] * x[j]
+            sign = -1.0 if s > 0.0 else 1.0  # E x − f > 0: enter as −E x >= −f
+        else:
+            p, worst, sign = -1, 0.0, 1.0
+            while offered < work.previous_count[0] and p < 0:  # last time's active rows
+                i = work.previous[offered]
+                offered += 1
+                if i >= mc or d[i] == np.inf:
+                    continue
+                acc = d[i]
+                for j in range(first[i], last[i]):
+                    acc -= C[i, j] * x[j]
+                if acc / (1.0 + abs(d[i])) < -tol:
+                    member = False
+                    for a in range(k):
+                        member = member or active[a] == me + i
+                    if not member:
+                        p = me + i
+        if p < 0 and entered >= me:
+            for i in range(mc):
+                if d[i] == np.inf:
+                    continue
+                acc = d[i]
+                for j in range(first[i], last[i]):
+                    acc -= C[i, j] * x[j]
+                s = acc / (1.0 + abs(d[i]))
+                if s < -tol and s < worst:
+                    member = False
+                    for a in range(k):
+                        member = member or active[a] == me + i
+                    if not member:
+                        p, worst = me + i, s
+            if p < 0:
+                _scatter(work, k, me)
+                count = 0
+                for a in range(k):
+                    if active[a] >= me:
+                        work.previous[count] = active[a] - me  # (an inequality's index)
+                        count += 1
+                work.previous_count[0] = count
+                return _checked(E, f, me, C, d, mc, x, first, last), iters
+        # Goldfarb-Idnani's step 2: make row p active, dropping active inequalities whose
+        # multipliers reach zero on the way
+        lam_p = 0.0
+        while True:
+            iters += 1
+            if iters > max_iter:
+                _scatter(work, k, me)
+                return ITERATION_LIMIT, iters
+            s = 0.0  # nᵀx − b of row p as it enters (< 0), and its normal into N[:, k]
             for j in range(nv):
-                x[j] += t * z[j]
-        for a in range(k):
-            alam[a] -= t * r[a]
-        lam_p += t
-        if t == t2:  # row p is active now
-            active[k] = p
-            alam[k] = lam_p
-            for j in range(nv):
-                Y[j, k] = hp[j]
-            for a in range(k + 1):
+                nj = sign * E[p, j] if p < me else -C[p - me, j]
+                hp[j] = nj
+                N[j, k] = nj
+                s += nj * x[j]
+            s -= sign * f[p] if p < me else -d[p - me]
+            _chol_solve(L, nv, hp)  # H⁻¹ n_p
+            for a in range(k):  # r = (NᵀH⁻¹N)⁻¹ Nᵀ H⁻¹ n_p over the active rows
                 acc = 0.0
                 for j in range(nv):
                     acc += N[j, a] * hp[j]
-                G[a, k] = acc
-                G[k, a] = acc
-            return k + 1, iters, SOLVED
-        for a in range(drop, k - 1):  # drop the row whose multiplier reached 0; try again
-            active[a] = active[a + 1]
-            alam[a] = alam[a + 1]
+                r[a] = acc
+            if k > 0:
+                if not _cholesky(G, k, GL):
+                    _scatter(work, k, me)
+                    return INFEASIBLE, iters
+                _chol_solve(GL, k, r)
+            zn, hn = 0.0, 0.0  # z = H⁻¹n_p − H⁻¹N r, the primal direction
             for j in range(nv):
-                N[j, a] = N[j, a + 1]
-                Y[j, a] = Y[j, a + 1]
-        k -= 1
-        for a in range(k):
-            for b in range(a, k):
-                acc = 0.0
+                acc = hp[j]
+                for a in range(k):
+                    acc -= Y[j, a] * r[a]
+                z[j] = acc
+                zn += acc * N[j, k]
+                hn += hp[j] * N[j, k]
+            t1, drop = np.inf, -1  # the dual step: an active inequality's multiplier hits 0
+            for a in range(k):
+                if active[a] >= me and r[a] > 0.0:
+                    ratio = alam[a] / r[a]
+                    if ratio < t1:
+                        t1, drop = ratio, a
+            independent = k < nv and zn > 1e-12 * hn  # (nv active rows span every direction)
+            if p < me and not independent:  # an equality that depends on the ones before
+                if abs(s) <= tol * (1.0 + abs(f[p])):
+                    break  # consistent: nothing to add
+                _scatter(work, k, me)
+                return INFEASIBLE, iters
+            t2 = -s / zn if independent else np.inf
+            t = min(t1, t2)
+            if t == np.inf:  # n_p depends on the active rows and none can leave
+                _scatter(work, k, me)
+                return INFEASIBLE, iters
+            if t2 < np.inf:
                 for j in range(nv):
-                    acc += N[j, a] * Y[j, b]
-                G[a, b] = acc
-                G[b, a] = acc
+                    x[j] += t * z[j]
+            for a in range(k):
+                alam[a] -= t * r[a]
+            lam_p += t
+            if t == t2:  # row p is active now
+                active[k] = p
+                alam[k] = lam_p
+                for j in range(nv):
+                    Y[j, k] = hp[j]
+                for a in range(k + 1):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += N[j, a] * hp[j]
+                    G[a, k] = acc
+                    G[k, a] = acc
+                k += 1
+                break
+            for a in range(drop, k - 1):  # drop the row whose multiplier reached 0; again
+                active[a] = active[a + 1]
+                alam[a] = alam[a + 1]
+                for j in range(nv):
+                    N[j, a] = N[j, a + 1]
+                    Y[j, a] = Y[j, a + 1]
+            k -= 1
+            for a in range(k):
+                for b in range(a, k):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += N[j, a] * Y[j, b]
+                    G[a, b] = acc
+                    G[b, a] = acc
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _checked(E, f, me, C, d, mc, x):
+def _checked(E, f, me, C, d, mc, x, first, last):
     """SOLVED if x meets every row to :data:`CHECK_TOLERANCE`, else INACCURATE."""
     nv = x.shape[0]
     for i in range(me):
@@ -249,7 +279,7 @@ def _checked(E, f, me, C, d, mc, x):
         if d[i] == np.inf:
             continue
         acc = -d[i]
-        for j in range(nv):
+        for j in range(first[i], last[i]):
             acc += C[i, j] * x[j]
         if acc > CHECK_TOLERANCE * (1.0 + abs(d[i])):
             return INACCURATE
