@@ -1,5 +1,7 @@
-"""Step time on real arms: a 7-DOF Panda on an omnidirectional base, and how the step grows
-with the number of joints (4: the paper's arm, 7: Panda, 12: a generated serial chain)."""
+"""Step time on real arms: a 7-DOF Panda on an omnidirectional base and TIAGo, each at the state
+its scenario reaches on its path (where a controller spends its time), with and without hard
+limits binding; and how the step grows with the number of joints (4: the paper's arm, 7: Panda,
+12: a generated serial chain, frozen at mid-range joints far off the path)."""
 
 from __future__ import annotations
 
@@ -107,8 +109,10 @@ def run() -> None:
         tiago = load_scenario("tiago")
         every = LimitsConfig(base_speed=[0.5, 1.0], base_acceleration=[1.0, 2.0])
         calls = {
-            "panda-omni": stepper(panda, path),
-            "tiago": stepper(tiago.build_robot(), tiago.build_path()),
+            "panda-omni": settled_stepper("panda-omni", LimitsConfig()),
+            "tiago": settled_stepper("tiago", LimitsConfig()),
+            "panda-omni-far": stepper(panda, path),
+            "tiago-far": stepper(tiago.build_robot(), tiago.build_path()),
             "tiago-free": settled_stepper("tiago", LimitsConfig(enabled=False)),
             "tiago-all": settled_stepper("tiago", every),
             "tiago-binding": settled_stepper("tiago", every, binding=True),
@@ -117,8 +121,12 @@ def run() -> None:
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
         }
         t = interleaved_us(calls)
-    report("controller.step, warm, 7-DOF Panda on an omni base", t["panda-omni"], "µs", 15.0)
-    report("controller.step, warm, TIAGo (8 joints, diff-drive)", t["tiago"], "µs", 15.0)
+    report("controller.step, on its path, 7-DOF Panda on an omni base", t["panda-omni"], "µs",
+           15.0)  # fmt: skip
+    report("controller.step, on its path, TIAGo (8 joints, diff-drive)", t["tiago"], "µs", 15.0)
+    report("  the same, frozen far off the path (limits binding): Panda", t["panda-omni-far"],
+           "µs")  # fmt: skip
+    report("  the same, frozen far off the path (limits binding): TIAGo", t["tiago-far"], "µs")
     report("TIAGo on its path: limits off", t["tiago-free"], "µs")
     report("  every limit on, none binding / limits off", t["tiago-all"] / t["tiago-free"], "x",
            1.3)  # fmt: skip
