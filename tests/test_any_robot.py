@@ -224,3 +224,28 @@ def test_a_spherical_joint_inside_the_chain_is_refused_by_name(tmp_path):
     with pytest.raises(RobotError, match=r"^arm: joint 'wrist' of ball.urdf is a free-flyer "
                        r"joint \(with 6 degrees of freedom\) inside the chain"):  # fmt: skip
         Arm.from_urdf(urdf, "tool")
+
+
+def test_a_joint_named_like_a_link_does_not_stop_the_reduction():
+    """SO-100's jaw joint and its gripper link are both "gripper": Pinocchio's reduction,
+    which finds frames by name, refused the model (a traceback); the tool must load and move
+    exactly as in the full model."""
+    import example_robot_data as erd
+    import pinocchio as pin
+
+    from pathfollow.robot.arm import Arm
+
+    arm = Arm.from_example_robot_data("so100", "gripper")
+    full = erd.load("so100").model
+    data = full.createData()
+    tool = next(i for i, f in enumerate(full.frames)
+                if f.name == "gripper" and f.type == pin.FrameType.BODY)  # fmt: skip
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = rng.uniform(arm.lower, arm.upper)
+        qf = pin.neutral(full)
+        for name, value in zip(arm.joint_names, q, strict=True):
+            qf[full.joints[full.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(full, data, qf)
+        np.testing.assert_allclose(arm.pose(q)[0], data.oMf[tool].translation, atol=1e-12)
+    assert sum(f.name == "gripper" for f in arm.model.frames) >= 1  # its names are back

@@ -331,8 +331,28 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
     locked = [j for j in range(1, model.njoints)
               if j not in chain or model.names[j] in locked_names]  # fmt: skip
     if locked:
+        # Pinocchio's reduction finds frames by name alone: a joint that shares its name with
+        # a link (SO-100's "gripper") makes it refuse, so such joints and their frames carry
+        # a unique name through it, and get theirs back after
+        model = model.copy()  # (the caller's model keeps its names)
+        bodies = {f.name for f in model.frames if f.type != pin.FrameType.JOINT}
+        for j in range(1, model.njoints):
+            if model.names[j] in bodies:
+                model.names[j] = model.names[j] + _UNIQUE
+        for frame in model.frames:
+            if frame.type == pin.FrameType.JOINT and frame.name in bodies:
+                frame.name = frame.name + _UNIQUE
         model = pin.buildReducedModel(model, locked, pin.neutral(model))
+        for j in range(1, model.njoints):
+            if model.names[j].endswith(_UNIQUE):
+                model.names[j] = model.names[j][: -len(_UNIQUE)]
+        for frame in model.frames:
+            if frame.name.endswith(_UNIQUE):
+                frame.name = frame.name[: -len(_UNIQUE)]
     return _plain_angles(model)
+
+
+_UNIQUE = "\x00joint"
 
 
 #: root joints that are a floating base, locked at neutral: the arm's root is then the mount
