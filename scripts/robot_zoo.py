@@ -24,6 +24,7 @@ every limit violation (all must be 0 on the nominal plant).
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 import tempfile
@@ -90,7 +91,7 @@ def geometry(arm: str, base: str) -> tuple[np.ndarray, float]:
     pin.updateFramePlacements(model, data)
     points = [data.oMi[j].translation for j in range(1, model.njoints)]
     points.append(data.oMf[robot.arm.frame_id].translation)
-    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:], strict=False)))
+    reach = float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
     return h0, reach
 
 
