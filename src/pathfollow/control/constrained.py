@@ -11,7 +11,7 @@ priority, never the limits (each stage runs only if the one before is infeasible
 1     the path exact: every row of β u = v − α an equality
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
       so the output slows down (down to a stop) on the path instead of leaving it
-3     the cross-track rows give way too, with a far larger penalty w_ξ >> w_η
+3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η
 4     only the input bounds stay (a start so far outside a limit that the barriers
       cannot all be met with the inputs there are)
 ====  ============================================================================
@@ -28,13 +28,15 @@ import numba as nb
 import numpy as np
 
 from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_columns, row_count
-from .qp import SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
+from .qp import INACCURATE, SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
 UNCONSTRAINED, PATH_EXACT, SPEED_RELAXED, PATH_RELAXED, INPUTS_ONLY, UNSOLVED = 0, 1, 2, 3, 4, 5
 
-#: the penalties of the path's rows that give way, relative to W (stages 2 and 3)
-SPEED_PENALTY, CROSS_TRACK_PENALTY = 1e6, 1e9
+#: the penalties of the path's rows that give way, relative to W (stages 2 and 3): far above
+#: W and each other, and low enough that H stays well conditioned for the solver (with 1e6 and
+#: 1e9 its answers failed their own check at TIAGo's reach edge, every stage in turn)
+SPEED_PENALTY, CROSS_TRACK_PENALTY = 1e4, 1e6
 #: a row counts as passed beyond this share of (1 + |d|)
 TOLERANCE = 1e-9
 
@@ -137,6 +139,9 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
         outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
                               cw.qp)  # fmt: skip
         if outcome == SOLVED:
+            break
+        if stage == INPUTS_ONLY and outcome == INACCURATE:
+            outcome = SOLVED  # bounds on u alone are always feasible: the clip below meets them
             break
         stage += 1
     if outcome != SOLVED:  # (numerically lost): eq. (33)'s u inside the input bounds

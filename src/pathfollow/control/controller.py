@@ -74,6 +74,9 @@ class ControllerConfig:
         boundary_layer: ε_b of that term, where it turns from unit vector to linear.
         approach_speed: when > 0, the speed [m/s] at which the output closes in on a path it
             is far from (:mod:`pathfollow.control.loops`); 0 = the linear loop everywhere.
+        posture: where no joint interval is given, centre eq. (31)'s intervals on the model's
+            reference posture ("reference", example-robot-data's SRDF state; the middle of
+            the limits for a model without one) or on the middle of the limits ("middle").
         limits: the hard limits the step keeps (:class:`~pathfollow.control.limits.LimitsConfig`;
             scenario table ``[limits]``).
     """
@@ -113,10 +116,17 @@ class ControllerConfig:
     approach_speed: float = setting(
         0.0, "nonneg", "closing speed onto a far path [m/s] (0 = linear)"
     )
+    posture: str = setting(
+        "reference", "string", "eq. (31)'s preferred posture where joint_intervals_deg gives "
+        "none: 'reference' (the model's reference posture, else the middle of the limits) or "
+        "'middle' (of the limits)",
+    )  # fmt: skip
     limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def __post_init__(self) -> None:
         """The checks that need no robot and no path (the rest: :class:`Controller`)."""
+        if self.posture not in POSTURES:
+            raise ConfigError("posture", self.posture, f"valid postures are {', '.join(POSTURES)}")
         if not (isinstance(self.rho, int | float) and self.rho <= 0.0):
             raise ConfigError("rho", self.rho, "the damping of eq. (8) must be <= 0")
         if not (math.isfinite(self.approach_speed) and self.approach_speed >= 0.0):
@@ -131,6 +141,10 @@ class ControllerConfig:
         _scalar(self.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
         if self.target_eta is not None:
             _scalar(self.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
+
+
+#: eq. (31)'s preferred posture by default (:attr:`ControllerConfig.posture`)
+POSTURES = ("reference", "middle")
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -363,7 +377,7 @@ class Controller:
             robust_parameters(config.robust_bound, config.boundary_layer, k1, k2, k0),
         )  # fmt: skip
         self.reference = _reference(config, path)
-        q_min, q_max = _intervals(config.joint_intervals, robot)
+        q_min, q_max = _intervals(config.joint_intervals, robot, config.posture)
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
         u_max = _vector(lim, n, "input_limits", positive=True)
         if config.posture_damping is None:
@@ -675,12 +689,21 @@ def _scalar(value, name: str, what: str, ok) -> None:
 UNBOUNDED_INTERVAL = (-math.pi, math.pi)
 
 
-def _intervals(intervals, robot: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (31)'s preferred intervals: given, or the joint's limits, or for a joint without
-    limits (continuous) a turn about its reference angle 0."""
+def _intervals(
+    intervals, robot: MobileManipulator, posture: str = "reference"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (31)'s preferred intervals: given; else, where the model has a reference posture
+    (:attr:`~pathfollow.robot.arm.Arm.reference`), centred on it (inside the limits) and as
+    wide as the limits (a turn for a joint without them); else the joint's limits, or for a
+    joint without limits (continuous) a turn about 0."""
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
     unbounded = ~(np.isfinite(lo) & np.isfinite(hi))
     lo[unbounded], hi[unbounded] = UNBOUNDED_INTERVAL
+    reference = getattr(robot.arm, "reference", None) if posture == "reference" else None
+    if reference is not None:
+        inside = np.clip(reference, robot.arm.lower, robot.arm.upper)
+        half = 0.5 * (hi - lo)
+        lo, hi = inside - half, inside + half
     if intervals is not None:
         if len(intervals) != robot.n:
             raise ConfigError(

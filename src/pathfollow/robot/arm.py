@@ -136,8 +136,11 @@ class Arm:
                              + ", ".join(names))  # fmt: skip
         import example_robot_data as erd
 
-        model = erd.load(name).model
-        return cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
+        wrapper = erd.load(name)
+        model = wrapper.model
+        arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
+        arm.reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)
+        return arm
 
     def __init__(self, model, ee_frame: str, actuator: Actuator | None = None):
         import pinocchio as pin
@@ -164,6 +167,9 @@ class Arm:
         ]
         self.lower = np.array(self.model.lowerPositionLimit, float)
         self.upper = np.array(self.model.upperPositionLimit, float)
+        #: the model's reference posture [rad] where it has one (example-robot-data's q0,
+        #: from its SRDF, when that is not just the neutral configuration), else None
+        self.reference: np.ndarray | None = None
         if actuator is None:
             limit = np.array(self.model.effortLimit, float)
             if not np.all(np.isfinite(limit) & (limit > 0.0)):
@@ -353,6 +359,26 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
 
 
 _UNIQUE = "\x00joint"
+
+
+def _reference_angles(model, q0, joint_names: list[str]) -> np.ndarray | None:
+    """The chain's joint angles in the full model's reference configuration ``q0`` (a
+    continuous joint's cos/sin pair read as its angle); None without one, or when it is only
+    the neutral configuration (example-robot-data gives q0 = neutral to robots without an
+    SRDF reference state)."""
+    import pinocchio as pin
+
+    if q0 is None or len(q0) != model.nq or np.allclose(q0, pin.neutral(model)):
+        return None
+    angles = []
+    for name in joint_names:
+        joint = model.joints[model.getJointId(name)]
+        i = joint.idx_q
+        if joint.nq == 2:  # continuous: (cos, sin)
+            angles.append(float(np.arctan2(q0[i + 1], q0[i])))
+        else:
+            angles.append(float(q0[i]))
+    return np.array(angles)
 
 
 #: root joints that are a floating base, locked at neutral: the arm's root is then the mount
