@@ -145,6 +145,9 @@ class ControllerConfig:
 
 #: eq. (31)'s preferred posture by default (:attr:`ControllerConfig.posture`)
 POSTURES = ("reference", "middle")
+#: a middle posture this badly conditioned (σ_min / σ_max of the tool's position Jacobian) is
+#: not preferred: "reference" then takes the best-conditioned posture near it
+SINGULAR_POSTURE = 0.2
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -695,11 +698,18 @@ def _intervals(
     """Eq. (31)'s preferred intervals: given; else, where the model has a reference posture
     (:attr:`~pathfollow.robot.arm.Arm.reference`), centred on it (inside the limits) and as
     wide as the limits (a turn for a joint without them); else the joint's limits, or for a
-    joint without limits (continuous) a turn about 0."""
+    joint without limits (continuous) a turn about 0. With ``posture`` "reference" and no
+    interval given, a posture (the model's reference, else the middle) that is nearly
+    singular (:data:`SINGULAR_POSTURE`) is replaced by the best-conditioned one near it: a
+    UR's middle is a stretched arm, PR2's SRDF reference a singular one."""
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
     unbounded = ~(np.isfinite(lo) & np.isfinite(hi))
     lo[unbounded], hi[unbounded] = UNBOUNDED_INTERVAL
     reference = getattr(robot.arm, "reference", None) if posture == "reference" else None
+    if posture == "reference" and intervals is None:
+        start = 0.5 * (lo + hi) if reference is None else np.clip(reference, lo, hi)
+        if robot.arm.conditioning(start) < SINGULAR_POSTURE:
+            reference = robot.arm.well_conditioned_posture(start)
     if reference is not None:
         inside = np.clip(reference, robot.arm.lower, robot.arm.upper)
         half = 0.5 * (hi - lo)

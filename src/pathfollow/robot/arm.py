@@ -218,6 +218,32 @@ class Arm:
         tau = act.gain * u_m - act.damping * dq
         return np.array(self._pin.aba(self.model, self.data, q, dq, tau))
 
+    def conditioning(self, q: np.ndarray) -> float:
+        """σ_min / σ_max of the tool's position Jacobian at q: 0 at a singular posture (a
+        stretched arm), 1 when the tool moves equally easily in every direction."""
+        pin = self._pin
+        data = self.model.createData()
+        J = pin.computeFrameJacobian(self.model, data, q, self.frame_id,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
+        sv = np.linalg.svd(J, compute_uv=False)
+        return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+
+    def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512) -> np.ndarray:
+        """The posture, among ``middle`` and ``samples`` seeded draws within ±90° of it
+        (inside the limits), where the tool's position Jacobian is best conditioned
+        (:meth:`conditioning`): a preferred posture for an arm whose limits say nothing
+        (±360°: the middle is a stretched, singular arm)."""
+        rng = np.random.default_rng(0)  # reproducible: the same robot, the same posture
+        lo = np.maximum(self.lower, middle - 0.5 * np.pi)
+        hi = np.minimum(self.upper, middle + 0.5 * np.pi)
+        best, score = middle, self.conditioning(middle)
+        for _ in range(samples):
+            q = rng.uniform(lo, hi)
+            c = self.conditioning(q)
+            if c > score:
+                best, score = q, c
+        return best
+
     def position(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the arm root [m]."""
         return self.pose(q)[0]
