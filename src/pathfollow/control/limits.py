@@ -62,7 +62,8 @@ class LimitsConfig:
         enabled: keep the limits below as hard rows of a QP; False: eq. (33) alone.
         barrier_rate: k of the barriers [1/s]: how fast a limit may be approached.
         position_margin: the distance kept from a joint's position limits [rad].
-        velocity_margin: the share of a joint's velocity limit kept free (0.02: 2 %).
+        velocity_margin: the share of a joint's velocity limit kept free (0.1: 10 %; on MuJoCo,
+            whose arm is not the controller's model, 2 % let the Panda pass a limit by 8 %).
         joint_position: per joint, (lower, upper) [rad] replacing the model's position
             limits; None (or a None row) keeps the model's.
         joint_velocity: per joint, |q̇| bound [rad/s or m/s] replacing the model's; None
@@ -81,7 +82,7 @@ class LimitsConfig:
         key="position_margin_deg", to_scenario=math.degrees, from_scenario=math.radians,
     )  # fmt: skip
     velocity_margin: float = setting(
-        0.02, "nonneg", "share of each joint velocity limit kept free (0.02 = 2 %)"
+        0.1, "nonneg", "share of each velocity limit kept free (0.1 = 10 %; see docs/limits.md)"
     )
     joint_position: list | None = setting(
         None, "intervals", "hard position limits per joint name [°] (default: the model's)",
