@@ -12,8 +12,8 @@ import robot_zoo
 CELLS = [
     # the issue's example: an xArm7 on a car-like base diverged at t = 13.3 s; from its
     # best-conditioned posture (its ±360° limits give none) the loop asks the steering for more
-    # than its rate: it slows on the path
-    ("xarm7", "car-like", "loop", "slowed"),
+    # than its rate allows: the output stops on the path, held by the steering rate
+    ("xarm7", "car-like", "loop", "stops on the path"),
     # Kinova (continuous joints) from its reference posture; a singular start before
     ("kinova", "omni", "loop", "follows"),
     # SO-100's tool frame shares its name with a joint (a traceback before)
