@@ -400,17 +400,12 @@ class Controller:
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
         self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
-        self._work = step_work(
-            robot.p,
-            ni,
-            robot.work(),
-            base.delta_b,
-            constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv),
-        )
+        self._work = step_work(robot.p, ni, robot.work(), base.delta_b)
+        self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
-            self.w_inv, self._work, arm.mass, arm.nle, self._state.arrays,
+            self._constrained, self.w_inv, self._work, arm.mass, arm.nle, self._state.arrays,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = self._work.output[: self._layout.gamma_b.stop]

@@ -125,23 +125,19 @@ class StepWork(NamedTuple):
     r: np.ndarray
     kinematics: KinematicsWork
     redundancy: RedundancyWork
-    constrained: ConstrainedWork
     u: np.ndarray  # (ni,): (u_m, u_b, γ_s), eq. (33)
     gamma_out: np.ndarray  # (2, δb): γ_b to send (half a period ahead), γ_b after the step
     diagnostics: np.ndarray  # DIAGNOSTICS
     output: np.ndarray  # (diagnostics, u, gamma_out[0], gamma_out[1])
 
 
-def step_work(
-    p: int, ni: int, kinematics: KinematicsWork, db: int, constrained: ConstrainedWork
-) -> StepWork:
+def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> StepWork:
     nd = size(DIAGNOSTICS, p)
     output = np.zeros(nd + ni + 2 * db)
     return StepWork(
         np.zeros(p), np.zeros(p), np.zeros(p), np.zeros((p, ni)), np.zeros(size(CHART_FIELDS, p)),
         np.zeros(p), np.zeros((p, ni)), np.zeros(p), np.zeros(ni), kinematics,
-        redundancy_work(p, ni), constrained, output[nd : nd + ni],
-        output[nd + ni :].reshape(2, db),
+        redundancy_work(p, ni), output[nd : nd + ni], output[nd + ni :].reshape(2, db),
         output[:nd], output,
     )  # fmt: skip
 
@@ -158,28 +154,34 @@ class StepPlan(structref.StructRefProxy):
 
 
 _PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "hard",
-                "w_inv", "offsets", "work", "mass", "nle", "state"]  # fmt: skip
+                "hard_on", "constrained", "w_inv", "offsets", "work", "mass", "nle",
+                "state"]  # fmt: skip
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, w_inv, lay, work, mass,
-              nle, state):  # fmt: skip
-    return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, w_inv, lay, work,
-                    mass, nle, state)  # fmt: skip
+def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, constrained,
+              w_inv, lay, work, mass, nle, state):  # fmt: skip
+    return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on,
+                    constrained, w_inv, lay, work, mass, nle, state)  # fmt: skip
 
 
 def make_plan(
     chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
-    hard: HardLimits, w_inv: np.ndarray, work: StepWork, mass: np.ndarray, nle: np.ndarray,
-    state: StateArrays,
+    hard: HardLimits, constrained: ConstrainedWork, w_inv: np.ndarray, work: StepWork,
+    mass: np.ndarray, nle: np.ndarray, state: StateArrays,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass`` and ``nle`` are the views of Pinocchio's M and
-    Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own."""
+    Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own.
+
+    The hard limits' records are fields of their own, read only when the limits are on
+    (``hard_on``): reading a record of arrays costs a reference count per array, and a step
+    that binds no limit should not pay for the QP's buffers."""
     p = work.y.shape[0]
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
-    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard, w_inv, lay,
-                     work, mass, nle, state)  # fmt: skip
+    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard,
+                     bool(hard.enabled), constrained, w_inv, lay, work, mass, nle,
+                     state)  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -236,10 +238,10 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
     sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
     sigma_base = base_sigma_min(w.beta, n, w.redundancy.base_gram)
     stage, binding, active, shortfall = 0, -1, 0, 0.0
-    if plan.hard.enabled:  # the limits: a QP when eq. (33)'s u passes one
+    if plan.hard_on:  # the limits: a QP when eq. (33)'s u passes one
         kin = w.kinematics
         stage, binding, active, shortfall = constrain(
-            plan.hard, w.constrained, w.beta, w.alpha, v, w.r, w_inv, mu2, q, dq, gamma_b, psi,
+            plan.hard, plan.constrained, w.beta, w.alpha, v, w.r, w_inv, mu2, q, dq, gamma_b, psi,
             kin.cholesky, kin.solved, plan.robot.gain, plan.robot.damping, g.rho, dt, w.u,
         )  # fmt: skip
     slowed = stage >= SPEED_RELAXED
