@@ -99,3 +99,58 @@ def test_the_solver_does_not_claim_a_solution_it_lost():
         on = np.isfinite(d)
         assert np.all(C[on] @ work.x <= d[on] + 1e-6 * (1 + np.abs(d[on])))
         assert np.allclose(E[:me] @ work.x, f[:me], atol=1e-6)
+
+
+def test_the_check_and_the_rows_are_the_same_limits():
+    """The step first checks eq. (33)'s u limit by limit (passes_a_limit), and only builds the
+    rows C u <= d (limit_rows) when one is passed: both must say the same of any state and
+    input, with and without the joints' own damping, past a bound or inside it."""
+    from pathfollow.control.constrained import _inverse_diagonal
+    from pathfollow.control.limits import (
+        LimitsConfig,
+        hard_limits,
+        limit_rows,
+        passes_a_limit,
+        row_count,
+    )
+
+    rng = np.random.default_rng(5)
+    n, db, ds = 4, 2, 1
+    ni = n + db + ds
+    agreed = passed = 0
+    for trial in range(400):
+        lower = -rng.uniform(0.5, 2.0, n)
+        upper = rng.uniform(0.5, 2.0, n)
+        lim = hard_limits(
+            LimitsConfig(base_speed=[0.5, 1.0], base_acceleration=[1.0, 2.0]), lower, upper,
+            rng.uniform(0.5, 2.0, n), -rng.uniform(5, 20, n), rng.uniform(5, 20, n), db, 0.6,
+            1.0, [f"j{i}" for i in range(n)],
+        )  # fmt: skip
+        Q = rng.normal(size=(n, n))
+        M = Q @ Q.T + n * np.eye(n)
+        L = np.linalg.cholesky(M)
+        minv = np.linalg.inv(M)
+        diag = np.zeros(n)
+        _inverse_diagonal(L, n, diag, np.zeros(n))
+        np.testing.assert_allclose(diag, np.diag(minv), rtol=1e-12)
+        gain = rng.uniform(0.5, 2.0, n)
+        damping = rng.uniform(0.0, 50.0, n) if trial % 2 else np.zeros(n)
+        q = rng.uniform(lower - 0.1, upper + 0.1)
+        dq = rng.uniform(-2.5, 2.5, n)
+        gamma_b = rng.uniform(-1.2, 1.2, db)
+        psi = rng.uniform(-0.7, 0.7, ds)
+        fq = rng.normal(size=n)
+        u = rng.normal(size=ni) * rng.choice([0.1, 1.0, 10.0])
+        C, d = np.zeros((row_count(n, db, ds), ni)), np.zeros(row_count(n, db, ds))
+        limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, -10.0, 1e-3, C, d)
+        qdd = fq + minv @ (gain * u[:n])
+        on = np.isfinite(d)
+        excess = (C[on] @ u - d[on]) / (1.0 + np.abs(d[on]))
+        if np.min(np.abs(excess)) < 1e-6:
+            continue  # on a bound: the two normalize their tolerance differently
+        check = passes_a_limit(lim, q, dq, gamma_b, psi, qdd, diag, damping, u, -10.0, 1e-3,
+                               1e-9)  # fmt: skip
+        assert check == bool(np.any(excess > 0.0)), trial
+        agreed += 1
+        passed += check
+    assert agreed > 300 and 50 < passed < agreed  # both verdicts were met
