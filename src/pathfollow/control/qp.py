@@ -48,7 +48,6 @@ class QPWork(NamedTuple):
     r: np.ndarray  # (nv + 1,): the dual step direction
     z: np.ndarray  # (nv,): the primal step direction
     hp: np.ndarray  # (nv,): H⁻¹ n_p
-    tmp: np.ndarray  # (nv + 1,)
     # the columns each inequality row can be non-zero in, [first, last): every column by
     # default; a caller whose rows are sparse by construction narrows them (fewer flops)
     first: np.ndarray  # (mc,) int
@@ -64,7 +63,7 @@ def qp_work(nv: int, me_max: int, mc: int) -> QPWork:
     return QPWork(np.zeros((nv, nv)), np.zeros(nv), np.zeros(me_max + mc),
                   np.zeros(nv, np.int64), np.zeros(k), np.zeros((nv, k)), np.zeros((nv, k)),
                   np.zeros((k, k)), np.zeros((k, k)), np.zeros(k), np.zeros(nv), np.zeros(nv),
-                  np.zeros(k), np.zeros(mc, np.int64), np.full(mc, nv, np.int64),
+                  np.zeros(mc, np.int64), np.full(mc, nv, np.int64),
                   np.zeros(nv, np.int64), np.zeros(1, np.int64))  # fmt: skip
 
 
