@@ -93,9 +93,12 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _compile(args: argparse.Namespace) -> int:
     """Compile (or load from numba's cache) every kernel a run uses: a held and a continuous
-    run of example1 for a few steps. The kernels' types do not depend on the robot, the base
-    or the output dimension, so this serves every scenario."""
+    run of example1 for a few steps, and the limits' QP (compiled otherwise the first time a
+    limit binds). The kernels' types do not depend on the robot, the base or the output
+    dimension, so this serves every scenario."""
     import time as clock
+
+    import numpy as np
 
     from .run import run_scenario
     from .scenarios import load_scenario
@@ -103,6 +106,10 @@ def _compile(args: argparse.Namespace) -> int:
     start = clock.perf_counter()
     for extra in ([], ["continuous_control=true"]):
         run_scenario(load_scenario("example1", ["duration=0.01", "log_rate=100", *extra]))
+    scenario = load_scenario("example1")
+    controller = scenario.build_controller(scenario.build_robot(), scenario.build_path())
+    n, ds = controller.robot.n, controller.robot.base.delta_s
+    controller.limited_kernel(np.zeros(n), np.zeros(n), np.zeros(ds), 1e-3)
     if not args.quiet:
         print(f"pathfollow: kernels compiled and cached in {clock.perf_counter() - start:.1f} s")
     return EXIT_COMPLETED

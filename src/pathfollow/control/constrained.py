@@ -41,6 +41,19 @@ SPEED_PENALTY, CROSS_TRACK_PENALTY = 1e4, 1e6
 TOLERANCE = 1e-9
 
 
+class CheckWork(NamedTuple):
+    """Buffers of :func:`passes_limits`, the step's own (small: reading a record of arrays
+    costs a reference count per array)."""
+
+    qdd: np.ndarray  # (n,) q̈ of eq. (33)'s u
+    minv_diag: np.ndarray  # (n,) the diagonal of M⁻¹ (joints with damping only)
+    column: np.ndarray  # (n,) scratch
+
+
+def check_work(n: int) -> CheckWork:
+    return CheckWork(np.zeros(n), np.zeros(n), np.zeros(n))
+
+
 class ConstrainedWork(NamedTuple):
     """Buffers of :func:`constrain`, allocated once per controller."""
 
@@ -48,7 +61,6 @@ class ConstrainedWork(NamedTuple):
     d: np.ndarray  # (mc,)
     minv: np.ndarray  # (n, n) M⁻¹
     fq: np.ndarray  # (n,) the joints' drift acceleration −M⁻¹(Cq̇ + G + Dq̇)
-    minv_diag: np.ndarray  # (n,) the diagonal of M⁻¹ (joints with damping only)
     column: np.ndarray  # (max(n, ni),)
     W: np.ndarray  # (ni, ni) W, the inverse of the W⁻¹ in use
     W_chol: np.ndarray  # (ni, ni)
@@ -68,34 +80,41 @@ def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> Con
     qp = qp_work(ni, p, mc)
     qp.first[:], qp.last[:] = row_columns(n, db, ds)
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
-                           np.zeros(n), np.zeros(max(n, ni)), np.linalg.inv(w_inv),
-                           np.zeros((ni, ni)), np.zeros((ni, ni)), np.zeros(ni),
-                           np.zeros((p, ni)), np.zeros(p), np.zeros(p), qp)  # fmt: skip
+                           np.zeros(max(n, ni)), np.linalg.inv(w_inv), np.zeros((ni, ni)),
+                           np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
+                           np.zeros(p), qp)  # fmt: skip
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, damping, rho, dt,
+                  u):  # fmt: skip
+    """Whether eq. (33)'s ``u`` passes a row of the
+    :class:`~pathfollow.control.limits.HardLimits` ``lim`` (then :func:`constrain` replaces
+    it): q̈ from one solve, checked limit by limit without building the rows. ``m_chol`` is
+    M's Cholesky factor and ``m_solved[:, 0]`` M⁻¹(Cq̇ + G + Dq̇), as the robot's kinematics
+    left them."""
+    n = q.shape[0]
+    qdd, col, diag = check.qdd, check.column, check.minv_diag
+    for j in range(n):
+        qdd[j] = gain[j] * u[j]
+    _chol_solve(m_chol, n, qdd)
+    for j in range(n):
+        qdd[j] -= m_solved[j, 0]
+    if damping_any(damping):
+        _inverse_diagonal(m_chol, n, diag, col)
+    return passes_a_limit(lim, q, dq, gamma_b, psi, qdd, diag, damping, u, rho, dt, TOLERANCE)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol, m_solved,
               gain, damping, rho, dt, u):  # fmt: skip
-    """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``: ``u`` holds eq.
-    (33)'s solution and is replaced by the QP's when a row is passed. ``m_chol`` is M's
-    Cholesky factor and ``m_solved[:, 0]`` M⁻¹(Cq̇ + G + Dq̇), as the robot's kinematics left
-    them. Returns (stage, binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
+    """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
+    solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
+    ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. Returns (stage, binding row or
+    −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
     col = cw.column
-    # first the cheap check: q̈ of eq. (33)'s u (one solve) against each limit
-    for j in range(n):
-        col[j] = gain[j] * u[j]
-    _chol_solve(m_chol, n, col)
-    for j in range(n):
-        col[j] -= m_solved[j, 0]
-        cw.fq[j] = col[j]  # (q̈ for now)
-    diag = cw.minv_diag
-    if damping_any(damping):
-        _inverse_diagonal(m_chol, n, diag, col)
-    if not passes_a_limit(lim, q, dq, gamma_b, psi, cw.fq, diag, damping, u, rho, dt,
-                          TOLERANCE):  # fmt: skip
-        return UNCONSTRAINED, -1, 0, 0.0
     for c in range(n):  # M⁻¹ by columns, from the factor the kinematics made
         for j in range(n):
             col[j] = 0.0

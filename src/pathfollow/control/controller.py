@@ -26,7 +26,7 @@ from ..linalg import subtract_symmetric_product
 from ..path import Path
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import setting
-from .constrained import constrained_work
+from .constrained import check_work, constrained_work
 from .limits import LimitsConfig, hard_limits, limit_names
 from .loops import (
     CRUISE,
@@ -40,10 +40,13 @@ from .redundancy import Limits
 from .robust import robust_parameters
 from .step import (
     DIAGNOSTICS,
+    FINITE,
+    LIMITED,
+    NOT_FINITE,
     Gains,
     StateArrays,
-    control_step,
-    evaluate_law,
+    control_law,
+    limited_law,
     make_plan,
     step_work,
 )
@@ -341,7 +344,8 @@ _FIELD_MEANING = {
     "base": "the base pose (x [m], y [m], θ [rad])",
     "psi": "{n} steering angle(s) [rad] (none for a {base} base)",
 }
-_LOOSE = (5, 6, 7, 8)  # control_step's arguments that may be views: q, q̇, base, ψ
+_LOOSE = (6, 7, 8, 9)  # control_law's arguments that may be views: q, q̇, base, ψ
+_LIMITED_LOOSE = (2, 3, 4)  # limited_law's: q, q̇, ψ
 
 
 class SentInputs(NamedTuple):
@@ -400,23 +404,25 @@ class Controller:
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
         self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
-        self._work = step_work(robot.p, ni, robot.work(), base.delta_b)
+        self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
+        self._trial = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1)).arrays
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
-            self._constrained, self.w_inv, self._work, arm.mass, arm.nle, self._state.arrays,
+            check_work(n), self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
+            self._state.arrays, self._trial,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
-        self._output = self._work.output[: self._layout.gamma_b.stop]
+        self._output = output[: self._layout.gamma_b.stop]
         lay = self._layout
         self.sent = SentInputs(self._output[lay.u_m], self._output[lay.gamma_b],
                                self._output[lay.gamma_s])  # fmt: skip
         self._frame_terms = robot.arm.frame_terms
         self._pitch = robot.p == 4
-        self._evaluate: Any = None
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         self._kernel: Any = None
+        self._limited: Any = None
         self._subtract: Any = None
         self._dt = -1.0  # the last step length checked
         self.reset()
@@ -478,14 +484,40 @@ class Controller:
                 self._subtract = bind(subtract_symmetric_product, arm.mass, disturbance, arm.nle,
                                       loose=(1,))  # fmt: skip
             self._subtract(arm.mass, disturbance, arm.nle)  # Cq̇ + G − M d
-        if self._kernel is None:  # bound to the argument types once
-            self._kernel = bind(control_step, self._plan, *frame, m.q, m.dq, m.base, m.psi, dt,
-                                loose=_LOOSE)  # fmt: skip
-        if not self._kernel(self._plan, *frame, m.q, m.dq, m.base, m.psi, dt):
-            if not known:
-                lam[0] = np.nan
-            raise self._not_finite(m)
+        kernel = self._kernel
+        status = (
+            self._run_law(False, frame, m, dt) if kernel is None
+            else kernel(self._plan, False, *frame, m.q, m.dq, m.base, m.psi, dt)
+        )  # fmt: skip
+        if status != FINITE:
+            if status == LIMITED:
+                status = self._run_limited(False, m, dt)
+            if status == NOT_FINITE:
+                if not known:
+                    lam[0] = np.nan
+                raise self._not_finite(m)
         return Command(self._output.copy(), self._layout)
+
+    def _run_law(self, evaluation: bool, frame: tuple, m: Measurement | RobotState,
+                 dt: float) -> int:  # fmt: skip
+        """The compiled law (:func:`~pathfollow.control.step.control_law`), and its QP when a
+        hard limit binds; each kernel bound to the argument types at its first call."""
+        if self._kernel is None:
+            self._kernel = bind(control_law, self._plan, evaluation, *frame, m.q, m.dq, m.base,
+                                m.psi, dt, loose=_LOOSE)  # fmt: skip
+        status = self._kernel(self._plan, evaluation, *frame, m.q, m.dq, m.base, m.psi, dt)
+        return self._run_limited(evaluation, m, dt) if status == LIMITED else int(status)
+
+    def _run_limited(self, evaluation: bool, m: Measurement | RobotState, dt: float) -> int:
+        """The step's end when a hard limit binds: the QP kernel."""
+        if self._limited is None:
+            self._limited = self.limited_kernel(m.q, m.dq, m.psi, dt)
+        return int(self._limited(self._plan, evaluation, m.q, m.dq, m.psi, dt))
+
+    def limited_kernel(self, q: np.ndarray, dq: np.ndarray, psi: np.ndarray, dt: float) -> Any:
+        """The step's QP kernel, bound (compiled, or loaded from numba's cache, the first
+        time a limit binds; ``pathfollow compile`` does it ahead)."""
+        return bind(limited_law, self._plan, False, q, dq, psi, dt, loose=_LIMITED_LOOSE)
 
     def evaluate(self, state: RobotState, controller_state: ControllerState) -> Command:
         """The control law at ``state`` for the controller in ``controller_state``, without
@@ -511,11 +543,11 @@ class Controller:
                                    "and the time must be finite")  # fmt: skip
         if cs.lam[0] != cs.lam[0]:  # unknown: a global projection on a copy
             cs = cs._replace(lam=np.array([self.path.project(self.robot.output(state))]))
+        trial = self._trial  # what the compiled law reads in an evaluation
+        for name in StateArrays._fields:
+            getattr(trial, name)[:] = getattr(cs, name)
         frame = self._frame_terms(state.q, state.dq, self._pitch)
-        args = (self._plan, cs, *frame, state.q, state.dq, state.base, state.psi)
-        if self._evaluate is None:
-            self._evaluate = bind(evaluate_law, *args, loose=tuple(i + 1 for i in _LOOSE))
-        if not self._evaluate(*args):
+        if self._run_law(True, frame, state, 0.0) == NOT_FINITE:
             raise self._not_finite(state)
         record = self._output.copy()
         record[self._layout.gamma_b] = cs.gamma_b  # the state's, not half a period ahead

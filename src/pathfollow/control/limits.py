@@ -312,7 +312,7 @@ def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
     return 1.0 / dt
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt, tol):
     """Whether ``u`` passes any row of :func:`limit_rows` by more than ``tol`` × (1 + |d|),
     from the joint accelerations ``qdd`` it gives and the diagonal of M⁻¹ (used only where

@@ -28,13 +28,20 @@ from ..layout import Field, offsets, offsets_type, size
 from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
 from ..robot.arm import ArmTerms
 from ..robot.model import KinematicsWork, RobotData, output_kinematics
-from .constrained import PATH_RELAXED, SPEED_RELAXED, ConstrainedWork, constrain
+from .constrained import (
+    PATH_RELAXED,
+    SPEED_RELAXED,
+    UNCONSTRAINED,
+    CheckWork,
+    ConstrainedWork,
+    constrain,
+    passes_limits,
+)
 from .limits import HardLimits
 from .linearization import alpha_beta
 from .loops import Reference, tangential_reference, transversal_loop
 from .redundancy import (
     Limits,
-    RedundancyWork,
     base_sigma_min,
     preferred_input,
     redundancy_work,
@@ -109,37 +116,50 @@ DIAGNOSTICS = (
 DiagnosticsOffsets = offsets_type("DiagnosticsOffsets", DIAGNOSTICS, __name__)
 
 
-class StepWork(NamedTuple):
-    """Buffers of one controller, allocated once. The step's outputs are views into one flat
-    ``output`` (diagnostics, u, γ_b to send, γ_b after the step), so that one copy hands
-    them all to Python."""
-
-    y: np.ndarray
-    ydot: np.ndarray
-    a: np.ndarray
-    B: np.ndarray
-    chart: np.ndarray
-    alpha: np.ndarray
-    beta: np.ndarray
-    v: np.ndarray
-    r: np.ndarray
-    kinematics: KinematicsWork
-    redundancy: RedundancyWork
-    u: np.ndarray  # (ni,): (u_m, u_b, γ_s), eq. (33)
-    gamma_out: np.ndarray  # (2, δb): γ_b to send (half a period ahead), γ_b after the step
-    diagnostics: np.ndarray  # DIAGNOSTICS
-    output: np.ndarray  # (diagnostics, u, gamma_out[0], gamma_out[1])
+@structref.register
+class StepWorkType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
 
-def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> StepWork:
+class StepWork(structref.StructRefProxy):
+    """Buffers of one controller, allocated once (:func:`step_work`). The step's outputs are
+    views into one flat ``output`` (diagnostics, u, γ_b to send, γ_b after the step), so that
+    one copy hands them all to Python.
+
+    Fields: y, ydot, a (p,), B (p, ni) of the output; chart (:data:`CHART_FIELDS`); alpha
+    (p,), beta (p, ni), v (p,), r (ni,); the ``kinematics`` and ``redundancy`` records; u
+    (ni,), (u_m, u_b, γ_s) of eq. (33); gamma_out (2, δb), γ_b to send (half a period
+    ahead) and γ_b after the step; diagnostics (:data:`DIAGNOSTICS`); output.
+
+    A numba structref, not a record of arrays: the step reads it at the cost of one reference
+    count, where a record costs one an array (25 here)."""
+
+
+_WORK_FIELDS = ["y", "ydot", "a", "B", "chart", "alpha", "beta", "v", "r", "kinematics",
+                "redundancy", "u", "gamma_out", "diagnostics", "output"]  # fmt: skip
+structref.define_proxy(StepWork, StepWorkType, _WORK_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_work(y, ydot, a, B, chart, alpha, beta, v, r, kinematics, redundancy, u, gamma_out,
+              diagnostics, output):  # fmt: skip
+    return StepWork(y, ydot, a, B, chart, alpha, beta, v, r, kinematics, redundancy, u,
+                    gamma_out, diagnostics, output)  # fmt: skip
+
+
+def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> tuple[StepWork, np.ndarray]:
+    """The buffers of a controller with p outputs, ni inputs and δb base inputs, and their
+    flat ``output`` (diagnostics, u, γ_b to send, γ_b after the step)."""
     nd = size(DIAGNOSTICS, p)
     output = np.zeros(nd + ni + 2 * db)
-    return StepWork(
+    work = _new_work(
         np.zeros(p), np.zeros(p), np.zeros(p), np.zeros((p, ni)), np.zeros(size(CHART_FIELDS, p)),
         np.zeros(p), np.zeros((p, ni)), np.zeros(p), np.zeros(ni), kinematics,
         redundancy_work(p, ni), output[nd : nd + ni], output[nd + ni :].reshape(2, db),
         output[:nd], output,
     )  # fmt: skip
+    return work, output
 
 
 @structref.register
@@ -154,64 +174,60 @@ class StepPlan(structref.StructRefProxy):
 
 
 _PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "hard",
-                "hard_on", "constrained", "w_inv", "offsets", "work", "mass", "nle",
-                "state"]  # fmt: skip
+                "hard_on", "check", "constrained", "w_inv", "offsets", "work", "mass", "nle",
+                "state", "trial"]  # fmt: skip
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, constrained,
-              w_inv, lay, work, mass, nle, state):  # fmt: skip
-    return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on,
-                    constrained, w_inv, lay, work, mass, nle, state)  # fmt: skip
+def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
+              constrained, w_inv, lay, work, mass, nle, state, trial):  # fmt: skip
+    return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
+                    constrained, w_inv, lay, work, mass, nle, state, trial)  # fmt: skip
 
 
 def make_plan(
     chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
-    hard: HardLimits, constrained: ConstrainedWork, w_inv: np.ndarray, work: StepWork,
-    mass: np.ndarray, nle: np.ndarray, state: StateArrays,
+    hard: HardLimits, check: CheckWork, constrained: ConstrainedWork, w_inv: np.ndarray,
+    work: StepWork, mass: np.ndarray, nle: np.ndarray, state: StateArrays, trial: StateArrays,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass`` and ``nle`` are the views of Pinocchio's M and
-    Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own.
+    Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own,
+    ``trial`` the one an evaluation reads (:func:`control_law`).
 
     The hard limits' records are fields of their own, read only when the limits are on
-    (``hard_on``): reading a record of arrays costs a reference count per array, and a step
-    that binds no limit should not pay for the QP's buffers."""
-    p = work.y.shape[0]
+    (``hard_on``), and the QP's only by :func:`limited_law`: reading a record of arrays costs
+    a reference count per array, and a step that binds no limit should not pay for them."""
+    p = chart.coeffs.shape[2]  # the output dimension
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
     return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard,
-                     bool(hard.enabled), constrained, w_inv, lay, work, mass, nle,
-                     state)  # fmt: skip
+                     bool(hard.enabled), check, constrained, w_inv, lay, work, mass, nle,
+                     state, trial)  # fmt: skip
+
+
+#: what :func:`control_law` and :func:`limited_law` return
+NOT_FINITE, FINITE, LIMITED = 0, 1, 2
 
 
 @nb.njit(cache=True, error_model="numpy")
-def control_step(plan, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
-    """:func:`control_law` in the plan's own state, advanced by dt when the result is finite;
-    Pinocchio's frame terms given, its M and Cq̇ + G read where it wrote them."""
+def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
+    """One evaluation of the control law, Pinocchio's frame terms given (its M and Cq̇ + G read
+    where it wrote them): writes ``plan.work``'s u (eq. 33), diagnostics and ``gamma_out``
+    (γ_b to send, dt/2 ahead, and γ_b after dt, both by eq. 8 with u_b held; the integrals
+    after dt go into the diagnostics).
+
+    A step (``evaluation`` False) reads the plan's own state and, when the result is finite,
+    advances it by dt; an evaluation reads ``plan.trial`` and advances nothing. Returns
+    :data:`FINITE` or :data:`NOT_FINITE` (η1, η2 and u), or :data:`LIMITED` when eq. (33)'s u
+    passes a hard limit: then :func:`limited_law` finishes the step (compiled only for a run
+    that needs it)."""
+    state = plan.trial if evaluation else plan.state
     arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
-    return control_law(plan, plan.state, arm, q, dq, base, psi, dt, True)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def evaluate_law(plan, state, position, rotation, jacobian, jdq, q, dq, base, psi):
-    """:func:`control_law` in ``state`` (a :class:`StateArrays`), advancing nothing."""
-    arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
-    return control_law(plan, state, arm, q, dq, base, psi, 0.0, False)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
-    """One evaluation of the control law in controller state ``state`` (a
-    :class:`StateArrays`, whose λ* is the projection's warm start); writes ``plan.work``'s u
-    (eq. 33), diagnostics and ``gamma_out``: γ_b to send (dt/2 ahead) and γ_b after dt, both
-    by eq. (8) with u_b held; the integrals after dt go into the diagnostics. With ``commit``
-    and a finite result, advances ``state`` by dt. Returns whether η1, η2 and u are finite."""
     w, g, lay, cl = plan.work, plan.gains, plan.offsets, plan.chart_offsets
     gamma_b, xi_integral = state.gamma_b, state.xi_integral
     speed_integral, t, lam = state.speed_integral[0], state.t[0], state.lam[0]
     p = w.y.shape[0]
     m = p - 1
-    n = q.shape[0]
     output_kinematics(plan.robot, arm, dq, base, psi, gamma_b, g.rho, w.kinematics,
                       w.y, w.ydot, w.a, w.B)  # fmt: skip
     ch = w.chart
@@ -236,16 +252,6 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
     if psi.shape[0] > 0:
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
     sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
-    sigma_base = base_sigma_min(w.beta, n, w.redundancy.base_gram)
-    stage, binding, active, shortfall = 0, -1, 0, 0.0
-    if plan.hard_on:  # the limits: a QP when eq. (33)'s u passes one
-        kin = w.kinematics
-        stage, binding, active, shortfall = constrain(
-            plan.hard, plan.constrained, w.beta, w.alpha, v, w.r, w_inv, mu2, q, dq, gamma_b, psi,
-            kin.cholesky, kin.solved, plan.robot.gain, plan.robot.damping, g.rho, dt, w.u,
-        )  # fmt: skip
-    slowed = stage >= SPEED_RELAXED
-    hold = hold or stage >= PATH_RELAXED  # (no wind-up of ∫ξ1 while ξ's rows give way)
 
     d = w.diagnostics
     d[lay.lam] = ch[cl.lam]
@@ -267,25 +273,66 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
         d[lay.y + j] = w.y[j]
         d[lay.ydot + j] = w.ydot[j]
         d[lay.alpha + j] = w.alpha[j]
-    # conditional integration: no wind-up of the speed loop while a limit holds the speed back
-    d[lay.speed_integral] = speed_integral + (0.0 if slowed else dt * err)
-    d[lay.sigma_min_base] = sigma_base
+    d[lay.speed_integral] = speed_integral + dt * err
+    d[lay.sigma_min_base] = base_sigma_min(w.beta, q.shape[0], w.redundancy.base_gram)
+    if plan.hard_on:  # the limits: a QP (limited_law) when eq. (33)'s u passes one
+        kin, robot = w.kinematics, plan.robot
+        if passes_limits(plan.hard, plan.check, q, dq, gamma_b, psi, kin.cholesky, kin.solved,
+                         robot.gain, robot.damping, g.rho, dt, w.u):  # fmt: skip
+            return LIMITED
+    return _close(plan, state, dt, UNCONSTRAINED, -1, 0, 0.0, not evaluation)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def limited_law(plan, evaluation, q, dq, psi, dt):
+    """The end of :func:`control_law`'s step (or evaluation) when it returned
+    :data:`LIMITED`, at the same state and arguments: the limits' QP
+    (:func:`~pathfollow.control.constrained.constrain`) replaces u, then the step closes as
+    :func:`control_law` would. Returns :data:`FINITE` or :data:`NOT_FINITE`."""
+    state = plan.trial if evaluation else plan.state
+    w, g, kin, robot = plan.work, plan.gains, plan.work.kinematics, plan.robot
+    w_inv = w.redundancy.w_inv if psi.shape[0] > 0 else plan.w_inv  # as control_law used it
+    mu2 = w.diagnostics[plan.offsets.mu2]
+    stage, binding, active, shortfall = constrain(
+        plan.hard, plan.constrained, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
+        state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt, w.u,
+    )  # fmt: skip
+    return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _close(plan, state, dt, stage, binding, active, shortfall, commit):
+    """The step's last part, once u is final: what the limits did into the diagnostics (while
+    a limit holds the speed back the speed loop does not integrate: conditional integration;
+    while ξ's rows give way neither does ∫ξ1), γ_b to send and after dt by eq. (8) with u_b
+    held for τ, γ_b(t + τ) = e^{ρτ} γ_b(t) + (e^{ρτ} − 1)/ρ u_b; with ``commit`` and a finite
+    result, the state advanced by dt."""
+    w, g, lay = plan.work, plan.gains, plan.offsets
+    d, u = w.diagnostics, w.u
+    gamma_b, xi_integral = state.gamma_b, state.xi_integral
+    m = xi_integral.shape[0]
+    n = plan.mass.shape[0]
+    slowed = stage >= SPEED_RELAXED
+    if slowed:
+        d[lay.speed_integral] = state.speed_integral[0]
+    if stage >= PATH_RELAXED:
+        for j in range(m):
+            d[lay.xi_integral + j] = xi_integral[j]
     d[lay.limit_stage] = stage
     d[lay.binding_limit] = binding
     d[lay.active_limits] = active
     d[lay.eta_shortfall] = shortfall
     d[lay.speed_limited] = 1.0 if slowed else 0.0
 
-    # eq. (8) with u_b held for τ: γ_b(t + τ) = e^{ρτ} γ_b(t) + (e^{ρτ} − 1)/ρ u_b
     rho = g.rho
     for row, tau in enumerate((0.5 * dt, dt)):
         decay = np.exp(rho * tau)
         gain = (decay - 1.0) / rho if rho != 0.0 else tau
         for j in range(gamma_b.shape[0]):
-            w.gamma_out[row, j] = decay * gamma_b[j] + gain * w.u[n + j]
-    finite = np.isfinite(eta1) and np.isfinite(eta2)
-    for j in range(w.u.shape[0]):
-        finite = finite and np.isfinite(w.u[j])
+            w.gamma_out[row, j] = decay * gamma_b[j] + gain * u[n + j]
+    finite = np.isfinite(d[lay.eta1]) and np.isfinite(d[lay.eta2])
+    for j in range(u.shape[0]):
+        finite = finite and np.isfinite(u[j])
     if commit and finite:
         for j in range(gamma_b.shape[0]):
             gamma_b[j] = w.gamma_out[1, j]
@@ -293,6 +340,6 @@ def control_law(plan, state, arm, q, dq, base, psi, dt, commit):
             for j in range(m):
                 xi_integral[j] = d[lay.xi_integral + j]
         state.speed_integral[0] = d[lay.speed_integral]
-        state.t[0] = t + dt
+        state.t[0] = state.t[0] + dt
         state.lam[0] = d[lay.lam]
-    return finite
+    return FINITE if finite else NOT_FINITE
