@@ -33,3 +33,47 @@ def test_a_zoo_cell(tmp_path, arm, base, path, outcome):
     assert cell.outcome == outcome, cell
     assert cell.violation == 0.0, cell  # no limit passed, on the nominal plant
     assert cell.cross_mm is not None and cell.cross_mm <= 1.0, cell
+
+
+def _first_seconds(tmp_path, arm, base, kind, seconds):
+    """The zoo cell's scenario, run for its first ``seconds`` (no settling time)."""
+    from pathfollow.run import run_scenario
+    from pathfollow.scenarios import load_scenario
+
+    h0, reach = robot_zoo.geometry(arm, base)
+    file = tmp_path / "cell.toml"
+    points, closed = robot_zoo.waypoints(kind, base, h0, reach)
+    file.write_text(robot_zoo.scenario_text(arm, base, kind, points, closed))
+    overrides = [f"duration={seconds}", "settle_s=0", "log_rate=1000"]
+    result = run_scenario(load_scenario(str(file), overrides))
+    return result, result.summary()
+
+
+def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp_path):
+    """SO-100 on a fixed base, an S it cannot reach: at t ≈ 2 s the barriers and the input
+    bounds cannot all be met. Stage 4 dropped the barriers, and the path's penalties drove the
+    wrist to 26 rad/s past its limit within a step; the barriers softened (slack rows) brake
+    as hard as the inputs allow, and no limit is passed."""
+    result, s = _first_seconds(tmp_path, "so100", "fixed", "s-curve", 3.0)
+    assert s["termination"] == "completed"
+    assert (result["limit_stage"] == 4).any()  # the case: barriers infeasible
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+
+
+def test_a_posture_the_arm_cannot_hold_against_gravity_is_not_preferred(tmp_path):
+    """PR2's best-conditioned posture needs 39 N·m at its shoulder, of 30 (its counterbalance
+    springs are not in the model): the arm fell through every limit. The preferred posture is
+    now one it holds with at most half of each joint's effort, and it follows its loop."""
+    from pathfollow.control.controller import HOLDING_SHARE
+
+    result, s = _first_seconds(tmp_path, "pr2", "omni", "loop", 2.0)
+    arm = result.robot.arm
+    effort = arm.actuator.gain * arm.actuator.limit
+    posture = 0.5 * (result.limits.q_min + result.limits.q_max)
+    assert arm.holding_share(posture, effort) <= HOLDING_SHARE
+    assert s["termination"] == "completed"
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])

@@ -12,9 +12,17 @@ priority, never the limits (each stage runs only if the one before is infeasible
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
       so the output slows down (down to a stop) on the path instead of leaving it
 3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η
-4     only the input bounds stay (a start so far outside a limit that the barriers
-      cannot all be met with the inputs there are)
+4     the barriers give way too (the rows of the joints' positions and velocities, the
+      base's speeds and the steering angle: states the inputs steer, where a limit
+      cannot always be held by the inputs there are, a joint moving fast toward its
+      bound with too little torque to brake, say): each is held as nearly as the input
+      bounds allow, by a slack s_i in C_i u − s_i <= d_i with a penalty w_s s_i², and
+      the path is let go for that step; the input bounds stay exact
 ====  ============================================================================
+
+Stage 4 brakes as hard as the inputs allow where stages 1-3 find the barriers infeasible;
+dropping the barriers there instead (as an earlier version did) let the path's penalties drive
+a light wrist to 40 rad/s within a step.
 
 With eq. (33)'s damping active (μ² > 0, near rank loss of β), the path's rows are penalties of
 weight 1/μ² from stage 1 on, which is eq. (33)'s damped inverse (push-through identity).
@@ -31,12 +39,15 @@ from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_columns, row_
 from .qp import INACCURATE, SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
-UNCONSTRAINED, PATH_EXACT, SPEED_RELAXED, PATH_RELAXED, INPUTS_ONLY, UNSOLVED = 0, 1, 2, 3, 4, 5
+UNCONSTRAINED, PATH_EXACT, SPEED_RELAXED, PATH_RELAXED, LIMITS_SOFT, UNSOLVED = 0, 1, 2, 3, 4, 5
 
 #: the penalties of the path's rows that give way, relative to W (stages 2 and 3): far above
 #: W and each other, and low enough that H stays well conditioned for the solver (with 1e6 and
 #: 1e9 its answers failed their own check at TIAGo's reach edge, every stage in turn)
 SPEED_PENALTY, CROSS_TRACK_PENALTY = 1e4, 1e6
+#: stage 4's penalty of a barrier's slack, relative to W and to the row's norm: above the
+#: cross-track rows' (a barrier comes before the path), within the solver's conditioning
+SLACK_PENALTY = 1e8
 #: a row counts as passed beyond this share of (1 + |d|)
 TOLERANCE = 1e-9
 
@@ -70,6 +81,41 @@ class ConstrainedWork(NamedTuple):
     f: np.ndarray  # (p,)
     nu: np.ndarray  # (p,) v − α
     qp: QPWork
+    soft: SoftWork
+
+
+class SoftWork(NamedTuple):
+    """Stage 4's problem (:func:`_soften`): the unknowns (u, s), one slack s_k a barrier row."""
+
+    barriers: np.ndarray  # (mb,) int: the barrier rows of :func:`limit_rows`
+    H: np.ndarray  # (ni + mb, ni + mb)
+    g: np.ndarray  # (ni + mb,)
+    C: np.ndarray  # (mc, ni + mb)
+    E: np.ndarray  # (1, ni + mb) (no equality: a placeholder)
+    f: np.ndarray  # (1,)
+    qp: QPWork
+
+
+def barrier_rows(n: int, db: int, ds: int) -> np.ndarray:
+    """The rows of :func:`limit_rows` that bound a state the inputs steer (a joint's
+    position and velocity, the base's γ_b, the steering angle), not an input itself."""
+    rows = [6 * i + k for i in range(n) for k in range(4)]
+    rows += [6 * n + 4 * j + k for j in range(db + ds) for k in range(2)]
+    return np.array(rows, np.int64)
+
+
+def soft_work(n: int, db: int, ds: int) -> SoftWork:
+    ni, mc = n + db + ds, row_count(n, db, ds)
+    barriers = barrier_rows(n, db, ds)
+    nv = ni + len(barriers)
+    qp = qp_work(nv, 1, mc)
+    first, last = row_columns(n, db, ds)
+    last[barriers] = ni + 1 + np.arange(len(barriers))  # (through the row's own slack)
+    qp.first[:], qp.last[:] = first, last
+    C = np.zeros((mc, nv))
+    C[barriers, ni + np.arange(len(barriers))] = -1.0
+    return SoftWork(barriers, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros((1, nv)),
+                    np.zeros(1), qp)  # fmt: skip
 
 
 def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> ConstrainedWork:
@@ -82,7 +128,7 @@ def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> Con
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
                            np.zeros(max(n, ni)), np.linalg.inv(w_inv), np.zeros((ni, ni)),
                            np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
-                           np.zeros(p), qp)  # fmt: skip
+                           np.zeros(p), qp, soft_work(n, db, ds))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -143,36 +189,26 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
         cw.nu[i] = v[i] - alpha[i]
     stage = PATH_EXACT
     outcome = -1
-    while stage <= INPUTS_ONLY:
-        if stage == INPUTS_ONLY:  # only the boxes on u: drop the barriers' rows
-            for i in range(n):
-                for k in range(4):
-                    d[6 * i + k] = np.inf
-            for j in range(gamma_b.shape[0]):
-                d[6 * n + 4 * j] = np.inf
-                d[6 * n + 4 * j + 1] = np.inf
-            for j in range(psi.shape[0]):
-                d[mc - 4 * (psi.shape[0] - j)] = np.inf
-                d[mc - 4 * (psi.shape[0] - j) + 1] = np.inf
+    while stage <= PATH_RELAXED:
         me = _objective(cw, W, beta, r, mu2, scale, stage)
         outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
                               cw.qp)  # fmt: skip
         if outcome == SOLVED:
             break
-        if stage == INPUTS_ONLY and outcome == INACCURATE:
-            outcome = SOLVED  # bounds on u alone are always feasible: the clip below meets them
-            break
         stage += 1
+    x, lam, me_used = cw.qp.x, cw.qp.multipliers, _equalities(stage, p, mu2)
+    if outcome != SOLVED:  # the barriers cannot all be held: as nearly as the inputs allow
+        outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p)
+        x, lam, me_used = cw.soft.qp.x, cw.soft.qp.multipliers, 0
     if outcome != SOLVED:  # (numerically lost): eq. (33)'s u inside the input bounds
         for i in range(n):
             u[i] = min(max(u[i], lim.u_lower[i]), lim.u_upper[i])
         return UNSOLVED, -1, 0, 0.0
-    x = cw.qp.x
     for j in range(ni):
         u[j] = x[j]
     clip_to_boxes(lim, n, gamma_b.shape[0], u)
-    lam = cw.qp.multipliers
-    me_used = _equalities(stage, p, mu2)  # the inequalities' multipliers follow these
+    # the binding row: the largest multiplier, by the row's norm (the inequalities'
+    # multipliers follow the exact rows')
     binding, strongest, active = -1, 0.0, 0
     for i in range(mc):
         mult = lam[me_used + i]
@@ -188,6 +224,42 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
     for j in range(ni):
         achieved += beta[0, j] * u[j]
     return stage, binding, active, v[0] - achieved
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _soften(cw, W, beta, r, mu2, scale, C, d, p):
+    """Stage 4 (module docstring): ‖u − r‖²_W and a slack of penalty ``SLACK_PENALTY`` ·
+    scale / ‖C_k‖² for each barrier row k, the input bounds exact. The path's rows are left
+    out: with them, a cross-track error large enough outweighs any penalty, and the barriers
+    come first. Always feasible (the input bounds are); returns the solver's outcome,
+    INACCURATE taken as solved (the step clips u to its bounds)."""
+    sw = cw.soft
+    ni = W.shape[0]
+    H, g = sw.H, sw.g
+    nv = g.shape[0]
+    for a in range(nv):
+        for b in range(nv):
+            H[a, b] = 0.0
+        g[a] = 0.0
+    for a in range(ni):
+        acc = 0.0
+        for b in range(ni):
+            H[a, b] = W[a, b]
+            acc -= W[a, b] * r[b]
+        g[a] = acc
+    for i in range(C.shape[0]):
+        for j in range(ni):
+            sw.C[i, j] = C[i, j]
+    for k in range(sw.barriers.shape[0]):
+        row = sw.barriers[k]
+        norm = 0.0
+        for j in range(ni):
+            norm += C[row, j] * C[row, j]
+        # (a row without a bound, d = +inf, or without inputs, C_k = 0: the slack stays 0)
+        H[ni + k, ni + k] = SLACK_PENALTY * scale / (norm if norm > 1e-12 else 1.0)
+    mc = C.shape[0]
+    outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, sw.C, d, mc, TOLERANCE, 8 * (mc + p), sw.qp)
+    return SOLVED if outcome == INACCURATE else outcome
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -151,6 +151,9 @@ POSTURES = ("reference", "middle")
 #: a middle posture this badly conditioned (σ_min / σ_max of the tool's position Jacobian) is
 #: not preferred: "reference" then takes the best-conditioned posture near it
 SINGULAR_POSTURE = 0.2
+#: nor is one the arm holds against gravity only with more than this share of a joint's
+#: effort bound (the rest is for moving): "reference" then takes one it holds with less
+HOLDING_SHARE = 0.5
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -384,9 +387,10 @@ class Controller:
             robust_parameters(config.robust_bound, config.boundary_layer, k1, k2, k0),
         )  # fmt: skip
         self.reference = _reference(config, path)
-        q_min, q_max = _intervals(config.joint_intervals, robot, config.posture)
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
         u_max = _vector(lim, n, "input_limits", positive=True)
+        effort = np.abs(robot.arm.actuator.gain) * u_max  # [N·m or N] at rest
+        q_min, q_max = _intervals(config.joint_intervals, robot, config.posture, effort)
         if config.posture_damping is None:
             kd = _default_posture_damping(robot, q_min, q_max, u_max)
         else:
@@ -720,23 +724,29 @@ UNBOUNDED_INTERVAL = (-math.pi, math.pi)
 
 
 def _intervals(
-    intervals, robot: MobileManipulator, posture: str = "reference"
-) -> tuple[np.ndarray, np.ndarray]:
+    intervals, robot: MobileManipulator, posture: str = "reference",
+    effort: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Eq. (31)'s preferred intervals: given; else, where the model has a reference posture
     (:attr:`~pathfollow.robot.arm.Arm.reference`), centred on it (inside the limits) and as
     wide as the limits (a turn for a joint without them); else the joint's limits, or for a
     joint without limits (continuous) a turn about 0. With ``posture`` "reference" and no
     interval given, a posture (the model's reference, else the middle) that is nearly
-    singular (:data:`SINGULAR_POSTURE`) is replaced by the best-conditioned one near it: a
-    UR's middle is a stretched arm, PR2's SRDF reference a singular one."""
+    singular (:data:`SINGULAR_POSTURE`), or that the arm holds against gravity only with more
+    than :data:`HOLDING_SHARE` of a joint's ``effort`` bound, is replaced by the
+    best-conditioned one near it that it holds: a UR's middle is a stretched arm, PR2's SRDF
+    reference a singular one, and PR2's best-conditioned posture one its shoulder cannot hold
+    (its counterbalance springs are not in the model)."""
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
     unbounded = ~(np.isfinite(lo) & np.isfinite(hi))
     lo[unbounded], hi[unbounded] = UNBOUNDED_INTERVAL
     reference = getattr(robot.arm, "reference", None) if posture == "reference" else None
     if posture == "reference" and intervals is None:
         start = 0.5 * (lo + hi) if reference is None else np.clip(reference, lo, hi)
-        if robot.arm.conditioning(start) < SINGULAR_POSTURE:
-            reference = robot.arm.well_conditioned_posture(start)
+        arm = robot.arm
+        held = effort is None or arm.holding_share(start, effort) <= HOLDING_SHARE
+        if not held or arm.conditioning(start) < SINGULAR_POSTURE:
+            reference = arm.well_conditioned_posture(start, effort=effort, holding=HOLDING_SHARE)
     if reference is not None:
         inside = np.clip(reference, robot.arm.lower, robot.arm.upper)
         half = 0.5 * (hi - lo)

@@ -104,7 +104,7 @@ DIAGNOSTICS = (
         "1",
         "",
         "0 eq. (33); 1 limits held, path exact; 2 speed relaxed; "
-        "3 cross-track relaxed; 4 inputs only; 5 unsolved",
+        "3 cross-track relaxed; 4 barriers soft (held as nearly as the inputs allow); 5 unsolved",
     ),
     Field("binding_limit", "1", "", "the limit row with the largest multiplier (−1: none)"),
     Field("active_limits", "1", "", "how many limit rows are active"),

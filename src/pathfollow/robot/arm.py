@@ -228,20 +228,37 @@ class Arm:
         sv = np.linalg.svd(J, compute_uv=False)
         return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
 
-    def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512) -> np.ndarray:
+    def holding_share(self, q: np.ndarray, effort: np.ndarray) -> float:
+        """The largest share of its bound ``effort`` [N·m or N, per joint] a joint needs to
+        hold the arm still at q against gravity, max |G_i(q)| / effort_i: above 1 the arm
+        cannot hold itself there (a counterbalanced arm whose springs the model lacks: PR2's
+        shoulder needs 39 N·m of its 30)."""
+        gravity = self._pin.computeGeneralizedGravity(self.model, self.model.createData(), q)
+        return float(np.max(np.abs(gravity) / effort))
+
+    def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512,
+                                 effort: np.ndarray | None = None,
+                                 holding: float = 1.0) -> np.ndarray:  # fmt: skip
         """The posture, among ``middle`` and ``samples`` seeded draws within ±90° of it
         (inside the limits), where the tool's position Jacobian is best conditioned
         (:meth:`conditioning`): a preferred posture for an arm whose limits say nothing
-        (±360°: the middle is a stretched, singular arm)."""
+        (±360°: the middle is a stretched, singular arm). With ``effort``, only postures the
+        arm holds against gravity with at most ``holding`` of it (:meth:`holding_share`)
+        compete; if none does, the one that needs the least."""
         rng = np.random.default_rng(0)  # reproducible: the same robot, the same posture
         lo = np.maximum(self.lower, middle - 0.5 * np.pi)
         hi = np.minimum(self.upper, middle + 0.5 * np.pi)
-        best, score = middle, self.conditioning(middle)
+
+        def score(q: np.ndarray) -> float:  # a posture held: its conditioning in [0, 1]
+            share = 0.0 if effort is None else self.holding_share(q, effort)
+            return self.conditioning(q) if share <= holding else -share
+
+        best, best_score = middle, score(middle)
         for _ in range(samples):
             q = rng.uniform(lo, hi)
-            c = self.conditioning(q)
-            if c > score:
-                best, score = q, c
+            c = score(q)
+            if c > best_score:
+                best, best_score = q, c
         return best
 
     def position(self, q: np.ndarray) -> np.ndarray:
