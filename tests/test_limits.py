@@ -104,7 +104,8 @@ def test_the_solver_does_not_claim_a_solution_it_lost():
 def test_the_check_and_the_rows_are_the_same_limits():
     """The step first checks eq. (33)'s u limit by limit (passes_a_limit), and only builds the
     rows C u <= d (limit_rows) when one is passed: both must say the same of any state and
-    input, with and without the joints' own damping, past a bound or inside it."""
+    input, with and without the joints' own damping, past a bound or inside it, with and
+    without a velocity drift to correct."""
     from pathfollow.control.constrained import _inverse_diagonal
     from pathfollow.control.limits import (
         LimitsConfig,
@@ -135,21 +136,24 @@ def test_the_check_and_the_rows_are_the_same_limits():
         np.testing.assert_allclose(diag, np.diag(minv), rtol=1e-12)
         gain = rng.uniform(0.5, 2.0, n)
         damping = rng.uniform(0.0, 50.0, n) if trial % 2 else np.zeros(n)
-        q = rng.uniform(lower - 0.1, upper + 0.1)
-        dq = rng.uniform(-2.5, 2.5, n)
-        gamma_b = rng.uniform(-1.2, 1.2, db)
-        psi = rng.uniform(-0.7, 0.7, ds)
-        fq = rng.normal(size=n)
-        u = rng.normal(size=ni) * rng.choice([0.1, 1.0, 10.0])
+        # every third trial well inside every limit, so that both verdicts occur
+        inside = 0.3 if trial % 3 == 0 else 1.0
+        q = rng.uniform(lower - 0.1, upper + 0.1) * inside
+        dq = rng.uniform(-2.5, 2.5, n) * inside * 0.1 if inside < 1 else rng.uniform(-2.5, 2.5, n)
+        gamma_b = rng.uniform(-1.2, 1.2, db) * inside
+        psi = rng.uniform(-0.7, 0.7, ds) * inside
+        fq = rng.normal(size=n) * inside
+        drift = rng.uniform(-0.05, 0.05, n) if trial % 2 else np.zeros(n)
+        u = rng.normal(size=ni) * (0.1 * inside if inside < 1 else rng.choice([0.1, 1.0, 10.0]))
         C, d = np.zeros((row_count(n, db, ds), ni)), np.zeros(row_count(n, db, ds))
-        limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, -10.0, 1e-3, C, d)
+        limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, -10.0, 1e-3, C, d)
         qdd = fq + minv @ (gain * u[:n])
         on = np.isfinite(d)
         excess = (C[on] @ u - d[on]) / (1.0 + np.abs(d[on]))
         if np.min(np.abs(excess)) < 1e-6:
             continue  # on a bound: the two normalize their tolerance differently
-        check = passes_a_limit(lim, q, dq, gamma_b, psi, qdd, diag, damping, u, -10.0, 1e-3,
-                               1e-9)  # fmt: skip
+        check = passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, diag, damping, u, -10.0,
+                               1e-3, 1e-9)  # fmt: skip
         assert check == bool(np.any(excess > 0.0)), trial
         agreed += 1
         passed += check

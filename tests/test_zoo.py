@@ -77,3 +77,18 @@ def test_a_posture_the_arm_cannot_hold_against_gravity_is_not_preferred(tmp_path
     for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
                 "input_violation_max"):  # fmt: skip
         assert s[key] == 0.0, (key, s[key])
+
+
+def test_a_joint_driven_past_its_velocity_limit_by_its_neighbours_is_held():
+    """TIAGo Pro on a car-like loop: its fifth joint, nearly unloaded, is driven by the
+    others' accelerations, which change within a 1 ms period, and gained 0.01 rad/s a period
+    beyond the velocity rows' one-period prediction, until it passed its limit by 0.06 rad/s
+    at t = 0.3 s. The rows now add what the last period's prediction missed
+    (limits.velocity_drift)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        _, s = _first_seconds(Path(folder), "tiago_pro", "car-like", "loop", 1.0)
+    assert s["termination"] == "completed"
+    assert s["joint_velocity_violation_max"] == 0.0
+    assert s["joint_limit_violation_max"] == 0.0

@@ -35,7 +35,14 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .limits import clip_to_boxes, limit_rows, passes_a_limit, row_columns, row_count
+from .limits import (
+    clip_to_boxes,
+    limit_rows,
+    passes_a_limit,
+    row_columns,
+    row_count,
+    velocity_rate,
+)
 from .qp import INACCURATE, SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
@@ -59,10 +66,22 @@ class CheckWork(NamedTuple):
     qdd: np.ndarray  # (n,) q̈ of eq. (33)'s u
     minv_diag: np.ndarray  # (n,) the diagonal of M⁻¹ (joints with damping only)
     column: np.ndarray  # (n,) scratch
+    # the velocity rows' correction (limits.velocity_drift): the velocities the last period
+    # predicted, for the time predicted_at[0] (NaN: none), the drift they missed within
+    # ±drift_bound, and the prediction the step makes for the next period
+    predicted: np.ndarray  # (n,) [rad/s]
+    predicted_at: np.ndarray  # (1,) [s]
+    drift: np.ndarray  # (n,) [rad/s]
+    drift_bound: np.ndarray  # (n,) [rad/s]
+    next_velocity: np.ndarray  # (n,) [rad/s]
 
 
-def check_work(n: int) -> CheckWork:
-    return CheckWork(np.zeros(n), np.zeros(n), np.zeros(n))
+def check_work(n: int, drift_bound: np.ndarray) -> CheckWork:
+    """The check's buffers; ``drift_bound`` the largest correction of a joint's velocity rows
+    [rad/s]."""
+    bound = np.ascontiguousarray(drift_bound, float)
+    return CheckWork(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.full(1, np.nan),
+                     np.zeros(n), bound, np.zeros(n))  # fmt: skip
 
 
 class ConstrainedWork(NamedTuple):
@@ -148,12 +167,18 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
         qdd[j] -= m_solved[j, 0]
     if damping_any(damping):
         _inverse_diagonal(m_chol, n, diag, col)
-    return passes_a_limit(lim, q, dq, gamma_b, psi, qdd, diag, damping, u, rho, dt, TOLERANCE)
+    if passes_a_limit(lim, q, dq, check.drift, gamma_b, psi, qdd, diag, damping, u, rho, dt,
+                      TOLERANCE):  # fmt: skip
+        return True
+    for j in range(n):  # u stands: the velocities its rows predict for the next period
+        rate = velocity_rate(lim.rate, diag[j], damping[j], dt)
+        check.next_velocity[j] = dq[j] + qdd[j] / rate
+    return False
 
 
 @nb.njit(cache=True, error_model="numpy")
-def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol, m_solved,
-              gain, damping, rho, dt, u):  # fmt: skip
+def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
+              m_solved, gain, damping, rho, dt, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
     ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. Returns (stage, binding row or
@@ -170,7 +195,8 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
             cw.minv[j, c] = col[j]
         cw.fq[c] = -m_solved[c, 0]
     C, d = cw.C, cw.d
-    limit_rows(lim, q, dq, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt, C, d)
+    limit_rows(lim, q, dq, check.drift, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt,
+               C, d)  # fmt: skip
     mc = C.shape[0]
     W = cw.W  # W (the constant one, unless the steering barrier scaled W⁻¹: then its inverse)
     if psi.shape[0] > 0:
@@ -207,6 +233,12 @@ def constrain(lim, cw, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_cho
     for j in range(ni):
         u[j] = x[j]
     clip_to_boxes(lim, n, gamma_b.shape[0], u)
+    for i in range(n):  # the velocities the rows predict for the next period
+        qdd = cw.fq[i]
+        for j in range(n):
+            qdd += cw.minv[i, j] * gain[j] * u[j]
+        rate = velocity_rate(lim.rate, cw.minv[i, i], damping[i], dt)
+        check.next_velocity[i] = dq[i] + qdd / rate
     # the binding row: the largest multiplier, by the row's norm (the inequalities'
     # multipliers follow the exact rows')
     binding, strongest, active = -1, 0.0, 0

@@ -154,6 +154,9 @@ SINGULAR_POSTURE = 0.2
 #: nor is one the arm holds against gravity only with more than this share of a joint's
 #: effort bound (the rest is for moving): "reference" then takes one it holds with less
 HOLDING_SHARE = 0.5
+#: the velocity rows' correction for what the last period's prediction missed is at most
+#: this share of the joint's velocity limit (a measurement that jumps is not a drift)
+DRIFT_SHARE = 0.1
 
 
 #: What the robot reports each step: q [rad], q̇ [rad/s], base pose (x, y, θ) [m, rad] and
@@ -410,11 +413,16 @@ class Controller:
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv)
+        # the velocity rows' correction (limits.velocity_drift): at most a tenth of the limit
+        bound = np.zeros(n)
+        finite = np.isfinite(self.hard_limits.dq_limit)
+        bound[finite] = DRIFT_SHARE * self.hard_limits.dq_limit[finite]
+        self._check = check_work(n, bound)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._trial = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1)).arrays
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
-            check_work(n), self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
+            self._check, self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
             self._state.arrays, self._trial,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
@@ -440,6 +448,7 @@ class Controller:
         st = self._state
         st.gamma_b, st.xi_integral = gamma, 0.0
         st.speed_integral, st.t, st.lam = 0.0, float(t), None
+        self._check.predicted_at[0] = np.nan  # no period before
 
     @property
     def state(self) -> ControllerState:

@@ -225,10 +225,12 @@ def _per_input(values, db: int, name: str) -> np.ndarray:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d):
+def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d):
     """The rows C u <= d of :class:`HardLimits` ``lim`` at the state (module docstring):
     ``minv`` M⁻¹ (n, n), ``fq`` = −M⁻¹(Cq̇ + G + Dq̇), ``gain`` A and ``damping`` D of the
-    actuators; ``dt`` the hold [s] (0: continuous, then the barrier rate stands in for 1/dt)."""
+    actuators; ``dt`` the hold [s] (0: continuous, then the barrier rate stands in for 1/dt);
+    ``drift`` (n,) [rad/s] what the joints' velocities gained over the last period beyond the
+    rows' one-period prediction, added to the next one's (:func:`velocity_drift`)."""
     n = q.shape[0]
     ni = C.shape[1]
     db = gamma_b.shape[0]
@@ -256,8 +258,9 @@ def limit_rows(lim, q, dq, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
         vmax = lim.dq_max[i]
         rate = velocity_rate(k, minv[i, i], damping[i], dt)
         up, down = relaxed(vmax, dq[i], keep), relaxed(vmax, -dq[i], keep)
-        d[r + 2] = -fq[i] + rate * (up - dq[i]) if vmax < np.inf else np.inf
-        d[r + 3] = fq[i] + rate * (down + dq[i]) if vmax < np.inf else np.inf
+        ahead = dq[i] + drift[i]  # (the period gains the drift beyond the prediction)
+        d[r + 2] = -fq[i] + rate * (up - ahead) if vmax < np.inf else np.inf
+        d[r + 3] = fq[i] + rate * (down + ahead) if vmax < np.inf else np.inf
         C[r + 4, i] = 1.0
         d[r + 4] = lim.u_upper[i]
         C[r + 5, i] = -1.0
@@ -299,6 +302,18 @@ def relaxed(bound, value, keep):
     return bound + keep * max(value - bound, 0.0)
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def velocity_drift(dq, predicted, bound, drift):
+    """``drift`` = q̇ − ``predicted`` (the velocity the last period's rows predicted), within
+    ±``bound``: the one-period prediction q̇ + q̈/rate assumes q̈ constant over the period, but
+    it is not (the other joints' accelerations change the coupling within it). A light joint
+    driven by its neighbours gained 0.01 rad/s a period beyond the prediction, period after
+    period, and passed its limit by 0.06 rad/s (TIAGo Pro's fifth joint); the next period's
+    rows add what the last one missed."""
+    for i in range(dq.shape[0]):
+        drift[i] = min(max(dq[i] - predicted[i], -bound[i]), bound[i])
+
+
 @nb.njit(cache=True, error_model="numpy")
 def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
     """The joint velocity row's rate (module docstring): δ / (1 − e^{−δdt}), δ = (M⁻¹D)_ii;
@@ -313,7 +328,7 @@ def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt, tol):
+def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt, tol):
     """Whether ``u`` passes any row of :func:`limit_rows` by more than ``tol`` × (1 + |d|),
     from the joint accelerations ``qdd`` it gives and the diagonal of M⁻¹ (used only where
     a joint has damping): the same rows, row by row, without building C."""
@@ -333,10 +348,11 @@ def passes_a_limit(lim, q, dq, gamma_b, psi, qdd, minv_diag, damping, u, rho, dt
         vmax = lim.dq_max[i]
         if vmax < np.inf:
             rate = velocity_rate(k, minv_diag[i], damping[i], dt)
-            room = rate * (relaxed(vmax, dq[i], keep) - dq[i])
+            ahead = dq[i] + drift[i]
+            room = rate * (relaxed(vmax, dq[i], keep) - ahead)
             if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
-            room = rate * (relaxed(vmax, -dq[i], keep) + dq[i])
+            room = rate * (relaxed(vmax, -dq[i], keep) + ahead)
             if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if u[i] - lim.u_upper[i] > tol * (1.0 + abs(lim.u_upper[i])):

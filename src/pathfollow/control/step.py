@@ -32,12 +32,13 @@ from .constrained import (
     PATH_RELAXED,
     SPEED_RELAXED,
     UNCONSTRAINED,
+    UNSOLVED,
     CheckWork,
     ConstrainedWork,
     constrain,
     passes_limits,
 )
-from .limits import HardLimits
+from .limits import HardLimits, velocity_drift
 from .linearization import alpha_beta
 from .loops import Reference, tangential_reference, transversal_loop
 from .redundancy import (
@@ -276,7 +277,12 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
     d[lay.speed_integral] = speed_integral + dt * err
     d[lay.sigma_min_base] = base_sigma_min(w.beta, q.shape[0], w.redundancy.base_gram)
     if plan.hard_on:  # the limits: a QP (limited_law) when eq. (33)'s u passes one
-        kin, robot = w.kinematics, plan.robot
+        kin, robot, check = w.kinematics, plan.robot, plan.check
+        if dt > 0.0 and not evaluation and check.predicted_at[0] == t:  # the period before
+            velocity_drift(dq, check.predicted, check.drift_bound, check.drift)
+        else:
+            for j in range(q.shape[0]):
+                check.drift[j] = 0.0
         if passes_limits(plan.hard, plan.check, q, dq, gamma_b, psi, kin.cholesky, kin.solved,
                          robot.gain, robot.damping, g.rho, dt, w.u):  # fmt: skip
             return LIMITED
@@ -294,7 +300,7 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     w_inv = w.redundancy.w_inv if psi.shape[0] > 0 else plan.w_inv  # as control_law used it
     mu2 = w.diagnostics[plan.offsets.mu2]
     stage, binding, active, shortfall = constrain(
-        plan.hard, plan.constrained, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
+        plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
         state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt, w.u,
     )  # fmt: skip
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
@@ -334,6 +340,11 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
     for j in range(u.shape[0]):
         finite = finite and np.isfinite(u[j])
     if commit and finite:
+        if plan.hard_on:  # the velocities this period's rows predict, for the next one's
+            check = plan.check
+            check.predicted_at[0] = state.t[0] + dt if stage != UNSOLVED else np.nan
+            for j in range(n):
+                check.predicted[j] = check.next_velocity[j]
         for j in range(gamma_b.shape[0]):
             gamma_b[j] = w.gamma_out[1, j]
         if g.k0 != 0.0:  # (without integral action ∫ξ1 stays 0; the log shows one step's)
