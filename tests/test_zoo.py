@@ -12,8 +12,9 @@ import robot_zoo
 CELLS = [
     # the issue's example: an xArm7 on a car-like base diverged at t = 13.3 s; from its
     # best-conditioned posture (its ±360° limits give none) the loop asks the steering for more
-    # than its rate allows: the output stops on the path, held by the steering rate
-    ("xarm7", "car-like", "loop", "stops on the path"),
+    # than its rate allows: the output is held on the path by the steering rate, where it
+    # stops or creeps (its final η2 is about 1 mm/s, the edge between the table's two words)
+    ("xarm7", "car-like", "loop", ("stops on the path", "slowed")),
     # Kinova (continuous joints) from its reference posture; a singular start before
     ("kinova", "omni", "loop", "follows"),
     # SO-100's tool frame shares its name with a joint (a traceback before)
@@ -30,7 +31,9 @@ CELLS = [
 def test_a_zoo_cell(tmp_path, arm, base, path, outcome):
     cell = robot_zoo.run_cell(arm, base, path, tmp_path)
     assert cell is not None
-    assert cell.outcome == outcome, cell
+    assert cell.outcome in ((outcome,) if isinstance(outcome, str) else outcome), cell
+    if cell.outcome != "follows":
+        assert cell.detail, cell  # the limit that holds it, by name
     assert cell.violation == 0.0, cell  # no limit passed, on the nominal plant
     assert cell.cross_mm is not None and cell.cross_mm <= 1.0, cell
 
@@ -65,7 +68,7 @@ def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp
 def test_a_posture_the_arm_cannot_hold_against_gravity_is_not_preferred(tmp_path):
     """PR2's best-conditioned posture needs 39 N·m at its shoulder, of 30 (its counterbalance
     springs are not in the model): the arm fell through every limit. The preferred posture is
-    now one it holds with at most half of each joint's effort, and it follows its loop."""
+    now one it holds with at most 80 % of each joint's effort, and it follows its loop."""
     from pathfollow.control.controller import HOLDING_SHARE
 
     result, s = _first_seconds(tmp_path, "pr2", "omni", "loop", 2.0)

@@ -153,7 +153,7 @@ POSTURES = ("reference", "middle")
 SINGULAR_POSTURE = 0.2
 #: nor is one the arm holds against gravity only with more than this share of a joint's
 #: effort bound (the rest is for moving): "reference" then takes one it holds with less
-HOLDING_SHARE = 0.5
+HOLDING_SHARE = 0.8
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
