@@ -34,6 +34,8 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from .limits import (
     clip_to_boxes,
@@ -59,29 +61,44 @@ SLACK_PENALTY = 1e8
 TOLERANCE = 1e-9
 
 
-class CheckWork(NamedTuple):
-    """Buffers of :func:`passes_limits`, the step's own (small: reading a record of arrays
-    costs a reference count per array)."""
-
-    qdd: np.ndarray  # (n,) q̈ of eq. (33)'s u
-    minv_diag: np.ndarray  # (n,) the diagonal of M⁻¹ (joints with damping only)
-    column: np.ndarray  # (n,) scratch
-    # the velocity rows' correction (limits.velocity_drift): the velocities the last period
-    # predicted, for the time predicted_at[0] (NaN: none), the drift they missed within
-    # ±drift_bound, and the prediction the step makes for the next period
-    predicted: np.ndarray  # (n,) [rad/s]
-    predicted_at: np.ndarray  # (1,) [s]
-    drift: np.ndarray  # (n,) [rad/s]
-    drift_bound: np.ndarray  # (n,) [rad/s]
-    next_velocity: np.ndarray  # (n,) [rad/s]
+@structref.register
+class CheckWorkType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
 
-def check_work(n: int, drift_bound: np.ndarray) -> CheckWork:
-    """The check's buffers; ``drift_bound`` the largest correction of a joint's velocity rows
-    [rad/s]."""
+class CheckWork(structref.StructRefProxy):
+    """Buffers of :func:`passes_limits`, read by every step with the limits on (a structref:
+    one reference count to read, where a record costs one an array).
+
+    Fields: qdd (n,) q̈ of eq. (33)'s u; minv_diag (n,) the diagonal of M⁻¹ (joints with
+    damping only); column (n,) scratch; and the velocity rows' correction
+    (:func:`~pathfollow.control.limits.velocity_drift`): predicted (n,) [rad/s] the velocities
+    the last period predicted, for the time predicted_at[0] [s] (NaN: none), drift (n,) what
+    they missed, within ±drift_bound (n,), and next_velocity (n,) the prediction the step makes
+    for the next period."""
+
+
+_CHECK_FIELDS = ["qdd", "minv_diag", "column", "predicted", "predicted_at", "drift",
+                 "drift_bound", "next_velocity"]  # fmt: skip
+structref.define_proxy(CheckWork, CheckWorkType, _CHECK_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_check(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
+               next_velocity):  # fmt: skip
+    return CheckWork(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
+                     next_velocity)  # fmt: skip
+
+
+def check_work(n: int, drift_bound: np.ndarray) -> tuple[CheckWork, np.ndarray]:
+    """The check's buffers, ``drift_bound`` the largest correction of a joint's velocity rows
+    [rad/s]; and its ``predicted_at`` (set it to NaN to forget the last period)."""
+    predicted_at = np.full(1, np.nan)
     bound = np.ascontiguousarray(drift_bound, float)
-    return CheckWork(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.full(1, np.nan),
-                     np.zeros(n), bound, np.zeros(n))  # fmt: skip
+    check = _new_check(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), predicted_at,
+                       np.zeros(n), bound, np.zeros(n))  # fmt: skip
+    return check, predicted_at
 
 
 class ConstrainedWork(NamedTuple):

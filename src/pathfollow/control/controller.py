@@ -417,8 +417,9 @@ class Controller:
         bound = np.zeros(n)
         finite = np.isfinite(self.hard_limits.dq_limit)
         bound[finite] = DRIFT_SHARE * self.hard_limits.dq_limit[finite]
-        self._check = check_work(n, bound)
+        self._check, self._predicted_at = check_work(n, bound)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
+        self._lam = self._state.arrays.lam  # (the step reads it first, each time)
         self._trial = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1)).arrays
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
@@ -448,7 +449,7 @@ class Controller:
         st = self._state
         st.gamma_b, st.xi_integral = gamma, 0.0
         st.speed_integral, st.t, st.lam = 0.0, float(t), None
-        self._check.predicted_at[0] = np.nan  # no period before
+        self._predicted_at[0] = np.nan  # no period before
 
     @property
     def state(self) -> ControllerState:
@@ -475,7 +476,7 @@ class Controller:
             MeasurementError: a measurement of the wrong shape or type, or not finite; dt not
                 a positive finite number. The controller's state is then left as it was.
         """
-        lam = self._state.arrays.lam
+        lam = self._lam
         known = lam[0] == lam[0]  # λ* known (not NaN): a warm start
         fits = known and self._fits(measurement)  # the first step: every check
         m = measurement if fits else self._checked(measurement)

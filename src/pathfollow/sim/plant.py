@@ -26,21 +26,23 @@ class IntegratorType(types.StructRef):
 
 class Integrator(structref.StructRefProxy):
     """The buffers of one RK4 step of the nominal plant, passed to the compiled stages as one
-    pointer: the step's start X, the current stage's state, the four stages' rates, the q, q̇
-    and joint torque Pinocchio's ``aba`` reads and the q̈ it writes (a view of its data), the
-    held inputs (A, D, A u_m, γ_b, γ_s) and the result."""
+    pointer: the base's kind and wheelbase and buffers for Σ(ψ) and ∂Σ/∂ψ, the step's start X,
+    the current stage's state, the four stages' rates, the q, q̇ and joint torque Pinocchio's
+    ``aba`` reads and the q̈ it writes (a view of its data), the held inputs (A, D, A u_m, γ_b,
+    γ_s) and the result."""
 
 
-_INTEGRATOR_FIELDS = ["robot", "work", "start", "stage", "rates", "q", "dq", "tau", "ddq", "gain",
-                      "damping", "drive", "gamma_b", "gamma_s", "result"]  # fmt: skip
+_INTEGRATOR_FIELDS = ["base_kind", "wheelbase", "sigma", "dsigma", "start", "stage", "rates", "q",
+                      "dq", "tau", "ddq", "gain", "damping", "drive", "gamma_b", "gamma_s",
+                      "result"]  # fmt: skip
 structref.define_proxy(Integrator, IntegratorType, _INTEGRATOR_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _new_integrator(robot, work, start, stage, rates, q, dq, tau, ddq, gain, damping, drive,
-                    gamma_b, gamma_s, result):  # fmt: skip
-    return Integrator(robot, work, start, stage, rates, q, dq, tau, ddq, gain, damping, drive,
-                      gamma_b, gamma_s, result)  # fmt: skip
+def _new_integrator(base_kind, wheelbase, sigma, dsigma, start, stage, rates, q, dq, tau, ddq,
+                    gain, damping, drive, gamma_b, gamma_s, result):  # fmt: skip
+    return Integrator(base_kind, wheelbase, sigma, dsigma, start, stage, rates, q, dq, tau, ddq,
+                      gain, damping, drive, gamma_b, gamma_s, result)  # fmt: skip
 
 
 class NominalPlant:
@@ -76,7 +78,8 @@ class NominalPlant:
         self._buffers = (np.zeros(n), np.zeros(n), np.zeros(n))  # a stage's q, q̇, torque
         self._result = np.zeros(nx)
         self._integrator = _new_integrator(
-            robot.data, self._work, np.zeros(nx), np.zeros(nx), np.zeros((4, nx)),
+            robot.data.base_kind, robot.data.wheelbase, self._work.sigma, self._work.dsigma,
+            np.zeros(nx), np.zeros(nx), np.zeros((4, nx)),
             *self._buffers, self._data.ddq, np.ascontiguousarray(self._gain, float),
             np.ascontiguousarray(self._damping, float), np.zeros(n), np.zeros(base.delta_b),
             np.zeros(base.delta_s), self._result,
@@ -114,7 +117,9 @@ class NominalPlant:
         ddq = self._aba(self._model, self._data, X[lay.q], dq,
                         self._gain * u_m - self._damping * dq)  # fmt: skip
         out = np.empty_like(X)
-        base_rates(X, self.robot.data, self._work, gamma_b, gamma_s, ddq, out)
+        robot, work = self.robot.data, self._work
+        base_rates(X, robot.base_kind, robot.wheelbase, work.sigma, work.dsigma, gamma_b, gamma_s,
+                   ddq, out)  # fmt: skip
         return out
 
     def rk4(self, X, dt, u_m, gamma_b, gamma_s) -> np.ndarray:
@@ -146,11 +151,12 @@ def scaled_model(model, mass_scale: float, inertia_scale: float):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def base_rates(X, robot, work, gamma_b, gamma_s, ddq, out):
-    """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ(ψ) γ_b (eq. 3), ψ̇ = γ_s (eq. 4)."""
+def base_rates(X, base_kind, wheelbase, S, dS, gamma_b, gamma_s, ddq, out):
+    """Fill Ẋ: q̇, q̈, (ẋ_b, θ̇) = R(θ) Σ(ψ) γ_b (eq. 3), ψ̇ = γ_s (eq. 4); ``S`` and ``dS`` are
+    buffers for Σ(ψ) and ∂Σ/∂ψ. (Scalars and arrays, not the robot's records: a record of
+    arrays costs a reference count per array, four times a step.)"""
     n = ddq.shape[0]
-    S = work.sigma
-    sigma_matrix(robot.base_kind, robot.wheelbase, X[2 * n + 3 :], S, work.dsigma)
+    sigma_matrix(base_kind, wheelbase, X[2 * n + 3 :], S, dS)
     for i in range(n):
         out[i] = X[n + i]
         out[n + i] = ddq[i]
@@ -194,7 +200,8 @@ def rk4_stage(it, i, dt):
     ddq = it.ddq
     n = ddq.shape[0]
     X, stage, rates = it.start, it.stage, it.rates
-    base_rates(stage, it.robot, it.work, it.gamma_b, it.gamma_s, ddq, rates[i])
+    base_rates(stage, it.base_kind, it.wheelbase, it.sigma, it.dsigma, it.gamma_b, it.gamma_s,
+               ddq, rates[i])  # fmt: skip
     nx = X.shape[0]
     if i == 3:
         for j in range(nx):
