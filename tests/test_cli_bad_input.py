@@ -49,6 +49,13 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "limits.joint_position_deg.elbow: got [-80.2, -80.0]; a range wider than twice",
     ),
+    (  # a joint can never enter an interval outside its range: the start cannot recover
+        "refused",
+        ["--set", "limits.joint_position_deg.elbow=[400, 410]"],
+        {},
+        "limits.joint_position_deg.elbow: got [400.0, 410.0]; expected an interval that "
+        "overlaps the joint's range [-160, 0] [°]",
+    ),
     (
         "refused",
         ["--set", "limits.joint_velocity.elbo=1"],

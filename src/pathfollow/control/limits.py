@@ -177,6 +177,14 @@ def hard_limits(
                 raise ConfigError(f"limits.joint_position_deg.{joint_names[i]}",
                                   [math.degrees(a), math.degrees(b)],
                                   "expected [lower, upper] with lower < upper [°]")  # fmt: skip
+            if b <= lower[i] or a >= upper[i]:  # the joint can never enter it: no recovery
+                raise ConfigError(
+                    f"limits.joint_position_deg.{joint_names[i]}",
+                    [math.degrees(a), math.degrees(b)],
+                    "expected an interval that overlaps the joint's range "
+                    f"[{math.degrees(lower[i]):.6g}, {math.degrees(upper[i]):.6g}] [°] (the "
+                    "model's limits)",
+                )  # fmt: skip
             lo[i], hi[i] = a, b
     vel = np.array(velocity, float)
     vel[~(vel > 0.0)] = np.inf  # a model without a velocity limit says 0
