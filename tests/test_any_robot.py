@@ -115,6 +115,17 @@ def test_wrong_ee_frame_lists_the_frames(tmp_path):
     assert "panda_hand_tcp" in err
 
 
+def test_an_arm_without_finite_effort_limits_names_the_joints(tmp_path):
+    """Bravo 7's URDF gives three joints an infinite effort: eq. (31) cannot scale an input
+    without a bound, so the arm is refused, naming the joints and the key that fixes it."""
+    code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
+                       "--set", "robot.arm='bravo7_no_ee'", "--set",
+                       "robot.ee_frame='contact_point'")  # fmt: skip
+    assert code == 2 and "Traceback" not in err
+    assert "effort limits are not all finite and positive" in err
+    assert "joint1, joint4, joint6); give input_limits" in err
+
+
 def test_unknown_arm_lists_the_robots(tmp_path):
     code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
                        "--set", "robot.arm='pandas'")  # fmt: skip

@@ -172,11 +172,13 @@ class Arm:
         self.reference: np.ndarray | None = None
         if actuator is None:
             limit = np.array(self.model.effortLimit, float)
-            if not np.all(np.isfinite(limit) & (limit > 0.0)):
+            bad = ~(np.isfinite(limit) & (limit > 0.0))
+            if np.any(bad):
+                names = [self.model.names[int(i) + 1] for i in np.flatnonzero(bad)]
                 raise RobotError(
                     "arm",
-                    detail=f"the model's effort limits are not all positive ({limit.tolist()});"
-                    " give input_limits",
+                    detail=f"the model's effort limits are not all finite and positive "
+                    f"({limit.tolist()}: {', '.join(names)}); give input_limits",
                 )
             actuator = Actuator.torque(limit)
         self.actuator = actuator
