@@ -50,12 +50,14 @@ def stepper(robot, path: Path):
 
 def _frozen(controller, meas):
     state = controller.state
-    gamma_b, lam, integral = state.gamma_b, state.lam, state.speed_integral
+    gamma_b, lam, integral, t = state.gamma_b, state.lam, state.speed_integral, state.t
 
     def call():
         # the measurement is frozen: put the controller's own states back after each step
+        # (the time too: each call is the same step, not a next one that finds the joints'
+        # velocities where the last one predicted they would not be)
         controller.step(meas, 1e-3)
-        state.gamma_b, state.speed_integral, state.lam = gamma_b, integral, lam
+        state.gamma_b, state.speed_integral, state.lam, state.t = gamma_b, integral, lam, t
 
     return call
 

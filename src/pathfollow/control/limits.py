@@ -238,9 +238,7 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
     ``minv`` M⁻¹ (n, n), ``fq`` = −M⁻¹(Cq̇ + G + Dq̇), ``gain`` A and ``damping`` D of the
     actuators; ``dt`` the hold [s] (0: continuous, then the barrier rate stands in for 1/dt);
     ``drift`` (n,) [rad/s] what the joints' velocities gained over the last period beyond the
-    rows' one-period prediction, added to the next one's (:func:`velocity_drift`): to the
-    velocity rows' prediction, and as the average acceleration it stands for (drift / dt) to
-    the position barriers'."""
+    rows' one-period prediction, added to the next one's (:func:`velocity_drift`)."""
     n = q.shape[0]
     ni = C.shape[1]
     db = gamma_b.shape[0]
@@ -259,10 +257,8 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
             C[r + 1, j] = -gq
             C[r + 2, j] = gq
             C[r + 3, j] = -gq
-        # (the drift over the last period, as an acceleration: the average q̈ it missed)
-        missed = drift[i] / dt if dt > 0.0 else 0.0
-        d[r] = -fq[i] - missed - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
-        d[r + 1] = fq[i] + missed + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+        d[r] = -fq[i] - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+        d[r + 1] = fq[i] + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
         if lim.q_upper[i] == np.inf:
             d[r] = np.inf
         if lim.q_lower[i] == -np.inf:
@@ -349,13 +345,12 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     fast = 1.0 / dt if dt > 0.0 else k
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
     for i in range(n):
-        missed = drift[i] / dt if dt > 0.0 else 0.0  # as in limit_rows
         if lim.q_upper[i] < np.inf:
-            room = -missed - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+            room = -2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
             if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if lim.q_lower[i] > -np.inf:
-            room = missed + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+            room = 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
             if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         vmax = lim.dq_max[i]
