@@ -290,12 +290,7 @@ def _soften(cw, W, beta, r, mu2, scale, C, d, p):
         for b in range(nv):
             H[a, b] = 0.0
         g[a] = 0.0
-    for a in range(ni):
-        acc = 0.0
-        for b in range(ni):
-            H[a, b] = W[a, b]
-            acc -= W[a, b] * r[b]
-        g[a] = acc
+    _posture_objective(W, r, H, g)
     for i in range(C.shape[0]):
         for j in range(ni):
             sw.C[i, j] = C[i, j]
@@ -346,17 +341,24 @@ def _equalities(stage, p, mu2):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _objective(cw, W, beta, r, mu2, scale, stage):
-    """H, g and the exact rows (E, f) of ``stage``; returns their number. Row 0 of β is η's,
-    the others ξ's; a penalty w (βᵢ u − νᵢ)² adds w βᵢᵀβᵢ to H and −w βᵢ νᵢ to g."""
-    p, ni = beta.shape
-    H, g, E, f, nu = cw.H, cw.g, cw.E, cw.f, cw.nu
+def _posture_objective(W, r, H, g):
+    """‖u − r‖²_W as ½uᵀHu + gᵀu (constant dropped) into H's and g's leading ni block."""
+    ni = W.shape[0]
     for a in range(ni):
         acc = 0.0
         for b in range(ni):
             H[a, b] = W[a, b]
             acc -= W[a, b] * r[b]
         g[a] = acc
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _objective(cw, W, beta, r, mu2, scale, stage):
+    """H, g and the exact rows (E, f) of ``stage``; returns their number. Row 0 of β is η's,
+    the others ξ's; a penalty w (βᵢ u − νᵢ)² adds w βᵢᵀβᵢ to H and −w βᵢ νᵢ to g."""
+    p, ni = beta.shape
+    H, g, E, f, nu = cw.H, cw.g, cw.E, cw.f, cw.nu
+    _posture_objective(W, r, H, g)
     me = 0
     for i in range(p):
         norm = 0.0
