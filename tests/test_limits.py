@@ -158,3 +158,29 @@ def test_the_check_and_the_rows_are_the_same_limits():
         agreed += 1
         passed += check
     assert agreed > 300 and 50 < passed < agreed  # both verdicts were met
+
+
+def test_a_joint_driven_past_its_barrier_by_its_neighbours_is_held(tmp_path):
+    """A 12-joint chain (an arm the project was not tuned for) on an omni base with base speed
+    limits: at t = 4.7 s its seventh joint, inside its position margin with the barrier
+    binding, drifted on 3 mrad past its limit, the period's q̈ not the one its start
+    predicted. Past a margined bound the barrier takes the acceleration the last period
+    missed toward it, and the joint stays inside."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from bench_robots import chain_urdf
+
+    (tmp_path / "chain12.urdf").write_text(chain_urdf(12))
+    (tmp_path / "s.toml").write_text(
+        'name = "chain12-omni"\nduration = 6.0\nsettle_s = 0.0\n'
+        '[robot]\nurdf = "chain12.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        "mount = [0.0, 0.0, 0.3, 0.0]\n"
+        "[path]\nwaypoints = [[1.5, 0.0, 1.0], [0.0, 1.5, 1.1], [-1.5, 0.0, 1.0], "
+        "[0.0, -1.5, 0.9], [1.5, 0.0, 1.0]]\nclosed = true\n"
+        "[controller]\nspeed = 0.15\n[limits]\nbase_speed = [0.1, 0.1, 0.5]\n"
+    )
+    s = run_scenario(load_scenario(str(tmp_path / "s.toml"))).summary()
+    assert s["termination"] == "completed"
+    assert s["joint_limit_violation_max"] == 0.0
+    assert s["joint_velocity_violation_max"] == 0.0

@@ -257,8 +257,9 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
             C[r + 1, j] = -gq
             C[r + 2, j] = gq
             C[r + 3, j] = -gq
-        d[r] = -fq[i] - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
-        d[r + 1] = fq[i] + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+        up, down = past_bound(lim, i, q[i], drift[i], dt)
+        d[r] = -fq[i] - up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+        d[r + 1] = fq[i] - down + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
         if lim.q_upper[i] == np.inf:
             d[r] = np.inf
         if lim.q_lower[i] == -np.inf:
@@ -322,6 +323,22 @@ def velocity_drift(dq, predicted, bound, drift):
         drift[i] = min(max(dq[i] - predicted[i], -bound[i]), bound[i])
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def past_bound(lim, i, q_i, drift_i, dt):
+    """What joint i's position barriers tighten by [rad/s²], (upper, lower): past a margined
+    bound (inside the margin), the average acceleration the last period's prediction missed
+    toward that bound, drift / dt (:func:`velocity_drift`); 0 elsewhere, and 0 where it would
+    loosen a row. (Everywhere, the division by dt would put a measurement's noise into every
+    barrier; past the bound it is the last defence of the limit itself: a 12-joint chain's
+    joint, driven by its neighbours, went on 3 mrad past its limit with its barrier binding.)"""
+    if dt <= 0.0:
+        return 0.0, 0.0
+    missed = drift_i / dt
+    up = max(missed, 0.0) if q_i > lim.q_upper[i] else 0.0
+    down = max(-missed, 0.0) if q_i < lim.q_lower[i] else 0.0
+    return up, down
+
+
 @nb.njit(cache=True, error_model="numpy")
 def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
     """The joint velocity row's rate (module docstring): δ / (1 − e^{−δdt}), δ = (M⁻¹D)_ii;
@@ -345,12 +362,13 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     fast = 1.0 / dt if dt > 0.0 else k
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
     for i in range(n):
+        up, down = past_bound(lim, i, q[i], drift[i], dt)
         if lim.q_upper[i] < np.inf:
-            room = -2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+            room = -up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
             if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if lim.q_lower[i] > -np.inf:
-            room = 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+            room = -down + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
             if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         vmax = lim.dq_max[i]
