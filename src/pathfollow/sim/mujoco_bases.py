@@ -77,6 +77,9 @@ class MujocoBase:
     def bind(self, model, data) -> None:
         """Look up what the loop needs in the compiled model."""
         self.model, self.data = model, data
+        # the engine's state and controls as numpy views, once: each `data.qpos` makes a new
+        # view (0.1-0.2 µs), and the loop reads them a few times a MuJoCo step
+        self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
         self._base_id = model.body("base").id
 
     def place(self, state: RobotState) -> None:
@@ -140,13 +143,14 @@ class OmniServo(MujocoBase):
         self.data.qpos[:3] = state.base
 
     def pose(self) -> tuple[float, float, float]:
-        x, y, th = self.data.qpos[:3].tolist()
+        x, y, th = self.qpos[:3].tolist()
         return x, y, th
 
     def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
-        c, s = math.cos(float(self.data.qpos[2])), math.sin(float(self.data.qpos[2]))
+        th = self.qpos.item(2)
+        c, s = math.cos(th), math.sin(th)
         vx, vy, w = gamma_b
-        self.data.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)  # world-frame targets
+        self.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)  # world-frame targets
         return True
 
 
@@ -237,19 +241,19 @@ class SkidSteerChassis(MujocoBase):
         mujoco.mju_mulQuat(data.qpos[3:7], about_z, data.qpos[3:7].copy())
 
     def pose(self) -> tuple[float, float, float]:
-        x, y, _, w, qx, qy, qz = self.data.qpos[:7].tolist()
+        x, y, _, w, qx, qy, qz = self.qpos[:7].tolist()
         return x, y, math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def yaw(self) -> float:
         """Heading of the chassis from its free joint's quaternion [rad], in (−π, π]."""
-        w, qx, qy, qz = self.data.qpos[3:7].tolist()
+        w, qx, qy, qz = self.qpos[3:7].tolist()
         return math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def body_velocity(self) -> tuple[float, float]:
         """Forward speed [m/s] and yaw rate [rad/s] of the chassis: the free joint's world
         velocity along the heading (the heading's cos and sin straight from the quaternion)."""
-        w, qx, qy, qz = self.data.qpos[3:7].tolist()
-        vx, vy, _, _, _, wz = self.data.qvel[:6].tolist()
+        w, qx, qy, qz = self.qpos[3:7].tolist()
+        vx, vy, _, _, _, wz = self.qvel[:6].tolist()
         hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (w * qz + qx * qy)
         return (hx * vx + hy * vy) / math.sqrt(hx * hx + hy * hy), wz
 
@@ -267,7 +271,7 @@ class SkidSteerChassis(MujocoBase):
         right = (forward + 0.5 * TRACK * turn) / WHEEL_RADIUS
         if not (abs(left) < LARGEST_COMMAND and abs(right) < LARGEST_COMMAND):
             return False
-        ctrl = self.data.ctrl  # (element by element: cheaper than a slice from a tuple)
+        ctrl = self.ctrl  # (element by element: cheaper than a slice from a tuple)
         ctrl[0] = ctrl[1] = left
         ctrl[2] = ctrl[3] = right
         return True

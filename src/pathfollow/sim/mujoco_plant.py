@@ -130,12 +130,12 @@ class MujocoPlant:
     def state(self) -> np.ndarray:
         """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a
         car-like base only), as the engine has it."""
-        d, lay = self.data, self.layout
+        base, lay = self.base, self.layout
         X = np.empty(lay.size)
-        X[lay.q] = d.qpos[self._arm_q]
-        X[lay.dq] = d.qvel[self._arm_v]
-        X[lay.base] = self.base.pose()
-        X[lay.psi] = self.base.steering()
+        X[lay.q] = base.qpos[self._arm_q]
+        X[lay.dq] = base.qvel[self._arm_v]
+        X[lay.base] = base.pose()
+        X[lay.psi] = base.steering()
         return X
 
     def tool_position(self) -> np.ndarray:
@@ -156,9 +156,9 @@ class MujocoPlant:
         inputs = (*np.asarray(u_m).tolist(), *gamma, *steer)
         if not all(map(LARGEST_COMMAND.__gt__, map(abs, inputs))):  # NaN or absurd
             return np.full(self.layout.size, np.nan)
-        d.ctrl[self._arm_ctrl] = u_m
+        self.base.ctrl[self._arm_ctrl] = u_m
         warning = self._bad_accelerations
-        step = m.opt.timestep
+        step = self._held_dt / steps  # (what _substeps set the model's timestep to)
         drive = self.base.drive
         for _ in range(steps):
             if not drive(gamma, steer, step):
