@@ -123,7 +123,7 @@ def _compile_notice(quiet: bool) -> None:
 
     def notice(name: str) -> None:
         if not told:
-            print("pathfollow: compiling the controller for this machine, once (about 20 s; "
+            print("pathfollow: compiling the controller for this machine, once (about 25 s; "
                   "`pathfollow compile` does it ahead)", file=sys.stderr, flush=True)  # fmt: skip
             told.append(name)
 
