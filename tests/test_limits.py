@@ -184,3 +184,19 @@ def test_a_joint_driven_past_its_barrier_by_its_neighbours_is_held(tmp_path):
     assert s["termination"] == "completed"
     assert s["joint_limit_violation_max"] == 0.0
     assert s["joint_velocity_violation_max"] == 0.0
+
+
+def test_the_base_rows_are_named_after_the_input_they_bound():
+    """The diagnosis names the binding row: "base forward speed speed upper" said a word
+    twice."""
+    from pathfollow.control.limits import limit_names
+
+    names = limit_names(["j"], ("forward speed [m/s]", "yaw rate [rad/s]"), 1)
+    assert names[6:] == [
+        "base forward speed upper", "base forward speed lower",
+        "base forward speed acceleration upper", "base forward speed acceleration lower",
+        "base yaw rate upper", "base yaw rate lower",
+        "base yaw rate acceleration upper", "base yaw rate acceleration lower",
+        "steering angle upper", "steering angle lower", "steering rate upper",
+        "steering rate lower",
+    ]  # fmt: skip

@@ -49,7 +49,9 @@ from ..settings import check_settings, setting
 JOINT_ROWS = ("position upper", "position lower", "velocity upper", "velocity lower",
               "input upper", "input lower")  # fmt: skip
 #: the rows of one base velocity input γ_b,j
-BASE_ROWS = ("speed upper", "speed lower", "acceleration upper", "acceleration lower")
+#: (named after the base input they bound: "base forward speed upper", "base yaw rate
+#: acceleration lower"; "speed" here repeated it: "base forward speed speed upper")
+BASE_ROWS = ("upper", "lower", "acceleration upper", "acceleration lower")
 #: the rows of one steering angle
 STEERING_ROWS = ("angle upper", "angle lower", "rate upper", "rate lower")
 
