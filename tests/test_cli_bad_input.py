@@ -18,6 +18,67 @@ PATHFOLLOW = shutil.which("pathfollow", path=str(Path(sys.executable).parent)) o
 
 _E1 = 'extends = "example1"\n'
 CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
+    # path following against trajectory tracking, and the disturbances
+    (
+        "refused",
+        ["--set", 'controller.reference="trajectroy"'],
+        {},
+        "controller.reference: got 'trajectroy'; valid references are 'path', 'trajectory'",
+    ),
+    (
+        "refused",
+        ["--set", 'controller.reference="trajectory"', "--set", "continuous_control=true"],
+        {},
+        "continuous_control: got true; continuous control integrates the path follower's",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.hold_base=[3, 1]"],
+        {},
+        "disturbance.hold_base: got [3, 1]; expected an interval [t0, t1] [s] with 0 <= t0 < t1",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.hold_base=[-1, 1]"],
+        {},
+        "disturbance.hold_base: got [-1, 1]; expected an interval [t0, t1] [s] with 0 <= t0",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.hold_base=[70, 71]"],
+        {},
+        "disturbance.hold_base: got [70.0, 71.0]; it starts after the run ends (duration = 60",
+    ),
+    (
+        "refused",
+        ["panda-fixed", "--set", "disturbance.hold_base=[1, 2]"],
+        {},
+        "disturbance.hold_base: got [1.0, 2.0]; a fixed base cannot move anyway",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.hold_base=[1, 2]", "--set", "continuous_control=true"],
+        {},
+        "continuous_control: got true; a disturbance acts on the plant between control periods",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.push=[1, 0, 0]"],
+        {},
+        "disturbance.push: got [1.0, 0.0, 0.0]; a push needs both push [N] and push_interval",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.push=[1, 0]", "--set", "disturbance.push_interval=[1, 2]"],
+        {},
+        "disturbance.push: got [1, 0]; expected a force [fx, fy, fz] [N]",
+    ),
+    (
+        "refused",
+        ["--set", "disturbance.hold_reported=1"],
+        {},
+        "disturbance.hold_reported: got 1; expected true or false",
+    ),
     # hard limits that can never be met
     (
         "refused",

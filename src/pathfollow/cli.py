@@ -16,7 +16,10 @@ from pathlib import Path as FilePath
 from .errors import PathfollowError
 
 DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped",
-                  "experiment-90-mujoco", "experiment-160-mujoco")  # fmt: skip
+                  "experiment-90-mujoco", "experiment-160-mujoco", "experiment-90-held",
+                  "experiment-90-held-trajectory")  # fmt: skip
+#: drawn side by side into the demo's path-vs-trajectory.png
+DEMO_COMPARED = ("experiment-90-held", "experiment-90-held-trajectory")
 DEMO_ANIMATED = ("experiment-90-mujoco",)  # animation.gif too
 
 
@@ -138,19 +141,28 @@ def _demo(args: argparse.Namespace) -> int:
 
     scenarios = [load_scenario(name) for name in DEMO_SCENARIOS]
     stopped = 0
+    compared = {}
     with run_directory(args.out, args.force) as stage:
         for scenario in scenarios:
             progress = _progress(scenario.name, args.quiet, scenario.top("duration"), "s")
             result = run_scenario(scenario, progress)
             _done(progress)
+            if scenario.name in DEMO_COMPARED:
+                compared[scenario.name] = result
             folder = stage / scenario.name
             folder.mkdir()
             write_result(result, scenario, folder,
                          animation=scenario.name in DEMO_ANIMATED)  # fmt: skip
             _report(result, FilePath(args.out) / scenario.name)
             stopped += result.termination != "completed"
+        if len(compared) == len(DEMO_COMPARED):
+            from .plots.comparison import comparison_figure
+
+            comparison_figure([compared[name] for name in DEMO_COMPARED],
+                              stage / "path-vs-trajectory.png")  # fmt: skip
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
-          f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif")  # fmt: skip
+          f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif; "
+          f"{args.out}/path-vs-trajectory.png")  # fmt: skip
     return EXIT_STOPPED_EARLY if stopped else EXIT_COMPLETED
 
 

@@ -52,6 +52,7 @@ def _simulate(scenario: Scenario, controller, initial, plant, sensing, progress)
         plant=plant,
         sensing=sensing,
         estimation=scenario.build_estimation(),
+        disturbance=scenario.build_disturbance(),
     )
 
 

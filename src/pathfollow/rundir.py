@@ -24,7 +24,8 @@ MARKER = ".pathfollow-run"
 #: what a run directory holds (runs from before the marker are recognised by these alone)
 RUN_FILES = frozenset({
     "summary.json", "trajectory.csv", "scenario.json", "top_view.png", "view_3d.png",
-    "joints.png", "virtual_outputs.png", "iso9283.png", "animation.gif", MARKER,
+    "joints.png", "virtual_outputs.png", "iso9283.png", "animation.gif", "path-vs-trajectory.png",
+    MARKER,
 })  # fmt: skip
 #: a run's bag folder (``--bag``, ``pathfollow export``) and what it holds
 BAG = "bag"

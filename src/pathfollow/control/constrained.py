@@ -195,11 +195,13 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
 
 @nb.njit(cache=True, error_model="numpy")
 def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
-              m_solved, gain, damping, rho, dt, u):  # fmt: skip
+              m_solved, gain, damping, rho, dt, tracking, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
-    ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. Returns (stage, binding row or
-    −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
+    ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. ``tracking`` (a trajectory
+    tracker, :mod:`pathfollow.control.tracking`): no row is preferred when they give way; stage
+    2 is skipped and stage 3 weighs every row alike (a least-squares servo). Returns (stage,
+    binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
     col = cw.column
@@ -233,12 +235,12 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     stage = PATH_EXACT
     outcome = -1
     while stage <= PATH_RELAXED:
-        me = _objective(cw, W, beta, r, mu2, scale, stage)
+        me = _objective(cw, W, beta, r, mu2, scale, stage, tracking)
         outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
                               cw.qp)  # fmt: skip
         if outcome == SOLVED:
             break
-        stage += 1
+        stage += 2 if tracking and stage == PATH_EXACT else 1
     x, lam, me_used = cw.qp.x, cw.qp.multipliers, _equalities(stage, p, mu2)
     if outcome != SOLVED:  # the barriers cannot all be held: as nearly as the inputs allow
         outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p)
@@ -353,19 +355,30 @@ def _posture_objective(W, r, H, g):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _objective(cw, W, beta, r, mu2, scale, stage):
+def _objective(cw, W, beta, r, mu2, scale, stage, tracking):
     """H, g and the exact rows (E, f) of ``stage``; returns their number. Row 0 of β is η's,
-    the others ξ's; a penalty w (βᵢ u − νᵢ)² adds w βᵢᵀβᵢ to H and −w βᵢ νᵢ to g."""
+    the others ξ's; a penalty w (βᵢ u − νᵢ)² adds w βᵢᵀβᵢ to H and −w βᵢ νᵢ to g. With
+    ``tracking``, stage 3's rows share one weight (the largest row's norm sets it)."""
     p, ni = beta.shape
     H, g, E, f, nu = cw.H, cw.g, cw.E, cw.f, cw.nu
     _posture_objective(W, r, H, g)
     me = 0
+    largest = 1e-300
+    for i in range(p):
+        norm = 0.0
+        for j in range(ni):
+            norm += beta[i, j] * beta[i, j]
+        largest = max(largest, norm)
     for i in range(p):
         norm = 0.0
         for j in range(ni):
             norm += beta[i, j] * beta[i, j]
         norm = max(norm, 1e-300)
-        if i == 0 and stage >= SPEED_RELAXED:
+        if tracking and stage >= PATH_RELAXED:
+            weight = CROSS_TRACK_PENALTY * scale / largest
+            if mu2 > 0.0:
+                weight = min(weight, 1.0 / mu2)
+        elif i == 0 and stage >= SPEED_RELAXED:
             weight = SPEED_PENALTY * scale / norm
             if mu2 > 0.0:
                 weight = min(weight, 1.0 / mu2)

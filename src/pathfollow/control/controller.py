@@ -50,6 +50,7 @@ from .step import (
     make_plan,
     step_work,
 )
+from .tracking import FOLLOW_PATH, REFERENCES, TRACK_TRAJECTORY
 
 
 @dataclass
@@ -80,6 +81,8 @@ class ControllerConfig:
         posture: where no joint interval is given, centre eq. (31)'s intervals on the model's
             reference posture ("reference", example-robot-data's SRDF state; the middle of
             the limits for a model without one) or on the middle of the limits ("middle").
+        reference: "path" (path following) or "trajectory" (track the point σ(s(t)) on a
+            clock, s = ∫η2ref dt, with the same gains: :mod:`pathfollow.control.tracking`).
         limits: the hard limits the step keeps (:class:`~pathfollow.control.limits.LimitsConfig`;
             scenario table ``[limits]``).
     """
@@ -124,10 +127,18 @@ class ControllerConfig:
         "none: 'reference' (the model's reference posture, else the middle of the limits) or "
         "'middle' (of the limits)",
     )  # fmt: skip
+    reference: str = setting(
+        "path", "string", "'path': follow the path (η2 tracks the speed; no clock on where the "
+        "output is); 'trajectory': track the timed point σ(s(t)), s = ∫η2ref dt, with the same "
+        "gains (the alternative path following is measured against)",
+    )  # fmt: skip
     limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def __post_init__(self) -> None:
         """The checks that need no robot and no path (the rest: :class:`Controller`)."""
+        if self.reference not in REFERENCES:
+            valid = ", ".join(map(repr, REFERENCES))
+            raise ConfigError("reference", self.reference, f"valid references are {valid}")
         if self.posture not in POSTURES:
             raise ConfigError("posture", self.posture, f"valid postures are {', '.join(POSTURES)}")
         if not (isinstance(self.rho, int | float) and self.rho <= 0.0):
@@ -173,6 +184,8 @@ class ControllerState:
         speed_integral: ∫(η2 − η2ref) dt of the speed loop (PF2) [m].
         xi_integral: ∫ξ1 dt of the transversal chains (three transversal poles) [m·s].
         t: the time [s] (the speed profile's clock).
+        s_ref: with reference "trajectory", the tracked point's arc length s(t) [m] (set from
+            the closest point at the first step).
         lam: λ*, the warm start of the projection [m]; None before the first step (then the
             search is global). It grows lap after lap on a closed path.
 
@@ -188,7 +201,8 @@ class ControllerState:
         self.arrays = StateArrays(
             np.array(gamma_b, dtype=float).ravel(), np.array(xi_integral, dtype=float).ravel(),
             np.array([speed_integral], dtype=float), np.array([t], dtype=float),
-            np.array([np.nan if lam is None else lam], dtype=float),
+            np.array([np.nan if lam is None else lam], dtype=float), np.zeros(1),
+            np.full(1, np.nan), np.zeros(1),
         )  # fmt: skip
 
     @property
@@ -224,6 +238,15 @@ class ControllerState:
         self.arrays.t[0] = value
 
     @property
+    def s_ref(self) -> float:
+        return float(self.arrays.s_ref[0])
+
+    @s_ref.setter
+    def s_ref(self, value: float) -> None:
+        self.arrays.s_ref[0] = value
+        self.arrays.mu_ref[0] = np.nan  # (its spline parameter: found again from the start)
+
+    @property
     def lam(self) -> float | None:
         lam = float(self.arrays.lam[0])
         return None if math.isnan(lam) else lam
@@ -233,8 +256,11 @@ class ControllerState:
         self.arrays.lam[0] = np.nan if value is None else value
 
     def copy(self) -> ControllerState:
-        return ControllerState(self.gamma_b, self.speed_integral, self.xi_integral, self.t,
-                               self.lam)  # fmt: skip
+        out = ControllerState(self.gamma_b, self.speed_integral, self.xi_integral, self.t,
+                              self.lam)  # fmt: skip
+        out.arrays.s_ref[:], out.arrays.mu_ref[:] = self.arrays.s_ref, self.arrays.mu_ref
+        out.arrays.base_held[:] = self.arrays.base_held
+        return out
 
     def __repr__(self) -> str:
         return (f"ControllerState(gamma_b={self.gamma_b.tolist()}, speed_integral="
@@ -449,7 +475,26 @@ class Controller:
         st = self._state
         st.gamma_b, st.xi_integral = gamma, 0.0
         st.speed_integral, st.t, st.lam = 0.0, float(t), None
+        st.arrays.mu_ref[0] = np.nan  # the tracked point: the closest one at the first step
+        st.arrays.base_held[0] = 0.0
         self._predicted_at[0] = np.nan  # no period before
+
+    @property
+    def base_held(self) -> bool:
+        """Whether the base has reported that it cannot move (held wheels, a brake, an
+        emergency stop): then the arm alone follows (β's base and steering columns are zero,
+        γ_b is 0 and u_b, γ_s are 0), and the limits slow the output on the path where the arm
+        cannot go on alone. Setting it True sets γ_b to 0 (the base stands still)."""
+        return bool(self._state.arrays.base_held[0])
+
+    @base_held.setter
+    def base_held(self, held: bool) -> None:
+        if not isinstance(held, bool | np.bool_):
+            raise ConfigError("base_held", held, "expected true or false")
+        arrays = self._state.arrays
+        if held and not arrays.base_held[0]:
+            arrays.gamma_b[:] = 0.0
+        arrays.base_held[0] = 1.0 if held else 0.0
 
     @property
     def state(self) -> ControllerState:
@@ -631,8 +676,10 @@ def _check_dt(dt: float) -> None:
 
 
 def _reference(config: ControllerConfig, path: Path) -> Reference:
-    """The tangential reference: the speed profile, and where it stops."""
+    """The tangential reference: the speed profile, where it stops, and what follows it (the
+    output along the path, or a timed point the output tracks)."""
     times, speeds = _speed_profile(config.speed)
+    kind = TRACK_TRAJECTORY if config.reference == "trajectory" else FOLLOW_PATH
     if config.target_eta is not None:
         target = float(config.target_eta)
         if not path.closed and not 0.0 <= target <= path.length:
@@ -643,10 +690,10 @@ def _reference(config: ControllerConfig, path: Path) -> Reference:
                 f"{target:g}",
             )
         lap = path.length if path.closed else 0.0
-        return Reference(times, speeds, STOP_AT_TARGET, target, lap)
+        return Reference(times, speeds, STOP_AT_TARGET, target, lap, kind)
     if not path.closed:
-        return Reference(times, speeds, STOP_AT_END, float(path.length), 0.0)
-    return Reference(times, speeds, CRUISE, 0.0, 0.0)
+        return Reference(times, speeds, STOP_AT_END, float(path.length), 0.0, kind)
+    return Reference(times, speeds, CRUISE, 0.0, 0.0, kind)
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:

@@ -94,6 +94,7 @@ class Reference(NamedTuple):
     mode: int  # CRUISE, STOP_AT_TARGET or STOP_AT_END
     target: float  # η1 to stop at [m]
     lap: float  # the loop's length when the target is a place on a closed path [m], else 0
+    kind: int = 0  # FOLLOW_PATH, or TRACK_TRAJECTORY: the point σ(s(t)) (control/tracking.py)
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -50,6 +50,7 @@ from .redundancy import (
     steering_weights,
 )
 from .robust import RobustTerm, lyapunov_redesign
+from .tracking import TRACK_TRAJECTORY, tracking_loop
 
 
 class Gains(NamedTuple):
@@ -77,6 +78,9 @@ class StateArrays(NamedTuple):
     speed_integral: np.ndarray  # (1,) [m]
     t: np.ndarray  # (1,) [s]
     lam: np.ndarray  # (1,) [m]; NaN before the first step
+    s_ref: np.ndarray  # (1,) [m]: the tracked point's arc length (reference = "trajectory")
+    mu_ref: np.ndarray  # (1,) [m]: its spline parameter; NaN before the first step
+    base_held: np.ndarray  # (1,): 1 while the base reports it cannot move (the arm alone)
 
 
 #: The step's diagnostics, in order: the flat record the step writes, the log's columns.
@@ -111,6 +115,7 @@ DIAGNOSTICS = (
     Field("active_limits", "1", "", "how many limit rows are active"),
     Field("eta_shortfall", "1", "m/s²", "v_η − η̈1: the tangential acceleration a limit took"),
     Field("speed_limited", "1", "", "1 when a limit slowed the output (η's row relaxed)", True),
+    Field("s_ref", "1", "m", "reference = 'trajectory': the tracked point's arc length s(t)"),
 )
 
 
@@ -231,6 +236,10 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
     m = p - 1
     output_kinematics(plan.robot, arm, dq, base, psi, gamma_b, g.rho, w.kinematics,
                       w.y, w.ydot, w.a, w.B)  # fmt: skip
+    if state.base_held[0] != 0.0:  # the base cannot move: its inputs act on nothing
+        for i in range(p):
+            for j in range(q.shape[0], w.B.shape[1]):
+                w.B[i, j] = 0.0
     ch = w.chart
     chart_kernel(plan.chart, cl, w.y, w.ydot, lam, ch)
     alpha_beta(ch[cl.jacobian : cl.jacobian + p * p], ch[cl.drift : cl.drift + p], w.a, w.B,
@@ -238,14 +247,34 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
 
     eta1, eta2 = ch[cl.eta1], ch[cl.eta2]
     xi1, xi2 = ch[cl.xi1 : cl.xi1 + m], ch[cl.xi2 : cl.xi2 + m]
-    ref, ref_dot = tangential_reference(t, eta1, eta2, plan.reference, g.k_stop)
-    err = eta2 - ref
     v = w.v
-    v[0] = ref_dot - g.kp * err - g.ki * speed_integral
     v_xi = v[1:]
-    hold = transversal_loop(xi_integral, xi1, xi2, g.k0, g.k1, g.k2, g.approach_speed, v_xi)
-    if g.robust.bound > 0.0:
-        lyapunov_redesign(xi_integral, xi1, xi2, g.robust, v_xi)
+    d = w.diagnostics
+    tracking = plan.reference.kind == TRACK_TRAJECTORY
+    integrand, mu = xi1, 0.0
+    if tracking:  # the timed point σ(s(t)) instead of the path (control/tracking.py)
+        if state.mu_ref[0] != state.mu_ref[0]:  # the first step: the point is the closest one
+            state.s_ref[0], state.mu_ref[0] = eta1, ch[cl.lam]
+        integrand = w.r[:m]  # (a scratch for the normal errors: r is written below)
+        ref, ref_dot, mu = tracking_loop(
+            plan.chart, plan.reference, g, t, state.s_ref[0], state.mu_ref[0], w.y, w.ydot,
+            ch[cl.jacobian : cl.jacobian + p * p], ch[cl.drift : cl.drift + p], xi_integral, v,
+            integrand,
+        )  # fmt: skip
+        hold = False
+    else:
+        ref, ref_dot = tangential_reference(t, eta1, eta2, plan.reference, g.k_stop)
+        v[0] = ref_dot - g.kp * (eta2 - ref) - g.ki * speed_integral
+        hold = transversal_loop(xi_integral, xi1, xi2, g.k0, g.k1, g.k2, g.approach_speed, v_xi)
+        if g.robust.bound > 0.0:
+            lyapunov_redesign(xi_integral, xi1, xi2, g.robust, v_xi)
+        d[lay.s_ref] = 0.0
+    err = eta2 - ref
+    for j in range(m):
+        d[lay.xi_integral + j] = xi_integral[j] + (0.0 if hold else dt * integrand[j])
+    if tracking:
+        d[lay.s_ref] = state.s_ref[0] + dt * ref
+        state.mu_ref[0] = mu  # (a warm start only: the next step's Newton begins there)
 
     limits = plan.limits
     preferred_input(q, dq, psi, limits, w.r)
@@ -254,7 +283,6 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
     sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
 
-    d = w.diagnostics
     d[lay.lam] = ch[cl.lam]
     d[lay.eta1] = eta1
     d[lay.eta2] = eta2
@@ -263,7 +291,6 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
         d[lay.xi1 + j] = xi1[j]
         d[lay.xi2 + j] = xi2[j]
         d[lay.v_xi + j] = v_xi[j]
-        d[lay.xi_integral + j] = xi_integral[j] + (0.0 if hold else dt * xi1[j])
     d[lay.sigma_min_beta] = sigma_min
     d[lay.in_tube] = ch[cl.in_tube]
     d[lay.tube_margin] = ch[cl.tube_margin]
@@ -301,7 +328,8 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     mu2 = w.diagnostics[plan.offsets.mu2]
     stage, binding, active, shortfall = constrain(
         plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
-        state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt, w.u,
+        state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
+        plan.reference.kind == TRACK_TRAJECTORY, w.u,
     )  # fmt: skip
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
 
@@ -330,6 +358,9 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
     d[lay.eta_shortfall] = shortfall
     d[lay.speed_limited] = 1.0 if slowed else 0.0
 
+    if state.base_held[0] != 0.0:  # (γ_b was set to 0 when the hold began: it stays there)
+        for j in range(n, u.shape[0]):
+            u[j] = 0.0
     rho = g.rho
     for row, tau in enumerate((0.5 * dt, dt)):
         decay = np.exp(rho * tau)
@@ -351,6 +382,7 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
             for j in range(m):
                 xi_integral[j] = d[lay.xi_integral + j]
         state.speed_integral[0] = d[lay.speed_integral]
+        state.s_ref[0] = d[lay.s_ref]
         state.t[0] = state.t[0] + dt
         state.lam[0] = d[lay.lam]
     return FINITE if finite else NOT_FINITE

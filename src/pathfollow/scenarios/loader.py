@@ -28,6 +28,7 @@ from ..path import Path
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
 from ..settings import EXPECTED, SCALAR, from_scenario, is_number, scenario_keys, scenario_values
+from ..sim.disturbance import DisturbanceConfig
 from ..sim.mujoco_plant import PlantConfig, check_timestep
 from ..sim.sensing import SensingConfig
 
@@ -69,6 +70,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     },
     "sensing": {},
     "estimation": {},
+    "disturbance": {},
     "initial": {
         "q_deg": ("numbers", None, "joint angles [°] (default: middle of each preferred interval)"),
         "dq": ("numbers", None, "joint rates [rad/s] (default 0)"),
@@ -95,6 +97,7 @@ CONFIGS: dict[str, type] = {
     "plant": PlantConfig,
     "sensing": SensingConfig,
     "estimation": EstimationConfig,
+    "disturbance": DisturbanceConfig,
 }
 for _table, _config in CONFIGS.items():
     for _key, _spec in scenario_keys(_config).items():
@@ -390,6 +393,13 @@ class Scenario:
             raise scenario_error(exc, "estimation") from None
         return config
 
+    def build_disturbance(self) -> DisturbanceConfig:
+        """The :class:`~pathfollow.sim.disturbance.DisturbanceConfig` of ``[disturbance]``."""
+        try:
+            return from_scenario(DisturbanceConfig, self.values["disturbance"])
+        except ConfigError as exc:
+            raise scenario_error(exc, "disturbance") from None
+
     def build_plant(self, robot: MobileManipulator) -> tuple[Any, Any]:
         """(plant, sensing config) of ``[plant]`` and ``[sensing]``."""
         return _plant_and_sensing(self, robot)
@@ -427,6 +437,9 @@ SCENARIO_KEYS = {
     "steering_limit": "robot.steering_limit_deg",
     "path": "path.waypoints",
     "continuous": "continuous_control",
+    "hold_base": "disturbance.hold_base",
+    "push": "disturbance.push",
+    "push_interval": "disturbance.push_interval",
 }
 
 
@@ -501,6 +514,15 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
         check_timestep(values["plant"]["timestep"])
     except ConfigError as exc:
         raise scenario_error(exc, "plant") from None
+    try:
+        dist = from_scenario(DisturbanceConfig, values["disturbance"])
+    except ConfigError as exc:
+        raise scenario_error(exc, "disturbance") from None
+    for key in ("hold_base", "push_interval"):
+        window = getattr(dist, key)
+        if window is not None and window[0] >= duration:
+            raise ScenarioError(f"disturbance.{key}: got {shown(list(window))}; it starts after "
+                                f"the run ends (duration = {shown(duration)} s)")  # fmt: skip
     settle = top["settle_s"]
     if settle is not None and not settle < duration:
         raise ScenarioError(f"settle_s: got {shown(settle)}; expected a time in [0, duration = "

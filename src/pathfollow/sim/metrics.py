@@ -70,6 +70,7 @@ def summary(result: Result) -> dict[str, Any]:
         "speed_limited_fraction": float(np.mean(result["speed_limited"][ss] > 0.5))
         if ss.any()
         else 0.0,
+        "path_deviation_max": path_deviation_max(result, cross),
         "sigma_min_beta_min": float(result["sigma_min_beta"].min()) if logged else None,
         "left_tube": bool(np.any(result["in_tube"] < 0.5)) or "left the tube" in result.termination,
         # laps travelled, whatever the start: η1 is continuous across the seam
@@ -87,6 +88,16 @@ def summary(result: Result) -> dict[str, Any]:
         "iso9283": iso9283_summary(result),
         "diagnosis": diagnosis(result),
     }
+
+
+def path_deviation_max(result: Result, cross: np.ndarray) -> float | None:
+    """The largest true distance of the end-effector from the path [m] from the first
+    disturbance's start to the end of the run (the disturbance and the recovery after it,
+    not only steady state); None for a run without a disturbance."""
+    from .disturbance import within
+
+    window = within(result.t, result.disturbance)
+    return float(cross[window].max()) if window.any() else None
 
 
 def true_cross_track(result: Result) -> np.ndarray:

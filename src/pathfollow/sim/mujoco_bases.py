@@ -102,6 +102,14 @@ class MujocoBase:
         γ_b and γ_s into actuator commands. False when a command is absurd (a diverged run)."""
         return True
 
+    def hold(self) -> None:
+        """The base's commands while it is held (settling, or a held-wheels disturbance):
+        its servos at zero speed."""
+        self.ctrl[: self.actuators] = 0.0
+
+    def resume(self) -> None:
+        """The base's loop taking over again after a hold (from rest)."""
+
 
 class FixedMount(MujocoBase):
     """A fixed base: the arm's root placed at the base pose, nothing to drive."""
@@ -220,8 +228,11 @@ class SkidSteerChassis(MujocoBase):
         self._pose = (float(x), float(y), float(th))
 
     def hold(self) -> None:
-        """The base's commands while it settles: wheels at rest."""
+        """The base's commands while it settles or is held: wheels at rest."""
         self.data.ctrl[: self.actuators] = 0.0
+
+    def resume(self) -> None:
+        self._integral = [0.0, 0.0]  # the loop starts again from rest
 
     def settle(self, hold_arm) -> None:
         import mujoco

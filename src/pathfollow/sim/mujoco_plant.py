@@ -104,6 +104,22 @@ class MujocoPlant:
         self._bad_accelerations = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._held_dt, self._held_steps = 0.0, 1
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
+        self._braked = False
+        self._force: np.ndarray | None = None
+        self._tool_body = int(self.model.site_bodyid[self._tool_id])
+
+    def brake(self, held: bool) -> None:
+        """Hold the wheels (their servos, or an omni base's, hold zero speed; a car's steering
+        holds its angle) or release them to the base's loop (:mod:`pathfollow.sim.disturbance`)."""
+        if self._braked and not held:
+            self.base.resume()
+        self._braked = bool(held)
+
+    def push(self, force: np.ndarray | None) -> None:
+        """A force [N] (3,) on the end-effector in the world frame from now on, or none:
+        ``mj_applyFT`` at the tool site, into ``qfrc_applied``."""
+        self._force = None if force is None else np.array(force, dtype=float)
+        self.data.qfrc_applied[:] = 0.0
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state`` (base on the ground, at rest), return the state."""
@@ -160,9 +176,16 @@ class MujocoPlant:
         warning = self._bad_accelerations
         step = self._held_dt / steps  # (what _substeps set the model's timestep to)
         drive = self.base.drive
+        braked, force = self._braked, self._force
         for _ in range(steps):
-            if not drive(gamma, steer, step):
+            if braked:
+                self.base.hold()
+            elif not drive(gamma, steer, step):
                 return np.full(self.layout.size, np.nan)
+            if force is not None:
+                d.qfrc_applied[:] = 0.0
+                mj.mj_applyFT(m, d, force, np.zeros(3), d.site_xpos[self._tool_id],
+                              self._tool_body, d.qfrc_applied)  # fmt: skip
             mj.mj_step(m, d)
             if warning.number:  # MuJoCo would reset the model
                 self.failure = (f"MuJoCo's simulation became unstable (bad accelerations) at "

@@ -6,6 +6,7 @@ the Husky's low-level loop does), γ_s (steering rate).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numba as nb
@@ -29,20 +30,20 @@ class Integrator(structref.StructRefProxy):
     pointer: the base's kind and wheelbase and buffers for Σ(ψ) and ∂Σ/∂ψ, the step's start X,
     the current stage's state, the four stages' rates, the q, q̇ and joint torque Pinocchio's
     ``aba`` reads and the q̈ it writes (a view of its data), the held inputs (A, D, A u_m, γ_b,
-    γ_s) and the result."""
+    γ_s), an external joint torque (a push, held over the step) and the result."""
 
 
 _INTEGRATOR_FIELDS = ["base_kind", "wheelbase", "sigma", "dsigma", "start", "stage", "rates", "q",
                       "dq", "tau", "ddq", "gain", "damping", "drive", "gamma_b", "gamma_s",
-                      "result"]  # fmt: skip
+                      "external", "result"]  # fmt: skip
 structref.define_proxy(Integrator, IntegratorType, _INTEGRATOR_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _new_integrator(base_kind, wheelbase, sigma, dsigma, start, stage, rates, q, dq, tau, ddq,
-                    gain, damping, drive, gamma_b, gamma_s, result):  # fmt: skip
+                    gain, damping, drive, gamma_b, gamma_s, external, result):  # fmt: skip
     return Integrator(base_kind, wheelbase, sigma, dsigma, start, stage, rates, q, dq, tau, ddq,
-                      gain, damping, drive, gamma_b, gamma_s, result)  # fmt: skip
+                      gain, damping, drive, gamma_b, gamma_s, external, result)  # fmt: skip
 
 
 class NominalPlant:
@@ -74,6 +75,8 @@ class NominalPlant:
         self._gain, self._damping = arm.actuator.gain, arm.actuator.damping
         self._work = robot.work()
         self._X = np.zeros(self.layout.size)
+        self._external = np.zeros(robot.n)  # a push's joint torques [N·m or N]
+        self._jacobian_data = arm.model.createData()
         n, nx, base = robot.n, self.layout.size, robot.base
         self._buffers = (np.zeros(n), np.zeros(n), np.zeros(n))  # a stage's q, q̇, torque
         self._result = np.zeros(nx)
@@ -82,10 +85,41 @@ class NominalPlant:
             np.zeros(nx), np.zeros(nx), np.zeros((4, nx)),
             *self._buffers, self._data.ddq, np.ascontiguousarray(self._gain, float),
             np.ascontiguousarray(self._damping, float), np.zeros(n), np.zeros(base.delta_b),
-            np.zeros(base.delta_s), self._result,
+            np.zeros(base.delta_s), self._external, self._result,
         )  # fmt: skip
         self._rk4: Any = None
         self._start: Any = None
+        self._braked = False
+        self._still = (np.zeros(base.delta_b), np.zeros(base.delta_s))  # γ_b, γ_s when braked
+        self._force: np.ndarray | None = None
+
+    def brake(self, held: bool) -> None:
+        """Hold the wheels (the base cannot move: its rates are zero whatever γ_b and γ_s
+        say) or release them (:mod:`pathfollow.sim.disturbance`)."""
+        self._braked = bool(held)
+
+    def push(self, force: np.ndarray | None) -> None:
+        """A force [N] (3,) on the end-effector in the world frame from now on, or none: the
+        joint torques Jᵀ f, J the tool's position Jacobian at the start of each step."""
+        self._force = None if force is None else np.array(force, dtype=float)
+        if self._force is None:
+            self._external[:] = 0.0
+        else:
+            self._push_torque(self._X)  # (and again at the start of each step)
+
+    def _push_torque(self, X: np.ndarray) -> None:
+        """The push's joint torques Jᵀ f at X into the stages' external torque."""
+        import pinocchio as pin
+
+        lay, arm, robot = self.layout, self.robot.arm, self.robot
+        q = X[lay.q]
+        J = pin.computeFrameJacobian(arm.model, self._jacobian_data, q, arm.frame_id,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
+        th = X[lay.theta]
+        c, s = math.cos(th), math.sin(th)
+        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        in_arm = (yaw @ robot.data.mount_rotation).T @ self._force  # world → the arm's root
+        self._external[:] = J.T @ in_arm
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Start from ``state``; returns the state vector X."""
@@ -107,15 +141,19 @@ class NominalPlant:
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold the inputs for dt [s] (one RK4 step); returns X."""
+        if self._braked:
+            gamma_b, gamma_s = self._still
+        if self._force is not None:
+            self._push_torque(self._X)
         self._X = self.rk4(self._X, dt, u_m, gamma_b, gamma_s)
         return self._X
 
     def derivative(self, X, u_m, gamma_b, gamma_s) -> np.ndarray:
-        """Ẋ for held inputs."""
+        """Ẋ for held inputs (and the push, as it was at the last step's start)."""
         lay = self.layout
         dq = X[lay.dq]
         ddq = self._aba(self._model, self._data, X[lay.q], dq,
-                        self._gain * u_m - self._damping * dq)  # fmt: skip
+                        self._gain * u_m + self._external - self._damping * dq)  # fmt: skip
         out = np.empty_like(X)
         robot, work = self.robot.data, self._work
         base_rates(X, robot.base_kind, robot.wheelbase, work.sigma, work.dsigma, gamma_b, gamma_s,
@@ -182,7 +220,7 @@ def rk4_start(it, X, u_m, gamma_b, gamma_s):
         it.start[j] = X[j]
         it.stage[j] = X[j]
     for j in range(n):
-        it.drive[j] = it.gain[j] * u_m[j]
+        it.drive[j] = it.gain[j] * u_m[j] + it.external[j]
         it.q[j] = X[j]
         it.dq[j] = X[n + j]
         it.tau[j] = it.drive[j] - it.damping[j] * X[n + j]

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from ..control.redundancy import Limits
     from ..control.step import Gains
     from ..path import Path
+    from .disturbance import DisturbanceConfig
 
 
 def column_names(robot: MobileManipulator) -> list[str]:
@@ -68,6 +69,8 @@ class Result:
     #: and the name of each of its rows (the ``binding_limit`` column indexes them)
     hard_limits: HardLimits | None = None
     limit_names: list[str] = field(default_factory=list)
+    #: what disturbed the plant (:class:`~pathfollow.sim.disturbance.DisturbanceConfig`)
+    disturbance: DisturbanceConfig | None = None
 
     @property
     def truth_is_logged(self) -> bool:

@@ -25,6 +25,7 @@ import numpy as np
 from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
 from ..errors import ConfigError
 from ..robot.model import RobotState
+from .disturbance import DisturbanceConfig, Disturbances
 from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
 from .result import Result, column_names
@@ -100,12 +101,15 @@ def simulate(
     name: str = "",
     sensing: SensingConfig | None = None,
     estimation: EstimationConfig | None = None,
+    disturbance: DisturbanceConfig | None = None,
 ) -> Result:
     """Run ``controller`` on ``plant`` (the nominal model by default) for ``duration`` s.
 
     ``sensing`` (hold mode only) gives the controller what sensors read (encoder counts,
     drifting odometry, a gyro, pose fixes, a latency) instead of the true state, which
     ``estimation`` (:mod:`pathfollow.estimation`) turns into its state estimate.
+    ``disturbance`` (hold mode only; :mod:`pathfollow.sim.disturbance`) holds the wheels or
+    pushes the end-effector for a while, unknown to the controller.
     """
     for arg, value in (("duration", duration), ("control_rate", control_rate),
                        ("log_rate", log_rate)):  # fmt: skip
@@ -135,6 +139,16 @@ def simulate(
         raise ConfigError("continuous", True, "continuous control integrates the law with the "
                           "plant, which needs a plant that gives its derivative (the nominal "
                           "model)", "true")  # fmt: skip
+    if continuous and controller.config.reference == "trajectory":
+        raise ConfigError("continuous", True, "continuous control integrates the path "
+                          "follower's states; trajectory tracking (controller.reference) runs "
+                          "with a zero-order hold", "true")  # fmt: skip
+    disturbances = None
+    if disturbance is not None and disturbance.active:
+        if continuous:
+            raise ConfigError("continuous", True, "a disturbance acts on the plant between "
+                              "control periods; continuous control has none", "true")  # fmt: skip
+        disturbances = Disturbances(disturbance, plant, controller)
     sensors = None
     if sensing is not None and not sensing.exact:
         if continuous:
@@ -169,7 +183,7 @@ def simulate(
             assert isinstance(plant, ContinuousPlant)
             _continuous_loop(controller, plant, X, dt, log)
         else:
-            _held_loop(controller, plant, X, dt, log, sensors)
+            _held_loop(controller, plant, X, dt, log, sensors, disturbances)
     except Exception as exc:  # a run that started keeps what it logged, and says why it stopped
         log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {exc})"
     columns = column_names(robot)
@@ -193,6 +207,7 @@ def simulate(
         continuous=continuous,
         sensing_exact=sensors is None,
         engine=getattr(plant, "engine", type(plant).__name__),
+        disturbance=disturbance if disturbances is not None else None,
     )
 
 
@@ -204,8 +219,9 @@ class _Sensing(NamedTuple):
 
 
 def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, log: _Log,
-               sensors: _Sensing | None) -> None:  # fmt: skip
-    """The controller every dt, its command held while the plant advances over dt."""
+               sensors: _Sensing | None, disturbances: Disturbances | None) -> None:  # fmt: skip
+    """The controller every dt, its command held while the plant advances over dt (the
+    disturbances, if any, set on the plant before it does)."""
     lay = plant.layout
     in_tube, theta = log.in_tube_index, lay.theta
     gamma_now = controller.state.arrays.gamma_b  # advanced in place by each step
@@ -221,6 +237,8 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
         disturbance = None
     for k in range(log.steps + 1):
         t = log.t = k * dt
+        if disturbances is not None:  # what holds or pushes the plant over this period
+            disturbances.apply(t)
         measurement = truth if sensors is None else estimate(read(truth), *sent)
         gamma_before[:] = gamma_now  # γ_b before the step, for the log
         start = time.perf_counter()
