@@ -15,6 +15,7 @@ from common import median_seconds, report
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig, Measurement
 from pathfollow.control.limits import LimitsConfig
+from pathfollow.control.obstacles import Obstacle
 from pathfollow.robot import make_robot
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -62,19 +63,32 @@ def _frozen(controller, meas):
     return call
 
 
-def settled_stepper(name: str, limits: LimitsConfig, binding: bool = False):
+#: five cylinders about a base, in its frame [m] (x, y, radius): near enough that every one
+#: has rows (within the obstacles' activation distance of the footprint), none on the path
+NEAR_OBSTACLES = ((-0.75, 0.0, 0.12), (-0.6, 0.55, 0.1), (-0.6, -0.55, 0.1), (0.1, -0.75, 0.1),
+                  (0.55, -0.65, 0.08))  # fmt: skip
+
+
+def settled_stepper(name: str, limits: LimitsConfig, binding: bool = False,
+                    obstacles: bool = False):  # fmt: skip
     """A step of scenario ``name`` at the state its run reaches after 8 s (on the path, as a
     controller spends its time), with hard ``limits``; with ``binding``, that state pushed
     into its limits: three joints at 99.5 % of their velocity limits, the base at its speed
-    limits."""
+    limits; with ``obstacles``, the five :data:`NEAR_OBSTACLES` about the base."""
     scenario = load_scenario(name, ["duration=8.0"])
     result = run_scenario(scenario)
     robot, path = scenario.build_robot(), scenario.build_path()
     config = replace(scenario.build_controller(robot, path).config, limits=limits)
-    controller = Controller(robot, path, config)
     last = -1
-    q, dq = result.block("q")[last].copy(), result.block("dq")[last].copy()
     base = np.array([result["base_x"][last], result["base_y"][last], result["base_theta"][last]])
+    placed = []
+    if obstacles:
+        c, s = np.cos(base[2]), np.sin(base[2])
+        for x, y, radius in NEAR_OBSTACLES:
+            center = (base[0] + c * x - s * y, base[1] + s * x + c * y, 0.5)
+            placed.append(Obstacle("cylinder", center, radius=radius, height=1.0))
+    controller = Controller(robot, path, config, placed)
+    q, dq = result.block("q")[last].copy(), result.block("dq")[last].copy()
     meas = Measurement(q, dq, base, result.block("psi")[last].copy())
     state = controller.state
     state.lam, state.gamma_b = float(result["lam"][last]), result.block("gamma")[last]
@@ -84,6 +98,9 @@ def settled_stepper(name: str, limits: LimitsConfig, binding: bool = False):
         dq[1:4] = 0.995 * hard.dq_limit[1:4] * np.sign(dq[1:4] + 1e-9)
         state.gamma_b = 0.999 * hard.gamma_limit
     command = controller.step(meas, 1e-3)
+    if obstacles:  # every obstacle has rows this step
+        active = np.isfinite(controller._obstacle_work.h[: len(placed)])
+        assert active.all(), controller._obstacle_work.h
     if binding:
         assert command.active_limits >= 2, command.active_limits  # the figure is of a QP
     else:
@@ -118,6 +135,7 @@ def run() -> None:
             "tiago-free": settled_stepper("tiago", LimitsConfig(enabled=False)),
             "tiago-all": settled_stepper("tiago", every),
             "tiago-binding": settled_stepper("tiago", every, binding=True),
+            "tiago-obstacles": settled_stepper("tiago", every, obstacles=True),
             4: stepper(load_scenario("example1").build_robot(), path),
             7: stepper(make_robot(arm="panda", ee_frame="panda_hand_tcp"), path),
             12: stepper(make_robot(urdf=urdf, ee_frame="tool"), path),
@@ -133,6 +151,8 @@ def run() -> None:
     report("  every limit on, none binding / limits off", t["tiago-all"] / t["tiago-free"], "x",
            1.3)  # fmt: skip
     report("  TIAGo, every limit on, several binding (a QP)", t["tiago-binding"], "µs", 25.0)
+    report("  TIAGo, every limit on and five obstacles near its base", t["tiago-obstacles"], "µs",
+           40.0)  # fmt: skip
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
     report("  ratio 7 / 4 joints", t[7] / t[4], "x")

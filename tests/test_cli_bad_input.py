@@ -18,6 +18,75 @@ PATHFOLLOW = shutil.which("pathfollow", path=str(Path(sys.executable).parent)) o
 
 _E1 = 'extends = "example1"\n'
 CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
+    # obstacles
+    (
+        "refused",
+        ["experiment-90", "--set", 'obstacles=[{shape = "cone", center = [0, 0, 0]}]'],
+        {},
+        "obstacles[1].shape: got 'cone'; valid shapes are cylinder, box, sphere",
+    ),
+    (
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "cylinder", center = [0, 0, 0.5], radius = 0, height = 1}]',
+        ],
+        {},
+        "obstacles[1].radius: got 0; expected a positive size [m]",
+    ),
+    (
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "box", center = [0, 0, 1], size = [1, -1, 1]}]',
+        ],
+        {},
+        "obstacles[1].size: got [1, -1, 1]; expected three positive sizes [m]",
+    ),
+    (
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "cylinder", center = [0, 0, 0], radius = 0.1}]',
+        ],
+        {},
+        "obstacles[1].height: missing; a cylinder needs radius and height [m]",
+    ),
+    (
+        "refused",
+        ["experiment-90", "--set", 'obstacles=[{shape = "sphere", center = [0, 0], radius = 0.1}]'],
+        {},
+        "obstacles[1].center: got [0, 0]; expected 3 finite numbers",
+    ),
+    (  # overlapping the robot's start
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "box", center = [1.9, -0.3, 0.2], size = [0.3, 0.3, 0.4]}]',
+        ],
+        {},
+        "obstacles[1]: got a box at [1.9, -0.3, 0.2]; it overlaps the robot at the start by",
+    ),
+    (  # the path itself through its keep-out
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "sphere", center = [1.5, 0.0, 0.65], radius = 0.05}]',
+        ],
+        {},
+        "obstacles[1]: got a sphere at [1.5, 0.0, 0.65]; the path itself runs through its keep-out",
+    ),
+    (
+        "refused",
+        ["experiment-90-pillar", "--set", "limits.enabled=false"],
+        {},
+        "limits.enabled: got false; obstacles are rows of the limits' QP",
+    ),
     # path following against trajectory tracking, and the disturbances
     (
         "refused",

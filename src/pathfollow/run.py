@@ -151,6 +151,9 @@ def load_result(folder: str | FilePath) -> tuple[Scenario, Result]:
         step_seconds=np.zeros(0), settle_s=summary["settle_s"], wall_s=summary["wall_s"],
         continuous=summary["continuous_control"],
         sensing_exact=scenario.build_sensing().exact, engine=scenario.values["plant"]["engine"],
+        hard_limits=controller.hard_limits, limit_names=controller.limit_names,
+        disturbance=scenario.build_disturbance() if scenario.build_disturbance().active else None,
+        obstacles=controller.obstacles, obstacle_data=controller.obstacle_data,
     )  # fmt: skip
     return scenario, result
 

@@ -45,6 +45,7 @@ from .limits import (
     row_count,
     velocity_rate,
 )
+from .obstacles import obstacle_rows
 from .qp import INACCURATE, SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
@@ -54,6 +55,9 @@ UNCONSTRAINED, PATH_EXACT, SPEED_RELAXED, PATH_RELAXED, LIMITS_SOFT, UNSOLVED = 
 #: W and each other, and low enough that H stays well conditioned for the solver (with 1e6 and
 #: 1e9 its answers failed their own check at TIAGo's reach edge, every stage in turn)
 SPEED_PENALTY, CROSS_TRACK_PENALTY = 1e4, 1e6
+#: stage 4's penalty of an obstacle row's slack (relative to W and to the row's norm):
+#: between the speed's and the cross-track's (:func:`_soften`)
+OBSTACLE_SLACK_PENALTY = 1e5
 #: stage 4's penalty of a barrier's slack, relative to W and to the row's norm: above the
 #: cross-track rows' (a barrier comes before the path), within the solver's conditioning
 SLACK_PENALTY = 1e8
@@ -140,12 +144,13 @@ def barrier_rows(n: int, db: int, ds: int) -> np.ndarray:
     return np.array(rows, np.int64)
 
 
-def soft_work(n: int, db: int, ds: int) -> SoftWork:
-    ni, mc = n + db + ds, row_count(n, db, ds)
-    barriers = barrier_rows(n, db, ds)
+def soft_work(n: int, db: int, ds: int, extra: int = 0) -> SoftWork:
+    """Stage 4's buffers; ``extra`` obstacle rows follow the limits' (barriers too)."""
+    ni, mc = n + db + ds, row_count(n, db, ds) + extra
+    barriers = np.concatenate((barrier_rows(n, db, ds), mc - extra + np.arange(extra)))
     nv = ni + len(barriers)
     qp = qp_work(nv, 1, mc)
-    first, last = row_columns(n, db, ds)
+    first, last = _columns(n, db, ds, extra)
     last[barriers] = ni + 1 + np.arange(len(barriers))  # (through the row's own slack)
     qp.first[:], qp.last[:] = first, last
     C = np.zeros((mc, nv))
@@ -154,17 +159,26 @@ def soft_work(n: int, db: int, ds: int) -> SoftWork:
                     np.zeros(1), qp)  # fmt: skip
 
 
-def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray) -> ConstrainedWork:
-    """Buffers for an arm of n joints on a base with δb, δs inputs, p outputs; ``w_inv`` the
-    controller's W⁻¹ (W is kept, inverted once)."""
+def _columns(n: int, db: int, ds: int, extra: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`row_columns` with ``extra`` obstacle rows after them, in every column."""
+    first, last = row_columns(n, db, ds)
     ni = n + db + ds
-    mc = row_count(n, db, ds)
+    return (np.concatenate((first, np.zeros(extra, np.int64))),
+            np.concatenate((last, np.full(extra, ni, np.int64))))  # fmt: skip
+
+
+def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray,
+                     extra: int = 0) -> ConstrainedWork:  # fmt: skip
+    """Buffers for an arm of n joints on a base with δb, δs inputs, p outputs; ``w_inv`` the
+    controller's W⁻¹ (W is kept, inverted once); ``extra`` obstacle rows after the limits'."""
+    ni = n + db + ds
+    mc = row_count(n, db, ds) + extra
     qp = qp_work(ni, p, mc)
-    qp.first[:], qp.last[:] = row_columns(n, db, ds)
+    qp.first[:], qp.last[:] = _columns(n, db, ds, extra)
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
                            np.zeros(max(n, ni)), np.linalg.inv(w_inv), np.zeros((ni, ni)),
                            np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
-                           np.zeros(p), qp, soft_work(n, db, ds))  # fmt: skip
+                           np.zeros(p), qp, soft_work(n, db, ds, extra))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -195,12 +209,15 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
 
 @nb.njit(cache=True, error_model="numpy")
 def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
-              m_solved, gain, damping, rho, dt, tracking, u):  # fmt: skip
+              m_solved, gain, damping, rho, dt, tracking, obstacles, obstacle_work,
+              has_obstacles, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
     ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. ``tracking`` (a trajectory
     tracker, :mod:`pathfollow.control.tracking`): no row is preferred when they give way; stage
-    2 is skipped and stage 3 weighs every row alike (a least-squares servo). Returns (stage,
+    2 is skipped and stage 3 weighs every row alike (a least-squares servo). With
+    ``has_obstacles``, the obstacles' barrier rows (:mod:`pathfollow.control.obstacles`, their
+    terms as ``obstacle_work`` has them this step) follow the limits' rows. Returns (stage,
     binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
@@ -216,6 +233,18 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     C, d = cw.C, cw.d
     limit_rows(lim, q, dq, check.drift, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt,
                C, d)  # fmt: skip
+    if has_obstacles:
+        first = C.shape[0] - obstacle_work.h.shape[0]
+        effort = cw.column  # each input's largest magnitude inside its bounds
+        db = gamma_b.shape[0]
+        for j in range(n):
+            effort[j] = max(abs(lim.u_lower[j]), abs(lim.u_upper[j]))
+        for j in range(db):
+            effort[n + j] = lim.gamma_dot_max[j] + abs(rho * gamma_b[j])
+        for j in range(psi.shape[0]):
+            effort[n + db + j] = lim.gamma_s_max
+        obstacle_rows(obstacles, obstacle_work, cw.minv, cw.fq, gain, n, db, effort, first, C,
+                      d)  # fmt: skip
     mc = C.shape[0]
     W = cw.W  # W (the constant one, unless the steering barrier scaled W⁻¹: then its inverse)
     if psi.shape[0] > 0:
@@ -243,7 +272,10 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         stage += 2 if tracking and stage == PATH_EXACT else 1
     x, lam, me_used = cw.qp.x, cw.qp.multipliers, _equalities(stage, p, mu2)
     if outcome != SOLVED:  # the barriers cannot all be held: as nearly as the inputs allow
-        outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p)
+        extra = obstacle_work.h.shape[0] if has_obstacles else 0
+        if extra > 0:  # the path's penalties of stage 3, for _soften to keep
+            _objective(cw, W, beta, r, mu2, scale, PATH_RELAXED, tracking)
+        outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p, extra, tracking)
         x, lam, me_used = cw.soft.qp.x, cw.soft.qp.multipliers, 0
     if outcome != SOLVED:  # (numerically lost): eq. (33)'s u inside the input bounds
         for i in range(n):
@@ -278,12 +310,17 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _soften(cw, W, beta, r, mu2, scale, C, d, p):
+def _soften(cw, W, beta, r, mu2, scale, C, d, p, obstacle_rows, tracking):
     """Stage 4 (module docstring): ‖u − r‖²_W and a slack of penalty ``SLACK_PENALTY`` ·
     scale / ‖C_k‖² for each barrier row k, the input bounds exact. The path's rows are left
     out: with them, a cross-track error large enough outweighs any penalty, and the barriers
     come first. Always feasible (the input bounds are); returns the solver's outcome,
-    INACCURATE taken as solved (the step clips u to its bounds)."""
+    INACCURATE taken as solved (the step clips u to its bounds).
+
+    The last ``obstacle_rows`` rows are the obstacles' (a margin, the clearance, more than a
+    physical bound): with any, the path's rows stay as stage 3's penalties and an obstacle
+    row's slack costs ``OBSTACLE_SLACK_PENALTY``, below the cross-track's and above the
+    speed's: the output slows down, and cuts into the clearance rather than leave the path."""
     sw = cw.soft
     ni = W.shape[0]
     H, g = sw.H, sw.g
@@ -302,7 +339,13 @@ def _soften(cw, W, beta, r, mu2, scale, C, d, p):
         for j in range(ni):
             norm += C[row, j] * C[row, j]
         # (a row without a bound, d = +inf, or without inputs, C_k = 0: the slack stays 0)
-        H[ni + k, ni + k] = SLACK_PENALTY * scale / (norm if norm > 1e-12 else 1.0)
+        penalty = SLACK_PENALTY if row < C.shape[0] - obstacle_rows else OBSTACLE_SLACK_PENALTY
+        H[ni + k, ni + k] = penalty * scale / (norm if norm > 1e-12 else 1.0)
+    if obstacle_rows > 0:  # the path's rows as stage 3's penalties
+        for a in range(ni):  # (_objective wrote them into cw.H and cw.g: the same numbers)
+            g[a] = cw.g[a]
+            for b in range(ni):
+                H[a, b] = cw.H[a, b]
     mc = C.shape[0]
     outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, sw.C, d, mc, TOLERANCE, 8 * (mc + p), sw.qp)
     return SOLVED if outcome == INACCURATE else outcome

@@ -11,6 +11,7 @@ warm-start λ* (which also counts laps) and the time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -35,6 +36,14 @@ from .loops import (
     Reference,
     gains_from_poles,
     transversal_gains,
+)
+from .obstacles import (
+    Obstacle,
+    obstacle_data,
+    obstacle_work,
+    pair_names,
+    path_blocked,
+    robot_distances,
 )
 from .redundancy import Limits
 from .robust import robust_parameters
@@ -83,6 +92,8 @@ class ControllerConfig:
             the limits for a model without one) or on the middle of the limits ("middle").
         reference: "path" (path following) or "trajectory" (track the point σ(s(t)) on a
             clock, s = ∫η2ref dt, with the same gains: :mod:`pathfollow.control.tracking`).
+        clearance, link_radius, base_height: the obstacles' barriers (the distance kept, the
+            arm's capsules, the base's prism: :mod:`pathfollow.control.obstacles`) [m].
         limits: the hard limits the step keeps (:class:`~pathfollow.control.limits.LimitsConfig`;
             scenario table ``[limits]``).
     """
@@ -132,6 +143,13 @@ class ControllerConfig:
         "output is); 'trajectory': track the timed point σ(s(t)), s = ∫η2ref dt, with the same "
         "gains (the alternative path following is measured against)",
     )  # fmt: skip
+    clearance: float = setting(
+        0.05, "nonneg", "the distance every part of the robot keeps from an obstacle [m]"
+    )
+    link_radius: float = setting(
+        0.05, "positive", "radius of the capsules round the arm's links, for obstacles [m]"
+    )
+    base_height: float = setting(0.4, "positive", "height of the base's prism, for obstacles [m]")
     limits: LimitsConfig = field(default_factory=LimitsConfig)
 
     def __post_init__(self) -> None:
@@ -153,6 +171,9 @@ class ControllerConfig:
         _scalar(self.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
         _scalar(self.boundary_layer, "boundary_layer", "a positive ε_b", lambda v: v > 0)
         _scalar(self.robust_bound, "robust_bound", "a bound >= 0 [m/s²]", lambda v: v >= 0)
+        _scalar(self.clearance, "clearance", "a distance >= 0 [m]", lambda v: v >= 0)
+        _scalar(self.link_radius, "link_radius", "a positive radius [m]", lambda v: v > 0)
+        _scalar(self.base_height, "base_height", "a positive height [m]", lambda v: v > 0)
         if self.target_eta is not None:
             _scalar(self.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
 
@@ -165,6 +186,12 @@ SINGULAR_POSTURE = 0.2
 #: nor is one the arm holds against gravity only with more than this share of a joint's
 #: effort bound (the rest is for moving): "reference" then takes one it holds with less
 HOLDING_SHARE = 0.8
+#: with obstacles and no ``[limits] base_speed`` / ``base_acceleration`` given, the base's
+#: speeds and accelerations are bounded by these ([m/s or m/s², rad/s or rad/s²] for its
+#: linear and yaw inputs; a Husky's and a TIAGo base's order): an unbounded base lets a
+#: barrier ask it for any acceleration, which the QP, the base being cheap in W, grants
+OBSTACLE_BASE_SPEED = (1.0, 1.5)
+OBSTACLE_BASE_ACCELERATION = (1.0, 2.0)
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
@@ -402,7 +429,8 @@ class Controller:
             preferred intervals).
     """
 
-    def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig):
+    def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig,
+                 obstacles: list[Obstacle] | None = None):  # fmt: skip
         if path.dim != robot.p:
             raise ConfigError("path", path, f"a path in R^{robot.p}, the robot's output dimension",
                               f"a path in R^{path.dim}")  # fmt: skip
@@ -429,16 +457,49 @@ class Controller:
                              float(base.steering_rate_limit))  # fmt: skip
         arm = robot.arm
         steering = base.delta_s > 0
+        limits_config = config.limits
+        if obstacles:  # a barrier asks the base for what it can give: bound it by default
+            limits_config = dataclasses.replace(
+                limits_config,
+                base_speed=limits_config.base_speed or _base_bounds(base, OBSTACLE_BASE_SPEED),
+                base_acceleration=limits_config.base_acceleration
+                or _base_bounds(base, OBSTACLE_BASE_ACCELERATION),
+            )  # fmt: skip
         self.hard_limits = hard_limits(
-            config.limits, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
+            limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
             -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,
             base.steering_rate_limit if steering else np.inf, arm.joint_names,
         )  # fmt: skip
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
         self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
+        #: the obstacles the robot keeps ``config.clearance`` from (control/obstacles.py)
+        self.obstacles = list(obstacles or [])
+        if self.obstacles and not config.limits.enabled:
+            raise ConfigError("enabled", False, "obstacles are rows of the limits' QP: they "
+                              "need the limits on", "false")  # fmt: skip
+        fixed = base.kind == "fixed"
+        self.obstacle_data = obstacle_data(
+            self.obstacles, config.clearance, self.hard_limits.rate,
+            None if fixed else (float(base.footprint[0]), float(base.footprint[1])),
+            config.base_height, config.link_radius, arm,
+        )  # fmt: skip
+        self._obstacle_work = obstacle_work(len(self.obstacles), n, base.delta_b, base.delta_s,
+                                            arm.data.J, arm.data.dJ)  # fmt: skip
+        for j, start, stop in path_blocked(self.obstacle_data, path):
+            o = self.obstacles[j]
+            raise ConfigError(
+                f"obstacles[{j + 1}]",
+                o.shape,
+                shown_value=f"a {o.shape} at {list(o.center)}",
+                requirement=f"the path itself runs through its keep-out (the clearance "
+                f"{config.clearance:g} m and a link's radius {config.link_radius:g} m round it)"
+                f" for η1 in [{start:.3f}, {stop:.3f}] m: move the obstacle or the path",
+            )
+        self.limit_names += pair_names(self.obstacles, n)
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
-        self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv)
+        self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv,
+                                             len(self._obstacle_work.h))  # fmt: skip
         # the velocity rows' correction (limits.velocity_drift): at most a tenth of the limit
         bound = np.zeros(n)
         finite = np.isfinite(self.hard_limits.dq_limit)
@@ -450,7 +511,7 @@ class Controller:
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
             self._check, self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
-            self._state.arrays, self._trial,
+            self._state.arrays, self._trial, self.obstacle_data, self._obstacle_work,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = output[: self._layout.gamma_b.stop]
@@ -556,6 +617,21 @@ class Controller:
                     lam[0] = np.nan
                 raise self._not_finite(m)
         return Command(self._output.copy(), self._layout)
+
+    def check_start(self, state: RobotState) -> None:
+        """Refuse a start where the robot overlaps an obstacle (ConfigError)."""
+        if not self.obstacles:
+            return
+        distance = robot_distances(self.obstacle_data, self.robot, 0.0, state.q, state.base)
+        for j, d in enumerate(distance):
+            if d < 0.0:
+                o = self.obstacles[j]
+                raise ConfigError(
+                    f"obstacles[{j + 1}]", o.shape,
+                    shown_value=f"a {o.shape} at {list(o.center)}",
+                    requirement=f"it overlaps the robot at the start by {-d:.3f} m (the base's "
+                    "prism or an arm capsule): move it or the start",
+                )  # fmt: skip
 
     def _run_law(self, evaluation: bool, frame: tuple, m: Measurement | RobotState,
                  dt: float) -> int:  # fmt: skip
@@ -667,6 +743,13 @@ class Controller:
             "measurement: the control law is not finite at this state (q, dq, base, psi = "
             f"{shown(m.q)}, {shown(m.dq)}, {shown(m.base)}, {shown(m.psi)})"
         )
+
+
+def _base_bounds(base, bounds: tuple[float, float]) -> list[float] | None:
+    """``bounds`` (linear, yaw) per velocity input of ``base`` (by the unit of its name)."""
+    if base.delta_b == 0:
+        return None
+    return [bounds[1] if "rad" in name else bounds[0] for name in base.spec.gamma_names]
 
 
 def _check_dt(dt: float) -> None:

@@ -41,6 +41,13 @@ from .constrained import (
 from .limits import HardLimits, velocity_drift
 from .linearization import alpha_beta
 from .loops import Reference, tangential_reference, transversal_loop
+from .obstacles import (
+    ObstacleData,
+    ObstacleWork,
+    chain_points,
+    obstacle_terms,
+    passes_an_obstacle,
+)
 from .redundancy import (
     Limits,
     base_sigma_min,
@@ -181,21 +188,24 @@ class StepPlan(structref.StructRefProxy):
 
 _PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "hard",
                 "hard_on", "check", "constrained", "w_inv", "offsets", "work", "mass", "nle",
-                "state", "trial"]  # fmt: skip
+                "state", "trial", "obstacles", "obstacle_work", "has_obstacles"]  # fmt: skip
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
-              constrained, w_inv, lay, work, mass, nle, state, trial):  # fmt: skip
+              constrained, w_inv, lay, work, mass, nle, state, trial, obstacles, obstacle_work,
+              has_obstacles):  # fmt: skip
     return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
-                    constrained, w_inv, lay, work, mass, nle, state, trial)  # fmt: skip
+                    constrained, w_inv, lay, work, mass, nle, state, trial, obstacles,
+                    obstacle_work, has_obstacles)  # fmt: skip
 
 
 def make_plan(
     chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
     hard: HardLimits, check: CheckWork, constrained: ConstrainedWork, w_inv: np.ndarray,
     work: StepWork, mass: np.ndarray, nle: np.ndarray, state: StateArrays, trial: StateArrays,
+    obstacles: ObstacleData, obstacle_work: ObstacleWork,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass`` and ``nle`` are the views of Pinocchio's M and
     Cq̇ + G that its ``computeAllTerms`` writes in place; ``state`` the controller's own,
@@ -208,7 +218,8 @@ def make_plan(
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
     return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard,
                      bool(hard.enabled), check, constrained, w_inv, lay, work, mass, nle,
-                     state, trial)  # fmt: skip
+                     state, trial, obstacles, obstacle_work,
+                     bool(obstacles.kind.shape[0] > 0))  # fmt: skip
 
 
 #: what :func:`control_law` and :func:`limited_law` return
@@ -310,8 +321,17 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
         else:
             for j in range(q.shape[0]):
                 check.drift[j] = 0.0
+        if plan.has_obstacles:  # the obstacles' barriers (control/obstacles.py)
+            chain_points(plan.obstacles, q, plan.obstacle_work.points)
+            obstacle_terms(plan.obstacles, plan.obstacle_work, t, base, psi, gamma_b, g.rho, dt,
+                           kin.sigma, kin.dsigma, dq, robot.mount_rotation,
+                           robot.mount_translation, True)  # fmt: skip
         if passes_limits(plan.hard, plan.check, q, dq, gamma_b, psi, kin.cholesky, kin.solved,
                          robot.gain, robot.damping, g.rho, dt, w.u):  # fmt: skip
+            return LIMITED
+        if plan.has_obstacles and passes_an_obstacle(plan.obstacles, plan.obstacle_work,
+                                                     check.qdd, w.u, q.shape[0],
+                                                     gamma_b.shape[0], 1e-9):  # fmt: skip
             return LIMITED
     return _close(plan, state, dt, UNCONSTRAINED, -1, 0, 0.0, not evaluation)
 
@@ -329,7 +349,8 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     stage, binding, active, shortfall = constrain(
         plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
         state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
-        plan.reference.kind == TRACK_TRAJECTORY, w.u,
+        plan.reference.kind == TRACK_TRAJECTORY, plan.obstacles, plan.obstacle_work,
+        plan.has_obstacles, w.u,
     )  # fmt: skip
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
 

@@ -7,7 +7,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from ..sim.result import Result
-from .drawing import arm_in_world, footprint, pyplot
+from .drawing import arm_in_world, draw_obstacles, footprint, obstacle_outline, pyplot
 
 
 def animate_top_view(result: Result, file: str | FilePath, frame_every: float = 1.0,
@@ -36,8 +36,13 @@ def animate_top_view(result: Result, file: str | FilePath, frame_every: float = 
     (body,) = ax.plot([], [], color="tab:blue", lw=1.2)
     (arm,) = ax.plot([], [], color="tab:blue", lw=2.0)
     title = ax.set_title("")
+    obstacles = draw_obstacles(ax, result, label=False)
+    moving = [(patch, o) for patch, o in zip(obstacles, result.obstacles, strict=True)
+              if any(o.velocity)]  # fmt: skip
 
     def draw(k: int):
+        for patch, obstacle in moving:
+            patch.set_xy(obstacle_outline(obstacle, float(t[k])))
         trace.set_data(y[: k + 1, 0], y[: k + 1, 1])
         fp = footprint(result, k)
         body.set_data(fp[:, 0], fp[:, 1])

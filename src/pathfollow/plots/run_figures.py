@@ -10,7 +10,7 @@ import numpy as np
 
 from ..sim.metrics import iso9283_summary
 from ..sim.result import Result
-from .drawing import arm_in_world, footprint, pyplot
+from .drawing import arm_in_world, draw_obstacles, draw_obstacles_3d, footprint, pyplot
 
 LAP_COLORS = ["tab:blue", "tab:purple", "tab:orange", "tab:green"]
 
@@ -42,6 +42,7 @@ def top_view(result: Result, interval: float = 2.0) -> Any:
         ax.plot(seen[:, 0], seen[:, 1], color="tab:green", lw=0.8, ls="--", zorder=4,
                 label="end-effector, as measured")  # fmt: skip
     ax.plot(result["base_x"], result["base_y"], color="0.55", lw=0.8, ls="--", label="base origin")
+    draw_obstacles(ax, result)
     for k in _snapshots(result, interval):
         color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
         fp = footprint(result, k)
@@ -82,6 +83,7 @@ def view_3d(result: Result, interval: float = 4.0) -> Any:
     ax.plot(y[:, 0], y[:, 1], yz, color="tab:red", lw=1.0, label="end-effector")
     ax.plot(result["base_x"], result["base_y"], 0 * result["base_x"], color="0.55", lw=0.8,
             ls="--", label="base origin")  # fmt: skip
+    draw_obstacles_3d(ax, result)
     for k in _snapshots(result, interval):
         color = LAP_COLORS[_lap_index(result, k) % len(LAP_COLORS)]
         arm = arm_in_world(result, k)

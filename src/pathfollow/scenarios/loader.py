@@ -22,6 +22,7 @@ import numpy as np
 
 from ..control.controller import Controller, ControllerConfig
 from ..control.limits import LimitsConfig
+from ..control.obstacles import Obstacle
 from ..errors import ConfigError, ScenarioError, shown
 from ..estimation import EstimationConfig
 from ..path import Path
@@ -234,9 +235,17 @@ class Scenario:
         out: dict[str, Any] = {k: v for k, v in self.values[""].items() if v is not None}
         out.pop("extends", None)
         for table, values in self.values.items():
-            if table:
+            if table == "obstacles":
+                if values:
+                    out[table] = values
+            elif table:
                 out[table] = {k: v for k, v in values.items() if v is not None}
         return copy.deepcopy(out)
+
+    def build_obstacles(self) -> list[Obstacle]:
+        """``[[obstacles]]`` (:class:`~pathfollow.control.obstacles.Obstacle`, yaw in rad)."""
+        tables: Any = self.values["obstacles"]  # (a list of tables, not a table)
+        return [_obstacle(table) for table in tables]
 
     def build_robot(self) -> MobileManipulator:
         rob = self.values["robot"]
@@ -311,7 +320,7 @@ class Scenario:
         except ConfigError as exc:
             raise scenario_error(exc, "controller") from None
         try:
-            return Controller(robot, path, cfg)
+            return Controller(robot, path, cfg, self.build_obstacles())
         except ConfigError as exc:
             raise scenario_error(exc, "controller") from None
 
@@ -422,7 +431,10 @@ def _plant_and_sensing(scenario: Scenario, robot: MobileManipulator) -> tuple[An
     sensing = scenario.build_sensing()
     try:
         if pl["engine"] == "mujoco":
-            return MujocoPlant(robot, from_scenario(PlantConfig, pl)), sensing
+            link_radius = scenario.values["controller"]["link_radius"]
+            plant = MujocoPlant(robot, from_scenario(PlantConfig, pl), scenario.build_obstacles(),
+                                link_radius)  # fmt: skip
+            return plant, sensing
         return NominalPlant(robot, pl["mass_scale"], pl["inertia_scale"]), sensing
     except ConfigError as exc:
         raise scenario_error(exc, "plant") from None
@@ -440,6 +452,8 @@ SCENARIO_KEYS = {
     "hold_base": "disturbance.hold_base",
     "push": "disturbance.push",
     "push_interval": "disturbance.push_interval",
+    "enabled": "limits.enabled",
+    "obstacles": "obstacles",
 }
 
 
@@ -463,8 +477,53 @@ def load_scenario(source: str, overrides: list[str] | None = None) -> Scenario:
     return Scenario(validate(raw))
 
 
+#: the keys of each ``[[obstacles]]`` table (control/obstacles.py)
+OBSTACLE_KEYS = {
+    "shape": "'cylinder' (vertical axis), 'box' or 'sphere'",
+    "center": "[x, y, z] of its middle [m]",
+    "radius": "cylinder and sphere [m]",
+    "height": "cylinder [m]",
+    "size": "box: [lx, ly, lz] [m]",
+    "yaw_deg": "box: its turn about the vertical [°] (default 0)",
+    "velocity": "[vx, vy] [m/s] for one that moves (default [0, 0])",
+}
+
+
+def _obstacles(value: Any) -> list[dict[str, Any]]:
+    """``[[obstacles]]``: a list of tables, each checked by building its Obstacle."""
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise ScenarioError(f"obstacles: got {shown(value)}; expected a list of tables "
+                            "[[obstacles]] (shape = ..., center = [x, y, z], ...)")  # fmt: skip
+    for i, table in enumerate(value):
+        where = f"obstacles[{i + 1}]"
+        for key in table:
+            if key not in OBSTACLE_KEYS:
+                raise ScenarioError(f"{where}.{key}: unknown; valid keys are "
+                                    + ", ".join(OBSTACLE_KEYS))  # fmt: skip
+        if "shape" not in table or "center" not in table:
+            missing = "shape" if "shape" not in table else "center"
+            raise ScenarioError(f"{where}.{missing}: missing; {OBSTACLE_KEYS[missing]}")
+        try:
+            _obstacle(table)
+        except ConfigError as exc:
+            key = "yaw_deg" if exc.key == "yaw" else exc.key
+            raise exc.renamed(f"{where}.{key}") from None
+    return copy.deepcopy(value)
+
+
+def _obstacle(table: dict[str, Any]) -> Obstacle:
+    values = {k: v for k, v in table.items() if k != "yaw_deg"}
+    if "yaw_deg" in table:
+        yaw = table["yaw_deg"]
+        if not is_number(yaw):
+            raise ConfigError("yaw_deg", yaw, "expected a finite angle [°]")
+        values["yaw"] = math.radians(yaw)
+    return Obstacle(**values)
+
+
 def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    values: dict[str, dict[str, Any]] = {t: {} for t in SCHEMA}
+    values: dict[str, Any] = {t: {} for t in SCHEMA}
+    values["obstacles"] = _obstacles(raw.pop("obstacles")) if "obstacles" in raw else []
     for key, value in raw.items():
         if key in SCHEMA and key != "":
             if not isinstance(value, dict):
@@ -478,7 +537,7 @@ def validate(raw: dict[str, Any]) -> dict[str, dict[str, Any]]:
         elif key in SCHEMA[""]:
             values[""][key] = _check("", key, value)
         else:
-            valid = list(SCHEMA[""]) + [f"[{t}]" for t in SCHEMA if t]
+            valid = list(SCHEMA[""]) + [f"[{t}]" for t in SCHEMA if t] + ["[[obstacles]]"]
             hint = difflib.get_close_matches(key, [k.strip("[]") for k in valid], n=1)
             extra = f" (did you mean {hint[0]!r}?)" if hint else ""
             raise ScenarioError(

@@ -71,6 +71,9 @@ def summary(result: Result) -> dict[str, Any]:
         if ss.any()
         else 0.0,
         "path_deviation_max": path_deviation_max(result, cross),
+        "obstacle_clearance_min": float(obstacle_clearance(result).min())
+        if result.obstacles and logged
+        else None,
         "sigma_min_beta_min": float(result["sigma_min_beta"].min()) if logged else None,
         "left_tube": bool(np.any(result["in_tube"] < 0.5)) or "left the tube" in result.termination,
         # laps travelled, whatever the start: η1 is continuous across the seam
@@ -98,6 +101,25 @@ def path_deviation_max(result: Result, cross: np.ndarray) -> float | None:
 
     window = within(result.t, result.disturbance)
     return float(cross[window].max()) if window.any() else None
+
+
+def obstacle_clearance(result: Result) -> np.ndarray:
+    """The robot's smallest distance to any obstacle at each logged instant [m] (negative:
+    overlapping), from the plant's logged state: the base's prism and the arm's capsules of
+    :mod:`pathfollow.control.obstacles` (on MuJoCo, the engine's joints and base pose)."""
+    from ..control.obstacles import robot_distances
+
+    cached = result.__dict__.get("_clearance")
+    if cached is not None and len(cached) == len(result.t):
+        return cached
+    data, robot = result.obstacle_data, result.robot
+    assert data is not None, "a result with obstacles carries their record"
+    q, t = result.block("q"), result.t
+    base = np.column_stack((result["base_x"], result["base_y"], result["base_theta"]))
+    out = np.array([robot_distances(data, robot, t[k], q[k], base[k]).min()
+                    for k in range(len(t))])  # fmt: skip
+    result.__dict__["_clearance"] = out
+    return out
 
 
 def true_cross_track(result: Result) -> np.ndarray:
@@ -273,6 +295,14 @@ def diagnosis(result: Result) -> list[str]:
     slowdown = _slowdown(result)
     if slowdown:
         out.append(slowdown)
+    if result.obstacles:
+        clearance = obstacle_clearance(result)
+        kept = result.config.clearance
+        if clearance.min() < kept - 1e-4:
+            k = int(np.argmin(clearance))
+            out.append(f"the robot came within {1e3 * clearance[k]:.1f} mm of an obstacle at "
+                       f"t = {result.t[k]:.2f} s (η1 = {result['eta1'][k]:.3f} m); the "
+                       f"clearance to keep is {1e3 * kept:.0f} mm")  # fmt: skip
     cross = true_cross_track(result)
     ss = result.t >= result.steady_start()
     if ss.any() and cross[ss].max() > CROSS_TRACK_LARGE:

@@ -16,10 +16,12 @@ integrated by MuJoCo, with what the nominal model leaves out:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
@@ -78,7 +80,8 @@ class MujocoPlant:
 
     engine = "mujoco"  # (the scenario's plant.engine)
 
-    def __init__(self, robot: MobileManipulator, config: PlantConfig | None = None):
+    def __init__(self, robot: MobileManipulator, config: PlantConfig | None = None,
+                 obstacles: Sequence[Obstacle] = (), link_radius: float = 0.05):  # fmt: skip
         import mujoco
 
         self._mj = mujoco
@@ -88,12 +91,20 @@ class MujocoPlant:
         self.n = robot.n
         self.base: MujocoBase = MUJOCO_BASES[robot.base.kind](robot, self.config.friction_scale)
         try:
-            self.model = mujoco.MjModel.from_xml_string(mjcf(robot, self.config, self.base))
+            self.model = mujoco.MjModel.from_xml_string(
+                mjcf(robot, self.config, self.base, obstacles, link_radius)
+            )
         except ValueError as err:  # MuJoCo's compiler refused the model
             reason = " ".join(str(err).split())
             raise ConfigError(
                 "engine", "mujoco", f"MuJoCo cannot build this robot: {reason}"
             ) from None
+        #: the moving obstacles' mocap slots and their (start, velocity) [m, m/s]
+        self._moving = [
+            (int(self.model.body_mocapid[self.model.body(f"obstacle_{j + 1}").id]),
+             np.array(o.center, float), np.array([*o.velocity, 0.0]))
+            for j, o in enumerate(obstacles) if any(o.velocity)
+        ]  # fmt: skip
         self.data = mujoco.MjData(self.model)
         self.base.bind(self.model, self.data)
         names = robot.arm.joint_names
@@ -177,6 +188,8 @@ class MujocoPlant:
         step = self._held_dt / steps  # (what _substeps set the model's timestep to)
         drive = self.base.drive
         braked, force = self._braked, self._force
+        for slot, start, velocity in self._moving:  # where each moving obstacle is now
+            d.mocap_pos[slot] = start + velocity * d.time
         for _ in range(steps):
             if braked:
                 self.base.hold()
@@ -212,9 +225,12 @@ def _as_slice(index: np.ndarray) -> np.ndarray | slice:
     return index
 
 
-def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase) -> str:
+def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase,
+         obstacles: Sequence[Obstacle] = (), link_radius: float = 0.05) -> str:  # fmt: skip
     """The MJCF of the robot: ``base``'s body holding the arm's, from its Pinocchio model; the
-    base's actuators, then the arm's."""
+    base's actuators, then the arm's. With ``obstacles``, each is a body of the scene (a moving
+    one a mocap body) that the base and the arm's links collide with: each link carries a
+    capsule of ``link_radius`` from its joint to the next (its mass is the model's inertial)."""
     import pinocchio as pin
 
     arm = robot.arm
@@ -249,6 +265,13 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase) -> str
             f'fullinertia="{rot[0, 0]:.6g} {rot[1, 1]:.6g} {rot[2, 2]:.6g} {rot[0, 1]:.6g} '
             f'{rot[0, 2]:.6g} {rot[1, 2]:.6g}"/>'
         )
+        if obstacles:  # the link's capsule, to its child joint (or the tool)
+            end = (model.jointPlacements[i + 1].translation if i + 1 < model.njoints
+                   else model.frames[arm.frame_id].placement.translation)  # fmt: skip
+            if np.linalg.norm(end) > 1e-6:
+                body.append(f'<geom type="capsule" fromto="0 0 0 {_v(end)}" '
+                            f'size="{link_radius:.6g}" contype="2" conaffinity="0" '
+                            'rgba="0.3 0.5 0.8 0.4"/>')  # fmt: skip
         depth += 1
     tool = model.frames[arm.frame_id].placement  # in the last joint's body
     if model.frames[arm.frame_id].parentJoint != model.njoints - 1:
@@ -274,10 +297,26 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase) -> str
     <geom name="floor" type="plane" size="50 50 0.1"
           friction="{friction:.4g} 0.005 0.0001"/>
     {base.body("".join(body))}
+    {"".join(_obstacle_xml(j, o) for j, o in enumerate(obstacles))}
   </worldbody>
   <contact><exclude body1="base" body2="arm_root"/></contact>
   <actuator>{base.actuator_xml()}{arm_actuators}</actuator>
 </mujoco>"""
+
+
+def _obstacle_xml(j: int, obstacle: Obstacle) -> str:
+    """An obstacle as a geom of the scene (a moving one in a mocap body): the base (contact
+    type 1) and the arm's capsules (type 2) collide with it."""
+    c = obstacle.center
+    hx, hy, hz = obstacle.half_extents
+    size = {"cylinder": f"{hx:.6g} {hz:.6g}", "sphere": f"{hx:.6g}",
+            "box": f"{hx:.6g} {hy:.6g} {hz:.6g}"}[obstacle.shape]  # fmt: skip
+    geom = (f'<geom name="obstacle_{j + 1}" type="{obstacle.shape}" size="{size}" '
+            f'euler="0 0 {obstacle.yaw:.6f}" contype="1" conaffinity="3" '
+            'rgba="0.4 0.4 0.4 1"')  # fmt: skip
+    if any(obstacle.velocity):
+        return f'<body name="obstacle_{j + 1}" mocap="true" pos="{_v(c)}">{geom}/></body>'
+    return f'{geom} pos="{_v(c)}"/>'
 
 
 def _v(vec) -> str:

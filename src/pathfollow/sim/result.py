@@ -19,6 +19,7 @@ from ..robot.model import MobileManipulator
 if TYPE_CHECKING:
     from ..control.controller import ControllerConfig
     from ..control.limits import HardLimits
+    from ..control.obstacles import Obstacle, ObstacleData
     from ..control.redundancy import Limits
     from ..control.step import Gains
     from ..path import Path
@@ -71,6 +72,9 @@ class Result:
     limit_names: list[str] = field(default_factory=list)
     #: what disturbed the plant (:class:`~pathfollow.sim.disturbance.DisturbanceConfig`)
     disturbance: DisturbanceConfig | None = None
+    #: the obstacles the controller kept clear of (:mod:`pathfollow.control.obstacles`)
+    obstacles: list[Obstacle] = field(default_factory=list)
+    obstacle_data: ObstacleData | None = None
 
     @property
     def truth_is_logged(self) -> bool:

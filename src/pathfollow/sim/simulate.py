@@ -125,6 +125,7 @@ def simulate(
             repr(log_rate),
         )
     initial = controller._checked(initial, "initial")
+    controller.check_start(initial)
     robot = controller.robot
     plant = NominalPlant(robot) if plant is None else plant
     if not isinstance(plant, Plant):
@@ -208,6 +209,8 @@ def simulate(
         sensing_exact=sensors is None,
         engine=getattr(plant, "engine", type(plant).__name__),
         disturbance=disturbance if disturbances is not None else None,
+        obstacles=controller.obstacles,
+        obstacle_data=controller.obstacle_data,
     )
 
 
