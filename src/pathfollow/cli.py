@@ -96,8 +96,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _compile(args: argparse.Namespace) -> int:
     """Compile (or load from numba's cache) every kernel a run uses: a held and a continuous
-    run of example1 for a few steps, and the limits' QP (compiled otherwise the first time a
-    limit binds). The kernels' types do not depend on the robot, the base or the output
+    run of example1 for a few steps, the limits' QP (compiled otherwise the first time a
+    limit binds) and the obstacles' terms (the first time a run has obstacles). The kernels' types do not depend on the robot, the base or the output
     dimension, so this serves every scenario."""
     import time as clock
 
@@ -113,6 +113,7 @@ def _compile(args: argparse.Namespace) -> int:
     controller = scenario.build_controller(scenario.build_robot(), scenario.build_path())
     n, ds = controller.robot.n, controller.robot.base.delta_s
     controller.limited_kernel(np.zeros(n), np.zeros(n), np.zeros(ds), 1e-3)
+    controller.obstacle_kernel(np.zeros(n), np.zeros(n), np.zeros(3), np.zeros(ds), 1e-3)
     if not args.quiet:
         print(f"pathfollow: kernels compiled and cached in {clock.perf_counter() - start:.1f} s")
     return EXIT_COMPLETED

@@ -57,6 +57,7 @@ from .step import (
     control_law,
     limited_law,
     make_plan,
+    obstacle_stage,
     step_work,
 )
 from .tracking import FOLLOW_PATH, REFERENCES, TRACK_TRAJECTORY
@@ -405,6 +406,7 @@ _FIELD_MEANING = {
 }
 _LOOSE = (6, 7, 8, 9)  # control_law's arguments that may be views: q, q̇, base, ψ
 _LIMITED_LOOSE = (2, 3, 4)  # limited_law's: q, q̇, ψ
+_OBSTACLE_LOOSE = (2, 3, 4, 5)  # obstacle_stage's: q, q̇, base, ψ
 
 
 class SentInputs(NamedTuple):
@@ -523,6 +525,7 @@ class Controller:
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         self._kernel: Any = None
         self._limited: Any = None
+        self._obstacle_kernel: Any = None
         self._subtract: Any = None
         self._dt = -1.0  # the last step length checked
         self.reset()
@@ -604,6 +607,8 @@ class Controller:
                 self._subtract = bind(subtract_symmetric_product, arm.mass, disturbance, arm.nle,
                                       loose=(1,))  # fmt: skip
             self._subtract(arm.mass, disturbance, arm.nle)  # Cq̇ + G − M d
+        if self.obstacles:
+            self._run_obstacles(False, m, dt)
         kernel = self._kernel
         status = (
             self._run_law(False, frame, m, dt) if kernel is None
@@ -649,6 +654,19 @@ class Controller:
             self._limited = self.limited_kernel(m.q, m.dq, m.psi, dt)
         return int(self._limited(self._plan, evaluation, m.q, m.dq, m.psi, dt))
 
+    def _run_obstacles(self, evaluation: bool, m: Measurement | RobotState, dt: float) -> None:
+        """The obstacles' terms at this state, before the law (after Pinocchio's pass)."""
+        if self._obstacle_kernel is None:
+            self._obstacle_kernel = self.obstacle_kernel(m.q, m.dq, m.base, m.psi, dt)
+        self._obstacle_kernel(self._plan, evaluation, m.q, m.dq, m.base, m.psi, dt)
+
+    def obstacle_kernel(self, q: np.ndarray, dq: np.ndarray, base: np.ndarray, psi: np.ndarray,
+                        dt: float) -> Any:  # fmt: skip
+        """The obstacles' kernel, bound (compiled, or loaded from numba's cache, the first
+        time a controller with obstacles steps; ``pathfollow compile`` does it ahead)."""
+        return bind(obstacle_stage, self._plan, False, q, dq, base, psi, dt,
+                    loose=_OBSTACLE_LOOSE)  # fmt: skip
+
     def limited_kernel(self, q: np.ndarray, dq: np.ndarray, psi: np.ndarray, dt: float) -> Any:
         """The step's QP kernel, bound (compiled, or loaded from numba's cache, the first
         time a limit binds; ``pathfollow compile`` does it ahead)."""
@@ -682,6 +700,8 @@ class Controller:
         for name in StateArrays._fields:
             getattr(trial, name)[:] = getattr(cs, name)
         frame = self._frame_terms(state.q, state.dq, self._pitch)
+        if self.obstacles:
+            self._run_obstacles(True, state, 0.0)
         if self._run_law(True, frame, state, 0.0) == NOT_FINITE:
             raise self._not_finite(state)
         record = self._output.copy()

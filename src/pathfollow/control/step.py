@@ -27,6 +27,7 @@ from numba.experimental import structref
 from ..layout import Field, offsets, offsets_type, size
 from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
 from ..robot.arm import ArmTerms
+from ..robot.base import sigma_matrix
 from ..robot.model import KinematicsWork, RobotData, output_kinematics
 from .constrained import (
     PATH_RELAXED,
@@ -321,19 +322,29 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
         else:
             for j in range(q.shape[0]):
                 check.drift[j] = 0.0
-        if plan.has_obstacles:  # the obstacles' barriers (control/obstacles.py)
-            chain_points(plan.obstacles, q, plan.obstacle_work.points)
-            obstacle_terms(plan.obstacles, plan.obstacle_work, t, base, psi, gamma_b, g.rho, dt,
-                           kin.sigma, kin.dsigma, dq, robot.mount_rotation,
-                           robot.mount_translation, True)  # fmt: skip
         if passes_limits(plan.hard, plan.check, q, dq, gamma_b, psi, kin.cholesky, kin.solved,
                          robot.gain, robot.damping, g.rho, dt, w.u):  # fmt: skip
             return LIMITED
+        # the obstacles' barriers, their terms from obstacle_stage (control/obstacles.py)
         if plan.has_obstacles and passes_an_obstacle(plan.obstacles, plan.obstacle_work,
                                                      check.qdd, w.u, q.shape[0],
                                                      gamma_b.shape[0], 1e-9):  # fmt: skip
             return LIMITED
     return _close(plan, state, dt, UNCONSTRAINED, -1, 0, 0.0, not evaluation)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def obstacle_stage(plan, evaluation, q, dq, base, psi, dt):
+    """The obstacles' terms for :func:`control_law`'s check and :func:`limited_law`'s rows at
+    this state (:func:`~pathfollow.control.obstacles.obstacle_terms`): run before the law when
+    the plan has obstacles, a kernel of its own so that a run without any never compiles it."""
+    state = plan.trial if evaluation else plan.state
+    kin, robot = plan.work.kinematics, plan.robot
+    sigma_matrix(robot.base_kind, robot.wheelbase, psi, kin.sigma, kin.dsigma)
+    chain_points(plan.obstacles, q, plan.obstacle_work.points)
+    obstacle_terms(plan.obstacles, plan.obstacle_work, state.t[0], base, psi, state.gamma_b,
+                   plan.gains.rho, dt, kin.sigma, kin.dsigma, dq, robot.mount_rotation,
+                   robot.mount_translation, True)  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")
