@@ -97,8 +97,9 @@ def _simulate(args: argparse.Namespace) -> int:
 def _compile(args: argparse.Namespace) -> int:
     """Compile (or load from numba's cache) every kernel a run uses: a held and a continuous
     run of example1 for a few steps, the limits' QP (compiled otherwise the first time a
-    limit binds) and the obstacles' terms (the first time a run has obstacles). The kernels' types do not depend on the robot, the base or the output
-    dimension, so this serves every scenario."""
+    limit binds) and the obstacles' terms (the first time a run has obstacles). The kernels'
+    types do not depend on the robot, the base or the output dimension, so this serves every
+    scenario."""
     import time as clock
 
     import numpy as np

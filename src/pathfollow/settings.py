@@ -17,7 +17,7 @@ import numbers
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-from .errors import ConfigError
+from .errors import ConfigError, shown
 
 #: what each kind of value accepts, as an error says it
 EXPECTED = {
@@ -53,6 +53,20 @@ SCALAR: dict[str, Callable[[Any], bool]] = {
     "bool": lambda v: isinstance(v, bool),
     "string": lambda v: isinstance(v, str),
 }
+
+
+def finite_vector(value: Any, name: str, count: int, what: str) -> tuple[float, ...]:
+    """``value`` as ``count`` finite floats, or a :class:`ConfigError` naming ``name`` that
+    says it expected ``what``."""
+    import numpy as np
+
+    try:
+        arr = np.array(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, f"expected {what}", shown(value)) from None
+    if arr.shape != (count,) or not np.all(np.isfinite(arr)):
+        raise ConfigError(name, value, f"expected {what}", shown(value))
+    return tuple(float(v) for v in arr)
 
 
 def _same(value: Any) -> Any:

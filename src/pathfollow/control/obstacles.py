@@ -53,7 +53,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from ..errors import ConfigError, shown
+from ..errors import ConfigError
+from ..settings import finite_vector
 
 SHAPES = ("cylinder", "box", "sphere")
 CYLINDER, BOX, SPHERE = 0, 1, 2
@@ -96,8 +97,12 @@ class Obstacle:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ConfigError("shape", self.shape, f"valid shapes are {', '.join(SHAPES)}")
-        object.__setattr__(self, "center", _numbers(self.center, "center", 3))
-        object.__setattr__(self, "velocity", _numbers(self.velocity, "velocity", 2))
+        object.__setattr__(
+            self, "center", finite_vector(self.center, "center", 3, "3 finite numbers")
+        )
+        object.__setattr__(
+            self, "velocity", finite_vector(self.velocity, "velocity", 2, "2 finite numbers")
+        )
         needs = {"cylinder": ("radius", "height"), "sphere": ("radius",), "box": ("size",)}
         for key in needs[self.shape]:
             if getattr(self, key) is None:
@@ -110,7 +115,7 @@ class Obstacle:
                     raise ConfigError(key, value, "expected a positive size [m]")
                 object.__setattr__(self, key, float(value))
         if self.size is not None and "size" in needs[self.shape]:
-            size = _numbers(self.size, "size", 3)
+            size = finite_vector(self.size, "size", 3, "3 finite numbers")
             if min(size) <= 0.0:
                 raise ConfigError("size", list(self.size), "expected three positive sizes [m]")
             object.__setattr__(self, "size", size)
@@ -126,16 +131,6 @@ class Obstacle:
         assert self.radius is not None
         half_height = 0.5 * self.height if self.shape == "cylinder" and self.height else self.radius
         return (self.radius, self.radius, half_height)
-
-
-def _numbers(value, name: str, count: int) -> tuple[float, ...]:
-    try:
-        arr = np.array(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ConfigError(name, value, f"expected {count} finite numbers", shown(value)) from None
-    if arr.shape != (count,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(name, value, f"expected {count} finite numbers", shown(value))
-    return tuple(float(v) for v in arr)
 
 
 class ObstacleData(NamedTuple):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError, shown
-from ..settings import setting
+from ..settings import finite_vector, setting
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class DisturbanceConfig:
             if value is not None:
                 object.__setattr__(self, name, _interval(value, name))
         if self.push is not None:
-            force = _finite(self.push, "push", 3, "a force [fx, fy, fz] [N]")
+            force = finite_vector(self.push, "push", 3, "a force [fx, fy, fz] [N]")
             object.__setattr__(self, "push", force)
         if (self.push is None) != (self.push_interval is None):
             given, missing = ("push", "push_interval") if self.push else ("push_interval", "push")
@@ -79,18 +79,8 @@ class DisturbanceConfig:
         return min(starts) if starts else None
 
 
-def _finite(value, name: str, count: int, what: str) -> tuple[float, ...]:
-    try:
-        arr = np.array(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ConfigError(name, value, f"expected {what}", shown(value)) from None
-    if arr.shape != (count,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(name, value, f"expected {what}", shown(value))
-    return tuple(float(v) for v in arr)
-
-
 def _interval(value, name: str) -> tuple[float, float]:
-    t0, t1 = _finite(value, name, 2, "an interval [t0, t1] [s] with 0 <= t0 < t1")
+    t0, t1 = finite_vector(value, name, 2, "an interval [t0, t1] [s] with 0 <= t0 < t1")
     if not 0.0 <= t0 < t1:
         raise ConfigError(name, value, "expected an interval [t0, t1] [s] with 0 <= t0 < t1",
                           shown(value))  # fmt: skip
