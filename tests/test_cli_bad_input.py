@@ -61,6 +61,16 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "obstacles[1].center: got [0, 0]; expected 3 finite numbers",
     ),
+    (  # a bool is not a size
+        "refused",
+        [
+            "experiment-90",
+            "--set",
+            'obstacles=[{shape = "sphere", center = [5, 5, 0.5], radius = true}]',
+        ],
+        {},
+        "obstacles[1].radius: got True; expected a positive size [m]",
+    ),
     (  # overlapping the robot's start
         "refused",
         [

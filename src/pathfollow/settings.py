@@ -60,6 +60,9 @@ def finite_vector(value: Any, name: str, count: int, what: str) -> tuple[float, 
     says it expected ``what``."""
     import numpy as np
 
+    if isinstance(value, bool) or (isinstance(value, list | tuple)
+                                   and any(isinstance(v, bool) for v in value)):  # fmt: skip
+        raise ConfigError(name, value, f"expected {what}", shown(value))
     try:
         arr = np.array(value, dtype=float).ravel()
     except (TypeError, ValueError):

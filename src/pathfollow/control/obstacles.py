@@ -54,7 +54,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import ConfigError
-from ..settings import finite_vector
+from ..settings import finite_vector, is_number
 
 SHAPES = ("cylinder", "box", "sphere")
 CYLINDER, BOX, SPHERE = 0, 1, 2
@@ -111,7 +111,7 @@ class Obstacle:
         for key in ("radius", "height"):
             value = getattr(self, key)
             if key in needs[self.shape]:
-                if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                if not (is_number(value) and value > 0):
                     raise ConfigError(key, value, "expected a positive size [m]")
                 object.__setattr__(self, key, float(value))
         if self.size is not None and "size" in needs[self.shape]:
@@ -119,7 +119,7 @@ class Obstacle:
             if min(size) <= 0.0:
                 raise ConfigError("size", list(self.size), "expected three positive sizes [m]")
             object.__setattr__(self, "size", size)
-        if not (isinstance(self.yaw, int | float) and math.isfinite(self.yaw)):
+        if not is_number(self.yaw):
             raise ConfigError("yaw", self.yaw, "expected a finite angle")
 
     @property
