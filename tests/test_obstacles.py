@@ -317,3 +317,24 @@ def test_a_start_inside_an_obstacle_and_a_path_through_one_are_refused():
     with pytest.raises(ValueError, match="shape"):
         Obstacle("cone", (0, 0, 0))
     assert RobotState  # (the state record the start is checked in)
+
+
+@pytest.mark.parametrize("name", ["tiago", "ur5-car", "panda-omni"])
+def test_other_bases_keep_clear_of_a_pillar_in_their_way(name):
+    """A pillar 0.3 m off the path beside where each base kind drives halfway through its run
+    (differential drive, car-like, omni): every part keeps the clearance and the end-effector
+    its path, whether the base gets round or waits on the path."""
+    free = run_scenario(load_scenario(name))
+    k = len(free.t) // 2
+    base = np.array([free["base_x"][k], free["base_y"][k]])
+    path = load_scenario(name).build_path()
+    z = free.block("y")[k][2]
+    near = path.point(path.project(np.array([*base, z])))[:2]
+    center = base + 0.3 * (base - near) / np.linalg.norm(base - near)
+    sets = [f'obstacles=[{{shape = "cylinder", center = [{center[0]:.4f}, {center[1]:.4f}, 1.0], '
+            "radius = 0.12, height = 2.0}]"]  # fmt: skip
+    s = run_scenario(load_scenario(name, sets)).summary()
+    assert s["termination"] == "completed"
+    assert s["obstacle_clearance_min"] >= 0.05
+    assert s["cross_track_max_ss"] <= 1e-3
+    assert s["joint_limit_violation_max"] == 0.0 and s["input_violation_max"] == 0.0
