@@ -284,10 +284,9 @@ class ControllerState:
         self.arrays.lam[0] = np.nan if value is None else value
 
     def copy(self) -> ControllerState:
-        out = ControllerState(self.gamma_b, self.speed_integral, self.xi_integral, self.t,
-                              self.lam)  # fmt: skip
-        out.arrays.s_ref[:], out.arrays.mu_ref[:] = self.arrays.s_ref, self.arrays.mu_ref
-        out.arrays.base_held[:] = self.arrays.base_held
+        out = ControllerState(self.gamma_b, xi_integral=self.xi_integral)
+        for name in StateArrays._fields:  # every number, the tracker's and the hold's too
+            getattr(out.arrays, name)[:] = getattr(self.arrays, name)
         return out
 
     def __repr__(self) -> str:

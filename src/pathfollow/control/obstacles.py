@@ -425,6 +425,27 @@ def _surely_far(c, half, a, b, radius, kept):
     return gap - bound - radius - kept > ACTIVATION_DISTANCE
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _arm_to_world(p, base, ct, st, mount_r, mount_t, out):
+    """A point ``p`` of the arm root in the world: through the mount into the base, then by
+    the base pose (x, y, θ) (cos θ, sin θ given) into the world."""
+    bx = mount_r[0, 0] * p[0] + mount_r[0, 1] * p[1] + mount_r[0, 2] * p[2] + mount_t[0]
+    by = mount_r[1, 0] * p[0] + mount_r[1, 1] * p[1] + mount_r[1, 2] * p[2] + mount_t[1]
+    out[0] = base[0] + ct * bx - st * by
+    out[1] = base[1] + st * bx + ct * by
+    out[2] = mount_r[2, 0] * p[0] + mount_r[2, 1] * p[1] + mount_r[2, 2] * p[2] + mount_t[2]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _barrier_value(obs, work, pair):
+    """A pair's barrier with u = 0 and q̈ = 0: drift + k h for the base's (first order),
+    drift + 2k ḣ + k² h for the arm's."""
+    h, k = work.h[pair], obs.rate
+    if pair < obs.kind.shape[0]:  # the base's pairs come first
+        return work.drift[pair] + k * h
+    return work.drift[pair] + 2.0 * k * work.hdot[pair] + k * k * h
+
+
 # ------------------------------------------------------------------ the step's terms
 
 
@@ -472,14 +493,8 @@ def obstacle_terms(obs, work, t, base, psi, gamma_b, rho, dt, S, dS, dq, mount_r
         radius = obs.link_radius
         if part > 0:  # the arm's segment in the world (the base's footprint: below)
             i = part - 1
-            for s, out in ((0, a), (1, b)):
-                p = work.points[i + s]
-                bx = mount_r[0, 0] * p[0] + mount_r[0, 1] * p[1] + mount_r[0, 2] * p[2] + mount_t[0]
-                by = mount_r[1, 0] * p[0] + mount_r[1, 1] * p[1] + mount_r[1, 2] * p[2] + mount_t[1]
-                bz = mount_r[2, 0] * p[0] + mount_r[2, 1] * p[1] + mount_r[2, 2] * p[2] + mount_t[2]
-                out[0] = base[0] + ct * bx - st * by
-                out[1] = base[1] + st * bx + ct * by
-                out[2] = bz
+            _arm_to_world(work.points[i], base, ct, st, mount_r, mount_t, a)
+            _arm_to_world(work.points[i + 1], base, ct, st, mount_r, mount_t, b)
         for j in range(k):
             pair = part * k + j
             c[0] = obs.center[j, 0] + obs.velocity[j, 0] * t
@@ -611,16 +626,10 @@ def obstacle_terms(obs, work, t, base, psi, gamma_b, rho, dt, S, dS, dq, mount_r
 def passes_an_obstacle(obs, work, qdd, u, n, db, tol):
     """Whether u (with its q̈) breaks an obstacle's barrier row (or one that
     :func:`obstacle_rows` relaxes: the QP decides)."""
-    k2, kk = 2.0 * obs.rate, obs.rate * obs.rate
-    k = obs.kind.shape[0]
     for pair in range(work.h.shape[0]):
-        h = work.h[pair]
-        if h == np.inf:
+        if work.h[pair] == np.inf:
             continue
-        if pair < k:  # the base's: first order
-            value = work.drift[pair] + obs.rate * h
-        else:
-            value = work.drift[pair] + k2 * work.hdot[pair] + kk * h
+        value = _barrier_value(obs, work, pair)
         for col in range(n):
             value += work.g_q[pair, col] * qdd[col]
         for col in range(db):
@@ -639,7 +648,6 @@ def obstacle_rows(obs, work, minv, fq, gain, n, db, effort, first, C, d):
     pair's row is 0 <= +inf. ``effort`` (ni,) is each input's largest magnitude inside its
     bounds (+inf: unbounded): a row never asks more than all of them together can do along
     it, so that it brakes as hard as the inputs allow instead of making the QP infeasible."""
-    k2, kk = 2.0 * obs.rate, obs.rate * obs.rate
     ni = C.shape[1]
     ds = work.g_s.shape[1]
     for pair in range(work.h.shape[0]):
@@ -650,10 +658,7 @@ def obstacle_rows(obs, work, minv, fq, gain, n, db, effort, first, C, d):
         if h == np.inf:
             d[row] = np.inf
             continue
-        if pair < obs.kind.shape[0]:  # the base's: first order
-            value = work.drift[pair] + obs.rate * h
-        else:
-            value = work.drift[pair] + k2 * work.hdot[pair] + kk * h
+        value = _barrier_value(obs, work, pair)
         for i in range(n):
             value += work.g_q[pair, i] * fq[i]
         d[row] = value
@@ -684,14 +689,7 @@ def _distances(obs, t, base, points, mount_r, mount_t):
     c = np.empty(3)
     world = np.empty((points.shape[0], 3))
     for i in range(points.shape[0]):
-        p = points[i]
-        bx = mount_r[0, 0] * p[0] + mount_r[0, 1] * p[1] + mount_r[0, 2] * p[2] + mount_t[0]
-        by = mount_r[1, 0] * p[0] + mount_r[1, 1] * p[1] + mount_r[1, 2] * p[2] + mount_t[1]
-        world[i, 0] = base[0] + ct * bx - st * by
-        world[i, 1] = base[1] + st * bx + ct * by
-        world[i, 2] = (
-            mount_r[2, 0] * p[0] + mount_r[2, 1] * p[1] + mount_r[2, 2] * p[2] + mount_t[2]
-        )
+        _arm_to_world(points[i], base, ct, st, mount_r, mount_t, world[i])
     for j in range(k):
         c[0] = obs.center[j, 0] + obs.velocity[j, 0] * t
         c[1] = obs.center[j, 1] + obs.velocity[j, 1] * t

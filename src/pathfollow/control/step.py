@@ -263,7 +263,7 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
     v_xi = v[1:]
     d = w.diagnostics
     tracking = plan.reference.kind == TRACK_TRAJECTORY
-    integrand, mu = xi1, 0.0
+    integrand = xi1
     if tracking:  # the timed point σ(s(t)) instead of the path (control/tracking.py)
         if state.mu_ref[0] != state.mu_ref[0]:  # the first step: the point is the closest one
             state.s_ref[0], state.mu_ref[0] = eta1, ch[cl.lam]
@@ -273,6 +273,8 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
             ch[cl.jacobian : cl.jacobian + p * p], ch[cl.drift : cl.drift + p], xi_integral, v,
             integrand,
         )  # fmt: skip
+        d[lay.s_ref] = state.s_ref[0] + dt * ref
+        state.mu_ref[0] = mu  # (a warm start only: the next step's Newton begins there)
         hold = False
     else:
         ref, ref_dot = tangential_reference(t, eta1, eta2, plan.reference, g.k_stop)
@@ -284,9 +286,6 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
     err = eta2 - ref
     for j in range(m):
         d[lay.xi_integral + j] = xi_integral[j] + (0.0 if hold else dt * integrand[j])
-    if tracking:
-        d[lay.s_ref] = state.s_ref[0] + dt * ref
-        state.mu_ref[0] = mu  # (a warm start only: the next step's Newton begins there)
 
     limits = plan.limits
     preferred_input(q, dq, psi, limits, w.r)
