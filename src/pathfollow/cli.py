@@ -94,12 +94,16 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_COMPLETED if result.termination == "completed" else EXIT_STOPPED_EARLY
 
 
+TRACKER = "controller.reference='trajectory'"
+
+
 def _compile(args: argparse.Namespace) -> int:
     """Compile (or load from numba's cache) every kernel a run uses: a held and a continuous
     run of example1 for a few steps, the limits' QP (compiled otherwise the first time a
-    limit binds) and the obstacles' terms (the first time a run has obstacles). The kernels'
-    types do not depend on the robot, the base or the output dimension, so this serves every
-    scenario."""
+    limit binds), the obstacles' terms (the first time a run has obstacles), and the law's
+    variants with the trajectory tracker's branch or the obstacles' check (control_law
+    compiles only what a controller uses). The kernels' types do not depend on the robot,
+    the base or the output dimension, so this serves every scenario."""
     import time as clock
 
     import numpy as np
@@ -110,6 +114,9 @@ def _compile(args: argparse.Namespace) -> int:
     start = clock.perf_counter()
     for extra in ([], ["continuous_control=true"]):
         run_scenario(load_scenario("example1", ["duration=0.01", "log_rate=100", *extra]))
+    for name, extra in (("experiment-90-pillar", []), ("example1", [TRACKER]),
+                        ("experiment-90-pillar", [TRACKER])):  # fmt: skip
+        run_scenario(load_scenario(name, ["duration=0.002", "log_rate=100", *extra]))
     scenario = load_scenario("example1")
     controller = scenario.build_controller(scenario.build_robot(), scenario.build_path())
     n, ds = controller.robot.n, controller.robot.base.delta_s
@@ -128,7 +135,7 @@ def _compile_notice(quiet: bool) -> None:
 
     def notice(name: str) -> None:
         if not told:
-            print("pathfollow: compiling the controller for this machine, once (about 25 s; "
+            print("pathfollow: compiling the controller for this machine, once (about 20 s; "
                   "`pathfollow compile` does it ahead)", file=sys.stderr, flush=True)  # fmt: skip
             told.append(name)
 

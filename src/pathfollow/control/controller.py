@@ -59,6 +59,7 @@ from .step import (
     make_plan,
     obstacle_stage,
     step_work,
+    variant,
 )
 from .tracking import FOLLOW_PATH, REFERENCES, TRACK_TRAJECTORY
 
@@ -522,6 +523,10 @@ class Controller:
         self._frame_terms = robot.arm.frame_terms
         self._pitch = robot.p == 4
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
+        # what the compiled law leaves out: the tracker's branch, the obstacles' check
+        self._tracking, self._with_obstacles = variant(
+            self.reference.kind == TRACK_TRAJECTORY, bool(self.obstacles)
+        )
         self._kernel: Any = None
         self._limited: Any = None
         self._obstacle_kernel: Any = None
@@ -611,7 +616,8 @@ class Controller:
         kernel = self._kernel
         status = (
             self._run_law(False, frame, m, dt) if kernel is None
-            else kernel(self._plan, False, *frame, m.q, m.dq, m.base, m.psi, dt)
+            else kernel(self._plan, False, *frame, m.q, m.dq, m.base, m.psi, dt, self._tracking,
+                        self._with_obstacles)
         )  # fmt: skip
         if status != FINITE:
             if status == LIMITED:
@@ -643,8 +649,10 @@ class Controller:
         hard limit binds; each kernel bound to the argument types at its first call."""
         if self._kernel is None:
             self._kernel = bind(control_law, self._plan, evaluation, *frame, m.q, m.dq, m.base,
-                                m.psi, dt, loose=_LOOSE)  # fmt: skip
-        status = self._kernel(self._plan, evaluation, *frame, m.q, m.dq, m.base, m.psi, dt)
+                                m.psi, dt, self._tracking, self._with_obstacles,
+                                loose=_LOOSE)  # fmt: skip
+        status = self._kernel(self._plan, evaluation, *frame, m.q, m.dq, m.base, m.psi, dt,
+                              self._tracking, self._with_obstacles)  # fmt: skip
         return self._run_limited(evaluation, m, dt) if status == LIMITED else int(status)
 
     def _run_limited(self, evaluation: bool, m: Measurement | RobotState, dt: float) -> int:

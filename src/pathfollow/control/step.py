@@ -227,12 +227,25 @@ def make_plan(
 NOT_FINITE, FINITE, LIMITED = 0, 1, 2
 
 
+def variant(tracking: bool, obstacles: bool) -> tuple[bool | None, bool | None]:
+    """:func:`control_law`'s last two arguments for a controller that tracks a trajectory
+    (``tracking``) and has obstacles (``obstacles``): True, or None for a branch the compiled
+    law leaves out."""
+    return (True if tracking else None), (True if obstacles else None)
+
+
 @nb.njit(cache=True, error_model="numpy")
-def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base, psi, dt):
+def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base, psi, dt,
+                tracking, obstacles):  # fmt: skip
     """One evaluation of the control law, Pinocchio's frame terms given (its M and Cq̇ + G read
     where it wrote them): writes ``plan.work``'s u (eq. 33), diagnostics and ``gamma_out``
     (γ_b to send, dt/2 ahead, and γ_b after dt, both by eq. 8 with u_b held; the integrals
     after dt go into the diagnostics).
+
+    ``tracking`` and ``obstacles`` choose what is compiled (:func:`variant`): None leaves the
+    trajectory tracker's branch, or the obstacles' check, out of the compiled code (numba
+    prunes a branch on ``is None`` before typing it), True keeps it. A path follower without
+    obstacles, the common run, so never compiles the tracker or the obstacles' check.
 
     A step (``evaluation`` False) reads the plan's own state and, when the result is finite,
     advances it by dt; an evaluation reads ``plan.trial`` and advances nothing. Returns
@@ -262,9 +275,8 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
     v = w.v
     v_xi = v[1:]
     d = w.diagnostics
-    tracking = plan.reference.kind == TRACK_TRAJECTORY
     integrand = xi1
-    if tracking:  # the timed point σ(s(t)) instead of the path (control/tracking.py)
+    if tracking is not None:  # the timed point σ(s(t)) instead of the path (control/tracking.py)
         if state.mu_ref[0] != state.mu_ref[0]:  # the first step: the point is the closest one
             state.s_ref[0], state.mu_ref[0] = eta1, ch[cl.lam]
         integrand = w.r[:m]  # (a scratch for the normal errors: r is written below)
@@ -325,9 +337,10 @@ def control_law(plan, evaluation, position, rotation, jacobian, jdq, q, dq, base
                          robot.gain, robot.damping, g.rho, dt, w.u):  # fmt: skip
             return LIMITED
         # the obstacles' barriers, their terms from obstacle_stage (control/obstacles.py)
-        if plan.has_obstacles and passes_an_obstacle(plan.obstacles, plan.obstacle_work,
-                                                     check.qdd, w.u, q.shape[0],
-                                                     gamma_b.shape[0], 1e-9):  # fmt: skip
+        if obstacles is not None and passes_an_obstacle(
+            plan.obstacles, plan.obstacle_work, check.qdd, w.u, q.shape[0], gamma_b.shape[0],
+            1e-9,
+        ):  # fmt: skip
             return LIMITED
     return _close(plan, state, dt, UNCONSTRAINED, -1, 0, 0.0, not evaluation)
 
