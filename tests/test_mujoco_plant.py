@@ -196,3 +196,19 @@ def test_a_car_like_base_turns_as_its_steering_angle_says():
         rate = np.diff(np.unwrap(yaw))[2000:].mean() / 1e-3
         assert rate == pytest.approx(0.12 * np.tan(psi) / 0.7, rel=0.01)
         assert plant.base.body_velocity()[0] == pytest.approx(0.12, rel=0.01)
+
+
+def test_a_chassis_that_tips_over_ends_the_run_and_says_so():
+    """A hard sideways shove on the tool (300 N for 0.6 s) lays the 50 kg chassis on its
+    side: the run stops there, on the run's own clock, with the reason; an upright run (the
+    same, no shove) goes on. Without the check the controller drove on beside a robot on its
+    side (a PR2 arm on the skid-steer base: 162 m of cross-track, "completed")."""
+    shove = ["duration=3", "disturbance.push=[0, 300, 0]", "disturbance.push_interval=[1, 1.6]"]
+    result = run_scenario(load_scenario("experiment-90-mujoco", shove))
+    assert result.termination.startswith("state not finite")
+    assert "the base tipped over at t = " in result.termination
+    when = float(result.termination.split("tipped over at t = ")[1].split(" s")[0])
+    assert 1.0 < when < 1.6 + 0.5  # during the shove or just after it, as the run counts time
+    assert abs(when - result.t[-1]) < 0.05  # the log ends where the plant said it did
+    upright = run_scenario(load_scenario("experiment-90-mujoco", ["duration=3"]))
+    assert upright.termination == "completed"

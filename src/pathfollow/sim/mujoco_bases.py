@@ -46,6 +46,9 @@ OMNI_YAW_INERTIA = 5.5  # [kg·m²]
 STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N·m·s/rad]
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 SETTLE_S = 0.2  # [s] how long a wheeled chassis settles on its tyres at reset
+#: a chassis tilted further than this from upright [deg] has tipped over (its tyres give it
+#: about 1° in a run; the Husky's static limit with an arm on top is about 40°)
+TIP_OVER_DEG = 30.0
 LARGEST_COMMAND = 1e6  # any input or actuator command at least this large means a diverged run
 
 
@@ -96,6 +99,10 @@ class MujocoBase:
     def steering(self) -> tuple[float, ...]:
         """ψ [rad] as the engine has it (empty for a base that does not steer)."""
         return ()
+
+    def tilt(self) -> float:
+        """The base body's angle from upright [rad]: 0 for a base that cannot tilt."""
+        return 0.0
 
     def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
         """The base's own loop, once per MuJoCo step of ``step`` [s]: turn the controller's
@@ -254,6 +261,12 @@ class SkidSteerChassis(MujocoBase):
     def pose(self) -> tuple[float, float, float]:
         x, y, _, w, qx, qy, qz = self.qpos[:7].tolist()
         return x, y, math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+    def tilt(self) -> float:
+        """The chassis' angle from upright [rad], from its free joint's quaternion: the angle
+        between its z axis and the world's, cos = 1 − 2 (q_x² + q_y²)."""
+        _, qx, qy, _ = self.qpos[3:7].tolist()
+        return math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (qx * qx + qy * qy))))
 
     def yaw(self) -> float:
         """Heading of the chassis from its free joint's quaternion [rad], in (−π, π]."""

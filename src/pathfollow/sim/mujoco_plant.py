@@ -25,7 +25,13 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
-from .mujoco_bases import LARGEST_COMMAND, MUJOCO_BASES, WHEEL_FRICTION, MujocoBase
+from .mujoco_bases import (
+    LARGEST_COMMAND,
+    MUJOCO_BASES,
+    TIP_OVER_DEG,
+    WHEEL_FRICTION,
+    MujocoBase,
+)
 
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
@@ -113,6 +119,7 @@ class MujocoPlant:
         self._arm_ctrl = slice(self.base.actuators, self.base.actuators + self.n)
         self._tool_id = self.model.site("tool").id
         self._bad_accelerations = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._tip_over = math.radians(TIP_OVER_DEG)
         self._held_dt, self._held_steps = 0.0, 1
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
         self._braked = False
@@ -151,6 +158,7 @@ class MujocoPlant:
             d.ctrl[self._arm_ctrl] = 0.0
 
         self.base.settle(hold_arm)
+        d.time = 0.0  # the run's clock from here (moving obstacles are placed by it)
         mj.mj_forward(self.model, d)  # the tool site where the settled state puts it
         return self.state()
 
@@ -205,6 +213,11 @@ class MujocoPlant:
                                 f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
                                 "plant.timestep may help")  # fmt: skip
                 return np.full(self.layout.size, np.nan)
+        if self.base.tilt() > self._tip_over:  # on its side: the run means nothing more
+            self.failure = (f"the base tipped over at t = {d.time:.3f} s (its chassis tilted "
+                            f"past {TIP_OVER_DEG:g}°): the arm's load or motion is more than "
+                            "the chassis keeps upright")  # fmt: skip
+            return np.full(self.layout.size, np.nan)
         return self.state()
 
     def _substeps(self, dt: float) -> int:
