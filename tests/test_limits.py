@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pathfollow.control import Measurement
+from pathfollow.control.constrained import PATH_RELAXED, SPEED_RELAXED
 from pathfollow.control.qp import SOLVED, qp_work, solve_qp
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -200,3 +202,56 @@ def test_the_base_rows_are_named_after_the_input_they_bound():
         "steering angle upper", "steering angle lower", "steering rate upper",
         "steering rate lower",
     ]  # fmt: skip
+
+
+UR5_CAR_LOOP = """
+name = "ur5-car-loop"
+duration = 40.0
+[robot]
+arm = "ur5"
+ee_frame = "tool0"
+base = "car-like"
+mount = [0.2, 0.0, 0.4, 0.0]
+wheelbase = 0.8
+[path]
+closed = true
+waypoints = [[0.5265, 0.1381, 0.1385], [1.2181, 0.4911, 0.1385], [1.9935, 0.4510, 0.1385],
+  [2.6450, 0.0285, 0.1385], [2.9980, -0.6631, 0.1385], [2.9579, -1.4385, 0.1385],
+  [2.5354, -2.0900, 0.1385], [1.8438, -2.4429, 0.1385], [1.0684, -2.4028, 0.1385],
+  [0.4169, -1.9804, 0.1385], [0.0640, -1.2888, 0.1385], [0.1041, -0.5134, 0.1385],
+  [0.5265, 0.1381, 0.1385]]
+"""
+
+
+def test_the_base_s_acceleration_is_bounded_by_default_and_the_path_gives_way_first(tmp_path):
+    """The state of a UR5 on MuJoCo's car-like base the step before its run went NaN (the
+    robot zoo's loop, 25.59 s: reversing at 2.8 m/s, the steering angle and rate at their
+    bounds): the cross-track rows could be kept exact only by a base acceleration of
+    2223 m/s², which an unbounded base (the paper's) is granted. By default the base's
+    acceleration is bounded far beyond a real base's (controller.BASE_ACCELERATION_CEILING)
+    and the path's rows give way instead (stage 3)."""
+    from pathfollow.control.controller import BASE_ACCELERATION_CEILING
+
+    file = tmp_path / "ur5-car.toml"
+    file.write_text(UR5_CAR_LOOP)
+    gamma = -2.808492465465469
+    state = Measurement(
+        np.array([1.79795692, 2.74860108, -0.00645383, -2.27000086, -1.36006271, -2.63304331]),
+        np.array([0.12254644, -0.84588304, 1.92284628, -2.56618046, 0.07433786, 2.8807731]),
+        np.array([1.74532024, 1.44263204, -0.2518573]), np.array([0.33167455]),
+    )  # fmt: skip
+    rates = {}
+    for bound in ([], ["limits.base_acceleration=[1e6]"]):
+        scenario = load_scenario(str(file), bound)
+        robot = scenario.build_robot()
+        controller = scenario.build_controller(robot, scenario.build_path())
+        controller.state.gamma_b = [gamma]
+        controller.state.speed_integral = -0.1228078
+        controller.state.arrays.t[0] = 25.591
+        controller.state.arrays.lam[0] = 1.36004999
+        command = controller.step(state, 1e-3)
+        stage = command.diagnostics[controller.diagnostics_slices["limit_stage"]][0]
+        rates[bool(bound)] = (controller.gains.rho * gamma + command.u[robot.n], stage)
+    assert abs(rates[True][0]) > 1000.0 and rates[True][1] == SPEED_RELAXED  # the absurd one
+    assert abs(rates[False][0]) <= BASE_ACCELERATION_CEILING[0] * (1 + 1e-9)
+    assert rates[False][1] == PATH_RELAXED  # the cross-track gives way, not the base's bound

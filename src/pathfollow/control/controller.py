@@ -194,6 +194,12 @@ HOLDING_SHARE = 0.8
 #: barrier ask it for any acceleration, which the QP, the base being cheap in W, grants
 OBSTACLE_BASE_SPEED = (1.0, 1.5)
 OBSTACLE_BASE_ACCELERATION = (1.0, 2.0)
+#: without obstacles and ``[limits] base_acceleration``, the base's accelerations are bounded
+#: by these [m/s², rad/s²]: beyond what a wheeled base gives (2 g, where tyres' friction
+#: allows about 0.7 g), so that a run a base can drive never meets them, but the QP's exact
+#: stages cannot buy the path with an absurd one (2251 m/s² on MuJoCo's car-like base, the
+#: step before its state went NaN)
+BASE_ACCELERATION_CEILING = (20.0, 50.0)
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
@@ -467,6 +473,10 @@ class Controller:
                 base_acceleration=limits_config.base_acceleration
                 or _base_bounds(base, OBSTACLE_BASE_ACCELERATION),
             )  # fmt: skip
+        elif limits_config.base_acceleration is None:  # bounded, far beyond a real base's
+            limits_config = dataclasses.replace(
+                limits_config, base_acceleration=_base_bounds(base, BASE_ACCELERATION_CEILING)
+            )
         self.hard_limits = hard_limits(
             limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
             -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,

@@ -72,7 +72,9 @@ class LimitsConfig:
             keeps the model's (a joint whose model gives none is not limited).
         base_speed: per base velocity input γ_b (the base kind's order), its |bound|;
             None: not limited.
-        base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: not limited.
+        base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: the controller's default
+            (``controller.BASE_ACCELERATION_CEILING``, or with obstacles
+            ``OBSTACLE_BASE_ACCELERATION``).
     """
 
     enabled: bool = setting(True, "bool", "keep hard limits (a QP around eq. 33); false: eq. 33")
@@ -97,7 +99,9 @@ class LimitsConfig:
         None, "positives", "|γ_b| limit per base velocity input [m/s, rad/s] (default: none)"
     )
     base_acceleration: list | None = setting(
-        None, "positives", "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: none)"
+        None, "positives", "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: 20 "
+        "m/s² for a linear input, 50 rad/s² for the yaw rate, far beyond a wheeled base's; "
+        "1 and 2 with obstacles)",
     )
 
     def __post_init__(self) -> None:
