@@ -17,8 +17,19 @@ paths start at least 0.2 m from the tool:
 * out-of-reach (fixed base only): an ellipse that leaves the reach by 30 %.
 
 A cell reports: follows (cross-track <= 1 mm and speed error <= 1 mm/s after settling), slowed
-by a limit (which), stopped on the path at the edge of its reach, or what went wrong; and
+by a limit (which), stopped on the path at the edge of its reach, out of reach (a fixed-base
+cell off its path where no posture inside the margined joint limits that the inputs hold
+against gravity comes within 1 mm of any point of the path: :func:`nearest_reach` says how
+close one can), or what went wrong; and
 every limit violation (all must be 0 on the nominal plant).
+
+    python scripts/robot_zoo.py --plant mujoco --write   # the same cells on MuJoCo
+    python scripts/robot_zoo.py --plant mujoco --real-base --write   # ... the base's
+                                       # accelerations bounded as a real base's
+
+On MuJoCo a cell reports how it ended, its cross-track error after settling (the engine's own
+tool) and each limit's largest excess as a share of the limit (a joint's velocity limit, its
+position range, its input bound): the issue asks for at most 1 %.
 """
 
 from __future__ import annotations
@@ -57,6 +68,11 @@ MOUNT = [0.2, 0.0, 0.4, 0.0]
 SETTLE_S, DURATION_S = 15.0, 40.0
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "robots.md"
 BEGIN, END = "<!-- zoo table begin -->", "<!-- zoo table end -->"
+MUJOCO_BEGIN, MUJOCO_END = "<!-- zoo mujoco table begin -->", "<!-- zoo mujoco table end -->"
+REAL_BEGIN, REAL_END = ("<!-- zoo mujoco real-base table begin -->",
+                        "<!-- zoo mujoco real-base table end -->")  # fmt: skip
+#: a fixed-base cell is out of reach when no posture comes closer to its path than this [m]
+REACH_TOLERANCE = 1e-3
 
 
 @dataclass
@@ -151,7 +167,57 @@ def waypoints(kind: str, base: str, h0: np.ndarray, reach: float) -> tuple[list,
     return [p.tolist() for p in pts], True
 
 
-def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool) -> str:
+def nearest_reach(scenario, starts: int = 40) -> tuple[float, float]:
+    """How close the tool of a fixed-base ``scenario`` can be held still to its path: the
+    least distance [m] over (q, λ) of |y(q) − σ(λ)| with every joint inside its margined
+    position limits (the hard limits' barriers) and the input that holds q against gravity,
+    g(q) / gain, inside the input bounds; from ``starts`` starts (the start posture first).
+    Returns it and the λ where it is."""
+    import pinocchio as pin
+    from scipy.optimize import minimize
+
+    robot, path = scenario.build_robot(), scenario.build_path()
+    controller = scenario.build_controller(robot, path)
+    state = scenario.initial_state(robot, controller)
+    hard, gain = controller.hard_limits, robot.data.gain
+    lower = np.where(np.isfinite(hard.q_lower), hard.q_lower, -np.pi)
+    upper = np.where(np.isfinite(hard.q_upper), hard.q_upper, np.pi)
+    first, last = path.lam_range
+    model = robot.arm.model
+    data = model.createData()
+
+    def squared(x: np.ndarray) -> float:
+        state.q = x[:-1]
+        return float(np.sum((robot.output(state)[:3] - path.point(x[-1])[:3]) ** 2))
+
+    def holding(x: np.ndarray) -> np.ndarray:  # >= 0: the gravity hold inside the bounds
+        hold = pin.computeGeneralizedGravity(model, data, x[:-1]) / gain
+        return np.r_[hard.u_upper - hold, hold - hard.u_lower]
+
+    rng = np.random.default_rng(0)
+    home = state.q.copy()
+    lam_home = path.project(robot.output(state)[: robot.p])
+    best, where = np.inf, first
+    for k in range(starts):
+        x0 = np.r_[home, lam_home] if k == 0 else np.r_[rng.uniform(lower, upper),
+                                                        rng.uniform(first, last)]  # fmt: skip
+        found = minimize(squared, x0, method="SLSQP",
+                         bounds=[*zip(lower, upper, strict=True), (first, last)],
+                         constraints=[{"type": "ineq", "fun": holding}])  # fmt: skip
+        if found.fun < best and np.all(holding(found.x) >= -1e-6):
+            best, where = float(found.fun), float(found.x[-1])
+    return float(np.sqrt(best)), where
+
+
+#: ``--real-base``: a wheeled base's accelerations bounded as a real one's [m/s², rad/s²]
+#: (a Husky's and a TIAGo base's order: the bounds the controller takes with obstacles)
+REAL_BASE_ACCELERATION = (1.0, 2.0)
+#: each base kind's velocity inputs, linear (False) or yaw (True), in γ_b's order
+YAW_INPUTS = {"diff-drive": (False, True), "omni": (False, False, True), "car-like": (False,)}
+
+
+def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
+                  plant: str = "nominal", real_base: bool = False) -> str:  # fmt: skip
     rows = ",\n".join("  [" + ", ".join(f"{v:.4f}" for v in p) + "]" for p in pts)
     frame = 'frame = "rotation-minimizing"\n' if kind == "s-curve" else ""
     mount = "" if base == "fixed" else f"mount = {MOUNT}\n"
@@ -161,10 +227,21 @@ def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool) -> st
         f'log_rate = 50.0\n\n[robot]\narm = "{arm}"\nee_frame = "{ARMS[arm]}"\nbase = "{base}"\n'
         f"{mount}{wheelbase}\n[path]\nwaypoints = [\n{rows},\n]\nclosed = {str(closed).lower()}\n"
         f"{frame}"
+        + ('\n[plant]\nengine = "mujoco"\n' if plant == "mujoco" else "")
+        + _base_limits(base, real_base)
     )
 
 
-def run_cell(arm: str, base: str, kind: str, folder: Path) -> Cell | None:
+def _base_limits(base: str, real_base: bool) -> str:
+    """The ``[limits]`` of a real base's accelerations (``--real-base``), or nothing."""
+    if not real_base or base not in YAW_INPUTS:
+        return ""
+    bounds = [REAL_BASE_ACCELERATION[yaw] for yaw in YAW_INPUTS[base]]
+    return f"\n[limits]\nbase_acceleration = {bounds}\n"
+
+
+def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal",
+             real_base: bool = False) -> Cell | None:  # fmt: skip
     from pathfollow.errors import PathfollowError
     from pathfollow.run import run_scenario
     from pathfollow.scenarios import load_scenario
@@ -179,13 +256,15 @@ def run_cell(arm: str, base: str, kind: str, folder: Path) -> Cell | None:
     if made is None:
         return None
     file = folder / f"{arm}-{base}-{kind}.toml"
-    file.write_text(scenario_text(arm, base, kind, *made))
+    file.write_text(scenario_text(arm, base, kind, *made, plant=plant, real_base=real_base))
     try:
         result = run_scenario(load_scenario(str(file)))
     except PathfollowError as exc:
         return Cell(arm, base, kind, "refused", detail=str(exc).splitlines()[0])
     except Exception as exc:  # a bug: the table must show it
         return Cell(arm, base, kind, "traceback", detail=f"{type(exc).__name__}: {exc}")
+    if plant == "mujoco":
+        return _engine_cell(arm, base, kind, result)
     s = result.summary()
     violation = max(s[k] for k in ("joint_limit_violation_max", "joint_velocity_violation_max",
                                    "input_violation_max", "base_limit_violation_max"))  # fmt: skip
@@ -207,14 +286,69 @@ def run_cell(arm: str, base: str, kind: str, folder: Path) -> Cell | None:
         cell.outcome, cell.detail = "stops on the path", limit
     elif on_path and slowed:
         cell.outcome, cell.detail = "slowed", limit
+    elif base == "fixed" and (reach := nearest_reach(load_scenario(str(file))))[0] > (
+        REACH_TOLERANCE
+    ):
+        cell.outcome = "out of reach"
+        cell.detail = (f"no posture inside the limits, held against gravity by the inputs, is "
+                       f"closer than {1e3 * reach[0]:.0f} mm to the path (at λ = "
+                       f"{reach[1]:.3f})")  # fmt: skip
+        if limit:
+            cell.detail += f"; binding: {limit}"
     else:
         cell.outcome, cell.detail = "off the path", "; ".join(s["diagnosis"])[:120]
     return cell
 
 
-def table(cells: list[Cell]) -> str:
-    lines = ["| arm | base | path | outcome | cross-track max [mm] | speed error rms [mm/s] "
-             "| limits passed by | detail |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+def excess_shares(result) -> dict[str, float]:
+    """Each kind of limit's largest excess over the run, as a share of the limit (0 where
+    nothing passes): a joint's velocity over its velocity limit, its position beyond its
+    interval over the interval's width, its input beyond a bound over that bound, the base's
+    speeds over theirs. Limits that are infinite are left out."""
+    hard, robot = result.hard_limits, result.robot
+    n, db = robot.n, robot.base.delta_b
+    q, dq, u = result.block("q"), result.block("dq"), result.block("u")[:, :n]
+    width = hard.q_upper_limit - hard.q_lower_limit
+    past = np.maximum(q - hard.q_upper_limit, hard.q_lower_limit - q)
+    bound = np.maximum(np.abs(hard.u_upper), np.abs(hard.u_lower))
+    pairs = {
+        "velocity": (np.abs(dq) - hard.dq_limit, hard.dq_limit),
+        "position": (past, width),
+        "input": (np.maximum(u - hard.u_upper, hard.u_lower - u), bound),
+    }
+    if db:
+        pairs["base speed"] = (np.abs(result.block("gamma")) - hard.gamma_limit,
+                               hard.gamma_limit)  # fmt: skip
+    shares = {}
+    for name, (excess, limit) in pairs.items():
+        finite = np.isfinite(limit) & (limit > 0.0)
+        share = excess[:, finite] / limit[finite]
+        shares[name] = max(0.0, float(share.max())) if share.size else 0.0
+    return shares
+
+
+def _engine_cell(arm: str, base: str, kind: str, result) -> Cell:
+    """A MuJoCo cell: how it ended, the engine's cross-track error, the limits' excess."""
+    s = result.summary()
+    shares = excess_shares(result)
+    worst = max(shares, key=lambda k: shares[k])
+    cross = s["cross_track_max_ss"]
+    cell = Cell(arm, base, kind, "", None if cross is None else 1e3 * cross,
+                None if s["speed_error_rms_ss"] is None else 1e3 * s["speed_error_rms_ss"],
+                100.0 * shares[worst])  # fmt: skip
+    if s["termination"] != "completed":
+        cell.outcome, cell.detail = "failed", s["termination"]
+    elif shares[worst] <= 0.01:
+        cell.outcome = "inside the limits"
+    else:
+        cell.outcome, cell.detail = "passes a limit", f"{worst} by {100 * shares[worst]:.1f} %"
+    return cell
+
+
+def table(cells: list[Cell], plant: str = "nominal") -> str:
+    passed = "limits passed by [% of the limit]" if plant == "mujoco" else "limits passed by"
+    lines = [f"| arm | base | path | outcome | cross-track max [mm] | speed error rms [mm/s] "
+             f"| {passed} | detail |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for c in cells:
         cross = "—" if c.cross_mm is None else f"{c.cross_mm:.3f}"
         speed = "—" if c.speed_mm_s is None else f"{c.speed_mm_s:.3f}"
@@ -229,6 +363,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=list(ARMS), help="arms (default: all)")
     parser.add_argument("--bases", nargs="*", default=list(BASES))
     parser.add_argument("--paths", nargs="*", default=list(PATHS))
+    parser.add_argument("--plant", choices=("nominal", "mujoco"), default="nominal")
+    parser.add_argument("--real-base", action="store_true",
+                        help="bound a wheeled base's accelerations as a real one's "
+                        f"{REAL_BASE_ACCELERATION} [m/s², rad/s²] (default: none)")  # fmt: skip
     parser.add_argument("--write", action="store_true", help="put the table in docs/robots.md")
     args = parser.parse_args(argv)
     cells = []
@@ -236,17 +374,23 @@ def main(argv: list[str] | None = None) -> int:
         for arm in args.only:
             for base in args.bases:
                 for kind in args.paths:
-                    cell = run_cell(arm, base, kind, Path(tmp))
+                    cell = run_cell(arm, base, kind, Path(tmp), args.plant, args.real_base)
                     if cell is None:
                         continue
                     cells.append(cell)
                     print(f"{arm:14s} {base:10s} {kind:12s} {cell.outcome:18s} "
                           f"{cell.detail[:70]}", file=sys.stderr, flush=True)  # fmt: skip
-    text = table(cells)
+    text = table(cells, args.plant)
     print(text)
     if args.write:
         doc = DOCS.read_text()
-        start, stop = doc.index(BEGIN) + len(BEGIN), doc.index(END)
+        begin, end = (
+            (REAL_BEGIN, REAL_END) if args.real_base and args.plant == "mujoco"
+            else (MUJOCO_BEGIN, MUJOCO_END) if args.plant == "mujoco" else (BEGIN, END)
+        )  # fmt: skip
+        if args.real_base and args.plant != "mujoco":
+            parser.error("--write with --real-base: only for --plant mujoco (the table there)")
+        start, stop = doc.index(begin) + len(begin), doc.index(end)
         DOCS.write_text(doc[:start] + "\n" + text + "\n" + doc[stop:])
     return 0
 

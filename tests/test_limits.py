@@ -223,14 +223,14 @@ waypoints = [[0.5265, 0.1381, 0.1385], [1.2181, 0.4911, 0.1385], [1.9935, 0.4510
 """
 
 
-def test_the_base_s_acceleration_is_bounded_by_default_and_the_path_gives_way_first(tmp_path):
+def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives_way(tmp_path):
     """The state of a UR5 on MuJoCo's car-like base the step before its run went NaN (the
     robot zoo's loop, 25.59 s: reversing at 2.8 m/s, the steering angle and rate at their
     bounds): the cross-track rows could be kept exact only by a base acceleration of
-    2223 m/s², which an unbounded base (the paper's) is granted. By default the base's
-    acceleration is bounded far beyond a real base's (controller.BASE_ACCELERATION_CEILING)
-    and the path's rows give way instead (stage 3)."""
-    from pathfollow.control.controller import BASE_ACCELERATION_CEILING
+    2223 m/s², which an unbounded base (the paper's) is granted. By default a car-like base's
+    acceleration is bounded, beyond a real base's (controller.CAR_LIKE_ACCELERATION), and the
+    path's rows give way instead (stage 3)."""
+    from pathfollow.control.controller import CAR_LIKE_ACCELERATION
 
     file = tmp_path / "ur5-car.toml"
     file.write_text(UR5_CAR_LOOP)
@@ -253,5 +253,5 @@ def test_the_base_s_acceleration_is_bounded_by_default_and_the_path_gives_way_fi
         stage = command.diagnostics[controller.diagnostics_slices["limit_stage"]][0]
         rates[bool(bound)] = (controller.gains.rho * gamma + command.u[robot.n], stage)
     assert abs(rates[True][0]) > 1000.0 and rates[True][1] == SPEED_RELAXED  # the absurd one
-    assert abs(rates[False][0]) <= BASE_ACCELERATION_CEILING[0] * (1 + 1e-9)
+    assert abs(rates[False][0]) <= CAR_LIKE_ACCELERATION
     assert rates[False][1] == PATH_RELAXED  # the cross-track gives way, not the base's bound

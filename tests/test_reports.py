@@ -19,12 +19,13 @@ from test_cli import cli
             ["robot.base='car-like'", "duration=20.0", "limits.enabled=false"],
             "stopped early",
         ),
-        # without the approach speed, from 0.25 m the real base's transient saturates the arm
-        # and the physics blows up
+        # without the approach speed, from 0.25 m the real base's transient lays the chassis
+        # on its side at 0.7 s (the engine's plant says so; the run used to go on until the
+        # arm's inputs passed their limits and the physics blew up)
         (
             "experiment-160-mujoco",
             ["controller.approach_speed=0.0", "duration=5.0", "limits.enabled=false"],
-            "arm inputs beyond their limits",
+            "the base tipped over at t = ",
         ),
     ],
     ids=["nominal", "mujoco"],
@@ -37,10 +38,12 @@ def test_a_run_that_fails_says_when_and_why_and_keeps_its_log(tmp_path, name, ov
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"].startswith("state not finite at t = ")
     assert any("stopped early" in line for line in summary["diagnosis"])
-    assert any(line.startswith(cause) for line in summary["diagnosis"])
+    assert any(cause in line for line in summary["diagnosis"])
     assert "stopped early" in stdout
     rows = (out / "trajectory.csv").read_text().splitlines()
-    assert len(rows) > 100  # everything logged until then
+    failed_at = float(summary["termination"].split("t = ")[1].split(" s")[0])
+    last = float(rows[-1].split(",")[0])  # everything logged until then
+    assert len(rows) > 50 and failed_at - 0.02 <= last <= failed_at
     assert (out / "top_view.png").exists()
 
 

@@ -22,6 +22,9 @@ CELLS = [
     # the Unitree Z1 ("Several frames match" before) on a path out of its reach: it stops
     ("z1", "fixed", "out-of-reach", "stops on the path"),
     ("panda", "fixed", "out-of-reach", "stops on the path"),
+    # Talos' arm reaches the path, but its shoulder's torque cannot hold it there: out of
+    # reach (it left the path, 28 mm, and the table said "off the path")
+    ("talos_arm", "fixed", "out-of-reach", "out of reach"),
 ]
 
 
@@ -35,7 +38,32 @@ def test_a_zoo_cell(tmp_path, arm, base, path, outcome):
     if cell.outcome != "follows":
         assert cell.detail, cell  # the limit that holds it, by name
     assert cell.violation == 0.0, cell  # no limit passed, on the nominal plant
+    if cell.outcome == "out of reach":  # the nearest point it can hold, and the limit
+        assert "closer than" in cell.detail and "binding: " in cell.detail, cell
+        return
     assert cell.cross_mm is not None and cell.cross_mm <= 1.0, cell
+
+
+def _cell_scenario(tmp_path, arm, kind):
+    from pathfollow.scenarios import load_scenario
+
+    h0, reach = robot_zoo.geometry(arm, "fixed")
+    points, closed = robot_zoo.waypoints(kind, "fixed", h0, reach)
+    file = tmp_path / f"{arm}-{kind}.toml"
+    file.write_text(robot_zoo.scenario_text(arm, "fixed", kind, points, closed))
+    return load_scenario(str(file))
+
+
+def test_the_nearest_reach_tells_a_path_out_of_reach_from_one_within_it(tmp_path):
+    """:func:`robot_zoo.nearest_reach`, which the table's "out of reach" rests on: the Panda's
+    out-of-reach ellipse has points it holds (it stops on the path there); TIAGo's has none
+    inside its limits; Talos' has points inside its position limits, but none its inputs
+    hold against gravity (without that condition it would be 0)."""
+    assert robot_zoo.nearest_reach(_cell_scenario(tmp_path, "panda", "out-of-reach"))[0] < 1e-3
+    assert robot_zoo.nearest_reach(_cell_scenario(tmp_path, "tiago_no_hand",
+                                                  "out-of-reach"))[0] > 0.05  # fmt: skip
+    assert robot_zoo.nearest_reach(_cell_scenario(tmp_path, "talos_arm",
+                                                  "out-of-reach"))[0] > 5e-3  # fmt: skip
 
 
 def _first_seconds(tmp_path, arm, base, kind, seconds):

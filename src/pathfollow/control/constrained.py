@@ -283,7 +283,7 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         return UNSOLVED, -1, 0, 0.0
     for j in range(ni):
         u[j] = x[j]
-    clip_to_boxes(lim, n, gamma_b.shape[0], u)
+    clip_to_boxes(lim, n, gamma_b, rho, u)
     for i in range(n):  # the velocities the rows predict for the next period
         qdd = cw.fq[i]
         for j in range(n):

@@ -194,12 +194,13 @@ HOLDING_SHARE = 0.8
 #: barrier ask it for any acceleration, which the QP, the base being cheap in W, grants
 OBSTACLE_BASE_SPEED = (1.0, 1.5)
 OBSTACLE_BASE_ACCELERATION = (1.0, 2.0)
-#: without obstacles and ``[limits] base_acceleration``, the base's accelerations are bounded
-#: by these [m/s², rad/s²]: beyond what a wheeled base gives (2 g, where tyres' friction
-#: allows about 0.7 g), so that a run a base can drive never meets them, but the QP's exact
-#: stages cannot buy the path with an absurd one (2251 m/s² on MuJoCo's car-like base, the
-#: step before its state went NaN)
-BASE_ACCELERATION_CEILING = (20.0, 50.0)
+#: a car-like base without obstacles and ``[limits] base_acceleration``: its forward
+#: acceleration is bounded by this [m/s²], 2 g, beyond what the base gives (tyres' friction
+#: allows about 0.7 g) but not beyond reason. With its steering at its bounds, the path's
+#: exact rows fall to the forward speed alone: unbounded (as the paper's bases are; it has no
+#: car-like one), the zoo's car-like cells were granted up to 320 m/s², and on MuJoCo a UR5's
+#: 2223 m/s² preceded a state of NaN
+CAR_LIKE_ACCELERATION = 20.0
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
@@ -473,9 +474,9 @@ class Controller:
                 base_acceleration=limits_config.base_acceleration
                 or _base_bounds(base, OBSTACLE_BASE_ACCELERATION),
             )  # fmt: skip
-        elif limits_config.base_acceleration is None:  # bounded, far beyond a real base's
+        elif base.kind == "car-like" and limits_config.base_acceleration is None:
             limits_config = dataclasses.replace(
-                limits_config, base_acceleration=_base_bounds(base, BASE_ACCELERATION_CEILING)
+                limits_config, base_acceleration=[CAR_LIKE_ACCELERATION] * base.delta_b
             )
         self.hard_limits = hard_limits(
             limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),

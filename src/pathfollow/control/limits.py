@@ -73,7 +73,7 @@ class LimitsConfig:
         base_speed: per base velocity input γ_b (the base kind's order), its |bound|;
             None: not limited.
         base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: the controller's default
-            (``controller.BASE_ACCELERATION_CEILING``, or with obstacles
+            (none; a car-like base's ``controller.CAR_LIKE_ACCELERATION``; with obstacles
             ``OBSTACLE_BASE_ACCELERATION``).
     """
 
@@ -99,9 +99,10 @@ class LimitsConfig:
         None, "positives", "|γ_b| limit per base velocity input [m/s, rad/s] (default: none)"
     )
     base_acceleration: list | None = setting(
-        None, "positives", "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: 20 "
-        "m/s² for a linear input, 50 rad/s² for the yaw rate, far beyond a wheeled base's; "
-        "1 and 2 with obstacles)",
+        None,
+        "positives",
+        "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: none; 20 m/s² on a "
+        "car-like base; 1 and 2 with obstacles)",
     )
 
     def __post_init__(self) -> None:
@@ -419,11 +420,19 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
 
 
 @nb.njit(cache=True, error_model="numpy")
-def clip_to_boxes(lim, n, db, u):
-    """u inside its bounds (the arm's inputs, the base's accelerations' box is a row of u_b
-    and γ_b, left to the QP; the steering rates): a QP's answer meets its rows to a
-    tolerance, and for a bound on u itself the last digits can be exact."""
+def clip_to_boxes(lim, n, gamma_b, rho, u):
+    """u inside its bounds (the arm's inputs; the base's accelerations, |ρ γ_b + u_b| <=
+    γ̇_max, a box on u_b at this γ_b; the steering rates): a QP's answer meets its rows to a
+    tolerance, and for a bound on u itself the last digits can be exact. The acceleration's
+    box is taken a part in 10¹² inside, so that ρ γ_b + u_b recomputed (the log's figure)
+    does not pass it by a rounding."""
     for i in range(n):
         u[i] = min(max(u[i], lim.u_lower[i]), lim.u_upper[i])
+    db = gamma_b.shape[0]
+    for j in range(db):
+        room = lim.gamma_dot_max[j] * (1.0 - 1e-12)
+        if room < np.inf:
+            drift = rho * gamma_b[j]
+            u[n + j] = min(max(u[n + j], -room - drift), room - drift)
     for j in range(n + db, u.shape[0]):
         u[j] = min(max(u[j], -lim.gamma_s_max), lim.gamma_s_max)
