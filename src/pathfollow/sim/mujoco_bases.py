@@ -47,7 +47,8 @@ STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N�
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 SETTLE_S = 0.2  # [s] how long a wheeled chassis settles on its tyres at reset
 #: a chassis tilted further than this from upright [deg] has tipped over (its tyres give it
-#: about 1° in a run; the Husky's static limit with an arm on top is about 40°)
+#: about 1° in a run; standing still, a 0.555 m track with the centre of mass 0.3 m up tips
+#: at about 43°, an estimate)
 TIP_OVER_DEG = 30.0
 LARGEST_COMMAND = 1e6  # any input or actuator command at least this large means a diverged run
 
