@@ -212,8 +212,6 @@ def nearest_reach(scenario, starts: int = 40) -> tuple[float, float]:
 #: ``--real-base``: a wheeled base's accelerations bounded as a real one's [m/s², rad/s²]
 #: (a Husky's and a TIAGo base's order: the bounds the controller takes with obstacles)
 REAL_BASE_ACCELERATION = (1.0, 2.0)
-#: each base kind's velocity inputs, linear (False) or yaw (True), in γ_b's order
-YAW_INPUTS = {"diff-drive": (False, True), "omni": (False, False, True), "car-like": (False,)}
 
 
 def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
@@ -233,10 +231,14 @@ def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
 
 
 def _base_limits(base: str, real_base: bool) -> str:
-    """The ``[limits]`` of a real base's accelerations (``--real-base``), or nothing."""
-    if not real_base or base not in YAW_INPUTS:
+    """The ``[limits]`` of a real base's accelerations (``--real-base``), or nothing: per
+    velocity input of the kind, in its order, the yaw bound for a yaw rate (by its unit)."""
+    from pathfollow.robot.base import KINDS
+
+    names = KINDS[base].gamma_names
+    if not real_base or not names:
         return ""
-    bounds = [REAL_BASE_ACCELERATION[yaw] for yaw in YAW_INPUTS[base]]
+    bounds = [REAL_BASE_ACCELERATION[1 if "rad" in name else 0] for name in names]
     return f"\n[limits]\nbase_acceleration = {bounds}\n"
 
 
