@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pathfollow.control import Measurement
-from pathfollow.control.constrained import PATH_RELAXED, SPEED_RELAXED
+from pathfollow.control.constrained import PATH_RELAXED
 from pathfollow.control.qp import SOLVED, qp_work, solve_qp
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -227,9 +227,11 @@ def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives
     """The state of a UR5 on MuJoCo's car-like base the step before its run went NaN (the
     robot zoo's loop, 25.59 s: reversing at 2.8 m/s, the steering angle and rate at their
     bounds): the cross-track rows could be kept exact only by a base acceleration of
-    2223 m/s², which an unbounded base (the paper's) is granted. By default a car-like base's
-    acceleration is bounded, beyond a real base's (controller.CAR_LIKE_ACCELERATION), and the
-    path's rows give way instead (stage 3)."""
+    2223 m/s², and an unbounded base (the paper's) is asked for what no base gives: that, or,
+    as the path gives way, 94 m/s² (the two stages' rows are nearly dependent here, and which
+    one stands turns on the last bits of the Jacobian: a 1e-15 rad change of q flips it). By
+    default a car-like base's acceleration is bounded, beyond a real base's
+    (controller.CAR_LIKE_ACCELERATION), and the path's rows give way instead (stage 3)."""
     from pathfollow.control.controller import CAR_LIKE_ACCELERATION
 
     file = tmp_path / "ur5-car.toml"
@@ -252,6 +254,6 @@ def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives
         command = controller.step(state, 1e-3)
         stage = command.diagnostics[controller.diagnostics_slices["limit_stage"]][0]
         rates[bool(bound)] = (controller.gains.rho * gamma + command.u[robot.n], stage)
-    assert abs(rates[True][0]) > 1000.0 and rates[True][1] == SPEED_RELAXED  # the absurd one
+    assert abs(rates[True][0]) > 5.0 * 9.81  # the absurd one: 5 g and more
     assert abs(rates[False][0]) <= CAR_LIKE_ACCELERATION
     assert rates[False][1] == PATH_RELAXED  # the cross-track gives way, not the base's bound

@@ -81,3 +81,47 @@ def test_pitch_output_p4_matches_finite_differences(kind, axis):
             continue  # near a vertical axis the pitch is singular
         B = check_output_derivatives(robot, state, gamma_b, rho, rng)
         assert np.all(B[3, robot.n :] == 0.0)  # the base cannot tilt the tool
+
+
+def _branched_arm():
+    """Three revolute joints, the third on a branch of its own: the frame "tip" rides on the
+    second, so the third does not move it."""
+    import pinocchio as pin
+
+    from pathfollow.robot.arm import Actuator, Arm
+
+    model = pin.Model()
+    inertia = pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.3)
+    place = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3]))
+    j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j1")
+    j2 = model.addJoint(j1, pin.JointModelRY(), place, "j2")
+    j3 = model.addJoint(j1, pin.JointModelRX(), place, "j3")
+    for j in (j1, j2, j3):
+        model.appendBodyToJoint(j, inertia, pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", j2, pin.SE3(np.eye(3), np.array([0.2, 0.1, 0.4])),
+                             pin.FrameType.OP_FRAME))  # fmt: skip
+    return Arm(model, "tip", Actuator.torque(np.full(3, 10.0)))
+
+
+def test_the_steps_tool_jacobian_is_pinocchios():
+    """The compiled step makes the end-effector frame's Jacobian from Pinocchio's data.J
+    (robot.model.tool_jacobian): the same as getFrameJacobian's, on each base kind's arm and
+    on a frame with a joint off its support (a branch), which moves nothing."""
+    import pinocchio as pin
+
+    from pathfollow.robot.model import tool_jacobian
+
+    arms = [robot_on(kind).arm for kind in ("diff-drive", "fixed")] + [_branched_arm()]
+    rng = np.random.default_rng(3)
+    for arm in arms:
+        out = np.zeros((6, arm.n))
+        for _ in range(5):
+            q, dq = rng.uniform(-2.0, 2.0, arm.n), rng.normal(size=arm.n)
+            position, _, _ = arm.law_terms(q, dq)
+            tool_jacobian(arm.joint_jacobians, arm.support, position, out)
+            expected = pin.getFrameJacobian(arm.model, arm.data, arm.frame_id,
+                                            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)  # fmt: skip
+            np.testing.assert_allclose(out, expected, rtol=0.0, atol=1e-14)
+    branched = arms[-1]
+    assert branched.support.tolist() == [1.0, 1.0, 0.0]
+    assert np.abs(out[:, 2]).max() == 0.0 and np.abs(out[:, :2]).max() > 0.1

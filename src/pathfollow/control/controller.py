@@ -411,7 +411,7 @@ _FIELD_MEANING = {
     "base": "the base pose (x [m], y [m], θ [rad])",
     "psi": "{n} steering angle(s) [rad] (none for a {base} base)",
 }
-_LOOSE = (6, 7, 8, 9)  # control_law's arguments that may be views: q, q̇, base, ψ
+_LOOSE = (5, 6, 7, 8)  # control_law's arguments that may be views: q, q̇, base, ψ
 _LIMITED_LOOSE = (2, 3, 4)  # limited_law's: q, q̇, ψ
 _OBSTACLE_LOOSE = (2, 3, 4, 5)  # obstacle_stage's: q, q̇, base, ψ
 
@@ -524,14 +524,15 @@ class Controller:
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
             self._check, self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
-            self._state.arrays, self._trial, self.obstacle_data, self._obstacle_work,
+            arm.joint_jacobians, arm.support, self._state.arrays, self._trial, self.obstacle_data,
+            self._obstacle_work,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = output[: self._layout.gamma_b.stop]
         lay = self._layout
         self.sent = SentInputs(self._output[lay.u_m], self._output[lay.gamma_b],
                                self._output[lay.gamma_s])  # fmt: skip
-        self._frame_terms = robot.arm.frame_terms
+        self._law_terms = robot.arm.law_terms
         self._pitch = robot.p == 4
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         # what the compiled law leaves out: the tracker's branch, the obstacles' check
@@ -615,7 +616,7 @@ class Controller:
                                    f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
         if not known:
             lam[0] = self.path.project(self.robot.output(m))
-        frame = self._frame_terms(m.q, m.dq, self._pitch)
+        frame = self._law_terms(m.q, m.dq, self._pitch)
         if disturbance is not None:
             arm = self.robot.arm
             if self._subtract is None:  # bound to the argument types once
@@ -717,7 +718,7 @@ class Controller:
         trial = self._trial  # what the compiled law reads in an evaluation
         for name in StateArrays._fields:
             getattr(trial, name)[:] = getattr(cs, name)
-        frame = self._frame_terms(state.q, state.dq, self._pitch)
+        frame = self._law_terms(state.q, state.dq, self._pitch)
         if self.obstacles:
             self._run_obstacles(True, state, 0.0)
         if self._run_law(True, frame, state, 0.0) == NOT_FINITE:

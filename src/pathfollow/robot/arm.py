@@ -193,6 +193,17 @@ class Arm:
         #: views of Pinocchio's data.M (upper triangle) and data.nle, written in place by each
         #: :meth:`frame_terms` (so the step need not wrap them anew)
         self.mass, self.nle = self.data.M, self.data.nle
+        #: a view of Pinocchio's data.J (6, N), each joint's motion in the world frame, which
+        #: computeAllTerms writes in place; and per velocity 1.0 if it moves the end-effector's
+        #: frame (its parent joint's support), 0.0 if not (a finger on another branch). The
+        #: step makes the frame's Jacobian from them (:func:`~pathfollow.robot.model.
+        #: tool_jacobian`), as Pinocchio's getFrameJacobian does, without a call for it
+        self.joint_jacobians = self.data.J
+        self.support = np.zeros(self.n)
+        for joint in self.model.supports[self.model.frames[self.frame_id].parentJoint]:
+            if joint > 0:
+                j = self.model.joints[joint]
+                self.support[j.idx_v : j.idx_v + j.nv] = 1.0
 
     def kinematics(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> ArmTerms:
         """In the arm root: the end-effector's position h(q) [m] and rotation (3, 3), its
@@ -201,6 +212,18 @@ class Arm:
         ``rotation=False`` the rotation is a placeholder (an output without the pitch)."""
         position, rot, jacobian, jdq = self.frame_terms(q, dq, rotation)
         return ArmTerms(position, rot, jacobian, jdq, self.mass, self.nle)
+
+    def law_terms(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> tuple:
+        """Pinocchio's pass at (q, q̇) for the compiled step: the end-effector's position,
+        rotation and J̇q̇, as :meth:`frame_terms`; its Jacobian the step makes from
+        :attr:`joint_jacobians`, and M and Cq̇ + G are in :attr:`mass` and :attr:`nle`."""
+        pin, model, data, fid = self._pin, self.model, self.data, self.frame_id
+        pin.computeAllTerms(model, data, q, dq)
+        pose = pin.updateFramePlacement(model, data, fid)
+        return (
+            pose.translation, pose.rotation if rotation else self._no_rotation,
+            pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).vector,
+        )  # fmt: skip
 
     def frame_terms(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> tuple:
         """Pinocchio's pass at (q, q̇): the first four of :meth:`kinematics`' terms; M and

@@ -141,6 +141,7 @@ class KinematicsWork(NamedTuple):
     solved: np.ndarray  # (N, 7): M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ]
     sigma: np.ndarray  # Σ(ψ) (3, δb)
     dsigma: np.ndarray  # ∂Σ/∂ψ (δs, 3, δb)
+    jacobian: np.ndarray  # (6, N): the end-effector frame's, made by :func:`tool_jacobian`
 
 
 class MobileManipulator:
@@ -176,7 +177,7 @@ class MobileManipulator:
         """Fresh scratch space for :func:`output_kinematics`."""
         n, db, ds = self.n, self.base.delta_b, self.base.delta_s
         return KinematicsWork(np.zeros((n, n)), np.zeros((n, 7)), np.zeros((3, db)),
-                              np.zeros((ds, 3, db)))  # fmt: skip
+                              np.zeros((ds, 3, db)), np.zeros((6, n)))  # fmt: skip
 
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
@@ -236,6 +237,25 @@ def world_from_base(base: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 
 AXES = ("x", "y", "z")
+
+
+@nb.njit(cache=True, error_model="numpy")
+def tool_jacobian(joint_jacobians, support, position, out):
+    """The end-effector frame's Jacobian (6, N) in Pinocchio's LOCAL_WORLD_ALIGNED into
+    ``out``, from its data.J (each joint's motion in the arm root's frame, at its origin) and
+    the frame's ``position`` there: the point's velocity is v + ω × position; a velocity off
+    the frame's ``support`` (1.0 or 0.0 each) moves nothing. (Pinocchio's getFrameJacobian,
+    without a call from Python; a test checks the two agree.)"""
+    p0, p1, p2 = position[0], position[1], position[2]
+    for i in range(out.shape[1]):
+        s = support[i]
+        w0, w1, w2 = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]
+        out[0, i] = s * (joint_jacobians[0, i] + w1 * p2 - w2 * p1)
+        out[1, i] = s * (joint_jacobians[1, i] + w2 * p0 - w0 * p2)
+        out[2, i] = s * (joint_jacobians[2, i] + w0 * p1 - w1 * p0)
+        out[3, i] = s * w0
+        out[4, i] = s * w1
+        out[5, i] = s * w2
 
 
 @nb.njit(cache=True, error_model="numpy")
