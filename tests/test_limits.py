@@ -162,12 +162,15 @@ def test_the_check_and_the_rows_are_the_same_limits():
     assert agreed > 300 and 50 < passed < agreed  # both verdicts were met
 
 
-def test_a_joint_driven_past_its_barrier_by_its_neighbours_is_held(tmp_path):
+@pytest.mark.parametrize("base_acceleration", [None, [1e6, 1e6, 1e6]])
+def test_a_joint_driven_past_its_barrier_by_its_neighbours_is_held(tmp_path, base_acceleration):
     """A 12-joint chain (an arm the project was not tuned for) on an omni base with base speed
-    limits: at t = 4.7 s its seventh joint, inside its position margin with the barrier
-    binding, drifted on 3 mrad past its limit, the period's q̈ not the one its start
-    predicted. Past a margined bound the barrier takes the acceleration the last period
-    missed toward it, and the joint stays inside."""
+    limits, 1.3 m off its path: its seventh joint, driven by its neighbours with its barrier
+    binding, gained period after period what the period's changing q̈ added to the one its
+    start predicted. It passed its limit by 3 mrad (the base's accelerations unbounded), and
+    by 2 mrad, with the barrier tightened only past the margined bound, once the base's
+    accelerations were bounded by default; tightened while the joint moves toward its bound,
+    every joint stays inside even its margined bounds, with either base."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -181,11 +184,15 @@ def test_a_joint_driven_past_its_barrier_by_its_neighbours_is_held(tmp_path):
         "[path]\nwaypoints = [[1.5, 0.0, 1.0], [0.0, 1.5, 1.1], [-1.5, 0.0, 1.0], "
         "[0.0, -1.5, 0.9], [1.5, 0.0, 1.0]]\nclosed = true\n"
         "[controller]\nspeed = 0.15\n[limits]\nbase_speed = [0.1, 0.1, 0.5]\n"
+        + (f"base_acceleration = {base_acceleration}\n" if base_acceleration else "")
     )
-    s = run_scenario(load_scenario(str(tmp_path / "s.toml"))).summary()
+    result = run_scenario(load_scenario(str(tmp_path / "s.toml")))
+    s = result.summary()
     assert s["termination"] == "completed"
     assert s["joint_limit_violation_max"] == 0.0
     assert s["joint_velocity_violation_max"] == 0.0
+    q, hard = result.block("q"), result.hard_limits  # the margined bounds
+    assert np.all(q <= hard.q_upper) and np.all(q >= hard.q_lower)
 
 
 def test_the_base_rows_are_named_after_the_input_they_bound():

@@ -264,7 +264,7 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
             C[r + 1, j] = -gq
             C[r + 2, j] = gq
             C[r + 3, j] = -gq
-        up, down = past_bound(lim, i, q[i], drift[i], dt)
+        up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
         d[r] = -fq[i] - up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
         d[r + 1] = fq[i] - down + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
         if lim.q_upper[i] == np.inf:
@@ -331,18 +331,21 @@ def velocity_drift(dq, predicted, bound, drift):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def past_bound(lim, i, q_i, drift_i, dt):
-    """What joint i's position barriers tighten by [rad/s²], (upper, lower): past a margined
-    bound (inside the margin), the average acceleration the last period's prediction missed
-    toward that bound, drift / dt (:func:`velocity_drift`); 0 elsewhere, and 0 where it would
-    loosen a row. (Everywhere, the division by dt would put a measurement's noise into every
-    barrier; past the bound it is the last defence of the limit itself: a 12-joint chain's
-    joint, driven by its neighbours, went on 3 mrad past its limit with its barrier binding.)"""
+def past_bound(lim, i, q_i, dq_i, drift_i, dt):
+    """What joint i's position barriers tighten by [rad/s²], (upper, lower): the average
+    acceleration the last period's prediction missed toward a bound, drift / dt
+    (:func:`velocity_drift`), while the joint moves toward that bound (or is past its margined
+    value); 0 otherwise, and 0 where it would loosen a row. A barrier binds on q̈ at the
+    period's start, and a light joint driven by its neighbours gains what the period's
+    changing q̈ adds, period after period: a 12-joint chain's seventh joint, its barrier
+    binding, approached its bound at 0.4 rad/s with a predicted +8 rad/s² and a real −5, and
+    passed its limit by 2 mrad. (Only toward the bound, so that a measurement's noise divided
+    by the period tightens no barrier the joint is moving away from.)"""
     if dt <= 0.0:
         return 0.0, 0.0
     missed = drift_i / dt
-    up = max(missed, 0.0) if q_i > lim.q_upper[i] else 0.0
-    down = max(-missed, 0.0) if q_i < lim.q_lower[i] else 0.0
+    up = max(missed, 0.0) if q_i > lim.q_upper[i] or dq_i > 0.0 else 0.0
+    down = max(-missed, 0.0) if q_i < lim.q_lower[i] or dq_i < 0.0 else 0.0
     return up, down
 
 
@@ -369,7 +372,7 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     fast = 1.0 / dt if dt > 0.0 else k
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
     for i in range(n):
-        up, down = past_bound(lim, i, q[i], drift[i], dt)
+        up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
         if lim.q_upper[i] < np.inf:
             room = -up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
             if qdd[i] - room > tol * (1.0 + abs(room)):
