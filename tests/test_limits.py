@@ -237,9 +237,11 @@ def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives
     2223 m/s², and an unbounded base (the paper's) is asked for what no base gives: that, or,
     as the path gives way, 94 m/s² (the two stages' rows are nearly dependent here, and which
     one stands turns on the last bits of the Jacobian: a 1e-15 rad change of q flips it). By
-    default a car-like base's acceleration is bounded, beyond a real base's
-    (controller.CAR_LIKE_ACCELERATION), and the path's rows give way instead (stage 3)."""
-    from pathfollow.control.controller import CAR_LIKE_ACCELERATION
+    default a car-like base's acceleration is bounded, beyond a real base's (robot.base.KINDS'
+    acceleration), and the path's rows give way instead (stage 3)."""
+    from pathfollow.robot.base import KINDS
+
+    (default_bound,) = KINDS["car-like"].acceleration
 
     file = tmp_path / "ur5-car.toml"
     file.write_text(UR5_CAR_LOOP)
@@ -250,8 +252,8 @@ def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives
         np.array([1.74532024, 1.44263204, -0.2518573]), np.array([0.33167455]),
     )  # fmt: skip
     rates = {}
-    for bound in ([], ["limits.base_acceleration=[1e6]"]):
-        scenario = load_scenario(str(file), bound)
+    for bound in ([], ["limits.base_acceleration=[1e6]"]):  # (its speed as in that run: free)
+        scenario = load_scenario(str(file), ["limits.base_speed=[1e6]", *bound])
         robot = scenario.build_robot()
         controller = scenario.build_controller(robot, scenario.build_path())
         controller.state.gamma_b = [gamma]
@@ -262,5 +264,36 @@ def test_a_car_like_base_s_acceleration_is_bounded_by_default_and_the_path_gives
         stage = command.diagnostics[controller.diagnostics_slices["limit_stage"]][0]
         rates[bool(bound)] = (controller.gains.rho * gamma + command.u[robot.n], stage)
     assert abs(rates[True][0]) > 5.0 * 9.81  # the absurd one: 5 g and more
-    assert abs(rates[False][0]) <= CAR_LIKE_ACCELERATION
+    assert abs(rates[False][0]) <= default_bound
     assert rates[False][1] == PATH_RELAXED  # the cross-track gives way, not the base's bound
+
+
+def test_a_real_base_s_speeds_and_accelerations_are_bounded_by_default_the_paper_s_are_not():
+    """A base's |γ_b| and |γ̇_b| are bounded by its kind's defaults (robot.base.KINDS: 1 m/s,
+    1.5 rad/s; 1 m/s², 2 rad/s² on a diff-drive base, 2 m/s² on a car-like one) when the
+    scenario gives none; the paper's own robot keeps the paper's ideal base, unbounded;
+    ``[limits] base_speed`` and ``base_acceleration`` override both."""
+    from pathfollow.robot.base import KINDS
+
+    def bounds(name, *overrides):
+        scenario = load_scenario(name, list(overrides))
+        robot = scenario.build_robot()
+        hard = scenario.build_controller(robot, scenario.build_path()).hard_limits
+        return hard.gamma_limit, hard.gamma_dot_max
+
+    assert KINDS["diff-drive"].speed == (1.0, 1.5)
+    assert KINDS["diff-drive"].acceleration == (1.0, 2.0)
+    for name, kind in [("tiago", "diff-drive"), ("panda-omni", "omni"), ("ur5-car", "car-like")]:
+        speed, acceleration = bounds(name)  # a URDF arm on each kind
+        np.testing.assert_array_equal(speed, KINDS[kind].speed)
+        np.testing.assert_array_equal(acceleration, KINDS[kind].acceleration)
+    speed, acceleration = bounds("example1")  # the paper's robot
+    assert np.all(np.isinf(speed)) and np.all(np.isinf(acceleration))
+    speed, acceleration = bounds("example1", "limits.base_acceleration=[0.5, 1.5]")
+    assert np.all(np.isinf(speed))
+    np.testing.assert_array_equal(acceleration, [0.5, 1.5])
+    speed, acceleration = bounds(
+        "tiago", "limits.base_speed=[0.4, 0.8]", "limits.base_acceleration=[3.0, 6.0]"
+    )
+    np.testing.assert_array_equal(speed, [0.4, 0.8])
+    np.testing.assert_array_equal(acceleration, [3.0, 6.0])

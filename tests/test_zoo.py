@@ -123,22 +123,3 @@ def test_a_joint_driven_past_its_velocity_limit_by_its_neighbours_is_held():
     assert s["termination"] == "completed"
     assert s["joint_velocity_violation_max"] == 0.0
     assert s["joint_limit_violation_max"] == 0.0
-
-
-@pytest.mark.parametrize("base", ["diff-drive", "omni", "car-like", "fixed"])
-def test_a_real_base_bounds_each_velocity_input_of_the_kind(tmp_path, base):
-    """``--real-base``: the cell's controller bounds each of the base's accelerations at a
-    real base's, the yaw rate's at the yaw bound; a fixed base has none to bound."""
-    from pathfollow.scenarios import load_scenario
-
-    h0, reach = robot_zoo.geometry("ur5", base)
-    points, closed = robot_zoo.waypoints("loop", base, h0, reach)
-    file = tmp_path / "cell.toml"
-    file.write_text(robot_zoo.scenario_text("ur5", base, "loop", points, closed, real_base=True))
-    scenario = load_scenario(str(file))
-    robot = scenario.build_robot()
-    hard = scenario.build_controller(robot, scenario.build_path()).hard_limits
-    linear, yaw = robot_zoo.REAL_BASE_ACCELERATION
-    expected = {"diff-drive": [linear, yaw], "omni": [linear, linear, yaw],
-                "car-like": [linear], "fixed": []}[base]  # fmt: skip
-    assert hard.gamma_dot_max.tolist() == expected

@@ -194,13 +194,6 @@ HOLDING_SHARE = 0.8
 #: barrier ask it for any acceleration, which the QP, the base being cheap in W, grants
 OBSTACLE_BASE_SPEED = (1.0, 1.5)
 OBSTACLE_BASE_ACCELERATION = (1.0, 2.0)
-#: a car-like base without obstacles and ``[limits] base_acceleration``: its forward
-#: acceleration is bounded by this [m/s²], 2 g, beyond what the base gives (tyres' friction
-#: allows about 0.7 g) but not beyond reason. With its steering at its bounds, the path's
-#: exact rows fall to the forward speed alone: unbounded (as the paper's bases are; it has no
-#: car-like one), the zoo's car-like cells were granted up to 320 m/s², and on MuJoCo a UR5's
-#: 2223 m/s² preceded a state of NaN
-CAR_LIKE_ACCELERATION = 20.0
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
@@ -474,9 +467,12 @@ class Controller:
                 base_acceleration=limits_config.base_acceleration
                 or _base_bounds(base, OBSTACLE_BASE_ACCELERATION),
             )  # fmt: skip
-        elif base.kind == "car-like" and limits_config.base_acceleration is None:
+        elif base.delta_b and not base.ideal:
+            # a real base's speeds and accelerations are bounded (robot.base.BaseKind)
             limits_config = dataclasses.replace(
-                limits_config, base_acceleration=[CAR_LIKE_ACCELERATION] * base.delta_b
+                limits_config,
+                base_speed=limits_config.base_speed or list(base.spec.speed),
+                base_acceleration=limits_config.base_acceleration or list(base.spec.acceleration),
             )
         self.hard_limits = hard_limits(
             limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),

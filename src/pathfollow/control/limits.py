@@ -71,10 +71,11 @@ class LimitsConfig:
         joint_velocity: per joint, |q̇| bound [rad/s or m/s] replacing the model's; None
             keeps the model's (a joint whose model gives none is not limited).
         base_speed: per base velocity input γ_b (the base kind's order), its |bound|;
-            None: not limited.
+            None: the base kind's :attr:`~pathfollow.robot.base.BaseKind.speed` (none on the
+            paper's ideal base; with obstacles ``OBSTACLE_BASE_SPEED``).
         base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: the controller's default
-            (none; a car-like base's ``controller.CAR_LIKE_ACCELERATION``; with obstacles
-            ``OBSTACLE_BASE_ACCELERATION``).
+            (the base kind's :attr:`~pathfollow.robot.base.BaseKind.acceleration`; none on
+            the paper's ideal base; with obstacles ``OBSTACLE_BASE_ACCELERATION``).
     """
 
     enabled: bool = setting(True, "bool", "keep hard limits (a QP around eq. 33); false: eq. 33")
@@ -96,13 +97,16 @@ class LimitsConfig:
         None, "joint_values", "|q̇| limit per joint name [rad/s] (default: the model's)"
     )
     base_speed: list | None = setting(
-        None, "positives", "|γ_b| limit per base velocity input [m/s, rad/s] (default: none)"
+        None,
+        "positives",
+        "|γ_b| limit per base velocity input [m/s, rad/s] (default: 1 m/s, "
+        "1.5 rad/s; none on the paper's robot)",
     )
     base_acceleration: list | None = setting(
         None,
         "positives",
-        "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: none; 20 m/s² on a "
-        "car-like base; 1 and 2 with obstacles)",
+        "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: 1 m/s², 2 rad/s²; "
+        "2 m/s² on a car-like base; none on the paper's robot, 1 and 2 with obstacles)",
     )
 
     def __post_init__(self) -> None:

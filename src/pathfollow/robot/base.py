@@ -42,6 +42,21 @@ class BaseKind:
     wheeled: bool
     #: what each entry of γ_b is, with its unit (the table above)
     gamma_names: tuple[str, ...] = ()
+    #: the bound on each |γ̇_b| a base of this kind keeps unless the scenario gives one
+    #: (``[limits] base_acceleration``) [m/s² or rad/s², by the unit of its γ_b entry]: a
+    #: real base's order (a Husky's, a TIAGo's: 1 m/s², 2 rad/s²). Unbounded, the arm on a
+    #: MuJoCo chassis felt the base's start as a push its model lacks: TIAGo's torso passed
+    #: its velocity limit by 145 %. A car-like base's 2 m/s² is the robot zoo's choice: with its
+    #: steering at its bounds the path's exact rows fall to its forward speed alone, and at
+    #: 1 m/s² five of the zoo's car-like cells left their path by 10-70 mm, at 2 two by 5-10 mm;
+    #: at 20 one did (by 2 mm), but on MuJoCo 10 of 26 car-like cells passed a limit or tipped
+    #: over, against 3 at 2 m/s²
+    acceleration: tuple[float, ...] = ()
+    #: the bound on each |γ_b| it keeps unless the scenario gives one (``[limits]
+    #: base_speed``) [m/s or rad/s]: a real base's order (a Husky's 1 m/s, TIAGo's 1 m/s and
+    #: 1.5 rad/s). Unbounded, a UR10 on a car-like base shuttled at up to 11 m/s to steer the
+    #: arm's tool, and left its path by 282 mm
+    speed: tuple[float, ...] = ()
 
 
 #: every kind of base, by name (the table in the module docstring)
@@ -56,6 +71,8 @@ KINDS: dict[str, BaseKind] = {
             (0.99, 0.67),
             wheeled=True,
             gamma_names=("forward speed [m/s]", "yaw rate [rad/s]"),
+            acceleration=(1.0, 2.0),
+            speed=(1.0, 1.5),
         ),
         BaseKind(
             "omni",
@@ -65,6 +82,8 @@ KINDS: dict[str, BaseKind] = {
             (0.8, 0.6),
             wheeled=False,
             gamma_names=("v_x [m/s]", "v_y [m/s]", "yaw rate [rad/s]"),
+            acceleration=(1.0, 1.0, 2.0),
+            speed=(1.0, 1.0, 1.5),
         ),
         BaseKind(
             "car-like",
@@ -74,6 +93,8 @@ KINDS: dict[str, BaseKind] = {
             (1.0, 0.6),
             wheeled=True,
             gamma_names=("forward speed [m/s]",),
+            acceleration=(2.0,),
+            speed=(1.0,),
         ),
         BaseKind("fixed", FIXED, 0, 0, (0.4, 0.4), wheeled=False),
     )
@@ -90,6 +111,9 @@ class Base:
         footprint: (length, width) [m], for drawing.
         steering_limit: |ψ| bound [rad], car-like only (the bias of eq. 31 keeps ψ inside).
         steering_rate_limit: |γ_s| scale of that bias [rad/s], car-like only.
+        ideal: the paper's model of its base (its robot's Husky): speeds and accelerations
+            unbounded unless the scenario bounds them; otherwise the kind's
+            :attr:`BaseKind.speed` and :attr:`BaseKind.acceleration` bound them by default.
     """
 
     kind: str = setting(
@@ -104,6 +128,7 @@ class Base:
     steering_rate_limit: float = setting(
         1.0, "positive", "car-like: |γ_s| limit, and the γ_s scale of the steering bias [rad/s]"
     )
+    ideal: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

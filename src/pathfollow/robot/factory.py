@@ -61,6 +61,7 @@ def make_robot(
         base, wheelbase=wheelbase if base == "car-like" else 0.0,
         footprint=footprint or KINDS[base].footprint, steering_limit=steering_limit,
         steering_rate_limit=steering_rate_limit,
+        ideal=arm is None and urdf is None and base == "diff-drive",  # the paper's robot
     )  # fmt: skip
     return MobileManipulator(chain, vehicle, mount or default_mount, output_dim,
                              name=f"{name}-{base}", pitch_axis=pitch_axis)  # fmt: skip

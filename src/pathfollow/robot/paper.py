@@ -44,5 +44,5 @@ def paper_arm() -> Arm:
 
 def paper_robot(output_dim: int = 3, mount: Mount = MOUNT) -> MobileManipulator:
     """The experiment's mobile manipulator: N = 4, δb = 2, δs = 0 (eqs. 34-36)."""
-    base = Base("diff-drive", footprint=FOOTPRINT)
+    base = Base("diff-drive", footprint=FOOTPRINT, ideal=True)  # the paper's: unbounded
     return MobileManipulator(paper_arm(), base, mount, output_dim, name="paper")
