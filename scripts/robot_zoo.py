@@ -24,8 +24,6 @@ close one can), or what went wrong; and
 every limit violation (all must be 0 on the nominal plant).
 
     python scripts/robot_zoo.py --plant mujoco --write   # the same cells on MuJoCo
-    python scripts/robot_zoo.py --plant mujoco --real-base --write   # ... the base's
-                                       # accelerations bounded as a real base's
 
 On MuJoCo a cell reports how it ended, its cross-track error after settling (the engine's own
 tool) and each limit's largest excess as a share of the limit (a joint's velocity limit, its
@@ -69,8 +67,6 @@ SETTLE_S, DURATION_S = 15.0, 40.0
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "robots.md"
 BEGIN, END = "<!-- zoo table begin -->", "<!-- zoo table end -->"
 MUJOCO_BEGIN, MUJOCO_END = "<!-- zoo mujoco table begin -->", "<!-- zoo mujoco table end -->"
-REAL_BEGIN, REAL_END = ("<!-- zoo mujoco real-base table begin -->",
-                        "<!-- zoo mujoco real-base table end -->")  # fmt: skip
 #: a fixed-base cell is out of reach when no posture comes closer to its path than this [m]
 REACH_TOLERANCE = 1e-3
 
@@ -209,13 +205,8 @@ def nearest_reach(scenario, starts: int = 40) -> tuple[float, float]:
     return float(np.sqrt(best)), where
 
 
-#: ``--real-base``: a wheeled base's accelerations bounded as a real one's [m/s², rad/s²]
-#: (a Husky's and a TIAGo base's order: the bounds the controller takes with obstacles)
-REAL_BASE_ACCELERATION = (1.0, 2.0)
-
-
 def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
-                  plant: str = "nominal", real_base: bool = False) -> str:  # fmt: skip
+                  plant: str = "nominal") -> str:  # fmt: skip
     rows = ",\n".join("  [" + ", ".join(f"{v:.4f}" for v in p) + "]" for p in pts)
     frame = 'frame = "rotation-minimizing"\n' if kind == "s-curve" else ""
     mount = "" if base == "fixed" else f"mount = {MOUNT}\n"
@@ -224,26 +215,11 @@ def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
         f'name = "zoo-{arm}-{base}-{kind}"\nduration = {DURATION_S}\nsettle_s = {SETTLE_S}\n'
         f'log_rate = 50.0\n\n[robot]\narm = "{arm}"\nee_frame = "{ARMS[arm]}"\nbase = "{base}"\n'
         f"{mount}{wheelbase}\n[path]\nwaypoints = [\n{rows},\n]\nclosed = {str(closed).lower()}\n"
-        f"{frame}"
-        + ('\n[plant]\nengine = "mujoco"\n' if plant == "mujoco" else "")
-        + _base_limits(base, real_base)
+        f"{frame}" + ('\n[plant]\nengine = "mujoco"\n' if plant == "mujoco" else "")
     )
 
 
-def _base_limits(base: str, real_base: bool) -> str:
-    """The ``[limits]`` of a real base's accelerations (``--real-base``), or nothing: per
-    velocity input of the kind, in its order, the yaw bound for a yaw rate (by its unit)."""
-    from pathfollow.robot.base import KINDS
-
-    names = KINDS[base].gamma_names
-    if not real_base or not names:
-        return ""
-    bounds = [REAL_BASE_ACCELERATION[1 if "rad" in name else 0] for name in names]
-    return f"\n[limits]\nbase_acceleration = {bounds}\n"
-
-
-def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal",
-             real_base: bool = False) -> Cell | None:  # fmt: skip
+def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal") -> Cell | None:
     from pathfollow.errors import PathfollowError
     from pathfollow.run import run_scenario
     from pathfollow.scenarios import load_scenario
@@ -258,7 +234,7 @@ def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal
     if made is None:
         return None
     file = folder / f"{arm}-{base}-{kind}.toml"
-    file.write_text(scenario_text(arm, base, kind, *made, plant=plant, real_base=real_base))
+    file.write_text(scenario_text(arm, base, kind, *made, plant=plant))
     try:
         result = run_scenario(load_scenario(str(file)))
     except PathfollowError as exc:
@@ -366,9 +342,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bases", nargs="*", default=list(BASES))
     parser.add_argument("--paths", nargs="*", default=list(PATHS))
     parser.add_argument("--plant", choices=("nominal", "mujoco"), default="nominal")
-    parser.add_argument("--real-base", action="store_true",
-                        help="bound a wheeled base's accelerations as a real one's "
-                        f"{REAL_BASE_ACCELERATION} [m/s², rad/s²] (default: none)")  # fmt: skip
     parser.add_argument("--write", action="store_true", help="put the table in docs/robots.md")
     args = parser.parse_args(argv)
     cells = []
@@ -376,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
         for arm in args.only:
             for base in args.bases:
                 for kind in args.paths:
-                    cell = run_cell(arm, base, kind, Path(tmp), args.plant, args.real_base)
+                    cell = run_cell(arm, base, kind, Path(tmp), args.plant)
                     if cell is None:
                         continue
                     cells.append(cell)
@@ -386,12 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.write:
         doc = DOCS.read_text()
-        begin, end = (
-            (REAL_BEGIN, REAL_END) if args.real_base and args.plant == "mujoco"
-            else (MUJOCO_BEGIN, MUJOCO_END) if args.plant == "mujoco" else (BEGIN, END)
-        )  # fmt: skip
-        if args.real_base and args.plant != "mujoco":
-            parser.error("--write with --real-base: only for --plant mujoco (the table there)")
+        begin, end = (MUJOCO_BEGIN, MUJOCO_END) if args.plant == "mujoco" else (BEGIN, END)
         start, stop = doc.index(begin) + len(begin), doc.index(end)
         DOCS.write_text(doc[:start] + "\n" + text + "\n" + doc[stop:])
     return 0
