@@ -11,10 +11,10 @@ import robot_zoo
 
 CELLS = [
     # the issue's example: an xArm7 on a car-like base diverged at t = 13.3 s; from its
-    # best-conditioned posture (its ±360° limits give none) the loop asks the steering for more
-    # than its rate allows: the output is held on the path by the steering rate, where it
-    # stops or creeps (its final η2 is about 1 mm/s, the edge between the table's two words)
-    ("xarm7", "car-like", "loop", ("stops on the path", "slowed")),
+    # best-conditioned posture (its ±360° limits give none) it was then held on the path by
+    # the steering rate, stopping and creeping, while its base was free to race (up to
+    # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it follows
+    ("xarm7", "car-like", "loop", "follows"),
     # Kinova (continuous joints) from its reference posture; a singular start before
     ("kinova", "omni", "loop", "follows"),
     # SO-100's tool frame shares its name with a joint (a traceback before)
