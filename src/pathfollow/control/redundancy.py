@@ -19,6 +19,7 @@ import numba as nb
 import numpy as np
 
 from ..linalg import cholesky_solve
+from .qp import _cholesky
 
 
 class Limits(NamedTuple):
@@ -192,8 +193,13 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
         for k in range(ni):
             acc -= beta[i, k] * r[k]
         rhs[i, 0] = acc
+    shifted = work.eig  # S − ε²I: it has a Cholesky factor iff λ_min(S) > ε² (p³/6
+    for i in range(p):  # multiplications, where an eigenvalue costs Jacobi sweeps)
+        for j in range(p):
+            shifted[i, j] = S[i, j]
+        shifted[i, i] -= eps2
     mu2 = 0.0
-    if not _definite_above(S, p, eps2, L):  # λ_min ≤ ε²: damp by what it lacks
+    if not _cholesky(shifted, p, L):  # λ_min ≤ ε²: damp by what it lacks
         lam_min = smallest_eigenvalue(S, p, work.eig)
         mu2 = eps2 - lam_min if lam_min < eps2 else 0.0
     for i in range(p):
@@ -207,27 +213,6 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
     _times_transposed(beta, beta, S)  # ββᵀ, for σ_min(β)
     sig2 = smallest_eigenvalue(S, p, work.eig)
     return np.sqrt(max(sig2, 0.0)), mu2
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _definite_above(S, p, shift, L):
-    """Whether λ_min(S) > ``shift`` for a symmetric S (p, p): whether S − shift·I has a
-    Cholesky factor (every pivot positive), p³/6 multiplications where an eigenvalue costs
-    several Jacobi sweeps. ``L`` (p, p) is scratch."""
-    for j in range(p):
-        d = S[j, j] - shift
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:  # (NaN too)
-            return False
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, p):
-            acc = S[j, i]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / d
-    return True
 
 
 @nb.njit(cache=True, error_model="numpy")
