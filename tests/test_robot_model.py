@@ -103,25 +103,40 @@ def _branched_arm():
     return Arm(model, "tip", Actuator.torque(np.full(3, 10.0)))
 
 
-def test_the_steps_tool_jacobian_is_pinocchios():
-    """The compiled step makes the end-effector frame's Jacobian from Pinocchio's data.J
-    (robot.model.tool_jacobian): the same as getFrameJacobian's, on each base kind's arm and
-    on a frame with a joint off its support (a branch), which moves nothing."""
+def test_the_steps_tool_terms_are_pinocchios():
+    """The compiled step makes the end-effector frame's pose, Jacobian and classical
+    acceleration from views of Pinocchio's data (robot.model.tool_terms and tool_jacobian):
+    the same as updateFramePlacement's, getFrameJacobian's and getFrameClassicalAcceleration's
+    (LOCAL_WORLD_ALIGNED), on each base kind's arm, a URDF arm whose tool sits off its last
+    joint, and a frame with a joint off its support (a branch), which moves nothing."""
     import pinocchio as pin
 
-    from pathfollow.robot.model import tool_jacobian
+    from pathfollow.robot.arm import Arm
+    from pathfollow.robot.model import tool_jacobian, tool_terms
 
     arms = [robot_on(kind).arm for kind in ("diff-drive", "fixed")] + [_branched_arm()]
+    arms.append(Arm.from_example_robot_data("panda", "panda_hand_tcp"))
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     rng = np.random.default_rng(3)
     for arm in arms:
-        out = np.zeros((6, arm.n))
+        jacobian, jdq = np.zeros((6, arm.n)), np.zeros(6)
+        position, rotation = np.zeros(3), np.zeros((3, 3))
         for _ in range(5):
             q, dq = rng.uniform(-2.0, 2.0, arm.n), rng.normal(size=arm.n)
-            position, _, _ = arm.law_terms(q, dq)
-            tool_jacobian(arm.joint_jacobians, arm.support, position, out)
-            expected = pin.getFrameJacobian(arm.model, arm.data, arm.frame_id,
-                                            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)  # fmt: skip
-            np.testing.assert_allclose(out, expected, rtol=0.0, atol=1e-14)
-    branched = arms[-1]
+            arm.law_terms(q, dq)
+            tool_terms(arm.tool_frame, position, rotation, jdq)
+            tool_jacobian(arm.joint_jacobians, arm.support, position, jacobian)
+            pose = pin.updateFramePlacement(arm.model, arm.data, arm.frame_id)
+            np.testing.assert_allclose(position, pose.translation, rtol=0.0, atol=1e-14)
+            np.testing.assert_allclose(rotation, pose.rotation, rtol=0.0, atol=1e-14)
+            expected = pin.getFrameJacobian(arm.model, arm.data, arm.frame_id, lwa)
+            np.testing.assert_allclose(jacobian, expected, rtol=0.0, atol=1e-14)
+            expected = pin.getFrameClassicalAcceleration(arm.model, arm.data, arm.frame_id, lwa)
+            np.testing.assert_allclose(jdq, expected.vector, rtol=0.0, atol=1e-12)
+    branched = arms[2]
     assert branched.support.tolist() == [1.0, 1.0, 0.0]
-    assert np.abs(out[:, 2]).max() == 0.0 and np.abs(out[:, :2]).max() > 0.1
+    branched.law_terms(np.array([0.3, -0.4, 0.9]), np.zeros(3))
+    tool_terms(branched.tool_frame, position, rotation, jdq)
+    jacobian = np.zeros((6, 3))
+    tool_jacobian(branched.joint_jacobians, branched.support, position, jacobian)
+    assert np.abs(jacobian[:, 2]).max() == 0.0 and np.abs(jacobian[:, :2]).max() > 0.1

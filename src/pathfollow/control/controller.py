@@ -404,7 +404,7 @@ _FIELD_MEANING = {
     "base": "the base pose (x [m], y [m], θ [rad])",
     "psi": "{n} steering angle(s) [rad] (none for a {base} base)",
 }
-_LOOSE = (5, 6, 7, 8)  # control_law's arguments that may be views: q, q̇, base, ψ
+_LOOSE = (2, 3, 4, 5)  # control_law's arguments that may be views: q, q̇, base, ψ
 _LIMITED_LOOSE = (2, 3, 4)  # limited_law's: q, q̇, ψ
 _OBSTACLE_LOOSE = (2, 3, 4, 5)  # obstacle_stage's: q, q̇, base, ψ
 
@@ -520,8 +520,8 @@ class Controller:
         self._plan = make_plan(
             path.data, robot.data, self.gains, self.reference, self.limits, self.hard_limits,
             self._check, self._constrained, self.w_inv, self._work, arm.mass, arm.nle,
-            arm.joint_jacobians, arm.support, self._state.arrays, self._trial, self.obstacle_data,
-            self._obstacle_work,
+            arm.joint_jacobians, arm.support, arm.tool_frame, self._state.arrays, self._trial,
+            self.obstacle_data, self._obstacle_work,
         )  # fmt: skip
         self._layout = CommandLayout.of(robot.p, n, base.delta_b, base.delta_s)
         self._output = output[: self._layout.gamma_b.stop]
@@ -529,7 +529,6 @@ class Controller:
         self.sent = SentInputs(self._output[lay.u_m], self._output[lay.gamma_b],
                                self._output[lay.gamma_s])  # fmt: skip
         self._law_terms = robot.arm.law_terms
-        self._pitch = robot.p == 4
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         # what the compiled law leaves out: the tracker's branch, the obstacles' check
         self._tracking, self._with_obstacles = variant(
@@ -612,7 +611,7 @@ class Controller:
                                    f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
         if not known:
             lam[0] = self.path.project(self.robot.output(m))
-        frame = self._law_terms(m.q, m.dq, self._pitch)
+        self._law_terms(m.q, m.dq)  # Pinocchio's pass, which the law reads
         if disturbance is not None:
             arm = self.robot.arm
             if self._subtract is None:  # bound to the argument types once
@@ -623,8 +622,8 @@ class Controller:
             self._run_obstacles(False, m, dt)
         kernel = self._kernel
         status = (
-            self._run_law(False, frame, m, dt) if kernel is None
-            else kernel(self._plan, False, *frame, m.q, m.dq, m.base, m.psi, dt, self._tracking,
+            self._run_law(False, m, dt) if kernel is None
+            else kernel(self._plan, False, m.q, m.dq, m.base, m.psi, dt, self._tracking,
                         self._with_obstacles)
         )  # fmt: skip
         if status != FINITE:
@@ -651,15 +650,15 @@ class Controller:
                     "prism or an arm capsule): move it or the start",
                 )  # fmt: skip
 
-    def _run_law(self, evaluation: bool, frame: tuple, m: Measurement | RobotState,
+    def _run_law(self, evaluation: bool, m: Measurement | RobotState,
                  dt: float) -> int:  # fmt: skip
         """The compiled law (:func:`~pathfollow.control.step.control_law`), and its QP when a
         hard limit binds; each kernel bound to the argument types at its first call."""
         if self._kernel is None:
-            self._kernel = bind(control_law, self._plan, evaluation, *frame, m.q, m.dq, m.base,
+            self._kernel = bind(control_law, self._plan, evaluation, m.q, m.dq, m.base,
                                 m.psi, dt, self._tracking, self._with_obstacles,
                                 loose=_LOOSE)  # fmt: skip
-        status = self._kernel(self._plan, evaluation, *frame, m.q, m.dq, m.base, m.psi, dt,
+        status = self._kernel(self._plan, evaluation, m.q, m.dq, m.base, m.psi, dt,
                               self._tracking, self._with_obstacles)  # fmt: skip
         return self._run_limited(evaluation, m, dt) if status == LIMITED else int(status)
 
@@ -714,10 +713,10 @@ class Controller:
         trial = self._trial  # what the compiled law reads in an evaluation
         for name in StateArrays._fields:
             getattr(trial, name)[:] = getattr(cs, name)
-        frame = self._law_terms(state.q, state.dq, self._pitch)
+        self._law_terms(state.q, state.dq)
         if self.obstacles:
             self._run_obstacles(True, state, 0.0)
-        if self._run_law(True, frame, state, 0.0) == NOT_FINITE:
+        if self._run_law(True, state, 0.0) == NOT_FINITE:
             raise self._not_finite(state)
         record = self._output.copy()
         record[self._layout.gamma_b] = cs.gamma_b  # the state's, not half a period ahead

@@ -26,9 +26,15 @@ from numba.experimental import structref
 
 from ..layout import Field, offsets, offsets_type, size
 from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
-from ..robot.arm import ArmTerms
+from ..robot.arm import ArmTerms, ToolFrame
 from ..robot.base import sigma_matrix
-from ..robot.model import KinematicsWork, RobotData, output_kinematics, tool_jacobian
+from ..robot.model import (
+    KinematicsWork,
+    RobotData,
+    output_kinematics,
+    tool_jacobian,
+    tool_terms,
+)
 from .constrained import (
     PATH_RELAXED,
     SPEED_RELAXED,
@@ -189,30 +195,31 @@ class StepPlan(structref.StructRefProxy):
 
 _PLAN_FIELDS = ["chart", "chart_offsets", "robot", "gains", "reference", "limits", "hard",
                 "hard_on", "check", "constrained", "w_inv", "offsets", "work", "mass", "nle",
-                "joint_jacobians", "support", "state", "trial", "obstacles", "obstacle_work",
-                "has_obstacles"]  # fmt: skip
+                "joint_jacobians", "support", "tool", "state", "trial", "obstacles",
+                "obstacle_work", "has_obstacles"]  # fmt: skip
 structref.define_proxy(StepPlan, StepPlanType, _PLAN_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _new_plan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
-              constrained, w_inv, lay, work, mass, nle, joint_jacobians, support, state, trial,
-              obstacles, obstacle_work, has_obstacles):  # fmt: skip
+              constrained, w_inv, lay, work, mass, nle, joint_jacobians, support, tool, state,
+              trial, obstacles, obstacle_work, has_obstacles):  # fmt: skip
     return StepPlan(chart, chart_lay, robot, gains, reference, limits, hard, hard_on, check,
-                    constrained, w_inv, lay, work, mass, nle, joint_jacobians, support, state,
-                    trial, obstacles, obstacle_work, has_obstacles)  # fmt: skip
+                    constrained, w_inv, lay, work, mass, nle, joint_jacobians, support, tool,
+                    state, trial, obstacles, obstacle_work, has_obstacles)  # fmt: skip
 
 
 def make_plan(
     chart: ChartData, robot: RobotData, gains: Gains, reference: Reference, limits: Limits,
     hard: HardLimits, check: CheckWork, constrained: ConstrainedWork, w_inv: np.ndarray,
     work: StepWork, mass: np.ndarray, nle: np.ndarray, joint_jacobians: np.ndarray,
-    support: np.ndarray, state: StateArrays, trial: StateArrays, obstacles: ObstacleData,
-    obstacle_work: ObstacleWork,
+    support: np.ndarray, tool: ToolFrame, state: StateArrays, trial: StateArrays,
+    obstacles: ObstacleData, obstacle_work: ObstacleWork,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass``, ``nle`` and ``joint_jacobians`` are the views
     of Pinocchio's M, Cq̇ + G and data.J that its ``computeAllTerms`` writes in place
-    (``support``: the arm's :attr:`~pathfollow.robot.arm.Arm.support`); ``state`` the
+    (``support`` and ``tool``: the arm's :attr:`~pathfollow.robot.arm.Arm.support` and
+    :attr:`~pathfollow.robot.arm.Arm.tool_frame`); ``state`` the
     controller's own, ``trial`` the one an evaluation reads (:func:`control_law`).
 
     The hard limits' records are fields of their own, read only when the limits are on
@@ -222,7 +229,7 @@ def make_plan(
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
     return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard,
                      bool(hard.enabled), check, constrained, w_inv, lay, work, mass, nle,
-                     joint_jacobians, support, state, trial, obstacles, obstacle_work,
+                     joint_jacobians, support, tool, state, trial, obstacles, obstacle_work,
                      bool(obstacles.kind.shape[0] > 0))  # fmt: skip
 
 
@@ -238,13 +245,12 @@ def variant(tracking: bool, obstacles: bool) -> tuple[bool | None, bool | None]:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def control_law(plan, evaluation, position, rotation, jdq, q, dq, base, psi, dt, tracking,
-                obstacles):  # fmt: skip
-    """One evaluation of the control law, Pinocchio's frame terms given
-    (:meth:`~pathfollow.robot.arm.Arm.law_terms`; its M, Cq̇ + G and joint Jacobians read
-    where it wrote them): writes ``plan.work``'s u (eq. 33), diagnostics and ``gamma_out``
-    (γ_b to send, dt/2 ahead, and γ_b after dt, both by eq. 8 with u_b held; the integrals
-    after dt go into the diagnostics).
+def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
+    """One evaluation of the control law after Pinocchio's pass
+    (:meth:`~pathfollow.robot.arm.Arm.law_terms`: M, Cq̇ + G, the joints' Jacobians and the
+    tool frame's joint read where it wrote them): writes ``plan.work``'s u (eq. 33),
+    diagnostics and ``gamma_out`` (γ_b to send, dt/2 ahead, and γ_b after dt, both by eq. 8
+    with u_b held; the integrals after dt go into the diagnostics).
 
     ``tracking`` and ``obstacles`` choose what is compiled (:func:`variant`): None leaves the
     trajectory tracker's branch, or the obstacles' check, out of the compiled code (numba
@@ -258,7 +264,9 @@ def control_law(plan, evaluation, position, rotation, jdq, q, dq, base, psi, dt,
     that needs it)."""
     state = plan.trial if evaluation else plan.state
     w, g, lay, cl = plan.work, plan.gains, plan.offsets, plan.chart_offsets
-    jacobian = w.kinematics.jacobian
+    kin = w.kinematics
+    position, rotation, jacobian, jdq = kin.position, kin.rotation, kin.jacobian, kin.jdq
+    tool_terms(plan.tool, position, rotation, jdq)
     tool_jacobian(plan.joint_jacobians, plan.support, position, jacobian)
     arm = ArmTerms(position, rotation, jacobian, jdq, plan.mass, plan.nle)
     gamma_b, xi_integral = state.gamma_b, state.xi_integral

@@ -27,6 +27,20 @@ import numpy as np
 from ..errors import RobotError
 
 
+class ToolFrame(NamedTuple):
+    """Views of Pinocchio's data at the end-effector frame's parent joint, which
+    ``computeAllTerms`` writes in place, and the frame's fixed placement on that joint: what
+    the compiled step makes the frame's pose and J̇q̇ from
+    (:func:`~pathfollow.robot.model.tool_terms`)."""
+
+    joint_rotation: np.ndarray  # (3, 3) data.oMi[parent].rotation, in the arm root
+    joint_translation: np.ndarray  # (3,) data.oMi[parent].translation [m]
+    joint_velocity: np.ndarray  # (6,) data.v[parent], in the joint's frame (linear, angular)
+    joint_acceleration: np.ndarray  # (6,) data.a[parent] (q̈ = 0: the bias), the same frame
+    rotation: np.ndarray  # (3, 3) the frame's placement on its joint
+    translation: np.ndarray  # (3,) [m]
+
+
 class ArmTerms(NamedTuple):
     """What Pinocchio computes at (q, q̇), in the arm's root frame (:meth:`Arm.kinematics`)."""
 
@@ -199,6 +213,14 @@ class Arm:
         #: step makes the frame's Jacobian from them (:func:`~pathfollow.robot.model.
         #: tool_jacobian`), as Pinocchio's getFrameJacobian does, without a call for it
         self.joint_jacobians = self.data.J
+        parent = self.model.frames[self.frame_id].parentJoint
+        placement = self.model.frames[self.frame_id].placement
+        #: the views the step makes the frame's pose and J̇q̇ from (:class:`ToolFrame`)
+        self.tool_frame = ToolFrame(
+            self.data.oMi[parent].rotation, self.data.oMi[parent].translation,
+            self.data.v[parent].np, self.data.a[parent].np,
+            np.array(placement.rotation), np.array(placement.translation),
+        )  # fmt: skip
         self.support = np.zeros(self.n)
         for joint in self.model.supports[self.model.frames[self.frame_id].parentJoint]:
             if joint > 0:
@@ -213,17 +235,12 @@ class Arm:
         position, rot, jacobian, jdq = self.frame_terms(q, dq, rotation)
         return ArmTerms(position, rot, jacobian, jdq, self.mass, self.nle)
 
-    def law_terms(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> tuple:
-        """Pinocchio's pass at (q, q̇) for the compiled step: the end-effector's position,
-        rotation and J̇q̇, as :meth:`frame_terms`; its Jacobian the step makes from
-        :attr:`joint_jacobians`, and M and Cq̇ + G are in :attr:`mass` and :attr:`nle`."""
-        pin, model, data, fid = self._pin, self.model, self.data, self.frame_id
-        pin.computeAllTerms(model, data, q, dq)
-        pose = pin.updateFramePlacement(model, data, fid)
-        return (
-            pose.translation, pose.rotation if rotation else self._no_rotation,
-            pin.getFrameClassicalAcceleration(model, data, fid, self._lwa).vector,
-        )  # fmt: skip
+    def law_terms(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """Pinocchio's pass at (q, q̇) for the compiled step, which reads what it writes in
+        place: M and Cq̇ + G (:attr:`mass`, :attr:`nle`), the joints' Jacobians
+        (:attr:`joint_jacobians`) and the parent joint's placement, velocity and bias
+        acceleration (:attr:`tool_frame`)."""
+        self._pin.computeAllTerms(self.model, self.data, q, dq)
 
     def frame_terms(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> tuple:
         """Pinocchio's pass at (q, q̇): the first four of :meth:`kinematics`' terms; M and

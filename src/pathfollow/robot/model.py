@@ -142,6 +142,9 @@ class KinematicsWork(NamedTuple):
     sigma: np.ndarray  # Σ(ψ) (3, δb)
     dsigma: np.ndarray  # ∂Σ/∂ψ (δs, 3, δb)
     jacobian: np.ndarray  # (6, N): the end-effector frame's, made by :func:`tool_jacobian`
+    position: np.ndarray  # (3,) h(q), made by :func:`tool_terms`
+    rotation: np.ndarray  # (3, 3)
+    jdq: np.ndarray  # (6,) J̇q̇
 
 
 class MobileManipulator:
@@ -177,7 +180,8 @@ class MobileManipulator:
         """Fresh scratch space for :func:`output_kinematics`."""
         n, db, ds = self.n, self.base.delta_b, self.base.delta_s
         return KinematicsWork(np.zeros((n, n)), np.zeros((n, 7)), np.zeros((3, db)),
-                              np.zeros((ds, 3, db)), np.zeros((6, n)))  # fmt: skip
+                              np.zeros((ds, 3, db)), np.zeros((6, n)), np.zeros(3),
+                              np.zeros((3, 3)), np.zeros(6))  # fmt: skip
 
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
@@ -237,6 +241,33 @@ def world_from_base(base: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 
 AXES = ("x", "y", "z")
+
+
+@nb.njit(cache=True, error_model="numpy")
+def tool_terms(tool, position, rotation, jdq):
+    """The end-effector frame's position h [m] and rotation in the arm root, and its classical
+    acceleration J̇q̇ (6,) in LOCAL_WORLD_ALIGNED, into the buffers, from the
+    :class:`~pathfollow.robot.arm.ToolFrame` ``tool`` (Pinocchio's updateFramePlacement and
+    getFrameClassicalAcceleration, without calls from Python; a test checks they agree). In
+    the joint's frame, with the frame's offset p and the joint's (v, ω), (a, α): the point's
+    velocity is v + ω × p, its acceleration a + α × p + ω × (v + ω × p)."""
+    R, t = tool.joint_rotation, tool.joint_translation
+    v, a, Rf, pf = tool.joint_velocity, tool.joint_acceleration, tool.rotation, tool.translation
+    for r in range(3):
+        position[r] = t[r] + R[r, 0] * pf[0] + R[r, 1] * pf[1] + R[r, 2] * pf[2]
+        for c in range(3):
+            rotation[r, c] = R[r, 0] * Rf[0, c] + R[r, 1] * Rf[1, c] + R[r, 2] * Rf[2, c]
+    w0, w1, w2 = v[3], v[4], v[5]
+    b0, b1, b2 = a[3], a[4], a[5]
+    v0 = v[0] + w1 * pf[2] - w2 * pf[1]
+    v1 = v[1] + w2 * pf[0] - w0 * pf[2]
+    v2 = v[2] + w0 * pf[1] - w1 * pf[0]
+    a0 = a[0] + b1 * pf[2] - b2 * pf[1] + w1 * v2 - w2 * v1
+    a1 = a[1] + b2 * pf[0] - b0 * pf[2] + w2 * v0 - w0 * v2
+    a2 = a[2] + b0 * pf[1] - b1 * pf[0] + w0 * v1 - w1 * v0
+    for r in range(3):
+        jdq[r] = R[r, 0] * a0 + R[r, 1] * a1 + R[r, 2] * a2
+        jdq[3 + r] = R[r, 0] * b0 + R[r, 1] * b1 + R[r, 2] * b2
 
 
 @nb.njit(cache=True, error_model="numpy")
