@@ -205,7 +205,7 @@ class Arm:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._no_rotation = np.asfortranarray(np.eye(3))  # Pinocchio's rotations are F-ordered
         #: views of Pinocchio's data.M (upper triangle) and data.nle, written in place by each
-        #: :meth:`frame_terms` (so the step need not wrap them anew)
+        #: :meth:`law_terms` or :meth:`frame_terms` (so the step need not wrap them anew)
         self.mass, self.nle = self.data.M, self.data.nle
         #: a view of Pinocchio's data.J (6, N), each joint's motion in the world frame, which
         #: computeAllTerms writes in place; and per velocity 1.0 if it moves the end-effector's
@@ -222,7 +222,7 @@ class Arm:
             np.array(placement.rotation), np.array(placement.translation),
         )  # fmt: skip
         self.support = np.zeros(self.n)
-        for joint in self.model.supports[self.model.frames[self.frame_id].parentJoint]:
+        for joint in self.model.supports[parent]:
             if joint > 0:
                 j = self.model.joints[joint]
                 self.support[j.idx_v : j.idx_v + j.nv] = 1.0
