@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= runs/demo
 
-.PHONY: demo test bench lint setup clean
+.PHONY: demo test bench lint setup wheel clean
 
 $(BIN)/pathfollow: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,5 +29,12 @@ test: setup
 bench: setup
 	$(BIN)/python benchmarks/run.py
 
+# a wheel that carries the compiled kernels (numba's cache from the set-up): its first run
+# after `pip install dist/pathfollow-*.whl` compiles nothing on a CPU of this machine's kind
+# (PYTHONWARNINGS: setuptools takes each __pycache__ for a package left out; here it is data)
+wheel: setup
+	env -u NUMBA_CACHE_DIR $(BIN)/pathfollow compile --quiet
+	PYTHONWARNINGS=ignore $(BIN)/pip wheel --quiet --no-deps --no-build-isolation --wheel-dir dist .
+
 clean:
-	rm -rf $(VENV) runs
+	rm -rf $(VENV) runs dist build

@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numba as nb
 import numpy as np
@@ -51,3 +52,32 @@ def test_a_path_follower_without_obstacles_compiles_neither_the_tracker_nor_thei
     out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
                          text=True, check=True).stdout.split()  # fmt: skip
     assert out == ["1", "0", "0"]  # the law's parts compiled; the tracker and the check not
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_wheel_carries_the_compiled_kernels_and_its_first_run_compiles_none(tmp_path):
+    """Issue 10's first run: ``make wheel`` packs numba's cache from the set-up; installed in
+    another directory (other file times, same content), a first step loads every kernel it
+    needs from there and writes no cache file (numba stamps its cache by the sources' hash)."""
+
+    def quiet(*command, **kwargs):
+        subprocess.run(command, check=True, capture_output=True, **kwargs)
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}  # the tree's cache
+    quiet(sys.executable, "-m", "pathfollow", "compile", "--quiet", env=env)  # warm: set-up did
+    quiet(sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+          "--wheel-dir", str(tmp_path / "dist"), str(ROOT), cwd=ROOT)  # fmt: skip
+    (wheel,) = (tmp_path / "dist").glob("pathfollow-*.whl")
+    site = tmp_path / "site"
+    quiet(sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(site), str(wheel))
+    shipped = {p: p.stat().st_mtime_ns for p in site.rglob("__pycache__/*.nb[ic]")}
+    assert any(p.name.startswith("step.control_law") for p in shipped)
+    env["PYTHONPATH"] = str(site)
+    probe = PROBE + "import pathfollow; print(pathfollow.__file__)\n"
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
+                         check=True, cwd=tmp_path).stdout.split()  # fmt: skip
+    assert Path(out[-1]).is_relative_to(site)  # the wheel's copy ran, not the editable one
+    after = {p: p.stat().st_mtime_ns for p in site.rglob("__pycache__/*.nb[ic]")}
+    assert after == shipped  # nothing compiled, nothing written

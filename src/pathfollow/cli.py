@@ -103,7 +103,14 @@ def _compile(args: argparse.Namespace) -> int:
     limit binds), the obstacles' terms (the first time a run has obstacles), and the law's
     variants with the trajectory tracker's branch or the obstacles' check (control_law
     compiles only what a controller uses). The kernels' types do not depend on the robot,
-    the base or the output dimension, so this serves every scenario."""
+    the base or the output dimension, so this serves every scenario. With MuJoCo installed, a
+    few steps of experiment-90-mujoco compile the estimator's kernels too.
+
+    What it compiles is cached beside the sources (numba stamps it with the sources' content
+    hash, not their time), so it survives being packed: ``make wheel`` ships it in the wheel,
+    and the first run after installing that wheel compiles nothing (on a CPU of the same kind:
+    numba keys its cache by the CPU's name and features)."""
+    import importlib.util
     import time as clock
 
     import numpy as np
@@ -122,6 +129,8 @@ def _compile(args: argparse.Namespace) -> int:
     n, ds = controller.robot.n, controller.robot.base.delta_s
     controller.limited_kernel(np.zeros(n), np.zeros(n), np.zeros(ds), 1e-3)
     controller.obstacle_kernel(np.zeros(n), np.zeros(n), np.zeros(3), np.zeros(ds), 1e-3)
+    if importlib.util.find_spec("mujoco") is not None:
+        run_scenario(load_scenario("experiment-90-mujoco", ["duration=0.01", "log_rate=100"]))
     if not args.quiet:
         print(f"pathfollow: kernels compiled and cached in {clock.perf_counter() - start:.1f} s")
     return EXIT_COMPLETED
@@ -135,7 +144,7 @@ def _compile_notice(quiet: bool) -> None:
 
     def notice(name: str) -> None:
         if not told:
-            print("pathfollow: compiling the controller for this machine, once (about 20 s; "
+            print("pathfollow: compiling the controller for this machine, once (about 40 s; "
                   "`pathfollow compile` does it ahead)", file=sys.stderr, flush=True)  # fmt: skip
             told.append(name)
 
