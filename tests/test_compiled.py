@@ -81,3 +81,40 @@ def test_the_wheel_carries_the_compiled_kernels_and_its_first_run_compiles_none(
     assert Path(out[-1]).is_relative_to(site)  # the wheel's copy ran, not the editable one
     after = {p: p.stat().st_mtime_ns for p in site.rglob("__pycache__/*.nb[ic]")}
     assert after == shipped  # nothing compiled, nothing written
+
+
+COVERAGE = """
+import gc, sys
+from pathlib import Path
+from numba.core.registry import CPUDispatcher
+from pathfollow import cli
+from pathfollow.errors import PathfollowError
+from pathfollow.run import write_run
+from pathfollow.scenarios import builtin_names, load_scenario
+
+def loaded():
+    return {(d.py_func.__module__, d.py_func.__qualname__, str(s)) for d in gc.get_objects()
+            if isinstance(d, CPUDispatcher) and d.py_func.__module__.startswith("pathfollow")
+            for s in d.signatures}
+
+cli.main(["compile", "--quiet"])
+before = loaded()
+for name in builtin_names():
+    try:  # a few steps, or the whole run where a disturbance comes later
+        scenario = load_scenario(name, ["duration=0.05"])
+    except PathfollowError:
+        scenario = load_scenario(name)
+    write_run(scenario, Path(sys.argv[1]) / name, force=True)
+for entry in sorted(loaded() - before):
+    print(*entry, sep=" | ")
+"""
+
+
+def test_pathfollow_compile_leaves_nothing_for_a_built_in_run_to_compile(tmp_path):
+    """What ``pathfollow compile`` (make's set-up, ``make wheel``) loads is every kernel
+    signature that a built-in scenario's run and its written outputs (metrics, figures) use:
+    so a first run after the set-up, or after installing the wheel, compiles nothing. Each
+    signature it would compile is a line here."""
+    out = subprocess.run([sys.executable, "-c", COVERAGE, str(tmp_path)], capture_output=True,
+                         text=True, check=True).stdout  # fmt: skip
+    assert out == ""
