@@ -114,7 +114,7 @@ def interleaved_us(calls: dict, rounds: int = 3) -> dict:
     best = {name: float("inf") for name in calls}
     for _ in range(rounds):
         for name, call in calls.items():
-            best[name] = min(best[name], median_seconds(call) * 1e6)
+            best[name] = min(best[name], median_seconds(call, rounds=1) * 1e6)
     return best
 
 

@@ -9,16 +9,24 @@ import time
 from collections.abc import Callable
 
 
-def median_seconds(call: Callable[[], object], batch: int = 1000, repeats: int = 21) -> float:
-    """Median over ``repeats`` batches of the time of one call [s]."""
+def median_seconds(call: Callable[[], object], batch: int = 1000, repeats: int = 21,
+                   rounds: int = 3) -> float:  # fmt: skip
+    """The time of one call [s]: the median over ``repeats`` batches, the best of ``rounds``
+    such medians. (A shared machine has spells of seconds in which everything, plain Python
+    too, runs up to twice as slowly; seen on this project's 2-core VM, where a controller's
+    Python-only shape check took 0.55 µs in one spell and 1.08 µs in the next. A median
+    inside one spell does not see past it; the best of a few rounds usually does.)"""
     call()  # warm (compilation, caches)
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(batch):
-            call()
-        samples.append((time.perf_counter() - start) / batch)
-    return statistics.median(samples)
+    best = float("inf")
+    for _ in range(rounds):
+        samples = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(batch):
+                call()
+            samples.append((time.perf_counter() - start) / batch)
+        best = min(best, statistics.median(samples))
+    return best
 
 
 def machine() -> str:
