@@ -24,6 +24,20 @@ def test_scenarios_lists_the_builtins():
         assert name in out
 
 
+def test_a_reader_that_leaves_early_gets_no_traceback():
+    """``pathfollow scenarios | head -1``: the pipe closes after the first line; the command
+    stops printing, says nothing on stderr and exits 141 (128 + SIGPIPE)."""
+    proc = subprocess.Popen([sys.executable, "-m", "pathfollow", "scenarios"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    assert proc.stdout is not None and proc.stderr is not None
+    first = proc.stdout.readline()
+    proc.stdout.close()  # the reader leaves; the rest of the listing meets a closed pipe
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141, err
+    assert first.startswith(b"example1")
+    assert err == b""
+
+
 def test_simulate_writes_the_run_directory(tmp_path):
     out = tmp_path / "run"
     code, _, err = cli("simulate", "example1", "--out", str(out), "--quiet",

@@ -7,6 +7,7 @@ with code 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -407,6 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: exit codes (docs/scenarios.md)
 EXIT_COMPLETED, EXIT_BAD_INPUT, EXIT_STOPPED_EARLY = 0, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a reader that left
 
 
 class Terminated(BaseException):
@@ -458,6 +460,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _ignore_signals()
         print("pathfollow: terminated; nothing written", file=sys.stderr)
         return EXIT_TERMINATED
+    except BrokenPipeError:  # the reader left (`pathfollow scenarios | head -3`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (the exit's flush)
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":
