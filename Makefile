@@ -29,15 +29,10 @@ test: setup
 bench: setup
 	$(BIN)/python benchmarks/run.py
 
-# a wheel that carries the compiled kernels (numba's cache, compiled afresh so that no stale
-# entry rides along): its first run after `pip install dist/pathfollow-*.whl` compiles nothing
-# on a CPU of this machine's kind (PYTHONWARNINGS: setuptools takes each __pycache__ for a
-# package left out; here it is data)
+# a wheel that carries the compiled kernels, compiled afresh (scripts/build_wheel.py): its
+# first run after `pip install dist/pathfollow-*.whl` compiles nothing on a CPU of this kind
 wheel: setup
-	rm -rf build
-	find src -name '*.nb[ic]' -delete
-	env -u NUMBA_CACHE_DIR $(BIN)/pathfollow compile --quiet
-	PYTHONWARNINGS=ignore $(BIN)/pip wheel --quiet --no-deps --no-build-isolation --wheel-dir dist .
+	$(BIN)/python scripts/build_wheel.py --fresh dist
 
 clean:
-	rm -rf $(VENV) runs dist build
+	rm -rf $(VENV) runs dist

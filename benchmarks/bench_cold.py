@@ -1,12 +1,13 @@
 """The first run after an install: ``pathfollow simulate example1 --set duration=1``.
 
-An install is the wheel ``make wheel`` builds, which carries the kernels compiled by the set-up
-(numba's cache, stamped with the sources' content hash): it is installed into an empty
-directory and run from there with no numba cache of the user's (``NUMBA_CACHE_DIR`` unset), so
-the only compiled code it can find is what the wheel brought. The run must compile nothing;
-the figure has issue 10's limit. Beside it, for comparison: the same run with no compiled code
-at all (a fresh ``NUMBA_CACHE_DIR``, which numba reads before the package's own cache), which is
-what the set-up pays once and what a source install pays on its first run."""
+An install is the wheel ``make wheel`` builds (``scripts/build_wheel.py``), which carries the
+kernels compiled by the set-up (numba's cache, stamped with the sources' content hash): it is
+installed into an empty directory and run from there with no numba cache of the user's
+(``NUMBA_CACHE_DIR`` unset), so the only compiled code it can find is what the wheel brought.
+The run must compile nothing; the figure has issue 10's limit. Beside it, for comparison: the
+same run with no compiled code at all (a fresh ``NUMBA_CACHE_DIR``, which numba reads before
+the package's own cache), which is what the set-up pays once and what a source install pays on
+its first run."""
 
 from __future__ import annotations
 
@@ -19,25 +20,15 @@ from pathlib import Path
 
 from common import report
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import build_wheel  # scripts/build_wheel.py: make wheel's build
+
 COMMAND = ["simulate", "example1", "--set", "duration=1", "--quiet"]
 
 
 def _quiet(*command: str, **kwargs: object) -> None:
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                    **kwargs)  # type: ignore[call-overload]  # fmt: skip
-
-
-def _install(tmp: Path) -> Path:
-    """``make wheel``'s two steps into ``tmp``, then the wheel installed in ``tmp/site``."""
-    tree = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}  # the tree's cache
-    _quiet(sys.executable, "-m", "pathfollow", "compile", "--quiet", env=tree)  # no-op when warm
-    _quiet(sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-           "--wheel-dir", str(tmp / "dist"), str(ROOT), cwd=ROOT)  # fmt: skip
-    (wheel,) = (tmp / "dist").glob("pathfollow-*.whl")
-    _quiet(sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(tmp / "site"),
-           str(wheel))  # fmt: skip
-    return tmp / "site"
 
 
 def _first_run_s(env: dict[str, str], out: Path) -> float:
@@ -54,7 +45,8 @@ def _kernels(site: Path) -> dict[Path, int]:
 def run() -> None:
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
-        site = _install(tmp)
+        site = tmp / "site"
+        build_wheel.install(build_wheel.build(tmp / "dist"), site)  # the tree's kernels warm
         env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
         env["PYTHONPATH"] = str(site)  # ahead of the editable install: the wheel's copy runs
         probe = "import pathfollow; print(pathfollow.__file__)"

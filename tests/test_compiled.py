@@ -54,26 +54,18 @@ def test_a_path_follower_without_obstacles_compiles_neither_the_tracker_nor_thei
     assert out == ["1", "0", "0"]  # the law's parts compiled; the tracker and the check not
 
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
 def test_the_wheel_carries_the_compiled_kernels_and_its_first_run_compiles_none(tmp_path):
     """Issue 10's first run: ``make wheel`` packs numba's cache from the set-up; installed in
     another directory (other file times, same content), a first step loads every kernel it
     needs from there and writes no cache file (numba stamps its cache by the sources' hash)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import build_wheel  # make wheel's build (the tree's kernels are warm: the set-up did it)
 
-    def quiet(*command, **kwargs):
-        subprocess.run(command, check=True, capture_output=True, **kwargs)
-
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}  # the tree's cache
-    quiet(sys.executable, "-m", "pathfollow", "compile", "--quiet", env=env)  # warm: set-up did
-    quiet(sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-          "--wheel-dir", str(tmp_path / "dist"), str(ROOT), cwd=ROOT)  # fmt: skip
-    (wheel,) = (tmp_path / "dist").glob("pathfollow-*.whl")
     site = tmp_path / "site"
-    quiet(sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(site), str(wheel))
+    build_wheel.install(build_wheel.build(tmp_path / "dist"), site)
     shipped = {p: p.stat().st_mtime_ns for p in site.rglob("__pycache__/*.nb[ic]")}
     assert any(p.name.startswith("step.control_law") for p in shipped)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["PYTHONPATH"] = str(site)
     probe = PROBE + "import pathfollow; print(pathfollow.__file__)\n"
     out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
