@@ -91,12 +91,14 @@ def loaded():
 
 cli.main(["compile", "--quiet"])
 before = loaded()
-for name in builtin_names():
+runs = [(name, []) for name in builtin_names()]
+runs += [(name, ["path.frame='rotation-minimizing'"]) for name in ("panda-fixed", "ur5-car")]
+for k, (name, extra) in enumerate(runs):
     try:  # a few steps, or the whole run where a disturbance comes later
-        scenario = load_scenario(name, ["duration=0.05"])
+        scenario = load_scenario(name, ["duration=0.05", *extra])
     except PathfollowError:
-        scenario = load_scenario(name)
-    write_run(scenario, Path(sys.argv[1]) / name, force=True)
+        scenario = load_scenario(name, extra)
+    write_run(scenario, Path(sys.argv[1]) / f"{k}-{name}", force=True)
 for entry in sorted(loaded() - before):
     print(*entry, sep=" | ")
 """
@@ -104,7 +106,8 @@ for entry in sorted(loaded() - before):
 
 def test_pathfollow_compile_leaves_nothing_for_a_built_in_run_to_compile(tmp_path):
     """What ``pathfollow compile`` (make's set-up, ``make wheel``) loads is every kernel
-    signature that a built-in scenario's run and its written outputs (metrics, figures) use:
+    signature that a built-in scenario's run and its written outputs (metrics, figures) use,
+    and two of them with the rotation-minimizing frame that no built-in has:
     so a first run after the set-up, or after installing the wheel, compiles nothing. Each
     signature it would compile is a line here."""
     out = subprocess.run([sys.executable, "-c", COVERAGE, str(tmp_path)], capture_output=True,

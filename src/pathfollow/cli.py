@@ -104,9 +104,11 @@ def _compile(args: argparse.Namespace) -> int:
     limit binds), the obstacles' terms (the first time a run has obstacles), and the law's
     variants with the trajectory tracker's branch or the obstacles' check (control_law
     compiles only what a controller uses). The kernels' types do not depend on the robot,
-    the base or the output dimension, so this serves every scenario. The chart called from
-    Python (a run's metrics and figures call it on the log's rows), and with MuJoCo installed a
-    few steps of experiment-90-mujoco for the estimator's kernels, complete the set.
+    the base or the output dimension, so this serves every scenario. The chart and the frame
+    called from Python (a run's metrics and figures call them on the log's rows), a path with
+    the rotation-minimizing frame (its normals are transported by a kernel), and with MuJoCo
+    installed a few steps of experiment-90-mujoco for the estimator's kernels, complete the
+    set.
 
     What it compiles is cached beside the sources (numba stamps it with the sources' content
     hash, not their time), so it survives being packed: ``make wheel`` ships it in the wheel,
@@ -131,8 +133,11 @@ def _compile(args: argparse.Namespace) -> int:
     n, ds = controller.robot.n, controller.robot.base.delta_s
     controller.limited_kernel(np.zeros(n), np.zeros(n), np.zeros(ds), 1e-3)
     controller.obstacle_kernel(np.zeros(n), np.zeros(n), np.zeros(3), np.zeros(ds), 1e-3)
-    path = controller.path  # the chart from Python, as a run's metrics and figures call it
-    path.chart(path.point(0.0) + 0.01, np.zeros(path.dim))
+    for frame in ("frenet", "rotation-minimizing"):  # the chart and the frame from Python, as
+        # a run's metrics and figures call them; the transported frame's construction
+        path = load_scenario("experiment-90", [f"path.frame='{frame}'"]).build_path()
+        path.chart(path.point(0.0) + 0.01, np.zeros(path.dim))
+        path.frame(0.0)
     if importlib.util.find_spec("mujoco") is not None:
         run_scenario(load_scenario("experiment-90-mujoco", ["duration=0.01", "log_rate=100"]))
     if not args.quiet:
