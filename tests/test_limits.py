@@ -75,6 +75,20 @@ def test_a_start_outside_a_position_limit_comes_back():
     assert summary["input_violation_max"] == 0.0
 
 
+def test_a_start_far_outside_a_position_limit_comes_back_within_the_velocity_limit():
+    """234° past the Panda's seventh joint's bound: the barrier alone would ask it back at
+    k |h| / 2 = 20 rad/s; the velocity limit (2.6 rad/s) holds on the way back."""
+    result = _run("panda-omni", "duration=5", "initial.q_deg=[0, 0, 0, 0, 0, 0, 400]")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    limits = result.hard_limits
+    assert result["q_7"][0] > limits.q_upper_limit[6] + 4.0
+    assert result["q_7"][-1] <= limits.q_upper_limit[6]  # back inside
+    assert summary["joint_velocity_violation_max"] == 0.0
+    assert summary["input_violation_max"] == 0.0
+    assert np.abs(result["dq_7"]).max() > 0.5 * limits.dq_limit[6]  # it came back briskly
+
+
 def test_a_base_speed_limit_slows_the_output_on_the_path():
     result = _run("experiment-90", "duration=40", "limits.base_speed=[0.05, 1.0]")
     summary = result.summary()

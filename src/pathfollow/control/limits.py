@@ -29,7 +29,9 @@ The joints' position margin is kept from ψ_max too, and their velocity margin f
 QP's answer meets the rows to a tolerance, then is clipped to the bounds on u itself, so that
 the limits hold exactly on the controller's own model.
 
-A start outside a limit (h < 0) is not infeasible: the row asks h to come back at the rate k.
+A start outside a limit (h < 0) is not infeasible: the row asks h to come back at the rate k,
+and at most at half the joint's velocity limit (:func:`recovery_cap`), so that coming back
+from far outside does not ask a speed the velocity rows forbid.
 Rows come in a fixed order (:func:`limit_names`); an absent limit has d = +inf.
 """
 
@@ -269,8 +271,9 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
             C[r + 2, j] = gq
             C[r + 3, j] = -gq
         up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
-        d[r] = -fq[i] - up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
-        d[r + 1] = fq[i] - down + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+        pull = recovery_cap(lim, i, k)
+        d[r] = -fq[i] - up - 2.0 * k * dq[i] + k * k * max(lim.q_upper[i] - q[i], -pull)
+        d[r + 1] = fq[i] - down + 2.0 * k * dq[i] + k * k * max(q[i] - lim.q_lower[i], -pull)
         if lim.q_upper[i] == np.inf:
             d[r] = np.inf
         if lim.q_lower[i] == -np.inf:
@@ -353,6 +356,17 @@ def past_bound(lim, i, q_i, dq_i, drift_i, dt):
     return up, down
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def recovery_cap(lim, i, k):
+    """How far past its bound [rad] joint i's position barrier counts at most: q̇_max / k
+    (inf without a velocity limit). A joint started far outside (h < 0) is then asked back at
+    k · cap / 2 = q̇_max / 2 at most, not at k |h| / 2: a Panda's seventh joint started 234°
+    past its bound was asked back at 20 rad/s against its 2.6 rad/s limit, the two rows could
+    not both hold, and the QP's last stage gave each way: it came back at 10.8 rad/s.
+    Inside the bound, or within the cap past it, the barrier is unchanged."""
+    return lim.dq_max[i] / k
+
+
 @nb.njit(cache=True, error_model="numpy")
 def velocity_rate(barrier_rate, minv_ii, damping_i, dt):
     """The joint velocity row's rate (module docstring): δ / (1 − e^{−δdt}), δ = (M⁻¹D)_ii;
@@ -377,12 +391,13 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
     for i in range(n):
         up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
+        pull = recovery_cap(lim, i, k)
         if lim.q_upper[i] < np.inf:
-            room = -up - 2.0 * k * dq[i] + k * k * (lim.q_upper[i] - q[i])
+            room = -up - 2.0 * k * dq[i] + k * k * max(lim.q_upper[i] - q[i], -pull)
             if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if lim.q_lower[i] > -np.inf:
-            room = -down + 2.0 * k * dq[i] + k * k * (q[i] - lim.q_lower[i])
+            room = -down + 2.0 * k * dq[i] + k * k * max(q[i] - lim.q_lower[i], -pull)
             if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         vmax = lim.dq_max[i]
