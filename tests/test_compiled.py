@@ -113,3 +113,46 @@ def test_pathfollow_compile_leaves_nothing_for_a_built_in_run_to_compile(tmp_pat
     out = subprocess.run([sys.executable, "-c", COVERAGE, str(tmp_path)], capture_output=True,
                          text=True, check=True).stdout  # fmt: skip
     assert out == ""
+
+
+def test_every_kernel_is_stamped_with_all_the_kernel_sources():
+    """numba stamps a cache with its own file's hash; a kernel inlines other modules'
+    functions, so pathfollow's caches carry one stamp of every numba module instead."""
+    import importlib
+    import pkgutil
+
+    import pathfollow
+    from pathfollow.kernel_cache import PackageCacheLocator
+
+    kernels = []
+    for info in pkgutil.walk_packages(pathfollow.__path__, "pathfollow."):
+        if info.name.endswith("__main__"):  # it runs the command line
+            continue
+        try:
+            module = importlib.import_module(info.name)
+        except ImportError:  # an optional extra that is not installed
+            continue
+        for value in vars(module).values():
+            cache = getattr(getattr(value, "_cache", None), "_impl", None)
+            if cache is not None and getattr(value, "__module__", "") == info.name:
+                kernels.append((info.name, value.__name__, type(cache._locator)))
+    assert len(kernels) > 30
+    assert all(locator is PackageCacheLocator for *_, locator in kernels), kernels
+
+
+def test_the_stamp_follows_every_kernel_module_and_not_where_it_lies(tmp_path):
+    from pathfollow.kernel_cache import package_stamp
+
+    def tree(root):
+        (root / "sub").mkdir(parents=True)
+        (root / "a.py").write_text("import numba\n\ndef f(x):\n    return x\n")
+        (root / "sub" / "b.py").write_text("import numba as nb  # a kernel module\n")
+        (root / "cli.py").write_text("print('no kernels here')\n")
+        return root
+
+    first = package_stamp(tree(tmp_path / "one"))
+    assert package_stamp(tree(tmp_path / "elsewhere" / "two")) == first  # a packed copy
+    (tmp_path / "one" / "cli.py").write_text("print('edited')\n")
+    assert package_stamp(tmp_path / "one") == first  # no kernel there: caches stay
+    (tmp_path / "one" / "sub" / "b.py").write_text("import numba as nb  # edited\n")
+    assert package_stamp(tmp_path / "one") != first  # a callee edited: every kernel again
