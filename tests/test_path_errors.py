@@ -19,6 +19,8 @@ from pathfollow import Path, PathError
         ([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [2.0, 0.0]], False, "waypoints[1] and waypoints[2]"),
         ([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], True, "must end where it starts"),
         ([["a", "b"], ["c", "d"]], False, "cannot be read"),
+        ([[0, 0, 0], [1e308, 0, 0], [2, 1, 0], [0, 0, 0]], True, "waypoints[1][0]: got 1e+308"),
+        ([[0.0, 0.0], [0.0, -2e6], [2.0, 0.0]], False, "within ±1e+06 [m]"),
     ],
 )
 def test_bad_waypoints(points, closed, needle):

@@ -298,6 +298,11 @@ def _finite(value: object, name: str) -> float:
     return float(value)
 
 
+#: the largest |coordinate| of a waypoint [m]: 1000 km is no robot's path, and from about
+#: 1e154 m on the segments' squared lengths overflow (the checks below would misreport)
+MAX_COORDINATE = 1e6
+
+
 def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
     pts = _real_array(points, "waypoints")
     if pts.ndim != 2:
@@ -317,6 +322,13 @@ def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
         i, j = (int(v) for v in bad[0])
         raise PathError(
             f"waypoints[{i}][{j}]", detail=f"got {pts[i, j]}; every coordinate must be finite"
+        )
+    far = np.argwhere(np.abs(pts) > MAX_COORDINATE)
+    if len(far):
+        i, j = (int(v) for v in far[0])
+        raise PathError(
+            f"waypoints[{i}][{j}]",
+            detail=f"got {pts[i, j]:g}; expected a coordinate within ±{MAX_COORDINATE:g} [m]",
         )
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     scale = max(float(np.max(np.abs(pts))), 1.0)
