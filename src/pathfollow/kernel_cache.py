@@ -37,7 +37,7 @@ def package_stamp(root: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _stamp_once() -> str:
     return package_stamp()  # once a process: the sources do not change under a run
 
