@@ -123,7 +123,7 @@ def test_an_arm_without_finite_effort_limits_names_the_joints(tmp_path):
                        "robot.ee_frame='contact_point'")  # fmt: skip
     assert code == 2 and "Traceback" not in err
     assert "effort limits are not all finite and positive" in err
-    assert "joint1, joint4, joint6); give input_limits" in err
+    assert "joint1, joint4, joint6); give input limits (controller.input_limits" in err
 
 
 def test_unknown_arm_lists_the_robots(tmp_path):
@@ -235,6 +235,74 @@ def test_a_spherical_joint_inside_the_chain_is_refused_by_name(tmp_path):
     with pytest.raises(RobotError, match=r"^arm: joint 'wrist' of ball.urdf is a free-flyer "
                        r"joint \(with 6 degrees of freedom\) inside the chain"):  # fmt: skip
         Arm.from_urdf(urdf, "tool")
+
+
+def _three_joint_urdf(limits: str = 'lower="-2.5" upper="2.5"', last_mass: float = 0.5,
+                      effort: float = 50.0) -> str:
+    """A lift, a yaw and an elbow; the elbow's limits and its link's mass as given."""
+    inertia = 0.01 * last_mass
+    return f"""<robot name="three">
+  <link name="base_link"/>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.2 0 0"/><mass value="{last_mass}"/>
+    <inertia ixx="{inertia}" iyy="{inertia}" izz="{inertia}" ixy="0" ixz="0" iyz="0"/>
+    </inertial></link>
+  <link name="tool"/>
+  <joint name="lift" type="prismatic"><parent link="base_link"/><child link="l1"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="0.6" effort="500" velocity="0.3"/></joint>
+  <joint name="yaw" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 0 1"/>
+    <limit lower="-2.5" upper="2.5" effort="{effort}" velocity="2"/></joint>
+  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>
+    <limit {limits} effort="30" velocity="2"/></joint>
+  <joint name="t" type="fixed"><parent link="l3"/><child link="tool"/>
+    <origin xyz="0.35 0 0"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize(
+    "kind,needle",
+    [
+        ("no lower and upper", "robot.urdf: joint 'elbow' cannot move: its position limits are "
+                               "[0, 0] (a URDF <limit> without lower and upper means 0 and 0)"),
+        ("massless", "robot.urdf: joint 'elbow' moves no inertia (M(q) is singular"),
+        ("zero effort", "robot.urdf: the model's effort limits are not all finite and positive "
+                        "([500.0, 0.0, 30.0]: yaw); give input limits (controller.input_limits"),
+    ],
+)  # fmt: skip
+def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, needle):
+    """Each was a run that failed late or said the wrong thing: a revolute <limit> without
+    lower and upper (0 and 0) was "the arm's limits are not finite"; links without inertia
+    were "state not finite at t = 0.000 s" (exit 3); the effort error named robot.arm."""
+    text = {
+        "no lower and upper": _three_joint_urdf(limits=""),
+        "massless": _three_joint_urdf(last_mass=0.0),
+        "zero effort": _three_joint_urdf(effort=0.0),
+    }[kind]
+    (tmp_path / "three.urdf").write_text(text)
+    (tmp_path / "three.toml").write_text(
+        'duration = 1.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        "[path]\nwaypoints = [[1.2, 0.0, 0.6], [0.0, 0.8, 0.7], [-1.2, 0.0, 0.6], "
+        "[1.2, 0.0, 0.6]]\nclosed = true\n"
+    )
+    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--out", str(tmp_path / "x"))
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_an_armature_for_every_joint_at_once_makes_a_massless_link_drivable(tmp_path):
+    from pathfollow.errors import RobotError
+    from pathfollow.robot import make_robot
+
+    (tmp_path / "three.urdf").write_text(_three_joint_urdf(last_mass=0.0))
+    robot = make_robot(urdf=str(tmp_path / "three.urdf"), ee_frame="tool", base="omni",
+                       armature=0.01)  # fmt: skip
+    np.testing.assert_allclose(robot.arm.actuator.armature, [0.01, 0.01, 0.01])
+    with pytest.raises(RobotError, match="moves no inertia"):
+        make_robot(urdf=str(tmp_path / "three.urdf"), ee_frame="tool", base="omni")
 
 
 def test_a_joint_named_like_a_link_does_not_stop_the_reduction():

@@ -31,6 +31,7 @@ EXPECTED = {
     "numbers": "a list of finite numbers",
     "positives": "a list of positive numbers",
     "nonnegs": "a list of numbers >= 0",
+    "nonneg_each": "a number >= 0 (the same for every joint) or a list of them, one a joint",
     "rows": "a list of rows of finite numbers, [[x, y, z], ...]",
     "speed": "a speed [m/s] or a list of [t, v] rows",
     "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",

@@ -192,7 +192,8 @@ class Arm:
                 raise RobotError(
                     "arm",
                     detail=f"the model's effort limits are not all finite and positive "
-                    f"({limit.tolist()}: {', '.join(names)}); give input_limits",
+                    f"({limit.tolist()}: {', '.join(names)}); give input limits "
+                    "(controller.input_limits in a scenario)",
                 )
             actuator = Actuator.torque(limit)
         self.actuator = actuator
@@ -226,6 +227,38 @@ class Arm:
             if joint > 0:
                 j = self.model.joints[joint]
                 self.support[j.idx_v : j.idx_v + j.nv] = 1.0
+
+    def check_joints_move(self) -> None:
+        """Refuse a kept joint that cannot move: position limits with lower >= upper (a URDF
+        ``<limit>`` without ``lower`` and ``upper`` gives 0 and 0), or no inertia moved (M(q)
+        singular at the neutral posture: a chain's last links without mass or inertia, whose
+        inputs then give an infinite acceleration and a non-finite state in the first step)."""
+        pin = self._pin
+        stuck = np.flatnonzero(np.isfinite(self.lower) & np.isfinite(self.upper)
+                               & (self.upper <= self.lower))  # fmt: skip
+        if len(stuck):
+            i = int(stuck[0])
+            raise RobotError(
+                "arm",
+                detail=f"joint {self.joint_names[i]!r} cannot move: its position limits are "
+                f"[{self.lower[i]:g}, {self.upper[i]:g}] (a URDF <limit> without lower and "
+                "upper means 0 and 0); give it limits, or lock it (robot.locked_joints)",
+            )
+        M = pin.crba(self.model, self.data, pin.neutral(self.model))
+        M = np.triu(M) + np.triu(M, 1).T
+        diagonal = np.diag(M)
+        scale = max(float(np.max(np.abs(diagonal))), 1e-300)
+        eigen = np.linalg.eigvalsh(M)
+        if eigen[0] > 1e-12 * scale:
+            return
+        weak = int(np.argmin(diagonal))
+        raise RobotError(
+            "arm",
+            detail=f"joint {self.joint_names[weak]!r} moves no inertia (M(q) is singular at "
+            f"the neutral posture: smallest eigenvalue {eigen[0]:.3g} against a largest "
+            f"diagonal entry {scale:.3g}): the links it carries have no mass or inertia in "
+            "the model; give them some, or give an armature [kg·m²] (robot.armature)",
+        )
 
     def kinematics(self, q: np.ndarray, dq: np.ndarray, rotation: bool = True) -> ArmTerms:
         """In the arm root: the end-effector's position h(q) [m] and rotation (3, 3), its

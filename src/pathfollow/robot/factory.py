@@ -27,14 +27,15 @@ def make_robot(
     steering_rate_limit: float = Base.steering_rate_limit,
     footprint: tuple[float, float] | None = None,
     locked_joints: list[str] | tuple[str, ...] = (),
-    armature: list[float] | None = None,
+    armature: float | list[float] | None = None,
 ) -> MobileManipulator:
     """A robot from an example-robot-data name (``arm``) or a URDF file (``urdf``), or the
     paper's voltage-driven 4-DOF arm when neither is given; torque inputs for the others.
 
     ``mount`` defaults to the arm root at the base origin (the paper's mount for its arm).
-    ``armature`` adds reflected rotor inertia [kg·m²] per joint to a torque-driven arm (URDFs
-    rarely carry it; a link with almost no inertia otherwise makes the dynamics stiff).
+    ``armature`` adds reflected rotor inertia [kg·m²] per joint (one number: the same for
+    each) to a torque-driven arm (URDFs rarely carry it; a link with almost no inertia
+    otherwise makes the dynamics stiff, and one with none makes M singular, which is refused).
     """
     if arm is not None and urdf is not None:
         raise RobotError("arm", detail=f"give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
@@ -55,6 +56,7 @@ def make_robot(
         default_mount = Mount()
         if armature is not None:
             chain = _with_armature(chain, armature)
+        chain.check_joints_move()
     if base not in KINDS:
         raise RobotError("base", detail=f"got {base!r}; valid bases are {', '.join(KINDS)}")
     vehicle = Base(
@@ -67,8 +69,10 @@ def make_robot(
                              name=f"{name}-{base}", pitch_axis=pitch_axis)  # fmt: skip
 
 
-def _with_armature(arm: Arm, armature: list[float]) -> Arm:
+def _with_armature(arm: Arm, armature: float | list[float]) -> Arm:
     values = np.asarray(armature, dtype=float)
+    if values.ndim == 0:  # one value for every joint
+        values = np.full(arm.n, float(values))
     if values.shape != (arm.n,) or not np.all(np.isfinite(values) & (values >= 0.0)):
         raise RobotError(
             "armature",

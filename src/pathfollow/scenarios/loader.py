@@ -53,7 +53,8 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "urdf": ("string", None, "a URDF file (relative to the scenario file)"),
         "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
         "locked_joints": ("names", None, "joints on the chain to hold at neutral, by name"),
-        "armature": ("nonnegs", None, "reflected rotor inertia per joint [kg·m²] (torque arms)"),
+        "armature": ("nonneg_each", None,
+                     "reflected rotor inertia per joint [kg·m²] (torque arms)"),
         "mount": ("numbers", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
         "footprint": ("positives", None, "base length and width for drawing [m]"),
         "output_dim": ("count", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
@@ -277,6 +278,8 @@ class Scenario:
                 armature=rob["armature"],
             )  # fmt: skip
         except ConfigError as exc:  # (RobotError is one)
+            if exc.key == "arm" and rob["urdf"] is not None:  # the user's arm is a file
+                exc.name = "urdf" + exc.name[len("arm") :]
             raise scenario_error(exc, "robot") from None
 
     def build_path(self) -> Path:
@@ -633,7 +636,11 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     if kind in scalar:
         if not scalar[kind](value):
             fail()
-    elif kind in element:
+    elif kind == "nonneg_each" and not isinstance(value, list):
+        if not scalar["nonneg"](value):
+            fail()
+    elif kind in element or kind == "nonneg_each":
+        kind = "nonnegs" if kind == "nonneg_each" else kind
         if not isinstance(value, list):
             fail()
         for i, v in enumerate(value):
