@@ -122,7 +122,7 @@ def test_every_kernel_is_stamped_with_all_the_kernel_sources():
     import pkgutil
 
     import pathfollow
-    from pathfollow.kernel_cache import PackageCacheLocator
+    from pathfollow.kernel_cache import LOCATORS
 
     kernels = []
     for info in pkgutil.walk_packages(pathfollow.__path__, "pathfollow."):
@@ -137,7 +137,8 @@ def test_every_kernel_is_stamped_with_all_the_kernel_sources():
             if cache is not None and getattr(value, "__module__", "") == info.name:
                 kernels.append((info.name, value.__name__, type(cache._locator)))
     assert len(kernels) > 30
-    assert all(locator is PackageCacheLocator for *_, locator in kernels), kernels
+    in_tree = next(c for c in LOCATORS if "InTree" in c.__name__)
+    assert all(locator is in_tree for *_, locator in kernels), kernels
 
 
 def test_the_stamp_follows_every_kernel_module_and_not_where_it_lies(tmp_path):

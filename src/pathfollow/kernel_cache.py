@@ -6,13 +6,14 @@ of that other module the cache still matches and the old code runs: an edit of t
 position barrier in ``control/limits.py`` left the step compiled in ``control/step.py`` with
 the old barrier, silently, until the caches were deleted by hand.
 
-:class:`PackageCacheLocator` keeps numba's own place for the cache (``__pycache__`` beside
-the source) and numba's index and invalidation, and replaces the stamp: one hash of every
-module of the package that uses numba (their paths relative to the package and their
-contents). An edit of any of them recompiles every kernel once; a packed copy of the same
-sources (the wheel, ``make wheel``) has the same stamp, so the caches it ships still load.
-:func:`install` puts it first in numba's list of locators; the package does so before any of
-its kernels is defined. If numba's internals have moved, numba's own stamps stay in use.
+:data:`LOCATORS` keep numba's own places for the cache (``NUMBA_CACHE_DIR`` when set, else
+``__pycache__`` beside the source) and numba's index and invalidation, and replace the
+stamp: one hash of every module of the package that uses numba (their paths relative to the
+package and their contents). An edit of any of them recompiles every kernel once; a packed
+copy of the same sources (the wheel, ``make wheel``) has the same stamp, so the caches it
+ships still load. :func:`install` puts them first in numba's list of locators; the package
+does so before any of its kernels is defined. If numba's internals have moved, numba's own
+stamps stay in use.
 """
 
 from __future__ import annotations
@@ -50,34 +51,45 @@ def _numba(*names: str):
     return next((getattr(caching, n) for n in names if hasattr(caching, n)), None)
 
 
-_Base = _numba("InTreeCacheLocator", "_InTreeCacheLocator")
+class _PackageStamp:
+    """A numba locator's behaviour for pathfollow's own files, with :func:`package_stamp`
+    (mixed in before one of numba's locators, whose place for the cache it keeps)."""
 
-if _Base is not None:
+    def get_source_stamp(self):
+        return _stamp_once()
 
-    class PackageCacheLocator(_Base):  # type: ignore[misc,valid-type]
-        """numba's in-tree locator for pathfollow's own files, with :func:`package_stamp`."""
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            inside = Path(py_file).resolve().is_relative_to(PACKAGE)
+        except OSError:
+            inside = False
+        return super().from_function(py_func, py_file) if inside else None
 
-        def get_source_stamp(self):
-            return _stamp_once()
 
-        @classmethod
-        def from_function(cls, py_func, py_file):
-            try:
-                inside = Path(py_file).resolve().is_relative_to(PACKAGE)
-            except OSError:
-                inside = False
-            if not inside:
-                return None
-            return super().from_function(py_func, py_file)
+def _locators() -> list[type]:
+    """numba's file-backed locators, in numba's order (``NUMBA_CACHE_DIR`` when it is set,
+    else beside the source, else the user's cache directory), each with the package's stamp."""
+    made = []
+    for names in (("UserProvidedCacheLocator", "_UserProvidedCacheLocator"),
+                  ("InTreeCacheLocator", "_InTreeCacheLocator"),
+                  ("UserWideCacheLocator", "_UserWideCacheLocator")):  # fmt: skip
+        base = _numba(*names)
+        if base is not None:
+            made.append(type("Package" + names[0], (_PackageStamp, base), {}))
+    return made
+
+
+LOCATORS = _locators()
 
 
 def install() -> bool:
-    """Put :class:`PackageCacheLocator` first in numba's locators (once); False when numba's
-    internals do not have the list it goes into."""
+    """Put :data:`LOCATORS` first in numba's list of locators (once); False when numba's
+    internals do not have the list they go into."""
     impl = _numba("CacheImpl", "_CacheImpl")
     classes = getattr(impl, "_locator_classes", None)
-    if _Base is None or not isinstance(classes, list):
+    if not LOCATORS or not isinstance(classes, list):
         return False
-    if PackageCacheLocator not in classes:
-        classes.insert(0, PackageCacheLocator)
+    if LOCATORS[0] not in classes:
+        classes[:0] = LOCATORS
     return True

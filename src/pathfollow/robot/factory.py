@@ -76,8 +76,8 @@ def _with_armature(arm: Arm, armature: float | list[float]) -> Arm:
     if values.shape != (arm.n,) or not np.all(np.isfinite(values) & (values >= 0.0)):
         raise RobotError(
             "armature",
-            detail=f"got {list(armature)}; expected {arm.n} non-negative numbers [kg·m²]"
-            f" for {', '.join(arm.joint_names)}",
+            detail=f"got {np.asarray(armature).tolist()}; expected {arm.n} non-negative "
+            f"numbers [kg·m²] for {', '.join(arm.joint_names)}",
         )
     actuator = Actuator.torque(arm.actuator.limit, values)
     model = arm.model.copy()

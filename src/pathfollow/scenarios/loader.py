@@ -53,8 +53,11 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
         "urdf": ("string", None, "a URDF file (relative to the scenario file)"),
         "ee_frame": ("string", None, "the end-effector frame (required with arm or urdf)"),
         "locked_joints": ("names", None, "joints on the chain to hold at neutral, by name"),
-        "armature": ("nonneg_each", None,
-                     "reflected rotor inertia per joint [kg·m²] (torque arms)"),
+        "armature": (
+            "nonneg_each",
+            None,
+            "reflected rotor inertia per joint [kg·m²] (torque arms)",
+        ),
         "mount": ("numbers", None, "arm root in the base frame [x, y, z, yaw_deg] [m, m, m, °]"),
         "footprint": ("positives", None, "base length and width for drawing [m]"),
         "output_dim": ("count", 3, "p: 2 (planar position), 3 (position), 4 (+ tool pitch)"),
