@@ -133,6 +133,25 @@ def test_a_bad_configuration_is_refused_by_name(robot, path, overrides, needle):
 NAN = float("nan")
 
 
+def test_the_controller_refuses_arguments_of_the_wrong_kind_by_name(robot, path):
+    """Each was an AttributeError deep inside (``'NoneType' object has no attribute 'p'``)."""
+    config = ControllerConfig(speed=0.1, rho=-10.0, weights=[20.0] * 4 + [0.1, 0.1])
+    for args, needle in (((None, path, config), "robot: got None; expected a MobileManipulator"),
+                         ((robot, None, config), "path: got None; expected a Path"),
+                         ((robot, path, {"speed": 0.1}), "config: got {'speed': 0.1}; expected "
+                                                        "a ControllerConfig")):  # fmt: skip
+        with pytest.raises(PathfollowError) as info:
+            Controller(*args)
+        assert needle in str(info.value) and isinstance(info.value, ValueError)
+
+
+def test_make_robot_refuses_a_mount_that_is_not_one():
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(PathfollowError, match=r"^mount: got \[0.1, 0.0\]; expected a Mount"):
+        make_robot(mount=(0.1, 0.0))
+
+
 @pytest.mark.parametrize(
     "call,needle",
     [

@@ -433,6 +433,10 @@ class Controller:
 
     def __init__(self, robot: MobileManipulator, path: Path, config: ControllerConfig,
                  obstacles: list[Obstacle] | None = None):  # fmt: skip
+        for name, value, kind in (("robot", robot, MobileManipulator), ("path", path, Path),
+                                  ("config", config, ControllerConfig)):  # fmt: skip
+            if not isinstance(value, kind):
+                raise ConfigError(name, value, f"expected a {kind.__name__}")
         if path.dim != robot.p:
             raise ConfigError("path", path, f"a path in R^{robot.p}, the robot's output dimension",
                               f"a path in R^{path.dim}")  # fmt: skip

@@ -37,6 +37,8 @@ def make_robot(
     each) to a torque-driven arm (URDFs rarely carry it; a link with almost no inertia
     otherwise makes the dynamics stiff, and one with none makes M singular, which is refused).
     """
+    if mount is not None and not isinstance(mount, Mount):
+        raise RobotError("mount", mount, "expected a Mount(x, y, z, yaw) [m, m, m, rad]")
     if arm is not None and urdf is not None:
         raise RobotError("arm", detail=f"give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
     if arm is None and urdf is None:
