@@ -237,8 +237,9 @@ def test_a_spherical_joint_inside_the_chain_is_refused_by_name(tmp_path):
         Arm.from_urdf(urdf, "tool")
 
 
-def _three_joint_urdf(limits: str = 'lower="-2.5" upper="2.5"', last_mass: float = 0.5,
-                      effort: float = 50.0) -> str:
+def _three_joint_urdf(
+    limits: str = 'lower="-2.5" upper="2.5"', last_mass: float = 0.5, effort: float = 50.0
+) -> str:
     """A lift, a yaw and an elbow; the elbow's limits and its link's mass as given."""
     inertia = 0.01 * last_mass
     return f"""<robot name="three">
