@@ -312,6 +312,8 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "duration=inf"], {}, "duration: got inf; expected a positive number"),
     ("refused", ["--set", "controller.speed=nan"], {}, "controller.speed: got nan"),
     ("refused", ["--set", "robot.output_dim=2.5"], {}, "robot.output_dim: got 2.5"),
+    # silently ignored before: the parents are resolved before --set applies
+    ("refused", ["--set", "extends=example1"], {}, "--set extends: a scenario's parent cannot"),
     # tracebacks before: scenario files
     ("files", ["{tmp}/self.toml"], {"self.toml": 'extends = "self.toml"\n'}, "extends itself"),
     (

@@ -197,6 +197,10 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
         parts = key.split(".")
         if not all(parts):
             raise ScenarioError(f"--set: got key {key!r}; expected a key such as controller.rho")
+        if parts == ["extends"]:  # (the parents are read before --set applies)
+            raise ScenarioError("--set extends: a scenario's parent cannot be set on the "
+                                "command line; write a file with extends = ... and the keys "
+                                "to change")  # fmt: skip
         try:
             value = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError as exc:
