@@ -438,7 +438,8 @@ class Controller:
             if not isinstance(value, kind):
                 raise ConfigError(name, value, f"expected a {kind.__name__}")
         if path.dim != robot.p:
-            raise ConfigError("path", path, f"a path in R^{robot.p}, the robot's output dimension",
+            raise ConfigError("path", path, f"expected a path in R^{robot.p}, the robot's output "
+                              f"dimension p (output_dim): {robot.p} coordinates a waypoint",
                               f"a path in R^{path.dim}")  # fmt: skip
         self.robot, self.path, self.config = robot, path, config
         n, ni = robot.n, robot.n_inputs
