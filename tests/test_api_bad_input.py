@@ -145,6 +145,14 @@ def test_the_controller_refuses_arguments_of_the_wrong_kind_by_name(robot, path)
         assert needle in str(info.value) and isinstance(info.value, ValueError)
 
 
+def test_a_path_of_another_dimension_than_the_output_says_what_it_expected(robot):
+    config = ControllerConfig(speed=0.1, rho=-10.0, weights=[20.0] * 4 + [0.1, 0.1])
+    flat = Path.from_waypoints([[0.0, 0.0], [1.0, 0.5], [2.0, 0.0]])
+    with pytest.raises(PathfollowError, match=r"^path: got a path in R\^2; expected a path in "
+                       r"R\^3, the robot's output dimension p \(output_dim\)"):  # fmt: skip
+        Controller(robot, flat, config)
+
+
 def test_make_robot_refuses_a_mount_that_is_not_one():
     from pathfollow.robot import make_robot
 
