@@ -213,7 +213,8 @@ def scenario_text(arm: str, base: str, kind: str, pts: list, closed: bool,
     wheelbase = "wheelbase = 0.8\n" if base == "car-like" else ""
     return (
         f'name = "zoo-{arm}-{base}-{kind}"\nduration = {DURATION_S}\nsettle_s = {SETTLE_S}\n'
-        f'log_rate = 50.0\n\n[robot]\narm = "{arm}"\nee_frame = "{ARMS[arm]}"\nbase = "{base}"\n'
+        f"log_rate = {1000.0 if plant == 'mujoco' else 50.0}\n\n"
+        f'[robot]\narm = "{arm}"\nee_frame = "{ARMS[arm]}"\nbase = "{base}"\n'
         f"{mount}{wheelbase}\n[path]\nwaypoints = [\n{rows},\n]\nclosed = {str(closed).lower()}\n"
         f"{frame}" + ('\n[plant]\nengine = "mujoco"\n' if plant == "mujoco" else "")
     )
@@ -280,9 +281,11 @@ def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal
 
 def excess_shares(result) -> dict[str, float]:
     """Each kind of limit's largest excess over the run, as a share of the limit (0 where
-    nothing passes): a joint's velocity over its velocity limit, its position beyond its
-    interval over the interval's width, its input beyond a bound over that bound, the base's
-    speeds over theirs. Limits that are infinite are left out."""
+    nothing passes), over the logged rows (a MuJoCo cell logs every period, 1 kHz, so that
+    none is missed; the summary's absolute figures count every period whatever the rate):
+    a joint's velocity over its velocity limit, its position beyond its interval over the
+    interval's width, its input beyond a bound over that bound, the base's speeds over
+    theirs. Limits that are infinite are left out."""
     hard, robot = result.hard_limits, result.robot
     n, db = robot.n, robot.base.delta_b
     q, dq, u = result.block("q"), result.block("dq"), result.block("u")[:, :n]

@@ -533,6 +533,8 @@ class Controller:
         lay = self._layout
         self.sent = SentInputs(self._output[lay.u_m], self._output[lay.gamma_b],
                                self._output[lay.gamma_s])  # fmt: skip
+        #: u = (u_m, u_b, γ_s) of the last step, eq. (33)'s input: a view each step overwrites
+        self.last_u = self._output[lay.u]
         self._law_terms = robot.arm.law_terms
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         # what the compiled law leaves out: the tracker's branch, the obstacles' check

@@ -207,7 +207,11 @@ def limit_violations(result: Result) -> dict[str, float]:
     """How far the run went past each kind of hard limit, at most (0 when they held), each
     in its own unit: joint positions [rad or m], velocities [rad/s or m/s], the arm's inputs
     [V or N·m], and the base's (γ_b [m/s, rad/s], γ̇_b [m/s², rad/s²], ψ [rad], γ_s [rad/s])
-    together. Position limits are the model's (or ``[limits] joint_position_deg``)."""
+    together. Position limits are the model's (or ``[limits] joint_position_deg``).
+
+    Each figure is the larger of the logged rows' and every control period's
+    (``result.period_excess``, :mod:`pathfollow.sim.violations`): an excess between two
+    logged rows counts too."""
     robot, hard = result.robot, result.hard_limits
     n, db, ds = robot.n, robot.base.delta_b, robot.base.delta_s
     arm = robot.arm
@@ -234,6 +238,11 @@ def limit_violations(result: Result) -> dict[str, float]:
         base.append(_over(np.abs(result.block("psi")) - hard.psi_limit))
         base.append(_over(np.abs(u[:, n + db :]) - hard.gamma_s_max))
     out["base_limit_violation_max"] = max(base)
+    if result.period_excess is not None:
+        from .violations import KINDS
+
+        for key, value in zip(KINDS, result.period_excess, strict=True):
+            out[key] = max(out[key], float(value))
     return out
 
 

@@ -75,6 +75,9 @@ class Result:
     #: the obstacles the controller kept clear of (:mod:`pathfollow.control.obstacles`)
     obstacles: list[Obstacle] = field(default_factory=list)
     obstacle_data: ObstacleData | None = None
+    #: the largest excess over each kind of hard limit at any control period, logged or not
+    #: (:mod:`pathfollow.sim.violations`, in its ``KINDS`` order), or None
+    period_excess: np.ndarray | None = None
 
     @property
     def truth_is_logged(self) -> bool:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ..compiled import bind
 from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
 from ..errors import ConfigError
 from ..robot.model import RobotState
@@ -30,6 +31,7 @@ from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
 from .result import Result, column_names
 from .sensing import SensingConfig, Sensors
+from .violations import excess_work, track_excess
 
 if TYPE_CHECKING:
     from ..estimation import EstimationConfig, Estimator
@@ -55,6 +57,10 @@ class _Log:
         self.yaw_variation = 0.0
         sl = controller.diagnostics_slices
         self.in_tube_index, self._margin = sl["in_tube"].start, sl["tube_margin"].start
+        #: the largest excess over each kind of hard limit at any control period
+        #: (:mod:`pathfollow.sim.violations`), or None without hard limits
+        hard = controller.hard_limits
+        self.excess = None if hard is None else excess_work(hard, controller.gains.rho)
 
     def record(self, k: int, t: float, diag, X, gamma_b, u) -> bool:
         """Log step k if due; False when the output has left the tube (the run ends there,
@@ -211,6 +217,7 @@ def simulate(
         disturbance=disturbance if disturbances is not None else None,
         obstacles=controller.obstacles,
         obstacle_data=controller.obstacle_data,
+        period_excess=None if log.excess is None else log.excess.largest.copy(),
     )
 
 
@@ -229,6 +236,9 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
     in_tube, theta = log.in_tube_index, lay.theta
     gamma_now = controller.state.arrays.gamma_b  # advanced in place by each step
     gamma_before = gamma_now.copy()
+    u_now, excess = controller.last_u, log.excess  # every period's excess over the limits
+    track = None if excess is None else bind(track_excess, excess, X, u_now, gamma_before,
+                                             loose=(1, 2, 3))  # fmt: skip
     sent = controller.sent  # views each step overwrites
     u_m, gamma_b_sent, gamma_s = sent
     now = X.copy()  # the plant's state, copied in each step, and the measurement's views of it
@@ -253,6 +263,8 @@ def _held_loop(controller: Controller, plant: Plant, X: np.ndarray, dt: float, l
                 log.reason += f" ({plant.failure})"
             return
         log.step_seconds.append(time.perf_counter() - start)
+        if track is not None:
+            track(excess, X, u_now, gamma_before)
         if k % log.every == 0 or k == log.steps or command.record[in_tube] < 0.5:
             if not log.record(k, t, command.diagnostics, X, gamma_before, command.u):
                 return
@@ -307,6 +319,8 @@ def _continuous_loop(controller: Controller, plant: ContinuousPlant, X: np.ndarr
         if not np.all(np.isfinite(command.diagnostics)):
             log.reason = f"state not finite at t = {t:.3f} s"
             return
+        if log.excess is not None:  # (no bound kernel: this loop is for analysis, not speed)
+            track_excess(log.excess, Z[:nx], command.u, Z[at_gamma])
         if not log.record(k, t, command.diagnostics, Z[:nx], Z[at_gamma], command.u):
             return
         if k == log.steps:
