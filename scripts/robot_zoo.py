@@ -326,6 +326,21 @@ def _engine_cell(arm: str, base: str, kind: str, result) -> Cell:
     return cell
 
 
+def merged(old: str, new: str) -> str:
+    """The table ``old`` with the rows of ``new``'s cells (arm, base, path) replaced in place
+    and its other rows kept, so that a run of a few arms (``--only``) updates just those."""
+
+    def key(row: str) -> tuple[str, ...]:
+        return tuple(c.strip() for c in row.strip().strip("|").split("|")[:3])
+
+    fresh = {key(r): r for r in new.strip().splitlines()[2:]}
+    rows = [r for r in old.strip().splitlines() if r.startswith("|")]
+    if len(rows) < 2:
+        return new.strip()
+    kept = [fresh.pop(key(r), r) for r in rows[2:]]
+    return "\n".join(new.strip().splitlines()[:2] + kept + list(fresh.values()))
+
+
 def table(cells: list[Cell], plant: str = "nominal") -> str:
     passed = "limits passed by [% of the limit]" if plant == "mujoco" else "limits passed by"
     lines = [f"| arm | base | path | outcome | cross-track max [mm] | speed error rms [mm/s] "
@@ -364,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
         doc = DOCS.read_text()
         begin, end = (MUJOCO_BEGIN, MUJOCO_END) if args.plant == "mujoco" else (BEGIN, END)
         start, stop = doc.index(begin) + len(begin), doc.index(end)
-        DOCS.write_text(doc[:start] + "\n" + text + "\n" + doc[stop:])
+        DOCS.write_text(doc[:start] + "\n" + merged(doc[start:stop], text) + "\n" + doc[stop:])
     return 0
 
 

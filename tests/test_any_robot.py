@@ -329,3 +329,21 @@ def test_a_joint_named_like_a_link_does_not_stop_the_reduction():
         pin.framesForwardKinematics(full, data, qf)
         np.testing.assert_allclose(arm.pose(q)[0], data.oMf[tool].translation, atol=1e-12)
     assert sum(f.name == "gripper" for f in arm.model.frames) >= 1  # its names are back
+
+
+def test_the_ur3_of_example_robot_data_is_a_ur3():
+    """example-robot-data 5.0.0 maps "ur3" to the UR5's loader: the arm asked for by name is
+    the arm built, whatever that table says."""
+    import pinocchio as pin
+
+    from pathfollow.robot.arm import Arm
+
+    reach = {}
+    for name in ("ur3", "ur5"):
+        arm = Arm.from_example_robot_data(name, "tool0")
+        data = arm.model.createData()
+        pin.framesForwardKinematics(arm.model, data, pin.neutral(arm.model))
+        reach[name] = float(np.linalg.norm(data.oMf[arm.frame_id].translation))
+        assert arm.model.name == name
+    # the UR3's links: 0.244 + 0.213 m along the arm at zero angles, the UR5's 0.425 + 0.392
+    assert reach["ur3"] < 0.7 * reach["ur5"]

@@ -123,3 +123,13 @@ def test_a_joint_driven_past_its_velocity_limit_by_its_neighbours_is_held():
     assert s["termination"] == "completed"
     assert s["joint_velocity_violation_max"] == 0.0
     assert s["joint_limit_violation_max"] == 0.0
+
+
+def test_a_run_of_a_few_arms_updates_only_their_rows():
+    head = "| arm | base | path | outcome |\n|---|---|---|---|"
+    old = f"\n{head}\n| ur3 | omni | loop | a |\n| ur5 | omni | loop | b |\n"
+    new = f"{head}\n| ur3 | omni | loop | c |\n| z1 | fixed | loop | d |"
+    assert robot_zoo.merged(old, new).splitlines() == [
+        *head.splitlines(), "| ur3 | omni | loop | c |", "| ur5 | omni | loop | b |",
+        "| z1 | fixed | loop | d |",
+    ]  # fmt: skip

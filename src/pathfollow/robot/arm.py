@@ -100,6 +100,18 @@ def example_robot_names() -> list[str]:
     return sorted(erd.ROBOTS)
 
 
+def _example_loader(name: str):
+    """example-robot-data's loader class of ``name``, with its table's known slip corrected:
+    5.0.0 maps ``"ur3"`` to the UR5's loader, so that ``erd.load("ur3")`` is a UR5 (a 0.425 m
+    upper arm instead of the UR3's 0.244 m) under the UR3's name."""
+    import example_robot_data as erd
+
+    loaders = erd.robots_loader
+    if name == "ur3" and erd.ROBOTS[name] is getattr(loaders, "UR5Loader", None):
+        return loaders.UR3Loader
+    return erd.ROBOTS[name]
+
+
 class Arm:
     """A fully actuated serial arm, seen from its root (the mount on the base).
 
@@ -148,9 +160,7 @@ class Arm:
         if name not in names:
             raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; robots are "
                              + ", ".join(names))  # fmt: skip
-        import example_robot_data as erd
-
-        wrapper = erd.load(name)
+        wrapper = _example_loader(name)(verbose=False).robot
         model = wrapper.model
         arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
         arm.reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)
