@@ -214,6 +214,9 @@ def test_the_path_refuses_bad_waypoints_by_name(kwargs, needle):
         ({"log_rate": -5.0}, "log_rate: got -5.0"),
         ({"log_rate": 5000.0}, "log_rate: got 5000.0; expected at most control_rate"),
         ({"duration": "1"}, "duration: got '1'"),
+        ({"duration": 1e300}, "duration: got 1e+300; at control_rate = 1000 Hz that is 1e+303"),
+        ({"duration": 1e300, "control_rate": 1e300}, "that is inf control steps; expected at"),
+        ({"control_rate": 1e12, "log_rate": 1.0}, "duration: got 1; at control_rate = 1e+12 Hz"),
     ],
 )
 def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):

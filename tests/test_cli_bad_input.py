@@ -268,6 +268,19 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "log_rate=300"], {}, "log_rate: got 300; expected control_rate"),
     (
         "refused",
+        ["--set", "duration=1e300"],
+        {},
+        "duration, control_rate: got 1e+300 s at 1000 Hz = 1e+303 control steps; expected at "
+        "most 1e+08",
+    ),
+    (
+        "refused",
+        ["--set", "control_rate=1e9"],
+        {},
+        "duration, control_rate: got 60 s at 1e+09 Hz = 6e+10 control steps; expected at most",
+    ),
+    (
+        "refused",
         ["--set", "duration=0.0005"],
         {},
         "duration: got 0.0005; expected at least one control period",

@@ -133,6 +133,46 @@ def test_a_divergence_before_the_first_row_still_leaves_its_folder(tmp_path):
     assert "stopped early" in proc.stdout
 
 
+def test_a_speed_the_robot_cannot_make_ends_as_diverged_not_completed(tmp_path):
+    """η2ref = 1e9 m/s on the paper robot (its ideal base unbounded): the state runs away
+    while staying finite; the run must not say "completed" with figures of 1e40 mm."""
+    out = tmp_path / "run"
+    proc = cli("simulate", "example1", "--out", str(out), "--quiet", "--set", "duration=2",
+               "--set", "controller.speed=1e9")  # fmt: skip
+    assert proc.returncode == 3, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"].startswith("diverged at t = ")
+    assert "farther than 100 m + 10 × its start's 0.25 m" in summary["termination"]
+    assert summary["simulated_s"] < 0.1
+
+
+def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged():
+    """The plant's base is carried 1 km away at t = 0.5 s (finite, but no following gets
+    there): the run stops at the next logged row, which it keeps, and says how far."""
+    from pathfollow.sim.plant import NominalPlant
+
+    scenario = load_scenario("example1", ["duration=2.0"])
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+
+    class Carried(NominalPlant):
+        calls = 0
+
+        def advance(self, dt, u_m, gamma_b, gamma_s):
+            self.calls += 1
+            X = super().advance(dt, u_m, gamma_b, gamma_s)
+            if self.calls == 500:
+                X[self.layout.base.start] += 1000.0  # X is the plant's own state
+            return X
+
+    result = simulate(controller, scenario.initial_state(robot, controller), 2.0,
+                      plant=Carried(robot))  # fmt: skip
+    assert result.termination.startswith("diverged at t = 0.500 s (the output 1e+03 m")
+    assert result.t[-1] == pytest.approx(0.5)
+    assert np.linalg.norm(result.block("xi1")[-1]) > 999.0
+    assert result.summary()["diagnosis"][0].startswith("stopped early: diverged")
+
+
 def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
     """Whatever goes wrong after the run started (here the plant raises at t = 0.5 s),
     what was logged is kept and the termination says why."""

@@ -126,6 +126,7 @@ def _reason(row: dict[str, Any]) -> str:
     """A short class of why a start did not converge."""
     text = str(row.get("reason", ""))
     for needle, label in (("left the tube", "left the tube"), ("not finite", "diverged"),
+                          ("diverged", "diverged"),
                           ("rank loss", "rank loss of β"), ("limits", "input limits"),
                           ("cross-track", "did not settle"), ("speed error", "did not settle"),
                           ("Error", "error")):  # fmt: skip

@@ -32,6 +32,7 @@ from ..settings import EXPECTED, SCALAR, from_scenario, is_number, scenario_keys
 from ..sim.disturbance import DisturbanceConfig
 from ..sim.mujoco_plant import PlantConfig, check_timestep
 from ..sim.sensing import SensingConfig
+from ..sim.simulate import MAX_CONTROL_STEPS
 
 # key -> (kind, default, meaning), kinds as in pathfollow.settings.EXPECTED: the keys that no
 # configuration dataclass declares (those follow, from CONFIGS)
@@ -568,6 +569,13 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     if duration < period * (1 - 1e-9):
         raise ScenarioError(f"duration: got {shown(duration)}; expected at least one control "
                             f"period, 1/control_rate = {period:g} s")  # fmt: skip
+    steps = duration * rate
+    if steps > MAX_CONTROL_STEPS:
+        raise ScenarioError(
+            f"duration, control_rate: got {duration:g} s at {rate:g} Hz = "
+            f"{steps:.3g} control steps; expected at most {MAX_CONTROL_STEPS:.0e} "
+            "(about 28 h at 1 kHz): shorten the run or lower control_rate"
+        )
     if top["log_rate"] > rate * (1 + 1e-9):
         raise ScenarioError(
             f"log_rate: got {shown(top['log_rate'])}; expected at most "

@@ -37,6 +37,12 @@ if TYPE_CHECKING:
     from ..estimation import EstimationConfig, Estimator
 
 
+RUNAWAY_M, RUNAWAY_FACTOR = 100.0, 10.0
+"""A run has diverged when its output is farther from the path than RUNAWAY_M [m] plus
+RUNAWAY_FACTOR times the start's cross-track distance: no robot this models gets there by
+following, and a run past it would report figures of 1e40 mm as a completed run."""
+
+
 class _Log:
     """The run's rows (t, diagnostics, X, γ_b, u, the true output), every ``every``-th step
     and the last; the yaw's total variation; the step times; and why the run ended.
@@ -57,6 +63,9 @@ class _Log:
         self.yaw_variation = 0.0
         sl = controller.diagnostics_slices
         self.in_tube_index, self._margin = sl["in_tube"].start, sl["tube_margin"].start
+        self._xi1 = sl["xi1"]
+        #: the cross-track error [m] past which the run has diverged (set at the first row)
+        self.runaway_m = math.inf
         #: the largest excess over each kind of hard limit at any control period
         #: (:mod:`pathfollow.sim.violations`), or None without hard limits
         hard = controller.hard_limits
@@ -70,6 +79,16 @@ class _Log:
         if logging and not np.isfinite(X).all():
             self.reason = f"state not finite at t = {t:.3f} s"
             return False
+        if logging:
+            cross = float(np.linalg.norm(diag[self._xi1]))
+            if k == 0:
+                self.runaway_m = RUNAWAY_M + RUNAWAY_FACTOR * cross
+            elif not cross <= self.runaway_m:  # (a NaN too) the figures after this are noise
+                self.reason = (f"diverged at t = {t:.3f} s (the output {cross:.3g} m from its "
+                               f"path, farther than {RUNAWAY_M:g} m + {RUNAWAY_FACTOR:g} × its "
+                               f"start's {(self.runaway_m - RUNAWAY_M) / RUNAWAY_FACTOR:.3g} m)")  # fmt: skip
+                self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output(diag))))
+                return False
         if logging:
             self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output(diag))))
         if diag[self.in_tube_index] < 0.5:
@@ -92,6 +111,11 @@ class _Log:
         if k % self.report_every == 0 and self.progress is not None:
             self.progress(k / self.steps)
         return True
+
+
+MAX_CONTROL_STEPS = 100_000_000
+"""The most control steps one run may take: about 28 h of simulated time at 1 kHz, half an hour
+or more of computing; a larger product of duration and control_rate is a typo, not a run."""
 
 
 def simulate(
@@ -138,7 +162,13 @@ def simulate(
         raise ConfigError("plant", plant, "expected a Plant (reset, advance, state, "
                           "tool_position, layout, failure)", type(plant).__name__)  # fmt: skip
     dt = 1.0 / control_rate
-    steps = round(duration * control_rate)
+    periods = duration * control_rate  # may be inf for two huge finite numbers
+    if periods > MAX_CONTROL_STEPS:
+        raise ConfigError("duration", duration, f"at control_rate = {control_rate:g} Hz that is "
+                          f"{periods:.3g} control steps; expected at most "
+                          f"{MAX_CONTROL_STEPS:.0e} (about 28 h at 1 kHz)",
+                          f"{duration:g}")  # fmt: skip
+    steps = round(periods)
     if steps < 1:
         raise ConfigError("duration", duration, "expected at least one control period, "
                           f"1/control_rate = {dt:g} s", repr(duration))  # fmt: skip
