@@ -84,9 +84,10 @@ class _Log:
             if k == 0:
                 self.runaway_m = RUNAWAY_M + RUNAWAY_FACTOR * cross
             elif not cross <= self.runaway_m:  # (a NaN too) the figures after this are noise
+                start = (self.runaway_m - RUNAWAY_M) / RUNAWAY_FACTOR
                 self.reason = (f"diverged at t = {t:.3f} s (the output {cross:.3g} m from its "
                                f"path, farther than {RUNAWAY_M:g} m + {RUNAWAY_FACTOR:g} × its "
-                               f"start's {(self.runaway_m - RUNAWAY_M) / RUNAWAY_FACTOR:.3g} m)")  # fmt: skip
+                               f"start's {start:.3g} m)")  # fmt: skip
                 self.rows.append(np.concatenate(([t], diag, X, gamma_b, u, self.true_output(diag))))
                 return False
         if logging:
