@@ -510,6 +510,24 @@ class Controller:
                 f" for η1 in [{start:.3f}, {stop:.3f}] m: move the obstacle or the path",
             )
         self.limit_names += pair_names(self.obstacles, n)
+        #: what the controller changed of what it was asked, in words (the run's diagnosis)
+        self.notes: list[str] = []
+        #: the most η2ref may ask [m/s]: what the base can carry (:func:`base_capacity`)
+        self.speed_cap = math.inf
+        if self.hard_limits.enabled and self.reference.kind == FOLLOW_PATH and robot.p <= 3:
+            self.speed_cap = base_capacity(base, self.hard_limits.gamma_max)
+            asked = float(np.max(np.abs(self.reference.profile_v)))
+            if asked > self.speed_cap:
+                t, v = capped_profile(self.reference.profile_t, self.reference.profile_v,
+                                      self.speed_cap)  # fmt: skip
+                self.reference = self.reference._replace(profile_t=t, profile_v=v)
+                self.notes.append(
+                    f"controller.speed asks up to {asked:g} m/s; the base's speed bounds carry "
+                    f"the tool at most {self.speed_cap:.3g} m/s along the path (limits."
+                    "base_speed, less limits.velocity_margin), so η2ref is held to that "
+                    "(faster, the arm runs ahead of the base until a limit pushes the tool off "
+                    "the path)"
+                )
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv,
@@ -818,6 +836,40 @@ def _reference(config: ControllerConfig, path: Path) -> Reference:
     if not path.closed:
         return Reference(times, speeds, STOP_AT_END, float(path.length), 0.0, kind)
     return Reference(times, speeds, CRUISE, 0.0, 0.0, kind)
+
+
+def base_capacity(base, gamma_max: np.ndarray) -> float:
+    """The fastest the base carries the tool along any horizontal direction [m/s], each γ_b
+    within ±``gamma_max``: max over unit t of Σ_j |t · Σ_j| γ_max,j, Σ_j the body-frame
+    translation of γ_b's j-th entry (eq. 8's Σ(ψ) at ψ = 0; a turn adds no speed a loop can
+    keep). inf for a base that is fixed or has an unbounded translation."""
+    if base.delta_b == 0:
+        return math.inf
+    S, _ = base.sigma(np.zeros(base.delta_s))
+    moves = np.abs(S[:2]).sum(axis=0) > 0.0  # the entries that translate the base
+    if np.any(~np.isfinite(gamma_max[moves])):
+        return math.inf
+    theta = np.linspace(0.0, math.pi, 721)
+    t = np.stack((np.cos(theta), np.sin(theta)))
+    reach = np.abs(t.T @ S[:2, moves]) @ gamma_max[moves]
+    return float(reach.max())
+
+
+def capped_profile(
+    times: np.ndarray, speeds: np.ndarray, cap: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The piecewise-linear profile (times [s], speeds [m/s]) clipped to ±cap, exactly: a knot
+    is added where a segment crosses ±cap."""
+    t_out, v_out = [float(times[0])], [float(np.clip(speeds[0], -cap, cap))]
+    for t0, t1, v0, v1 in zip(times[:-1], times[1:], speeds[:-1], speeds[1:], strict=True):
+        crossings = [t0 + (level - v0) / (v1 - v0) * (t1 - t0) for level in (cap, -cap)
+                     if (v0 - level) * (v1 - level) < 0.0]  # fmt: skip
+        for tc in sorted(crossings):
+            t_out.append(float(tc))
+            v_out.append(float(np.clip(v0 + (v1 - v0) * (tc - t0) / (t1 - t0), -cap, cap)))
+        t_out.append(float(t1))
+        v_out.append(float(np.clip(v1, -cap, cap)))
+    return np.array(t_out), np.array(v_out)
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:

@@ -10,6 +10,7 @@ shows as error; only with exact sensing on the controller's own model are the tw
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -67,9 +68,8 @@ def summary(result: Result) -> dict[str, Any]:
         else None,
         "base_yaw_total_variation": float(result.base_yaw_total_variation),
         **violations,
-        "speed_limited_fraction": float(np.mean(result["speed_limited"][ss] > 0.5))
-        if ss.any()
-        else 0.0,
+        "speed_limited_fraction": float(np.mean(speed_limited(result)[ss])) if ss.any() else 0.0,
+        "speed_cap": result.speed_cap if math.isfinite(result.speed_cap) else None,
         "path_deviation_max": path_deviation_max(result, cross),
         "obstacle_clearance_min": float(obstacle_clearance(result).min())
         if result.obstacles and logged
@@ -250,6 +250,26 @@ def _over(excess: np.ndarray) -> float:
     """The largest positive entry (0 if none; an infinite limit gives −inf, not counted)."""
     finite = excess[np.isfinite(excess)]
     return float(max(finite.max(), 0.0)) if finite.size else 0.0
+
+
+def speed_limited(result: Result) -> np.ndarray:
+    """Where a limit held η2 back: the limits' QP relaxed η's row, or η2ref was held to the
+    speed the base can carry (:attr:`Result.speed_cap`) below the speed asked."""
+    slowed = result["speed_limited"] > 0.5
+    cap = result.speed_cap
+    if math.isfinite(cap):
+        times, speeds = _asked(result.config.speed)
+        asked = np.interp(result.t, times, speeds)  # (held past its ends, as the step does)
+        slowed |= (np.abs(asked) > cap) & (np.abs(result["eta2_ref"]) >= cap * (1 - 1e-9))
+    return slowed
+
+
+def _asked(speed) -> tuple[np.ndarray, np.ndarray]:
+    """The speed profile as configured (a number or rows [t, v])."""
+    if isinstance(speed, int | float):
+        return np.array([0.0]), np.array([float(speed)])
+    rows = np.asarray(speed, dtype=float)
+    return rows[:, 0], rows[:, 1]
 
 
 def _slowdown(result: Result) -> str | None:

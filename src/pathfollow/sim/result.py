@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
@@ -70,6 +71,9 @@ class Result:
     #: and the name of each of its rows (the ``binding_limit`` column indexes them)
     hard_limits: HardLimits | None = None
     limit_names: list[str] = field(default_factory=list)
+    #: the most η2ref asked [m/s]: the speed the base carries the tool at
+    #: (:attr:`pathfollow.control.Controller.speed_cap`; inf for none)
+    speed_cap: float = math.inf
     #: what disturbed the plant (:class:`~pathfollow.sim.disturbance.DisturbanceConfig`)
     disturbance: DisturbanceConfig | None = None
     #: the obstacles the controller kept clear of (:mod:`pathfollow.control.obstacles`)

@@ -240,6 +240,8 @@ def simulate(
         control_rate=control_rate,
         duration=duration,
         termination=log.reason,
+        notes=list(controller.notes),
+        speed_cap=controller.speed_cap,
         base_yaw_total_variation=log.yaw_variation,
         step_seconds=np.array(log.step_seconds),
         continuous=continuous,
