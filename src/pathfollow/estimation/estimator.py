@@ -190,7 +190,7 @@ class Estimator:
         )  # fmt: skip
         self._bundle = _new_bundle(self._joints, self._pose, self._params, self._drive)
         self._model_needed = self._kalman or self.delay > 0
-        self._kernels: Any = None
+        self._period: Any = None  # one period of update(), bound at the first (_bind)
         self._no_fix, self._no_rate = np.zeros(3), np.zeros(n)
         self.estimate = RobotState(self._joints.q, self._joints.v, self._pose.now,
                                    self._pose.psi_now)  # fmt: skip
@@ -211,26 +211,43 @@ class Estimator:
                gamma_s: np.ndarray) -> RobotState:  # fmt: skip
         """The estimate now, from the readings just received (of ``latency`` ago) and the
         commands sent over the last period (u_m, γ_b, γ_s)."""
-        j, r = self._joints, readings
         if self._k == 0:
-            self._start(r)
+            self._start(readings)
             return self.estimate
-        fix = self._no_fix if r.fix is None else r.fix
-        dq = self._no_rate if r.dq is None else r.dq
-        bundle = self._bundle
-        args = (bundle, self._data.ddq, r.q, dq, r.dq is not None, r.odometry, float(r.gyro),
-                fix, r.fix is not None, r.exact_pose, r.psi, gamma_b, gamma_s, self._k)  # fmt: skip
-        if self._kernels is None:  # bound to the argument types once
-            loose = (2, 3, 5, 7, 10, 11, 12)  # the readings' and the commands' arrays
-            self._kernels = (bind(drive_torque, bundle, u_m, loose=(1,)),
-                             bind(estimate_step, *args, loose=loose))  # fmt: skip
-        torque, step = self._kernels
-        if self._model_needed:  # the model's acceleration over the last period, at its start
-            torque(bundle, u_m)
-            self._aba(self._model, self._data, j.q, j.v, self._drive.tau, self._world)
-        step(*args)
+        if self._period is None:  # bound to the argument types once
+            self._period = self._bind(readings, u_m, gamma_b, gamma_s)
+        self._period(readings, u_m, gamma_b, gamma_s, self._k)
         self._k += 1
         return self.estimate
+
+    def _bind(self, readings: Readings, u_m: np.ndarray, gamma_b: np.ndarray,
+              gamma_s: np.ndarray) -> Any:  # fmt: skip
+        """One period of :meth:`update` with everything it reads bound once (its kernels to
+        these arguments' types, Pinocchio's buffers as views): a step pays for its
+        arguments only (the benchmark's estimator update, 5.0 µs before, most of it glue)."""
+        bundle, no_fix, no_rate = self._bundle, self._no_fix, self._no_rate
+        aba, model, data, world = self._aba, self._model, self._data, self._world
+        q, v, tau, ddq = self._joints.q, self._joints.v, self._drive.tau, data.ddq  # (views)
+        r = readings
+        args = (bundle, ddq, r.q, no_rate if r.dq is None else r.dq, r.dq is not None,
+                r.odometry, float(r.gyro), no_fix if r.fix is None else r.fix, r.fix is not None,
+                r.exact_pose, r.psi, gamma_b, gamma_s, self._k)  # fmt: skip
+        loose = (2, 3, 5, 7, 10, 11, 12)  # the readings' and the commands' arrays
+        torque = bind(drive_torque, bundle, u_m, loose=(1,))
+        step = bind(estimate_step, *args, loose=loose)
+        model_needed = self._model_needed
+
+        def period(r: Readings, u_m: np.ndarray, gamma_b: np.ndarray, gamma_s: np.ndarray,
+                   k: int) -> None:  # fmt: skip
+            if model_needed:  # the model's acceleration over the last period, at its start
+                torque(bundle, u_m)
+                aba(model, data, q, v, tau, world)
+            dq, fix = r.dq, r.fix
+            step(bundle, ddq, r.q, no_rate if dq is None else dq, dq is not None, r.odometry,
+                 float(r.gyro), no_fix if fix is None else fix, fix is not None, r.exact_pose,
+                 r.psi, gamma_b, gamma_s, k)  # fmt: skip
+
+        return period
 
     def _start(self, r: Readings) -> None:
         j, p = self._joints, self._pose
