@@ -144,6 +144,9 @@ def test_a_speed_the_robot_cannot_make_ends_as_diverged_not_completed(tmp_path):
     assert summary["termination"].startswith("diverged at t = ")
     assert "farther than 100 m + 10 × its start's 0.25 m" in summary["termination"]
     assert summary["simulated_s"] < 0.1
+    slowed = [line for line in summary["diagnosis"] if line.startswith("a limit slowed")]
+    assert slowed and slowed[0].endswith("none by name: the barriers themselves gave way "
+                                         "(limit_stage 4 or 5)")  # fmt: skip
 
 
 def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged():

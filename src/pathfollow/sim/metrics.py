@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..control.constrained import LIMITS_SOFT
 from .result import Result
 
 #: a steady cross-track error above this is reported in the diagnosis [m]
@@ -281,7 +282,12 @@ def _slowdown(result: Result) -> str | None:
     rows = result["binding_limit"][slowed].astype(int)
     rows = rows[rows >= 0]
     first = int(np.argmax(slowed))
-    name = result.limit_names[int(np.bincount(rows).argmax())] if len(rows) else "a limit"
+    if len(rows):
+        name = result.limit_names[int(np.bincount(rows).argmax())]
+    elif np.any(result["limit_stage"][slowed] >= LIMITS_SOFT):
+        name = "none by name: the barriers themselves gave way (limit_stage 4 or 5)"
+    else:
+        name = "none by name"
     line = (f"a limit slowed the output along the path in {100 * np.mean(slowed):.0f} % of the "
             f"logged instants, first at η1 = {eta[first]:.3f} m (t = {t[first]:.2f} s); the "
             f"binding limit most of that time: {name}")  # fmt: skip
