@@ -228,6 +228,14 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
     assert needle in str(info.value)
 
 
+@pytest.mark.parametrize("base", [[2e6, 0.0, 0.0], [0.0, -1e300, 0.0]])
+def test_simulate_refuses_a_base_beyond_a_path_s_coordinates(robot, path, base):
+    controller = _controller(robot, path)
+    state = Measurement(GOOD_Q, np.zeros(4), np.array(base))
+    with pytest.raises(PathfollowError, match=r"^initial.base: got .*; expected a position within"):
+        simulate(controller, state, 1.0)
+
+
 @pytest.mark.parametrize("disturbance", [[0.0, 0.0, 0.0, 0.0], np.zeros(3), np.zeros(4, int)])
 def test_a_bad_disturbance_is_refused_by_name_and_changes_nothing(robot, path, disturbance):
     controller = _controller(robot, path)

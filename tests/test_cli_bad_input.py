@@ -268,6 +268,18 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "log_rate=300"], {}, "log_rate: got 300; expected control_rate"),
     (
         "refused",
+        ["--set", "initial.ee_xy=[1e9, 0.0]"],
+        {},
+        "initial.ee_xy: got [1000000000.0, 0.0]; expected a position within ±1e+06 m",
+    ),
+    (
+        "refused",
+        ["--set", "initial.base=[0.0, -2e6, 0.0]"],
+        {},
+        "initial.base: got [0.0, -2000000.0]; expected a position within ±1e+06 m",
+    ),
+    (
+        "refused",
         ["--set", "duration=1e300"],
         {},
         "duration, control_rate: got 1e+300 s at 1000 Hz = 1e+303 control steps; expected at "

@@ -25,6 +25,7 @@ from ..layout import size as record_size
 from ..layout import slices
 from ..linalg import subtract_symmetric_product
 from ..path import Path
+from ..path.path import MAX_COORDINATE
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import setting
 from .constrained import check_work, constrained_work
@@ -661,7 +662,13 @@ class Controller:
         return Command(self._output.copy(), self._layout)
 
     def check_start(self, state: RobotState) -> None:
-        """Refuse a start where the robot overlaps an obstacle (ConfigError)."""
+        """Refuse a start where the robot overlaps an obstacle, or whose base is beyond the
+        coordinates a path may have, ±1e6 m (ConfigError)."""
+        far = np.abs(np.asarray(state.base, dtype=float)[:2]) > MAX_COORDINATE
+        if far.any():
+            raise ConfigError("initial.base", list(state.base[:2]), "expected a position within "
+                              f"±{MAX_COORDINATE:g} m, the bound on a path's coordinates "
+                              "(initial.ee_xy places the base too)")  # fmt: skip
         if not self.obstacles:
             return
         distance = robot_distances(self.obstacle_data, self.robot, 0.0, state.q, state.base)

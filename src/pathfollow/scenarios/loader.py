@@ -26,6 +26,7 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError, ScenarioError, shown
 from ..estimation import EstimationConfig
 from ..path import Path
+from ..path.path import MAX_COORDINATE
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
 from ..settings import EXPECTED, SCALAR, from_scenario, is_number, scenario_keys, scenario_values
@@ -374,6 +375,10 @@ class Scenario:
             base = np.array([x, y, math.radians(th)])
         elif ini["ee_xy"] is not None:
             ex, ey = _numbers(ini["ee_xy"], "initial.ee_xy", 2)
+            if max(abs(ex), abs(ey)) > MAX_COORDINATE:
+                raise ScenarioError(f"initial.ee_xy: got {shown([ex, ey])}; expected a position "
+                                    f"within ±{MAX_COORDINATE:g} m, the bound on a path's "
+                                    "coordinates")  # fmt: skip
             th = math.radians(float(ini["heading_deg"]))
             hx, hy, _ = world_from_base(np.array([0.0, 0.0, th]), robot.ee_in_base(q))
             base = np.array([ex - hx, ey - hy, th])
