@@ -161,6 +161,23 @@ def test_make_robot_refuses_a_mount_that_is_not_one():
 
 
 @pytest.mark.parametrize(
+    "mount,needle",
+    [
+        ((0.0, 0.0, 1e9, 0.0), r"^mount: got \[0.0, 0.0, 1000000000.0\]; expected the arm's root "
+         "within 100 m"),
+        ((0.0, -150.0, 0.3, 0.0), r"^mount: got \[0.0, -150.0, 0.3\]; expected the arm's root"),
+        ((0.0, 0.0, NAN, 0.0), r"^mount: got \[0.0, 0.0, nan, 0.0\]; expected finite numbers"),
+        ((0.0, 0.0, 0.0, np.inf), r"^mount: got \[0.0, 0.0, 0.0, inf\]; expected finite"),
+    ],
+)  # fmt: skip
+def test_make_robot_refuses_a_mount_no_base_carries(mount, needle):
+    from pathfollow.robot import Mount, make_robot
+
+    with pytest.raises(PathfollowError, match=needle):
+        make_robot(mount=Mount(*mount))
+
+
+@pytest.mark.parametrize(
     "call,needle",
     [
         (lambda p: p.chart([NAN, 0.0, 0.6], [0.0, 0.0, 0.0]), "y: got [nan"),

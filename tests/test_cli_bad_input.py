@@ -329,6 +329,19 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "plant.timestep=0"], {}, "plant.timestep: got 0; expected a positive"),
     (
         "refused",
+        ["--set", "plant.timestep=1e-9"],
+        {},
+        "plant.timestep: got 1e-09; expected at least 1e-06 s",
+    ),
+    (
+        "refused",
+        ["--set", "robot.mount=[0, 0, 1e9, 0]"],
+        {},
+        "robot.mount: got [0.0, 0.0, "
+        "1000000000.0]; expected the arm's root within 100 m of the base's origin",
+    ),
+    (
+        "refused",
         ["experiment-90-mujoco", "--set", "plant.timestep=0.01"],
         {},
         "plant.timestep: got 0.01; expected at most 0.001 s",

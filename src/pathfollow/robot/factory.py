@@ -3,6 +3,7 @@ a base kind, a mount and an output."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -12,6 +13,10 @@ from .arm import Actuator, Arm
 from .base import KINDS, Base
 from .model import MobileManipulator, Mount
 from .paper import MOUNT, paper_arm
+
+#: the farthest an arm's root may sit from its base's origin, per coordinate [m]: no base
+#: carries an arm further (a mount 1e9 m up ran and reported a cross-track of 1e12 mm)
+MAX_MOUNT_OFFSET = 100.0
 
 
 def make_robot(
@@ -39,6 +44,13 @@ def make_robot(
     """
     if mount is not None and not isinstance(mount, Mount):
         raise RobotError("mount", mount, "expected a Mount(x, y, z, yaw) [m, m, m, rad]")
+    if mount is not None:
+        offset = [mount.x, mount.y, mount.z]
+        if not all(math.isfinite(v) for v in [*offset, mount.yaw]):
+            raise RobotError("mount", [*offset, mount.yaw], "expected finite numbers")
+        if max(abs(v) for v in offset) > MAX_MOUNT_OFFSET:
+            raise RobotError("mount", offset, f"expected the arm's root within "
+                             f"{MAX_MOUNT_OFFSET:g} m of the base's origin [m]")  # fmt: skip
     if arm is not None and urdf is not None:
         raise RobotError("arm", detail=f"give arm ({arm!r}) or urdf ({str(urdf)!r}), not both")
     if arm is None and urdf is None:

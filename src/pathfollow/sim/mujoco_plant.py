@@ -38,6 +38,9 @@ SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: experiment-90-mujoco at 100 Hz, 0.5 / 1 / 2 / 3 ms steps give 2.0 / 2.1 / 7.9 / 31 mm
 #: cross-track and 1.0 / 1.1 / 47 / 50 mm/s speed error: past 1 ms the physics is wrong
 MAX_TIMESTEP = 0.001
+#: the shortest MuJoCo step [s]: shorter resolves nothing more, and a run of 30 s would take
+#: 3e7 steps per microsecond below it (1e-9 s: hours for a second)
+MIN_TIMESTEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,11 @@ class PlantConfig:
 
 
 def check_timestep(timestep: float) -> None:
-    """Refuse a MuJoCo step longer than :data:`MAX_TIMESTEP` (a :class:`ConfigError`)."""
+    """Refuse a MuJoCo step longer than :data:`MAX_TIMESTEP` or shorter than
+    :data:`MIN_TIMESTEP` (a :class:`ConfigError`)."""
+    if not timestep >= MIN_TIMESTEP:
+        raise ConfigError("timestep", timestep, f"expected at least {MIN_TIMESTEP:g} s (and at "
+                          f"most {MAX_TIMESTEP:g} s)", repr(timestep))  # fmt: skip
     if timestep > MAX_TIMESTEP:
         raise ConfigError(
             "timestep",
