@@ -11,7 +11,7 @@ from curves import loop3d
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig, ControllerState, Measurement
 from pathfollow.errors import PathfollowError
-from pathfollow.robot import paper_robot
+from pathfollow.robot import RobotState, paper_robot
 from pathfollow.sim import simulate
 
 GOOD_Q = np.radians([90.0, 45.0, -80.0, 0.0])
@@ -81,6 +81,36 @@ def test_a_bad_step_length_is_refused_and_changes_nothing(robot, path, dt):
         used.step(_good(), dt)
     a, b = fresh.step(_good(), 1e-3), used.step(_good(), 1e-3)
     np.testing.assert_array_equal(a.diagnostics, b.diagnostics)
+
+
+@pytest.mark.parametrize("dt", [-1.0, -1e-3, 0.0, float("nan")])
+def test_a_first_step_of_a_bad_length_is_refused(robot, path, dt):
+    """(−1 was the unchecked length's sentinel: a first step of −1 s ran.)"""
+    controller = _controller(robot, path)
+    with pytest.raises(PathfollowError, match=r"^dt: got "):
+        controller.step(_good(), dt)
+    assert controller.state.t == 0.0
+
+
+@pytest.mark.parametrize("engine", ["model", "mujoco"])
+@pytest.mark.parametrize("dt", [-1e-3, 0.0, float("inf"), "0.001"])
+def test_a_plant_refuses_a_hold_of_a_bad_length(robot, engine, dt):
+    """RK4 with a negative dt integrates backwards; MuJoCo was handed a negative timestep."""
+    from pathfollow.sim.plant import NominalPlant
+
+    if engine == "model":
+        plant = NominalPlant(robot)
+    else:
+        from pathfollow.sim.mujoco_plant import MujocoPlant, PlantConfig
+
+        plant = MujocoPlant(robot, PlantConfig())
+    plant.reset(RobotState(GOOD_Q, np.zeros(4), GOOD_BASE))
+    before = plant.state().copy()
+    u_m, gamma_b = np.zeros(4), np.zeros(2)
+    with pytest.raises(PathfollowError, match=r"^dt: got .*; expected the hold's length"):
+        plant.advance(dt, u_m, gamma_b, np.zeros(0))
+    np.testing.assert_array_equal(plant.state(), before)
+    plant.advance(1e-3, u_m, gamma_b, np.zeros(0))  # and a good hold still runs
 
 
 def test_a_step_that_starts_with_a_nan_is_refused(robot, path):

@@ -564,7 +564,7 @@ class Controller:
         self._limited: Any = None
         self._obstacle_kernel: Any = None
         self._subtract: Any = None
-        self._dt = -1.0  # the last step length checked
+        self._dt = math.nan  # the last step length checked (NaN: none yet, never equal)
         self.reset()
 
     # ------------------------------------------------------------------ state

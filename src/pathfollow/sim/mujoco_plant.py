@@ -25,6 +25,7 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
+from .interface import check_period
 from .mujoco_bases import (
     LARGEST_COMMAND,
     MUJOCO_BASES,
@@ -127,7 +128,7 @@ class MujocoPlant:
         self._tool_id = self.model.site("tool").id
         self._bad_accelerations = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._tip_over = math.radians(TIP_OVER_DEG)
-        self._held_dt, self._held_steps = 0.0, 1
+        self._held_dt, self._held_steps = math.nan, 1  # (NaN: none held yet)
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
         self._braked = False
         self._force: np.ndarray | None = None
@@ -153,7 +154,7 @@ class MujocoPlant:
         self.failure = None
         # settle at a step that is stable whatever the configured one; advance() sets its own
         self.model.opt.timestep = min(self.config.timestep, SETTLE_TIMESTEP)
-        self._held_dt = 0.0
+        self._held_dt = math.nan
         d.qpos[self._arm_q] = state.q
         d.qvel[self._arm_v] = state.dq
         self.base.place(state)
@@ -232,6 +233,7 @@ class MujocoPlant:
         ``config.timestep``, each of exactly dt / steps, so that simulated time is the
         clock's whatever the two are."""
         if dt != self._held_dt:
+            check_period(dt)
             steps = max(1, math.ceil(dt / self.config.timestep - 1e-9))
             self.model.opt.timestep = dt / steps
             self._held_dt, self._held_steps = dt, steps

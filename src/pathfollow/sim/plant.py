@@ -17,6 +17,7 @@ from numba.experimental import structref
 from ..compiled import bind
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
+from .interface import check_period
 
 
 @structref.register
@@ -63,6 +64,7 @@ class NominalPlant:
                  inertia_scale: float = 1.0):  # fmt: skip
         self.robot = robot
         self.layout = robot.state_layout
+        self._dt = math.nan  # the last hold checked (NaN: none yet)
         self.failure: str | None = None
         arm = robot.arm
         model = arm.model
@@ -141,6 +143,9 @@ class NominalPlant:
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold the inputs for dt [s] (one RK4 step); returns X."""
+        if dt != self._dt:
+            check_period(dt)
+            self._dt = dt
         if self._braked:
             gamma_b, gamma_s = self._still
         if self._force is not None:
