@@ -149,27 +149,37 @@ def test_a_speed_the_robot_cannot_make_ends_as_diverged_not_completed(tmp_path):
                                          "(limit_stage 4 or 5)")  # fmt: skip
 
 
-def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged():
-    """The plant's base is carried 1 km away at t = 0.5 s (finite, but no following gets
-    there): the run stops at the next logged row, which it keeps, and says how far."""
+def _example1_on_a_plant_where(event, at: int):
+    """example1 for 2 s on the nominal plant, ``event(plant, X)`` called with the plant's own
+    state after its ``at``-th hold (it may change X, or raise)."""
     from pathfollow.sim.plant import NominalPlant
 
     scenario = load_scenario("example1", ["duration=2.0"])
     robot = scenario.build_robot()
     controller = scenario.build_controller(robot, scenario.build_path())
 
-    class Carried(NominalPlant):
+    class Plant(NominalPlant):
         calls = 0
 
         def advance(self, dt, u_m, gamma_b, gamma_s):
-            self.calls += 1
             X = super().advance(dt, u_m, gamma_b, gamma_s)
-            if self.calls == 500:
-                X[self.layout.base.start] += 1000.0  # X is the plant's own state
+            self.calls += 1
+            if self.calls == at:
+                event(self, X)
             return X
 
-    result = simulate(controller, scenario.initial_state(robot, controller), 2.0,
-                      plant=Carried(robot))  # fmt: skip
+    return simulate(controller, scenario.initial_state(robot, controller), 2.0,
+                    plant=Plant(robot))  # fmt: skip
+
+
+def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged():
+    """The plant's base is carried 1 km away at t = 0.5 s (finite, but no following gets
+    there): the run stops at the next logged row, which it keeps, and says how far."""
+
+    def carry(plant, X):
+        X[plant.layout.base.start] += 1000.0
+
+    result = _example1_on_a_plant_where(carry, at=500)
     assert result.termination.startswith("diverged at t = 0.500 s (the output 1e+03 m")
     assert result.t[-1] == pytest.approx(0.5)
     assert np.linalg.norm(result.block("xi1")[-1]) > 999.0
@@ -179,23 +189,11 @@ def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged(
 def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
     """Whatever goes wrong after the run started (here the plant raises at t = 0.5 s),
     what was logged is kept and the termination says why."""
-    from pathfollow.sim.plant import NominalPlant
 
-    scenario = load_scenario("example1", ["duration=2.0"])
-    robot = scenario.build_robot()
-    controller = scenario.build_controller(robot, scenario.build_path())
+    def pull(plant, X):
+        raise RuntimeError("encoder cable pulled")
 
-    class Failing(NominalPlant):
-        calls = 0
-
-        def advance(self, dt, u_m, gamma_b, gamma_s):
-            self.calls += 1
-            if self.calls > 500:
-                raise RuntimeError("encoder cable pulled")
-            return super().advance(dt, u_m, gamma_b, gamma_s)
-
-    result = simulate(controller, scenario.initial_state(robot, controller), 2.0,
-                      plant=Failing(robot))  # fmt: skip
+    result = _example1_on_a_plant_where(pull, at=501)
     assert result.termination.startswith("stopped by an error at t = 0.500 s (RuntimeError")
     assert result.t[-1] == pytest.approx(0.5)
     assert result.summary()["diagnosis"][0].startswith("stopped early")
