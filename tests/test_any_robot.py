@@ -1,5 +1,7 @@
 """Any arm on any base (eq. 3): real arms from example-robot-data, every base type."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -263,6 +265,39 @@ def _three_joint_urdf(
   <joint name="t" type="fixed"><parent link="l3"/><child link="tool"/>
     <origin xyz="0.35 0 0"/></joint>
 </robot>"""
+
+
+_ONE_JOINT_URDF = """<robot name="lift">
+  <link name="base_link"/>
+  <link name="l1"><inertial><origin xyz="0.15 0 0"/><mass value="2"/>
+    <inertia ixx="0.02" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"/>
+  <joint name="lift" type="prismatic"><parent link="base_link"/><child link="l1"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="0.6" effort="500" velocity="0.3"/></joint>
+  <joint name="t" type="fixed"><parent link="l1"/><child link="tool"/>
+    <origin xyz="0.3 0 0"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize("engine", ["model", "mujoco"])
+def test_an_arm_of_one_joint_follows_on_an_omni_base(tmp_path, engine):
+    """N = 1, δb = 3: Pinocchio hands a single joint's (6, 1) Jacobian over as a vector,
+    which the compiled step could not index (a 90-line numba TypingError, exit 3)."""
+    (tmp_path / "lift.urdf").write_text(_ONE_JOINT_URDF)
+    (tmp_path / "lift.toml").write_text(
+        f'duration = 12.0\n[robot]\nurdf = "lift.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        f'[plant]\nengine = "{engine}"\n'
+        "[path]\nwaypoints = [[1.0, 0.0, 0.7], [0.0, 1.0, 0.8], [-1.0, 0.0, 0.7], "
+        "[0.0, -1.0, 0.6], [1.0, 0.0, 0.7]]\nclosed = true\n[initial]\nee_xy = [1.2, 0.0]\n"
+    )
+    out = tmp_path / "run"
+    code, _, err = cli("simulate", str(tmp_path / "lift.toml"), "--out", str(out), "--quiet")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"] == "completed"
+    assert summary["cross_track_max_ss"] < 5e-3, summary["cross_track_max_ss"]
+    assert summary["laps"] > 0.1  # it goes round
 
 
 @pytest.mark.parametrize(

@@ -186,6 +186,17 @@ def test_an_output_that_runs_off_its_path_while_finite_ends_the_run_as_diverged(
     assert result.summary()["diagnosis"][0].startswith("stopped early: diverged")
 
 
+def test_an_error_of_many_lines_ends_the_run_with_its_first_line():
+    """numba's typing errors run to 90 lines; the termination (and the CLI's line) keeps one."""
+
+    def fail(plant, X):
+        raise RuntimeError("Failed in nopython mode pipeline\n" + "detail\n" * 90)
+
+    result = _example1_on_a_plant_where(fail, at=501)
+    assert result.termination == ("stopped by an error at t = 0.500 s (RuntimeError: Failed in "
+                                  "nopython mode pipeline)")  # fmt: skip
+
+
 def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
     """Whatever goes wrong after the run started (here the plant raises at t = 0.5 s),
     what was logged is kept and the termination says why."""

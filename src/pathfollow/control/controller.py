@@ -26,6 +26,7 @@ from ..layout import slices
 from ..linalg import subtract_symmetric_product
 from ..path import Path
 from ..path.path import MAX_COORDINATE
+from ..robot.arm import joints_view
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import setting
 from .constrained import check_work, constrained_work
@@ -499,7 +500,8 @@ class Controller:
             config.base_height, config.link_radius, arm,
         )  # fmt: skip
         self._obstacle_work = obstacle_work(len(self.obstacles), n, base.delta_b, base.delta_s,
-                                            arm.data.J, arm.data.dJ)  # fmt: skip
+                                            joints_view(arm.data.J),
+                                            joints_view(arm.data.dJ))  # fmt: skip
         for j, start, stop in path_blocked(self.obstacle_data, path):
             o = self.obstacles[j]
             raise ConfigError(

@@ -223,7 +223,7 @@ class Arm:
         #: frame (its parent joint's support), 0.0 if not (a finger on another branch). The
         #: step makes the frame's Jacobian from them (:func:`~pathfollow.robot.model.
         #: tool_jacobian`), as Pinocchio's getFrameJacobian does, without a call for it
-        self.joint_jacobians = self.data.J
+        self.joint_jacobians = joints_view(self.data.J)
         parent = self.model.frames[self.frame_id].parentJoint
         placement = self.model.frames[self.frame_id].placement
         #: the views the step makes the frame's pose and J̇q̇ from (:class:`ToolFrame`)
@@ -293,7 +293,7 @@ class Arm:
         pose = pin.updateFramePlacement(model, data, fid)
         return (
             pose.translation, pose.rotation if rotation else self._no_rotation,
-            pin.getFrameJacobian(model, data, fid, lwa),
+            joints_view(pin.getFrameJacobian(model, data, fid, lwa)),
             pin.getFrameClassicalAcceleration(model, data, fid, lwa).vector,
         )  # fmt: skip
 
@@ -308,8 +308,8 @@ class Arm:
         stretched arm), 1 when the tool moves equally easily in every direction."""
         pin = self._pin
         data = self.model.createData()
-        J = pin.computeFrameJacobian(self.model, data, q, self.frame_id,
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J = joints_view(pin.computeFrameJacobian(self.model, data, q, self.frame_id, lwa))[:3]
         sv = np.linalg.svd(J, compute_uv=False)
         return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
 
@@ -558,3 +558,10 @@ def _plain_angles(model):
         out.addFrame(pin.Frame(frame.name, frame.parentJoint, frame.parentFrame,
                                frame.placement, frame.type, frame.inertia), False)  # fmt: skip
     return out
+
+
+def joints_view(matrix: np.ndarray) -> np.ndarray:
+    """A (6, N) Jacobian of Pinocchio's (data.J, data.dJ, a frame's) as a (6, N) view of its
+    memory, N = 1 too: for a single joint eigenpy hands the (6, 1) matrix over as a vector
+    of 6, which the compiled step cannot index by joint and an SVD refuses."""
+    return matrix if matrix.ndim == 2 else matrix.reshape(matrix.shape[0], 1)

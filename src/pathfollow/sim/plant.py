@@ -15,6 +15,7 @@ from numba.core import types
 from numba.experimental import structref
 
 from ..compiled import bind
+from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
 from .interface import check_period
@@ -115,8 +116,9 @@ class NominalPlant:
 
         lay, arm, robot = self.layout, self.robot.arm, self.robot
         q = X[lay.q]
-        J = pin.computeFrameJacobian(arm.model, self._jacobian_data, q, arm.frame_id,
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J = joints_view(pin.computeFrameJacobian(arm.model, self._jacobian_data, q, arm.frame_id,
+                                                 lwa))[:3]  # fmt: skip
         th = X[lay.theta]
         c, s = math.cos(th), math.sin(th)
         yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -223,7 +223,9 @@ def simulate(
         else:
             _held_loop(controller, plant, X, dt, log, sensors, disturbances)
     except Exception as exc:  # a run that started keeps what it logged, and says why it stopped
-        log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {exc})"
+        first = (str(exc).strip().splitlines() or [""])[0]  # (numba's errors run to 90 lines)
+        first = first if len(first) <= 300 else first[:300] + " …"
+        log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {first})"
     columns = column_names(robot)
     data = np.array(log.rows) if log.rows else np.empty((0, len(columns)))
     return Result(
