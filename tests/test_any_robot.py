@@ -329,6 +329,31 @@ def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, n
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
 
+def test_a_mimic_joint_on_the_chain_is_refused_unless_locked(tmp_path):
+    """Pinocchio reads a <mimic> joint as a free one: the controller would have driven the
+    elbow on its own, against the robot's coupling, and said nothing."""
+    text = _three_joint_urdf().replace('<limit lower="-2.5" upper="2.5" effort="30"',
+                                       '<mimic joint="yaw"/><limit lower="-2.5" upper="2.5" '
+                                       'effort="30"')  # fmt: skip
+    assert "<mimic" in text
+    (tmp_path / "three.urdf").write_text(text)
+    scenario = (
+        'duration = 1.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        "[path]\nwaypoints = [[1.2, 0.0, 0.6], [0.0, 0.8, 0.7], [-1.2, 0.0, 0.6], "
+        "[1.2, 0.0, 0.6]]\nclosed = true\n"
+    )
+    (tmp_path / "three.toml").write_text(scenario)
+    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--out", str(tmp_path / "x"))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "robot.urdf: joint 'elbow' of three.urdf mimics 'yaw' (<mimic>)" in err
+    (tmp_path / "locked.toml").write_text(
+        scenario.replace('base = "omni"\n', 'base = "omni"\nlocked_joints = ["elbow"]\n')
+    )
+    code, _, err = cli("simulate", str(tmp_path / "locked.toml"), "--out", str(tmp_path / "y"),
+                       "--quiet")  # fmt: skip
+    assert code == 0, err
+
+
 def test_an_armature_for_every_joint_at_once_makes_a_massless_link_drivable(tmp_path):
     from pathfollow.errors import RobotError
     from pathfollow.robot import make_robot

@@ -136,13 +136,23 @@ class Arm:
 
         if not FilePath(urdf).is_file():
             raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
-        _check_urdf_xml(FilePath(urdf))
+        mimics = _check_urdf_xml(FilePath(urdf))
         try:
             with _c_stderr_silenced():  # urdfdom prints its own parse errors to fd 2
                 model = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError, OSError) as exc:
             raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({exc})") from None
-        return cls(_chain_model(model, ee_frame, FilePath(urdf).name, locked), ee_frame, actuator)
+        where = FilePath(urdf).name
+        chain = _chain_model(model, ee_frame, where, locked)
+        for j in range(1, chain.njoints):  # Pinocchio reads a <mimic> joint as a free one
+            name = chain.names[j].removesuffix(_UNIQUE)
+            if name in mimics:
+                raise RobotError(
+                    "urdf", detail=f"joint {name!r} of {where} mimics {mimics[name]!r} (<mimic>)"
+                    " on the chain to the end-effector; the controller would drive it as a joint "
+                    "of its own: lock it (robot.locked_joints) or remove the tag",
+                )  # fmt: skip
+        return cls(chain, ee_frame, actuator)
 
     @classmethod
     def from_example_robot_data(
@@ -366,9 +376,9 @@ class Arm:
         return np.array(pts)
 
 
-def _check_urdf_xml(file: FilePath) -> None:
+def _check_urdf_xml(file: FilePath) -> dict[str, str]:
     """A URDF must be an XML document whose root is <robot>: said in one line, before
-    urdfdom sees it."""
+    urdfdom sees it. Returns its <mimic> joints: {joint: the joint it mimics}."""
     import xml.etree.ElementTree as ET
 
     try:
@@ -381,6 +391,12 @@ def _check_urdf_xml(file: FilePath) -> None:
         raise RobotError(
             "urdf", detail=f"{str(file)!r} has root element <{root.tag}>; a URDF's is <robot>"
         )
+    mimics = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            mimics[str(joint.get("name"))] = str(mimic.get("joint"))
+    return mimics
 
 
 @contextlib.contextmanager
