@@ -5,7 +5,10 @@ Every message names the field, the value received and what would be valid; :func
 writes the value as the user gave it.
 """
 
+import math
 from typing import Any
+
+import numpy as np
 
 
 def shown(value: Any) -> str:
@@ -17,6 +20,12 @@ def shown(value: Any) -> str:
         value = [v.tolist() if hasattr(v, "tolist") else v for v in value]
     text = repr(value)
     return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
+
+
+def is_duration(dt: Any) -> bool:
+    """True for a positive, finite number of seconds (not a bool): a step's or a hold's dt."""
+    number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
+    return number and math.isfinite(dt) and dt > 0.0
 
 
 class PathfollowError(ValueError):

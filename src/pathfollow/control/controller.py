@@ -12,6 +12,7 @@ warm-start λ* (which also counts laps) and the time.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -20,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..compiled import bind
-from ..errors import ConfigError, PathfollowError, shown
+from ..errors import ConfigError, PathfollowError, is_duration, shown
 from ..layout import size as record_size
 from ..layout import slices
 from ..linalg import subtract_symmetric_product
@@ -821,15 +822,14 @@ def _base_bounds(base, bounds: tuple[float, float]) -> list[float] | None:
 
 
 def _check_dt(dt: float) -> None:
-    number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
-    if not (number and math.isfinite(dt) and dt > 0.0):
+    if not is_duration(dt):
         raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
 
 
 def _reference(config: ControllerConfig, path: Path) -> Reference:
     """The tangential reference: the speed profile, where it stops, and what follows it (the
     output along the path, or a timed point the output tracks)."""
-    times, speeds = _speed_profile(config.speed)
+    times, speeds = speed_profile(config.speed)
     kind = TRACK_TRAJECTORY if config.reference == "trajectory" else FOLLOW_PATH
     if config.target_eta is not None:
         target = float(config.target_eta)
@@ -849,19 +849,19 @@ def _reference(config: ControllerConfig, path: Path) -> Reference:
 
 def base_capacity(base, gamma_max: np.ndarray) -> float:
     """The fastest the base carries the tool along any horizontal direction [m/s], each γ_b
-    within ±``gamma_max``: max over unit t of Σ_j |t · Σ_j| γ_max,j, Σ_j the body-frame
+    within ±``gamma_max``: max over unit t of Σ_j |t · a_j|, a_j = γ_max,j Σ_j the body-frame
     translation of γ_b's j-th entry (eq. 8's Σ(ψ) at ψ = 0; a turn adds no speed a loop can
-    keep). inf for a base that is fixed or has an unbounded translation."""
+    keep), which is max over the signs σ of ‖Σ_j σ_j a_j‖. inf for a base that is fixed or
+    has an unbounded translation."""
     if base.delta_b == 0:
         return math.inf
     S, _ = base.sigma(np.zeros(base.delta_s))
     moves = np.abs(S[:2]).sum(axis=0) > 0.0  # the entries that translate the base
     if np.any(~np.isfinite(gamma_max[moves])):
         return math.inf
-    theta = np.linspace(0.0, math.pi, 721)
-    t = np.stack((np.cos(theta), np.sin(theta)))
-    reach = np.abs(t.T @ S[:2, moves]) @ gamma_max[moves]
-    return float(reach.max())
+    a = S[:2, moves] * gamma_max[moves]
+    signs = itertools.product((1.0, -1.0), repeat=a.shape[1])
+    return float(max(np.linalg.norm(a @ np.array(sigma)) for sigma in signs))
 
 
 def capped_profile(
@@ -900,7 +900,8 @@ def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:
     return 2.0 * np.sqrt(stiffness * np.diag(mass))
 
 
-def _speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
+def speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
+    """``controller.speed`` as (times [s], speeds [m/s]): a number is one knot at t = 0."""
     if isinstance(speed, int | float | np.floating | np.integer) and not isinstance(speed, bool):
         value = float(speed)
         if not math.isfinite(value):

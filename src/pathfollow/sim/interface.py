@@ -8,20 +8,18 @@ engine, a hardware bridge) needs only these members.
 
 from __future__ import annotations
 
-import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, is_duration
 from ..robot.model import RobotState, StateLayout
 
 
 def check_period(dt: float) -> None:
     """Refuse a hold that is not a positive, finite number of seconds (a ConfigError): a
     plant's ``advance`` checks each new ``dt`` (RK4 with a negative one integrates backwards)."""
-    number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)
-    if not (number and math.isfinite(dt) and dt > 0.0):
+    if not is_duration(dt):
         raise ConfigError("dt", dt, "expected the hold's length [s] > 0")
 
 

@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..control.constrained import LIMITS_SOFT
+from ..control.controller import speed_profile
 from .result import Result
 
 #: a steady cross-track error above this is reported in the diagnosis [m]
@@ -259,18 +260,10 @@ def speed_limited(result: Result) -> np.ndarray:
     slowed = result["speed_limited"] > 0.5
     cap = result.speed_cap
     if math.isfinite(cap):
-        times, speeds = _asked(result.config.speed)
+        times, speeds = speed_profile(result.config.speed)
         asked = np.interp(result.t, times, speeds)  # (held past its ends, as the step does)
         slowed |= (np.abs(asked) > cap) & (np.abs(result["eta2_ref"]) >= cap * (1 - 1e-9))
     return slowed
-
-
-def _asked(speed) -> tuple[np.ndarray, np.ndarray]:
-    """The speed profile as configured (a number or rows [t, v])."""
-    if isinstance(speed, int | float):
-        return np.array([0.0]), np.array([float(speed)])
-    rows = np.asarray(speed, dtype=float)
-    return rows[:, 0], rows[:, 1]
 
 
 def _slowdown(result: Result) -> str | None:
