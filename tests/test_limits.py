@@ -104,13 +104,13 @@ def test_a_base_speed_limit_slows_the_output_on_the_path():
 
 
 def test_a_speed_above_what_the_base_carries_is_held_to_it_on_the_path():
-    """panda-omni asked for 5 m/s (its base carries the tool at most 0.9·√2 m/s): uncapped, the
+    """panda-omni asked for 5 m/s (its base carries the tool at 0.9 m/s): uncapped, the
     arm ran ahead of the saturated base until a position barrier pushed the tool forward and
     the output left its path by 260 mm (88 mm at 2 m/s). Held to the base's speed, it stays on
     the path with every limit kept, and the run says so."""
     result = _run("panda-omni", "duration=12", "controller.speed=5")
     summary = result.summary()
-    assert summary["speed_cap"] == pytest.approx(0.9 * np.sqrt(2.0), rel=1e-9)
+    assert summary["speed_cap"] == pytest.approx(0.9, rel=1e-12)
     assert np.abs(result["eta2_ref"]).max() <= summary["speed_cap"] * (1 + 1e-12)
     assert summary["cross_track_max_ss"] <= 1e-3
     assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
@@ -123,19 +123,20 @@ def test_a_speed_above_what_the_base_carries_is_held_to_it_on_the_path():
     "kind,gamma_max,expected",
     [
         ("diff-drive", [0.9, 1.35], 0.9),
-        ("omni", [0.9, 0.5, 1.35], np.hypot(0.9, 0.5)),
+        ("omni", [0.9, 0.5, 1.35], 0.9),
+        ("omni", [0.4, 0.7, 1.35], 0.7),
         ("car-like", [0.7], 0.7),
         ("fixed", [], np.inf),
         ("omni", [0.9, np.inf, 1.0], np.inf),
         ("diff-drive", [np.inf, 1.0], np.inf),
     ],
 )
-def test_the_base_carries_the_tool_at_its_translation_s_bounds(kind, gamma_max, expected):
+def test_the_base_carries_the_tool_at_its_fastest_single_translation(kind, gamma_max, expected):
     from pathfollow.control.controller import base_capacity
     from pathfollow.robot import Base
 
     got = base_capacity(Base(kind), np.array(gamma_max, dtype=float))
-    assert got == pytest.approx(expected, rel=1e-5)  # (a grid of 0.25° over the heading)
+    assert got == pytest.approx(expected, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -167,11 +168,11 @@ def test_a_speed_profile_is_capped_exactly(times, speeds, cap, want_t, want_v):
 
 
 def test_a_speed_the_base_carries_leaves_the_reference_alone():
-    scenario = load_scenario("panda-omni", ["controller.speed=[[0.0, 0.1], [5.0, 1.2]]"])
+    scenario = load_scenario("panda-omni", ["controller.speed=[[0.0, 0.1], [5.0, 0.85]]"])
     robot = scenario.build_robot()
     controller = scenario.build_controller(robot, scenario.build_path())
-    assert controller.speed_cap == pytest.approx(0.9 * np.sqrt(2.0))
-    np.testing.assert_array_equal(controller.reference.profile_v, [0.1, 1.2])
+    assert controller.speed_cap == pytest.approx(0.9)
+    np.testing.assert_array_equal(controller.reference.profile_v, [0.1, 0.85])
     assert controller.notes == []
 
 

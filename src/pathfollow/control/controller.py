@@ -12,7 +12,6 @@ warm-start λ* (which also counts laps) and the time.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -848,20 +847,21 @@ def _reference(config: ControllerConfig, path: Path) -> Reference:
 
 
 def base_capacity(base, gamma_max: np.ndarray) -> float:
-    """The fastest the base carries the tool along any horizontal direction [m/s], each γ_b
-    within ±``gamma_max``: max over unit t of Σ_j |t · a_j|, a_j = γ_max,j Σ_j the body-frame
-    translation of γ_b's j-th entry (eq. 8's Σ(ψ) at ψ = 0; a turn adds no speed a loop can
-    keep), which is max over the signs σ of ‖Σ_j σ_j a_j‖. inf for a base that is fixed or
-    has an unbounded translation."""
+    """The speed the base carries the tool at along the path [m/s]: its fastest single
+    translation, max_j ‖Σ_j‖ γ_max,j over the γ_b entries that translate it (Σ_j the body
+    frame's translation of entry j, eq. 8's Σ(ψ) at ψ = 0), which each kind can turn to
+    face the path: a diff-drive or car-like base's forward speed, the larger of an omni
+    base's v_x and v_y. A turn adds no speed a loop can keep, and an omni base's diagonal
+    (√2 faster at both bounds) only while its heading stays at 45° to the path, which nothing
+    steers: TIAGo on an omni base held to that 1.27 m/s left its path by 7.3 mm, at 1.1 m/s it
+    stayed within 0.81. inf for a base that is fixed or has an unbounded translation."""
     if base.delta_b == 0:
         return math.inf
     S, _ = base.sigma(np.zeros(base.delta_s))
     moves = np.abs(S[:2]).sum(axis=0) > 0.0  # the entries that translate the base
     if np.any(~np.isfinite(gamma_max[moves])):
         return math.inf
-    a = S[:2, moves] * gamma_max[moves]
-    signs = itertools.product((1.0, -1.0), repeat=a.shape[1])
-    return float(max(np.linalg.norm(a @ np.array(sigma)) for sigma in signs))
+    return float(np.max(np.linalg.norm(S[:2, moves], axis=0) * gamma_max[moves]))
 
 
 def capped_profile(
