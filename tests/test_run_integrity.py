@@ -118,16 +118,18 @@ def test_the_closest_point_of_a_dense_loop_is_continuous_at_the_seam():
 # ------------------------------------------------------------------ runs that stop early
 
 
-def test_a_divergence_before_the_first_row_still_leaves_its_folder(tmp_path):
+def test_a_divergence_before_the_second_row_still_leaves_its_folder(tmp_path):
+    """A waist started at 1e12 rad/s (1e200 is refused now, past any number a setting takes):
+    the state is not finite at the second period, before the log's second row."""
     out = tmp_path / "run"
     proc = cli("simulate", "example1", "--out", str(out), "--quiet", "--set", "duration=1",
-               "--set", "initial.dq=[1e200, 0, 0, 0]")  # fmt: skip
+               "--set", "initial.dq=[1e12, 0, 0, 0]")  # fmt: skip
     assert proc.returncode == 3, proc.stderr
     assert "Traceback" not in proc.stderr
     text = (out / "summary.json").read_text()
     assert "NaN" not in text and "Infinity" not in text  # strict JSON, whatever diverged
     summary = json.loads(text)
-    assert summary["termination"].startswith("state not finite at t = 0.000 s")
+    assert summary["termination"].startswith("state not finite at t = 0.002 s")
     assert summary["simulated_s"] == 0.0 and summary["laps"] == 0.0
     assert (out / "trajectory.csv").read_text().splitlines()[0].startswith("t,")
     assert "stopped early" in proc.stdout
@@ -266,3 +268,51 @@ def test_a_signal_that_native_code_swallowed_is_raised_at_the_next_report(monkey
     report = cli._progress("run", quiet=True)
     with pytest.raises(cli.Terminated):
         report(0.5)
+
+
+def test_a_run_that_stops_at_its_first_row_still_has_a_summary():
+    """With sensing the true speed is a rate of the logged true η1, which one row does not
+    have: the summary used to end in an IndexError from numpy's gradient (a MuJoCo start far
+    outside the joints' stops did this); now the run's own figures and its reason stand."""
+    from pathfollow.sim.plant import NominalPlant
+
+    scenario = load_scenario("experiment-90-mujoco", ["duration=1.0", "plant.engine='model'"])
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+    _, sensing = scenario.build_plant(robot)
+
+    class Plant(NominalPlant):
+        def advance(self, dt, u_m, gamma_b, gamma_s):
+            X = super().advance(dt, u_m, gamma_b, gamma_s)
+            X[:] = np.nan
+            return X
+
+    result = simulate(controller, scenario.initial_state(robot, controller), 1.0,
+                      plant=Plant(robot), sensing=sensing,
+                      estimation=scenario.build_estimation())  # fmt: skip
+    assert len(result.t) == 1 and not result.truth_is_logged
+    summary = result.summary()
+    assert summary["termination"].startswith("state not finite at t = 0.001 s")
+
+
+def test_a_run_with_no_row_at_all_still_writes_its_folder(tmp_path):
+    """A plant whose state is not finite from its reset: the first step is refused, the log
+    has no row, and the folder still holds a strict-JSON summary that says why."""
+    from pathfollow.run import write_result
+    from pathfollow.sim.plant import NominalPlant
+
+    scenario = load_scenario("example1", ["duration=1.0"])
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+
+    class Plant(NominalPlant):
+        def reset(self, state):
+            return np.full_like(super().reset(state), np.nan)
+
+    result = simulate(controller, scenario.initial_state(robot, controller), 1.0,
+                      plant=Plant(robot))  # fmt: skip
+    assert len(result.t) == 0
+    write_result(result, scenario, tmp_path, figures=False)
+    text = (tmp_path / "summary.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text)["termination"].startswith("state not finite at t = 0.000 s")

@@ -139,6 +139,8 @@ def true_speed_error(result: Result) -> np.ndarray:
     if result.truth_is_logged:
         return result["speed_error"]
     eta = _truth(result).eta
+    if len(eta) < 2:  # a run that stopped at its first row has no rate to take
+        return np.full(len(eta), np.nan)
     return np.gradient(eta, result.t) - result["eta2_ref"]
 
 
