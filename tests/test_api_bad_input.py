@@ -149,6 +149,16 @@ BAD_CONFIGS = [
     ({"joint_intervals": [["a", 1.0], None, None, None]}, "joint_intervals[0]: got"),
     ({"joint_intervals": [[5.0, 6.0], None, None, None]}, "the preferred angle, is outside"),
     ({"transversal_poles": (-1.0, 2.0)}, "transversal_poles: got"),
+    # numbers past any robot's scale, whose squares and products overflowed deep inside
+    (
+        {"tangential_poles": (-1e300, -2.0)},
+        "tangential_poles: got [-1e+300, -2.0]; expected two "
+        "negative real poles [1/s] (of magnitude at most 1e+12)",
+    ),
+    ({"weights": [1e300] * 6}, "weights: got [1e+300, "),
+    ({"speed": [[0.0, 0.1], [1e300, 0.2]]}, "every entry must be of magnitude at most 1e+12"),
+    ({"damping_threshold": 1e300}, "damping_threshold: got 1e+300; expected a positive ε (of"),
+    ({"rho": -1e300}, "rho: got -1e+300; the damping of eq. (8) must be <= 0 (of magnitude"),
 ]
 
 
@@ -355,3 +365,98 @@ def test_extends_is_relative_to_the_file_that_names_it(tmp_path):
     ):
         (tmp_path / "mine2.toml").write_text('extends = "nope.toml"\n')
         load_scenario(str(tmp_path / "mine2.toml"))
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        (
+            {"base": "car-like", "wheelbase": 1e-12},
+            "wheelbase: got 1e-12; a car-like base needs at least 0.01 m",
+        ),
+        (
+            {"base": "car-like", "steering_limit": 1e-300},
+            "steering_limit: got 5.73e-299°; expected at least 1°",
+        ),
+        ({"armature": 0.01}, "armature: got 0.01; the paper's arm is driven by DC motors"),
+        ({"locked_joints": ["waist"]}, "locked_joints: got ['waist']; the paper's arm has no"),
+    ],
+    ids=["wheelbase-nearly-zero", "steering-nearly-locked", "paper-armature", "paper-locked"],
+)
+def test_make_robot_refuses_what_its_robot_cannot_take(kwargs, needle):
+    """A car that cannot turn or whose yaw rate v tan ψ / L is near infinite (these ran into a
+    non-finite state in the first periods), and settings the paper's voltage-driven arm has
+    no use for (they used to be ignored without a word)."""
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(PathfollowError) as info:
+        make_robot(**kwargs)
+    assert str(info.value).startswith(needle)
+
+
+@pytest.mark.parametrize("scale", [0.0, 1e-300, 1e4, float("nan"), "1"])
+def test_the_nominal_plant_refuses_a_model_error_past_any_robot(robot, scale):
+    from pathfollow.sim import NominalPlant
+
+    with pytest.raises(PathfollowError, match=r"^mass_scale: got .*; expected a factor from"):
+        NominalPlant(robot, mass_scale=scale)
+
+
+SCENARIO_REFUSALS = [
+    (
+        "panda-omni",
+        ["initial.q_deg=[0, 0, 0, -90, 0, 0, 1e9]"],
+        "initial.q_deg: got [0.0, 0.0, 0.0, -90.0, 0.0, 0.0, 1000000000.0]; joint 'panda_joint7' "
+        "starts at 1e+09°, more than 360° outside its range [-166.003, 166.003]°",
+    ),
+    (
+        "panda-omni",
+        ["plant.engine='mujoco'", "initial.q_deg=[0, 0, 0, -90, 0, 0, 180]"],
+        "initial.q_deg: got [0.0, 0.0, 0.0, -90.0, 0.0, 0.0, 180.0]; joint 'panda_joint7' starts "
+        "at 180°, outside its range [-166.003, 166.003]°, which the MuJoCo plant's joint stops",
+    ),
+    (
+        "panda-omni",
+        ["controller.input_limits=[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]"],
+        "controller.input_limits: got [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]; at its start the arm "
+        "needs 59.5 times these bounds to hold itself against gravity",
+    ),
+    (
+        "tiago",
+        ["limits.joint_velocity.arm_1_joint=1e-4"],
+        "limits.joint_velocity.arm_1_joint: got 0.0001; expected at least 0.001 [rad/s or m/s]",
+    ),
+    (
+        "panda-omni",
+        ["controller.joint_intervals_deg.panda_joint1=[-1e-300, 1e-300]"],
+        "controller.joint_intervals_deg.panda_joint1: got [-1e-300, 1e-300]; expected "
+        "[lower, upper] at least 0.001° apart",
+    ),
+    ("ur5-car", ["robot.wheelbase=1e-12"], "robot.wheelbase: got 1e-12; a car-like base needs"),
+    ("panda-omni", ["plant.mass_scale=1e-300"], "plant.mass_scale: got 1e-300; expected a factor"),
+    (
+        "example1",
+        ["sensing.odometry_noise=1e300"],
+        "sensing.odometry_noise: got 1e+300; expected a number >= 0 (of magnitude at most 1e+12)",
+    ),
+]
+
+
+_REFUSAL_IDS = [f"{c[0]}-{c[1][-1].split('=')[0]}" for c in SCENARIO_REFUSALS]
+
+
+@pytest.mark.parametrize("scenario,sets,needle", SCENARIO_REFUSALS, ids=_REFUSAL_IDS)
+def test_a_scenario_past_what_its_robot_or_plant_can_take_is_refused_by_key(scenario, sets,
+                                                                           needle):  # fmt: skip
+    """Each of these used to run into a non-finite state, an overflow, or a limit passed
+    (a MuJoCo start outside the joint stops: 1.9 rad/s past the velocity limit at 14° out;
+    0.5 N·m for a Panda that needs 30 to hold itself: it fell past its velocity limits)."""
+    from pathfollow.errors import ScenarioError
+    from pathfollow.run import run_scenario
+    from pathfollow.scenarios import load_scenario
+
+    with pytest.raises(ScenarioError) as info:
+        run_scenario(load_scenario(scenario, ["duration=0.1", *sets]))
+    message = str(info.value)
+    assert message.startswith(needle.split("; ")[0]) and needle in message
+    assert "\n" not in message

@@ -280,10 +280,16 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ),
     (
         "refused",
+        ["--set", "duration=1e9"],
+        {},
+        "duration, control_rate: got 1e+09 s at 1000 Hz = 1e+12 control steps; expected at "
+        "most 1e+08",
+    ),
+    (
+        "refused",
         ["--set", "duration=1e300"],
         {},
-        "duration, control_rate: got 1e+300 s at 1000 Hz = 1e+303 control steps; expected at "
-        "most 1e+08",
+        "duration: got 1e+300; expected a positive number (of magnitude at most 1e+12)",
     ),
     (
         "refused",

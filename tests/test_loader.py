@@ -132,8 +132,29 @@ def test_a_configuration_field_declares_its_scenario_key_once():
         (SensingConfig, {"encoder_counts_per_rev": 100.5}, "encoder_counts_per_rev: got 100.5"),
         (PlantConfig, {"friction_scale": math.nan}, "friction_scale: got nan; expected a positive"),
         (ControllerConfig, {"stop_gain": 0.0}, "stop_gain: got 0.0; expected a positive gain"),
+        (
+            ControllerConfig,
+            {"damping_threshold": 1e300},
+            "damping_threshold: got 1e+300; expected a positive ε (of magnitude at most 1e+12)",
+        ),
+        (
+            SensingConfig,
+            {"odometry_noise": 1e300},
+            "odometry_noise: got 1e+300; expected a number >= 0 (of magnitude at most 1e+12)",
+        ),
+        (PlantConfig, {"mass_scale": 1e-300}, "mass_scale: got 1e-300; expected a factor from"),
+        (PlantConfig, {"friction_scale": 1e4}, "friction_scale: got 10000.0; expected a factor"),
     ],
-    ids=["sensing-noise", "sensing-counts", "plant-friction", "controller-stop-gain"],
+    ids=[
+        "sensing-noise",
+        "sensing-counts",
+        "plant-friction",
+        "controller-stop-gain",
+        "controller-huge-threshold",
+        "sensing-huge-noise",
+        "plant-massless",
+        "plant-friction-x1e4",
+    ],
 )
 def test_the_configuration_dataclasses_check_their_values_when_built(config, fields, needle):
     with pytest.raises(ConfigError) as info:

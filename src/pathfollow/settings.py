@@ -40,9 +40,32 @@ EXPECTED = {
 }
 
 
+MAX_MAGNITUDE = 1e12
+"""The largest magnitude any number a setting takes may have. No quantity of a robot, a path
+or a run comes near it in the units used here (m, s, rad, kg, N·m, V, Hz, counts), and a
+larger one is a typo whose square or product overflows (a ``damping_threshold`` of 1e300
+used to end in an OverflowError from deep inside the controller)."""
+
+
 def is_number(v: Any) -> bool:
-    """A finite real number (not a bool)."""
-    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite real number (not a bool) of magnitude at most :data:`MAX_MAGNITUDE`."""
+    real = isinstance(v, numbers.Real) and not isinstance(v, bool)
+    return real and math.isfinite(v) and abs(v) <= MAX_MAGNITUDE
+
+
+def too_large(v: Any) -> bool:
+    """A finite real number beyond :data:`MAX_MAGNITUDE` (refused with its own words)."""
+    real = isinstance(v, numbers.Real) and not isinstance(v, bool)
+    return real and math.isfinite(v) and abs(v) > MAX_MAGNITUDE
+
+
+def expected(what: str, value: Any) -> str:
+    """``what`` a setting expects, as an error says it, with the magnitude bound named when
+    ``value`` (or a number in it) is finite but beyond it."""
+    items = value if isinstance(value, list | tuple) else [value]
+    if any(too_large(v) for v in items):
+        return f"{what} (of magnitude at most {MAX_MAGNITUDE:g})"
+    return what
 
 
 #: the scalar kinds' tests
@@ -70,6 +93,8 @@ def finite_vector(value: Any, name: str, count: int, what: str) -> tuple[float, 
         raise ConfigError(name, value, f"expected {what}", shown(value)) from None
     if arr.shape != (count,) or not np.all(np.isfinite(arr)):
         raise ConfigError(name, value, f"expected {what}", shown(value))
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ConfigError(name, value, f"expected {expected(what, arr.tolist())}", shown(value))
     return tuple(float(v) for v in arr)
 
 
@@ -149,4 +174,4 @@ def check_settings(config: Any, skip: tuple[str, ...] = ()) -> None:
         if f.name in skip or s.kind not in SCALAR or (value is None and f.default is None):
             continue
         if not SCALAR[s.kind](value):
-            raise ConfigError(f.name, value, f"expected {EXPECTED[s.kind]}")
+            raise ConfigError(f.name, value, f"expected {expected(EXPECTED[s.kind], value)}")

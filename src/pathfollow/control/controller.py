@@ -28,7 +28,7 @@ from ..path import Path
 from ..path.path import MAX_COORDINATE
 from ..robot.arm import joints_view
 from ..robot.model import MobileManipulator, RobotState
-from ..settings import setting
+from ..settings import MAX_MAGNITUDE, expected, is_number, setting
 from .constrained import check_work, constrained_work
 from .limits import LimitsConfig, hard_limits, limit_names
 from .loops import (
@@ -163,14 +163,16 @@ class ControllerConfig:
             raise ConfigError("reference", self.reference, f"valid references are {valid}")
         if self.posture not in POSTURES:
             raise ConfigError("posture", self.posture, f"valid postures are {', '.join(POSTURES)}")
-        if not (isinstance(self.rho, int | float) and self.rho <= 0.0):
-            raise ConfigError("rho", self.rho, "the damping of eq. (8) must be <= 0")
-        if not (math.isfinite(self.approach_speed) and self.approach_speed >= 0.0):
+        if not (is_number(self.rho) and self.rho <= 0.0):
+            raise ConfigError("rho", self.rho, expected("the damping of eq. (8) must be <= 0",
+                                                        self.rho))  # fmt: skip
+        if not (is_number(self.approach_speed) and self.approach_speed >= 0.0):
             raise ConfigError(
                 "approach_speed",
                 self.approach_speed,
-                "expected a speed >= 0 [m/s] (0: the linear loop everywhere)",
-            )
+                expected("expected a speed >= 0 [m/s] (0: the linear loop everywhere)",
+                         self.approach_speed),
+            )  # fmt: skip
         _scalar(self.stop_gain, "stop_gain", "a positive gain [1/s]", lambda v: v > 0)
         _scalar(self.damping_threshold, "damping_threshold", "a positive ε", lambda v: v > 0)
         _scalar(self.boundary_layer, "boundary_layer", "a positive ε_b", lambda v: v > 0)
@@ -456,6 +458,8 @@ class Controller:
         lim = robot.arm.actuator.limit if config.input_limits is None else config.input_limits
         u_max = _vector(lim, n, "input_limits", positive=True)
         effort = np.abs(robot.arm.actuator.gain) * u_max  # [N·m or N] at rest
+        #: the input bounds the user gave, as efforts at rest (None: the actuators' own)
+        self._given_effort = None if config.input_limits is None else effort
         q_min, q_max = _intervals(config.joint_intervals, robot, config.posture, effort)
         if config.posture_damping is None:
             kd = _default_posture_damping(robot, q_min, q_max, u_max)
@@ -664,8 +668,34 @@ class Controller:
         return Command(self._output.copy(), self._layout)
 
     def check_start(self, state: RobotState) -> None:
-        """Refuse a start where the robot overlaps an obstacle, or whose base is beyond the
-        coordinates a path may have, ±1e6 m (ConfigError)."""
+        """Refuse a start where the robot overlaps an obstacle, whose base is beyond the
+        coordinates a path may have, ±1e6 m, or with a joint more than a turn (a revolute
+        joint) or a metre (a prismatic one) outside its range (ConfigError). A start outside
+        by less comes back (the position barrier's recovery); one a million turns out (1e9°)
+        came back past the velocity limit."""
+        arm = self.robot.arm
+        q = np.asarray(state.q, dtype=float)
+        reach = np.where(arm.prismatic, MAX_START_OUTSIDE_M, MAX_START_OUTSIDE_RAD)
+        beyond = np.flatnonzero((q < arm.lower - reach) | (q > arm.upper + reach))
+        if len(beyond):
+            i = int(beyond[0])
+            prismatic = bool(arm.prismatic[i])
+            unit, scale = ("m", 1.0) if prismatic else ("°", 180.0 / math.pi)
+            raise ConfigError(
+                "initial.q_deg", [float(v) for v in q * 180.0 / math.pi],
+                f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, more than "
+                f"{reach[i] * scale:g}{unit} outside its range [{arm.lower[i] * scale:.6g}, "
+                f"{arm.upper[i] * scale:.6g}]{unit}",
+            )  # fmt: skip
+        if self.hard_limits is not None and self._given_effort is not None:
+            share = arm.holding_share(q, self._given_effort)
+            if share > 1.0:
+                raise ConfigError(
+                    "input_limits", [float(v) for v in np.asarray(self.config.input_limits)],
+                    f"at its start the arm needs {share:.3g} times these bounds to hold itself "
+                    "against gravity (each joint's |G_i(q)| over its bound's effort): the hard "
+                    "input limits cannot keep it from falling past its velocity limits",
+                )  # fmt: skip
         far = np.abs(np.asarray(state.base, dtype=float)[:2]) > MAX_COORDINATE
         if far.any():
             raise ConfigError("initial.base", list(state.base[:2]), "expected a position within "
@@ -904,8 +934,9 @@ def speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
     """``controller.speed`` as (times [s], speeds [m/s]): a number is one knot at t = 0."""
     if isinstance(speed, int | float | np.floating | np.integer) and not isinstance(speed, bool):
         value = float(speed)
-        if not math.isfinite(value):
-            raise ConfigError("speed", speed, "expected a finite speed [m/s]", repr(speed))
+        if not is_number(value):
+            raise ConfigError("speed", speed, f"expected {expected('a finite speed [m/s]', value)}",
+                              repr(speed))  # fmt: skip
         return np.array([0.0]), np.array([value])
     arr = _array(speed, "speed")
     if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1:
@@ -952,18 +983,28 @@ def _array(value, name: str) -> np.ndarray:
         raise ConfigError(name, value, "expected real numbers") from None
     if not np.all(np.isfinite(arr)):
         raise ConfigError(name, value, "every entry must be finite")
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ConfigError(name, value, f"every entry must be of magnitude at most "
+                          f"{MAX_MAGNITUDE:g}")  # fmt: skip
     return arr
 
 
 def _scalar(value, name: str, what: str, ok) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise ConfigError(name, value, f"expected {what}", repr(value))
-    if not (math.isfinite(value) and ok(value)):
-        raise ConfigError(name, value, f"expected {what}", str(float(value)))
+    if not (is_number(value) and ok(value)):
+        raise ConfigError(name, value, f"expected {expected(what, value)}", str(float(value)))
 
 
 #: the preferred interval of a joint without position limits (continuous): a turn around 0
 UNBOUNDED_INTERVAL = (-math.pi, math.pi)
+#: how far outside its range a joint may start: a turn [rad] for a revolute joint, a metre
+#: for a prismatic one (:meth:`Controller.check_start`)
+MAX_START_OUTSIDE_RAD = 2.0 * math.pi
+MAX_START_OUTSIDE_M = 1.0
+#: the narrowest preferred interval [rad] (0.001°): eq. (31)'s pull is u_max over the
+#: interval's half-width, and one of 1e-300° overflowed to a non-finite state in 2 ms
+MIN_INTERVAL = math.radians(1e-3)
 
 
 def _intervals(
@@ -1006,11 +1047,11 @@ def _intervals(
             if row is None:
                 continue
             a, b = _vector(row, 2, f"joint_intervals[{i}]")
-            if not a < b:
+            if not b - a >= MIN_INTERVAL:
                 raise ConfigError(
                     f"joint_intervals[{i}] ({robot.arm.joint_names[i]})",
                     row,
-                    "need lower < upper",
+                    f"need lower < upper, at least {math.degrees(MIN_INTERVAL):g}° apart",
                     f"[{a:g}, {b:g}] rad = [{math.degrees(a):g}, {math.degrees(b):g}]°",
                 )
             low, high = robot.arm.lower[i], robot.arm.upper[i]

@@ -140,6 +140,12 @@ class HardLimits(NamedTuple):
     psi_limit: float
 
 
+#: the slowest velocity limit a scenario may set [rad/s or m/s]: below it the 1 kHz hold's
+#: own error passes the limit (TIAGo's first arm joint held to 1e-4 rad/s moved at 1e-3),
+#: and a joint that slow is better locked
+MIN_JOINT_VELOCITY = 1e-3
+
+
 def row_count(n: int, db: int, ds: int) -> int:
     return len(JOINT_ROWS) * n + len(BASE_ROWS) * db + len(STEERING_ROWS) * ds
 
@@ -211,6 +217,11 @@ def hard_limits(
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise ConfigError(f"limits.joint_velocity.{joint_names[i]}", v,
                                   "expected a limit > 0 [rad/s]")  # fmt: skip
+            if v < MIN_JOINT_VELOCITY:
+                still = "a joint that slow is still: lock it (robot.locked_joints)"
+                raise ConfigError(f"limits.joint_velocity.{joint_names[i]}", v,
+                                  f"expected at least {MIN_JOINT_VELOCITY:g} [rad/s or m/s]; "
+                                  f"{still}")  # fmt: skip
             vel[i] = float(v)
     margin = config.position_margin
     finite = np.isfinite(lo) & np.isfinite(hi)

@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import ConfigError
+from ..settings import MAX_MAGNITUDE, expected
 
 #: How the tangential reference ends (:func:`tangential_reference`): it does not (a closed
 #: path followed for ever), it stops at a target η1, or at an open path's end.
@@ -36,9 +37,12 @@ def _pole_array(poles, name: str, what: str) -> np.ndarray:
     try:
         if np.iscomplexobj(poles):
             raise TypeError
-        return np.array(poles, dtype=float).ravel()
+        arr = np.array(poles, dtype=float).ravel()
     except (TypeError, ValueError):
         raise ConfigError(name, poles, f"expected {what}", repr(poles)) from None
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):  # (inf too: a pole's product would overflow)
+        raise ConfigError(name, arr, f"expected {expected(what, arr.tolist())}")
+    return arr
 
 
 def gains_from_poles(poles, name: str) -> tuple[float, float]:

@@ -101,6 +101,15 @@ KINDS: dict[str, BaseKind] = {
 }
 
 
+#: the shortest wheelbase a car-like base may have [m]: its yaw rate v tan ψ / L grows without
+#: bound as L shrinks (1e-12 m: a non-finite state in the second period)
+MIN_WHEELBASE = 0.01
+#: the smallest steering limit a car-like base may have [rad]: 1°, a turning radius of 57
+#: wheelbases (below it the base cannot turn onto any path, and at 1e-300° the barrier on ψ
+#: overflowed to a non-finite state)
+MIN_STEERING_LIMIT = math.radians(1.0)
+
+
 @dataclass(frozen=True)
 class Base:
     """A base of one of :data:`KINDS`.
@@ -133,8 +142,13 @@ class Base:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ConfigError("base", self.kind, f"valid bases are {', '.join(KINDS)}")
-        if self.kind == "car-like" and not self.wheelbase > 0.0:
-            raise ConfigError("wheelbase", self.wheelbase, "a car-like base needs > 0 [m]")
+        if self.kind == "car-like" and not self.wheelbase >= MIN_WHEELBASE:
+            raise ConfigError("wheelbase", self.wheelbase, f"a car-like base needs at least "
+                              f"{MIN_WHEELBASE:g} m (its yaw rate is v tan ψ / L)")  # fmt: skip
+        if self.kind == "car-like" and not self.steering_limit >= MIN_STEERING_LIMIT:
+            raise ConfigError("steering_limit", self.steering_limit, f"expected at least "
+                              f"{math.degrees(MIN_STEERING_LIMIT):g}° (and below 90°)",
+                              f"{math.degrees(self.steering_limit):.4g}°")  # fmt: skip
         if not (0.0 < self.steering_limit < np.pi / 2 and self.steering_rate_limit > 0.0):
             raise ConfigError(
                 "steering_limit",

@@ -58,6 +58,14 @@ def make_robot(
             raise RobotError(
                 "ee_frame", detail=f"got {ee_frame!r}; the paper's arm has only 'tool'"
             )
+        if armature is not None:
+            raise RobotError("armature", armature, "the paper's arm is driven by DC motors "
+                             "whose rotor inertia is its own (robot/paper.py); an armature is "
+                             "for an arm from arm or urdf")  # fmt: skip
+        if locked_joints:
+            raise RobotError("locked_joints", list(locked_joints), "the paper's arm has no "
+                             "joint to lock; locked_joints is for an arm from arm or "
+                             "urdf")  # fmt: skip
         chain, name, default_mount = paper_arm(), "paper", MOUNT
     else:
         if not ee_frame:

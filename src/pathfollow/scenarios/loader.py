@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.controller import Controller, ControllerConfig
+from ..control.controller import MIN_INTERVAL, Controller, ControllerConfig
 from ..control.limits import LimitsConfig
 from ..control.obstacles import Obstacle
 from ..errors import ConfigError, ScenarioError, shown
@@ -29,7 +29,15 @@ from ..path import Path
 from ..path.path import MAX_COORDINATE
 from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
-from ..settings import EXPECTED, SCALAR, from_scenario, is_number, scenario_keys, scenario_values
+from ..settings import (
+    EXPECTED,
+    SCALAR,
+    expected,
+    from_scenario,
+    is_number,
+    scenario_keys,
+    scenario_values,
+)
 from ..sim.disturbance import DisturbanceConfig
 from ..sim.mujoco_plant import PlantConfig, check_timestep
 from ..sim.sensing import SensingConfig
@@ -312,6 +320,11 @@ class Scenario:
                         + ", ".join(robot.arm.joint_names)
                     )
                 lo, hi = _numbers(rng, f"controller.joint_intervals_deg.{joint}", 2)
+                if not hi - lo >= math.degrees(MIN_INTERVAL):
+                    raise ScenarioError(
+                        f"controller.joint_intervals_deg.{joint}: got {shown(rng)}; expected "
+                        f"[lower, upper] at least {math.degrees(MIN_INTERVAL):g}° apart"
+                    )
                 i = robot.arm.joint_names.index(joint)
                 low, high = np.degrees(robot.arm.lower[i]), np.degrees(robot.arm.upper[i])
                 if not low <= 0.5 * (lo + hi) <= high:
@@ -470,6 +483,7 @@ SCENARIO_KEYS = {
     "push_interval": "disturbance.push_interval",
     "enabled": "limits.enabled",
     "obstacles": "obstacles",
+    "input_limits": "controller.input_limits",
 }
 
 
@@ -649,7 +663,7 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
     lists, the first wrong element is named by its index (``controller.W[2]``)."""
 
     def fail(name: str = full, got: Any = value, what: str = EXPECTED[kind]) -> None:
-        raise ScenarioError(f"{name}: got {shown(got)}; expected {what}")
+        raise ScenarioError(f"{name}: got {shown(got)}; expected {expected(what, got)}")
 
     scalar = SCALAR
     element = {"numbers": "number", "positives": "positive", "nonnegs": "nonneg"}
@@ -717,7 +731,8 @@ def _check_rows(full: str, value: Any, width: int | None) -> None:
             raise ScenarioError(f"{full}[{i}]: got {shown(row)}; expected a row of numbers")
         for j, v in enumerate(row):
             if not is_number(v):
-                raise ScenarioError(f"{full}[{i}][{j}]: got {shown(v)}; expected a finite number")
+                raise ScenarioError(f"{full}[{i}][{j}]: got {shown(v)}; expected "
+                                    f"{expected('a finite number', v)}")  # fmt: skip
         want = width if width is not None else len(value[0])
         if len(row) != want:
             like = "" if width is not None else " like the first row"
@@ -732,7 +747,8 @@ def _numbers(value: Any, name: str, count: int) -> list[float]:
         or len(value) != count
         or not all(is_number(v) for v in value)
     ):
-        raise ScenarioError(f"{name}: got {shown(value)}; expected {count} finite numbers")
+        raise ScenarioError(f"{name}: got {shown(value)}; expected "
+                            f"{expected(f'{count} finite numbers', value)}")  # fmt: skip
     return [float(v) for v in value]
 
 

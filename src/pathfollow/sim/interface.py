@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import ConfigError, is_duration
 from ..robot.model import RobotState, StateLayout
+from ..settings import is_number
 
 
 def check_period(dt: float) -> None:
@@ -21,6 +22,20 @@ def check_period(dt: float) -> None:
     plant's ``advance`` checks each new ``dt`` (RK4 with a negative one integrates backwards)."""
     if not is_duration(dt):
         raise ConfigError("dt", dt, "expected the hold's length [s] > 0")
+
+
+#: the range of a model-error factor (``mass_scale``, ``inertia_scale``, ``friction_scale``):
+#: a plant a thousand times lighter or heavier than its model is far past any robustness
+#: test, and a mass near zero (1e-300) gave a non-finite state in the first period
+SCALE_RANGE = (1e-3, 1e3)
+
+
+def check_scale(name: str, value: float) -> None:
+    """Refuse a model-error factor outside :data:`SCALE_RANGE` (a :class:`ConfigError`)."""
+    low, high = SCALE_RANGE
+    if not (is_number(value) and low <= value <= high):
+        raise ConfigError(name, value, f"expected a factor from {low:g} to {high:g} (the "
+                          "plant's against the model's)")  # fmt: skip
 
 
 @runtime_checkable

@@ -25,7 +25,7 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
-from .interface import check_period
+from .interface import check_period, check_scale
 from .mujoco_bases import (
     LARGEST_COMMAND,
     MUJOCO_BASES,
@@ -65,6 +65,8 @@ class PlantConfig:
 
     def __post_init__(self) -> None:
         check_settings(self)
+        for name in ("mass_scale", "inertia_scale", "friction_scale"):
+            check_scale(name, getattr(self, name))
         check_timestep(self.timestep)
 
 
@@ -148,7 +150,11 @@ class MujocoPlant:
         self.data.qfrc_applied[:] = 0.0
 
     def reset(self, state: RobotState) -> np.ndarray:
-        """Place the robot at ``state`` (base on the ground, at rest), return the state."""
+        """Place the robot at ``state`` (base on the ground, at rest), return the state. A
+        start outside a joint's range is refused (a ConfigError): MuJoCo's joint stops would
+        throw the joint back in (the Panda's seventh 14° out came back at 1.9 rad/s past its
+        velocity limit; 200° out, MuJoCo's step became unstable)."""
+        self._check_inside(np.asarray(state.q, dtype=float))
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
         self.failure = None
@@ -169,6 +175,21 @@ class MujocoPlant:
         d.time = 0.0  # the run's clock from here (moving obstacles are placed by it)
         mj.mj_forward(self.model, d)  # the tool site where the settled state puts it
         return self.state()
+
+    def _check_inside(self, q: np.ndarray) -> None:
+        arm = self.robot.arm
+        outside = np.flatnonzero((q < arm.lower - 1e-9) | (q > arm.upper + 1e-9))
+        if not len(outside):
+            return
+        i = int(outside[0])
+        unit, scale = ("m", 1.0) if arm.prismatic[i] else ("°", 180.0 / math.pi)
+        raise ConfigError(
+            "initial.q_deg", [float(v) for v in q * 180.0 / math.pi],
+            f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, outside its "
+            f"range [{arm.lower[i] * scale:.6g}, {arm.upper[i] * scale:.6g}]{unit}, which the "
+            "MuJoCo plant's joint stops hold; start inside it (the model plant brings a start "
+            "from outside back)",
+        )  # fmt: skip
 
     def state(self) -> np.ndarray:
         """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a

@@ -18,7 +18,7 @@ from ..compiled import bind
 from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
-from .interface import check_period
+from .interface import check_period, check_scale
 
 
 @structref.register
@@ -67,6 +67,8 @@ class NominalPlant:
         self.layout = robot.state_layout
         self._dt = math.nan  # the last hold checked (NaN: none yet)
         self.failure: str | None = None
+        check_scale("mass_scale", mass_scale)
+        check_scale("inertia_scale", inertia_scale)
         arm = robot.arm
         model = arm.model
         if mass_scale != 1.0 or inertia_scale != 1.0:
