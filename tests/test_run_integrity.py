@@ -147,8 +147,11 @@ def test_a_speed_the_robot_cannot_make_ends_as_diverged_not_completed(tmp_path):
     assert "farther than 100 m + 10 × its start's 0.25 m" in summary["termination"]
     assert summary["simulated_s"] < 0.1
     slowed = [line for line in summary["diagnosis"] if line.startswith("a limit slowed")]
-    assert slowed and slowed[0].endswith("none by name: the barriers themselves gave way "
-                                         "(limit_stage 4 or 5)")  # fmt: skip
+    # which limit binds most in a run that runs away is chaotic (it differs between CPUs:
+    # "elbow input upper" on one, "none by name" on another); that one is named is not
+    assert slowed and ("the binding limit most of that time: " in slowed[0]
+                       or slowed[0].endswith("none by name: the barriers themselves gave way "
+                                             "(limit_stage 4 or 5)"))  # fmt: skip
 
 
 def _example1_on_a_plant_where(event, at: int):

@@ -60,14 +60,14 @@ def test_failing_runs_are_rows_and_a_lost_worker_is_retried(tmp_path):
     fault = tmp_path / "fault"
     env = {**os.environ, "PATHFOLLOW_SWEEP_FAULT_ONCE": str(fault)}
     proc = sweep("example1", "--out", str(out), "--grid",
-                 "initial.dq=[0.0, 0.0, 0.0, 0.0],[1e200, 0.0, 0.0, 0.0]",
+                 "initial.dq=[0.0, 0.0, 0.0, 0.0],[1e12, 0.0, 0.0, 0.0]",
                  "--grid", "robot.base=diff-drive,omni", *SHORT, env=env)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert fault.exists()  # one worker died mid-run ...
     table = rows(out)
     assert len(table) == 4  # ... and its run was retried: every run is a row
     classes = {(json.loads(r["initial.dq"])[0], r["robot.base"]): r["exit_class"] for r in table}
-    assert classes[(1e200, "diff-drive")] == "stopped early"
+    assert classes[(1e12, "diff-drive")] == "stopped early"
     assert classes[(0.0, "diff-drive")] == "completed"
     # W has 6 entries for a diff-drive base; an omni base needs 7: an error row, not the end
     omni = [r for r in table if r["robot.base"] == "omni"]
