@@ -160,3 +160,28 @@ def test_the_configuration_dataclasses_check_their_values_when_built(config, fie
     with pytest.raises(ConfigError) as info:
         config(**fields)
     assert str(info.value).startswith(needle)
+
+
+def test_a_prismatic_joint_s_positions_are_metres_in_the_deg_keys():
+    """TIAGo's torso lift slides: its entries of initial.q_deg, joint_intervals_deg and
+    joint_position_deg are metres (they used to be read as degrees, so 0.2 placed the torso
+    at 3.5 mm), the revolute joints' are degrees, and a refusal says which."""
+    import math
+
+    scenario = load_scenario("tiago", [
+        "initial.q_deg=[0.2, 0, 0, 0, 60, 0, 0, 0]",
+        "controller.joint_intervals_deg.torso_lift_joint=[0.1, 0.3]",
+        "limits.joint_position_deg.torso_lift_joint=[0.05, 0.3]",
+    ])  # fmt: skip
+    robot = scenario.build_robot()
+    assert robot.arm.prismatic[0] and not robot.arm.prismatic[4]
+    controller = scenario.build_controller(robot, scenario.build_path())
+    start = scenario.initial_state(robot, controller)
+    assert start.q[0] == pytest.approx(0.2) and start.q[4] == pytest.approx(math.radians(60))
+    assert (controller.limits.q_min[0], controller.limits.q_max[0]) == pytest.approx((0.1, 0.3))
+    hard, margin = controller.hard_limits, math.radians(0.5)  # the margin, read as metres
+    assert (hard.q_lower_limit[0], hard.q_upper_limit[0]) == pytest.approx((0.05, 0.3))
+    assert (hard.q_lower[0], hard.q_upper[0]) == pytest.approx((0.05 + margin, 0.3 - margin))
+    with pytest.raises(ScenarioError, match=r"overlaps the joint's range \[0, 0.35\] \[m\]"):
+        bad = load_scenario("tiago", ["limits.joint_position_deg.torso_lift_joint=[0.5, 0.6]"])
+        bad.build_controller(bad.build_robot(), bad.build_path())

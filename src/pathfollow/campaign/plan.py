@@ -130,7 +130,7 @@ def attraction_plan(
         point = path.point(rng.uniform(start, end))
         distance, direction = max_distance * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
         middle, half = 0.5 * (lo + hi), 0.25 * (hi - lo)
-        q = np.degrees(rng.uniform(middle - half, middle + half))
+        q = rng.uniform(middle - half, middle + half) / robot.arm.scenario_unit  # ° or m
         values = {
             "initial.ee_xy": [round(float(point[0] + distance * math.cos(direction)), 6),
                               round(float(point[1] + distance * math.sin(direction)), 6)],

@@ -488,7 +488,7 @@ class Controller:
         self.hard_limits = hard_limits(
             limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
             -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,
-            base.steering_rate_limit if steering else np.inf, arm.joint_names,
+            base.steering_rate_limit if steering else np.inf, arm.joint_names, arm.prismatic,
         )  # fmt: skip
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
         self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
@@ -679,10 +679,9 @@ class Controller:
         beyond = np.flatnonzero((q < arm.lower - reach) | (q > arm.upper + reach))
         if len(beyond):
             i = int(beyond[0])
-            prismatic = bool(arm.prismatic[i])
-            unit, scale = ("m", 1.0) if prismatic else ("°", 180.0 / math.pi)
+            unit, scale = arm.position_unit(i), 1.0 / arm.scenario_unit[i]
             raise ConfigError(
-                "initial.q_deg", [float(v) for v in q * 180.0 / math.pi],
+                "initial.q_deg", arm.shown_positions(q),
                 f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, more than "
                 f"{reach[i] * scale:g}{unit} outside its range [{arm.lower[i] * scale:.6g}, "
                 f"{arm.upper[i] * scale:.6g}]{unit}",

@@ -175,14 +175,24 @@ def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int) -
 def hard_limits(
     config: LimitsConfig, lower: np.ndarray, upper: np.ndarray, velocity: np.ndarray,
     u_lower: np.ndarray, u_upper: np.ndarray, db: int, psi_max: float, gamma_s_max: float,
-    joint_names: list[str],
+    joint_names: list[str], prismatic: list[bool] | None = None,
 ) -> HardLimits:  # fmt: skip
     """The :class:`HardLimits` of an arm with position limits ``lower``/``upper`` [rad]
     (±inf: none), velocity limits ``velocity`` (inf or <= 0: none) and input bounds, on a base
     with δb velocity inputs and steering range ψ_max, rate γ_s,max (inf: no steering).
 
-    Errors name the ``[limits]`` key (``limits.joint_position_deg.<joint>``), in its unit."""
+    Errors name the ``[limits]`` key (``limits.joint_position_deg.<joint>``), in its unit:
+    degrees, or metres for the joints ``prismatic`` marks."""
     n = len(lower)
+    slide = [False] * n if prismatic is None else list(prismatic)
+
+    def shown(i: int, *values: float) -> list[float]:  # in the key's unit for joint i
+        return [float(f"{v:.6g}") if slide[i] else float(f"{math.degrees(v):.6g}")
+                for v in values]  # fmt: skip
+
+    def unit(i: int) -> str:
+        return "m" if slide[i] else "°"
+
     lo, hi = np.array(lower, float), np.array(upper, float)
     if config.joint_position is not None:
         if len(config.joint_position) != n:
@@ -193,16 +203,16 @@ def hard_limits(
                 continue
             a, b = (float(v) for v in row)
             if not (math.isfinite(a) and math.isfinite(b) and a < b):
-                raise ConfigError(f"limits.joint_position_deg.{joint_names[i]}",
-                                  [math.degrees(a), math.degrees(b)],
-                                  "expected [lower, upper] with lower < upper [°]")  # fmt: skip
+                what = f"expected [lower, upper] with lower < upper [{unit(i)}]"
+                raise ConfigError(f"limits.joint_position_deg.{joint_names[i]}", shown(i, a, b),
+                                  what)  # fmt: skip
             if b <= lower[i] or a >= upper[i]:  # the joint can never enter it: no recovery
                 raise ConfigError(
                     f"limits.joint_position_deg.{joint_names[i]}",
-                    [math.degrees(a), math.degrees(b)],
+                    shown(i, a, b),
                     "expected an interval that overlaps the joint's range "
-                    f"[{math.degrees(lower[i]):.6g}, {math.degrees(upper[i]):.6g}] [°] (the "
-                    "model's limits)",
+                    "[{:.6g}, {:.6g}]".format(*shown(i, lower[i], upper[i]))
+                    + f" [{unit(i)}] (the model's limits)",
                 )  # fmt: skip
             lo[i], hi[i] = a, b
     vel = np.array(velocity, float)
@@ -230,8 +240,9 @@ def hard_limits(
         i = int(np.flatnonzero(narrow)[0])
         raise ConfigError(
             f"limits.joint_position_deg.{joint_names[i]}",
-            [round(math.degrees(lo[i]), 6), round(math.degrees(hi[i]), 6)],
-            f"a range wider than twice limits.position_margin_deg = {math.degrees(margin):g}°",
+            shown(i, lo[i], hi[i]),
+            f"a range wider than twice limits.position_margin_deg = {math.degrees(margin):g}°"
+            + (f" (read as {margin:.4g} m on this prismatic joint)" if slide[i] else ""),
         )  # fmt: skip
     gamma = _per_input(config.base_speed, db, "limits.base_speed")
     gamma_dot = _per_input(config.base_acceleration, db, "limits.base_acceleration")

@@ -15,6 +15,7 @@ diag(n² k_t k_b / R) q̇ to Cq̇ + G.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 from collections.abc import Iterator
@@ -199,6 +200,9 @@ class Arm:
             or self.model.joints[i].shortname().startswith("JointModelP")
             for i in range(1, self.model.njoints)
         ]
+        #: per joint, the factor from a scenario's ``_deg`` value to the model's position:
+        #: π/180 for a revolute joint (degrees), 1 for a prismatic one (metres)
+        self.scenario_unit = np.where(self.prismatic, 1.0, math.pi / 180.0)
         self.lower = np.array(self.model.lowerPositionLimit, float)
         self.upper = np.array(self.model.upperPositionLimit, float)
         #: the model's reference posture [rad] where it has one (example-robot-data's q0,
@@ -322,6 +326,16 @@ class Arm:
         J = joints_view(pin.computeFrameJacobian(self.model, data, q, self.frame_id, lwa))[:3]
         sv = np.linalg.svd(J, compute_uv=False)
         return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+
+    def shown_positions(self, q) -> list[float]:
+        """Joint positions as a scenario's ``_deg`` keys write them: degrees for a revolute
+        joint, metres for a prismatic one (rounded to 6 significant digits)."""
+        return [float(f"{v:.6g}") for v in np.asarray(q, dtype=float) / self.scenario_unit]
+
+    def position_unit(self, i: int) -> str:
+        """The scenario's unit of joint i's position, as a message writes it after a number:
+        " m" (prismatic) or "°"."""
+        return " m" if self.prismatic[i] else "°"
 
     def holding_share(self, q: np.ndarray, effort: np.ndarray) -> float:
         """The largest share of its bound ``effort`` [N·m or N, per joint] a joint needs to

@@ -320,20 +320,21 @@ class Scenario:
                         + ", ".join(robot.arm.joint_names)
                     )
                 lo, hi = _numbers(rng, f"controller.joint_intervals_deg.{joint}", 2)
-                if not hi - lo >= math.degrees(MIN_INTERVAL):
+                i = robot.arm.joint_names.index(joint)
+                unit, scale = robot.arm.position_unit(i), robot.arm.scenario_unit[i]
+                if not (hi - lo) * scale >= MIN_INTERVAL:
                     raise ScenarioError(
                         f"controller.joint_intervals_deg.{joint}: got {shown(rng)}; expected "
-                        f"[lower, upper] at least {math.degrees(MIN_INTERVAL):g}° apart"
+                        f"[lower, upper] at least {MIN_INTERVAL / scale:.3g}{unit} apart"
                     )
-                i = robot.arm.joint_names.index(joint)
-                low, high = np.degrees(robot.arm.lower[i]), np.degrees(robot.arm.upper[i])
+                low, high = robot.arm.lower[i] / scale, robot.arm.upper[i] / scale
                 if not low <= 0.5 * (lo + hi) <= high:
                     raise ScenarioError(
                         f"controller.joint_intervals_deg.{joint}: got {shown(rng)}; its middle, "
-                        f"the preferred angle {0.5 * (lo + hi):g}°, is outside the joint's "
-                        f"limits [{low:.4g}, {high:.4g}]°"
+                        f"the preferred position {0.5 * (lo + hi):g}{unit}, is outside the "
+                        f"joint's limits [{low:.4g}, {high:.4g}]{unit}"
                     )
-                intervals[i] = np.radians([lo, hi])
+                intervals[i] = np.array([lo, hi]) * scale
         limits = self.build_limits(robot)
         try:
             cfg = from_scenario(
@@ -355,7 +356,8 @@ class Scenario:
         lim = self.values["limits"]
         names = robot.arm.joint_names
         by_joint: dict[str, list | None] = {}
-        for key, convert in (("joint_position_deg", np.radians), ("joint_velocity", float)):
+        unit = robot.arm.scenario_unit
+        for key in ("joint_position_deg", "joint_velocity"):
             table = lim[key]
             if table is None:
                 by_joint[key] = None
@@ -365,7 +367,8 @@ class Scenario:
                 if joint not in names:
                     raise ScenarioError(f"limits.{key}.{joint}: no such joint; joints are "
                                         + ", ".join(names))  # fmt: skip
-                rows[names.index(joint)] = convert(value)
+                i = names.index(joint)
+                rows[i] = float(value) if key == "joint_velocity" else np.array(value) * unit[i]
             by_joint[key] = rows
         try:
             return from_scenario(LimitsConfig, lim, joint_position=by_joint["joint_position_deg"],
@@ -379,7 +382,7 @@ class Scenario:
         if ini["q_deg"] is None:
             q = 0.5 * (controller.limits.q_min + controller.limits.q_max)
         else:
-            q = np.radians(_numbers(ini["q_deg"], "initial.q_deg", n))
+            q = np.array(_numbers(ini["q_deg"], "initial.q_deg", n)) * robot.arm.scenario_unit
         dq = np.zeros(n) if ini["dq"] is None else np.array(_numbers(ini["dq"], "initial.dq", n))
         if ini["base"] is not None and ini["ee_xy"] is not None:
             raise ScenarioError("initial: give either base or ee_xy, not both")

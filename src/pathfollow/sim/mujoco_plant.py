@@ -182,9 +182,9 @@ class MujocoPlant:
         if not len(outside):
             return
         i = int(outside[0])
-        unit, scale = ("m", 1.0) if arm.prismatic[i] else ("°", 180.0 / math.pi)
+        unit, scale = arm.position_unit(i), 1.0 / arm.scenario_unit[i]
         raise ConfigError(
-            "initial.q_deg", [float(v) for v in q * 180.0 / math.pi],
+            "initial.q_deg", arm.shown_positions(q),
             f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, outside its "
             f"range [{arm.lower[i] * scale:.6g}, {arm.upper[i] * scale:.6g}]{unit}, which the "
             "MuJoCo plant's joint stops hold; start inside it (the model plant brings a start "
