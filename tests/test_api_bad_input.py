@@ -250,6 +250,11 @@ def test_the_path_refuses_non_finite_input_by_name(path, call, needle):
         ({"points": [[0.0, 0.0, "a"], [1.0, 0.0, 0.0]]}, "waypoints: cannot be read"),
         ({"points": [[0.0, 0.0, 0.0], [1.0, 0.0]]}, "waypoints: cannot be read"),
         ({"points": "0 0 0"}, "waypoints: cannot be read as real numbers (a string)"),
+        # a loop shrunk to a nanometre (it ran into a non-finite state at 0.87 s on panda-omni)
+        (
+            {"points": 1e-9 * loop3d(), "closed": True},
+            "waypoints[0] and waypoints[1]: 8.69e-10 m apart; expected at least 1e-06 m",
+        ),
     ],
 )
 def test_the_path_refuses_bad_waypoints_by_name(kwargs, needle):

@@ -303,6 +303,11 @@ def _finite(value: object, name: str) -> float:
 MAX_COORDINATE = 1e6
 
 
+#: the closest two consecutive waypoints may be [m]: a path scaled down to 1e-9 of a loop ran
+#: into a non-finite state (its curvature was 1e9 /m)
+MIN_SPACING = 1e-6
+
+
 def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
     pts = _real_array(points, "waypoints")
     if pts.ndim != 2:
@@ -346,6 +351,14 @@ def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
         raise PathError(
             f"waypoints[{i}] and waypoints[{i + 1}]",
             detail=f"repeated consecutive waypoint {pts[i].tolist()}; remove one",
+        )
+    near = np.flatnonzero(step < MIN_SPACING)
+    if len(near):
+        i = int(near[0])
+        raise PathError(
+            f"waypoints[{i}] and waypoints[{i + 1}]",
+            detail=f"{step[i]:.3g} m apart; expected at least {MIN_SPACING:g} m (no robot "
+            "resolves less, and the spline through them bends by 1/µm and more)",
         )
     if closed and m - 1 < 3:
         raise PathError("waypoints", detail="a closed path needs at least 3 distinct waypoints")
