@@ -29,6 +29,21 @@ def median_seconds(call: Callable[[], object], batch: int = 1000, repeats: int =
     return best
 
 
+def machine_speed() -> float:
+    """A plain Python loop of 10⁷ additions inside a function [s], the best of three: the
+    machine's speed at the interpreter, to read figures from different machines against (the
+    same code's 4-DOF step took 7.8 µs on one of this project's VMs and 9.2 µs on another;
+    this figure was not printed then)."""
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        total = 0
+        for i in range(10_000_000):
+            total += i
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:

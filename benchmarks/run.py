@@ -14,7 +14,7 @@ import bench_estimation
 import bench_path
 import bench_robots
 import bench_sweep
-from common import FAILURES, machine
+from common import FAILURES, machine, machine_speed
 
 SUITES = [bench_path, bench_controller, bench_estimation, bench_robots, bench_bag, bench_sweep,
           bench_cold]  # fmt: skip
@@ -22,6 +22,10 @@ SUITES = [bench_path, bench_controller, bench_estimation, bench_robots, bench_ba
 
 def main() -> int:
     print(f"machine: {machine()}")
+    print(
+        f"machine speed: a plain Python loop of 1e7 additions in {machine_speed():.3f} s "
+        "(the best of 3; no limit: for reading figures across machines)"
+    )
     print("medians; limits from the issues, 'ok' when met\n")
     for suite in SUITES:
         suite.run()

@@ -676,16 +676,9 @@ class Controller:
         arm = self.robot.arm
         q = np.asarray(state.q, dtype=float)
         reach = np.where(arm.prismatic, MAX_START_OUTSIDE_M, MAX_START_OUTSIDE_RAD)
-        beyond = np.flatnonzero((q < arm.lower - reach) | (q > arm.upper + reach))
-        if len(beyond):
-            i = int(beyond[0])
-            unit, scale = arm.position_unit(i), 1.0 / arm.scenario_unit[i]
-            raise ConfigError(
-                "initial.q_deg", arm.shown_positions(q),
-                f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, more than "
-                f"{reach[i] * scale:g}{unit} outside its range [{arm.lower[i] * scale:.6g}, "
-                f"{arm.upper[i] * scale:.6g}]{unit}",
-            )  # fmt: skip
+        beyond = arm.start_outside(q, reach)
+        if beyond:
+            raise ConfigError("initial.q_deg", arm.shown_positions(q), beyond)
         if self.hard_limits is not None and self._given_effort is not None:
             share = arm.holding_share(q, self._given_effort)
             if share > 1.0:

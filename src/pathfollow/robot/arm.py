@@ -332,6 +332,20 @@ class Arm:
         joint, metres for a prismatic one (rounded to 6 significant digits)."""
         return [float(f"{v:.6g}") for v in np.asarray(q, dtype=float) / self.scenario_unit]
 
+    def start_outside(self, q: np.ndarray, reach: np.ndarray | float = 0.0) -> str | None:
+        """The first joint of ``q`` more than ``reach`` [rad or m, per joint or one for all]
+        outside its range, said in the scenario's units, or None when every joint is within."""
+        reach = np.broadcast_to(np.asarray(reach, dtype=float), q.shape)
+        out = np.flatnonzero((q < self.lower - reach - 1e-9) | (q > self.upper + reach + 1e-9))
+        if not len(out):
+            return None
+        i = int(out[0])
+        unit, scale = self.position_unit(i), 1.0 / self.scenario_unit[i]
+        more = f"more than {reach[i] * scale:g}{unit} " if reach[i] > 0 else ""
+        return (f"joint {self.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, {more}"
+                f"outside its range [{self.lower[i] * scale:.6g}, {self.upper[i] * scale:.6g}]"
+                f"{unit}")  # fmt: skip
+
     def position_unit(self, i: int) -> str:
         """The scenario's unit of joint i's position, as a message writes it after a number:
         " m" (prismatic) or "°"."""

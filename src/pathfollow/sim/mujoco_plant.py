@@ -178,18 +178,11 @@ class MujocoPlant:
 
     def _check_inside(self, q: np.ndarray) -> None:
         arm = self.robot.arm
-        outside = np.flatnonzero((q < arm.lower - 1e-9) | (q > arm.upper + 1e-9))
-        if not len(outside):
-            return
-        i = int(outside[0])
-        unit, scale = arm.position_unit(i), 1.0 / arm.scenario_unit[i]
-        raise ConfigError(
-            "initial.q_deg", arm.shown_positions(q),
-            f"joint {arm.joint_names[i]!r} starts at {q[i] * scale:.6g}{unit}, outside its "
-            f"range [{arm.lower[i] * scale:.6g}, {arm.upper[i] * scale:.6g}]{unit}, which the "
-            "MuJoCo plant's joint stops hold; start inside it (the model plant brings a start "
-            "from outside back)",
-        )  # fmt: skip
+        outside = arm.start_outside(q)
+        if outside:
+            raise ConfigError("initial.q_deg", arm.shown_positions(q), f"{outside}, which the "
+                              "MuJoCo plant's joint stops hold; start inside it (the model "
+                              "plant brings a start from outside back)")  # fmt: skip
 
     def state(self) -> np.ndarray:
         """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a
