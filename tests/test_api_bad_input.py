@@ -454,7 +454,7 @@ _REFUSAL_IDS = [f"{c[0]}-{c[1][-1].split('=')[0]}" for c in SCENARIO_REFUSALS]
 def test_a_scenario_past_what_its_robot_or_plant_can_take_is_refused_by_key(scenario, sets,
                                                                            needle):  # fmt: skip
     """Each of these used to run into a non-finite state, an overflow, or a limit passed
-    (a MuJoCo start outside the joint stops: 1.9 rad/s past the velocity limit at 14° out;
+    (a MuJoCo start outside two joints' stops, by 4° and 14°: 1.9 rad/s past a velocity limit;
     0.5 N·m for a Panda that needs 30 to hold itself: it fell past its velocity limits)."""
     from pathfollow.errors import ScenarioError
     from pathfollow.run import run_scenario

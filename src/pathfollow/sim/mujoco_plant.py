@@ -152,8 +152,9 @@ class MujocoPlant:
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state`` (base on the ground, at rest), return the state. A
         start outside a joint's range is refused (a ConfigError): MuJoCo's joint stops would
-        throw the joint back in (the Panda's seventh 14° out came back at 1.9 rad/s past its
-        velocity limit; 200° out, MuJoCo's step became unstable)."""
+        throw the joint back in (a Panda started 4° and 14° outside two joints' ranges passed a
+        velocity limit by 1.9 rad/s, and by 72 rad/s with one 234° outside; the paper's arm
+        started 1e4° outside made MuJoCo's step unstable at once)."""
         self._check_inside(np.asarray(state.q, dtype=float))
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
