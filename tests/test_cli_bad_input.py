@@ -167,6 +167,12 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ),
     (
         "refused",
+        ["--set", "limits.wait_out_of_reach=1"],
+        {},
+        "limits.wait_out_of_reach: got 1; expected true or false",
+    ),
+    (
+        "refused",
         ["--set", "limits.joint_velocity.wrist=0"],
         {},
         "limits.joint_velocity.wrist: got 0; expected a positive number",

@@ -4,6 +4,7 @@ was never tuned for, from default settings, at least 0.2 m off their paths."""
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
@@ -133,3 +134,29 @@ def test_a_run_of_a_few_arms_updates_only_their_rows():
         *head.splitlines(), "| ur3 | omni | loop | c |", "| ur5 | omni | loop | b |",
         "| z1 | fixed | loop | d |",
     ]  # fmt: skip
+
+
+def test_an_arm_whose_path_is_out_of_reach_waits_still_at_the_nearest_point_it_holds(tmp_path):
+    """SO-100 on a fixed base, an S it cannot reach (no posture it holds comes within 90 mm).
+    By default stage 3 runs into the path exact for a period now and then, and its rows weigh
+    each cross-track direction by its own norm: the arm keeps moving at its barriers, 0.5-0.9
+    rad/s, 127-159 mm from the path. With ``limits.wait_out_of_reach`` a period whose
+    cross-track rows cannot be met makes the next one start at stage 3, those rows share one
+    weight (their least squares is the nearest point) and the joints are damped there: the
+    arm waits still at the nearest point it can hold."""
+    from pathfollow.run import run_scenario
+    from pathfollow.scenarios import load_scenario
+
+    scenario = _cell_scenario(tmp_path, "so100", "s-curve")
+    nearest, _ = robot_zoo.nearest_reach(scenario, starts=10)
+    file = tmp_path / "so100-s-curve.toml"
+    file.write_text(file.read_text() + "\n[limits]\nwait_out_of_reach = true\n")
+    result = run_scenario(load_scenario(str(file)))
+    assert result.summary()["termination"] == "completed"
+    late = result["t"] >= 25.0
+    cross = np.hypot(result["xi1_1"][late], result["xi1_2"][late])
+    assert np.all(cross <= nearest + 2e-3), (cross.max(), nearest)  # at its nearest point
+    speeds = np.abs(np.stack([result[f"dq_{j + 1}"][late] for j in range(result.robot.n)]))
+    assert speeds.max() <= 0.01, speeds.max()  # and still
+    assert np.all(result["limit_stage"][late] == 3)  # the cross-track rows given way
+    assert np.ptp(result["eta1"][late]) <= 1e-3  # not running along the path

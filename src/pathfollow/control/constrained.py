@@ -11,7 +11,11 @@ priority, never the limits (each stage runs only if the one before is infeasible
 1     the path exact: every row of β u = v − α an equality
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
       so the output slows down (down to a stop) on the path instead of leaving it
-3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η
+3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η; with
+      ``limits.wait_out_of_reach``, one for all of them (their least squares is then
+      Euclidean: the nearest point the arm can hold), and where they are not met the
+      next period starts here with the joints damped (:func:`_damp_joints`), so that an
+      arm whose path is out of reach waits at that point
 4     the barriers give way too (the rows of the joints' positions and velocities, the
       base's speeds and the steering angle: states the inputs steer, where a limit
       cannot always be held by the inputs there are, a joint moving fast toward its
@@ -63,6 +67,13 @@ OBSTACLE_SLACK_PENALTY = 1e5
 SLACK_PENALTY = 1e8
 #: a row counts as passed beyond this share of (1 + |d|)
 TOLERANCE = 1e-9
+#: stage 3's cross-track rows count as met while their residual is within this share of
+#: |v_ξ − α_ξ| (+ 1e-9 m/s²); a step that did not meet them starts the next one at stage 3
+MET_SHARE = 1e-3
+#: the joints' damping penalty at a path out of reach, as a share of the cross-track rows'
+DAMPING_SHARE = 1.0
+#: and its rate k [1/s] in (q̈_i + k q̇_i)²
+DAMPING_RATE = 10.0
 
 
 @structref.register
@@ -80,29 +91,32 @@ class CheckWork(structref.StructRefProxy):
     (:func:`~pathfollow.control.limits.velocity_drift`): predicted (n,) [rad/s] the velocities
     the last period predicted, for the time predicted_at[0] [s] (NaN: none), drift (n,) what
     they missed, within ±drift_bound (n,), and next_velocity (n,) the prediction the step makes
-    for the next period."""
+    for the next period; relaxed_at (1,) [s] the time of the next period when this one's
+    cross-track rows gave way and were not met (:func:`constrain` then starts there; NaN: it
+    starts with the path exact), and unmet (1,) this step's verdict (1.0: not met)."""
 
 
 _CHECK_FIELDS = ["qdd", "minv_diag", "column", "predicted", "predicted_at", "drift",
-                 "drift_bound", "next_velocity"]  # fmt: skip
+                 "drift_bound", "next_velocity", "relaxed_at", "unmet"]  # fmt: skip
 structref.define_proxy(CheckWork, CheckWorkType, _CHECK_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _new_check(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
-               next_velocity):  # fmt: skip
+               next_velocity, relaxed_at, unmet):  # fmt: skip
     return CheckWork(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
-                     next_velocity)  # fmt: skip
+                     next_velocity, relaxed_at, unmet)  # fmt: skip
 
 
 def check_work(n: int, drift_bound: np.ndarray) -> tuple[CheckWork, np.ndarray]:
     """The check's buffers, ``drift_bound`` the largest correction of a joint's velocity rows
-    [rad/s]; and its ``predicted_at`` (set it to NaN to forget the last period)."""
-    predicted_at = np.full(1, np.nan)
+    [rad/s]; and the times by which it remembers the last period, ``predicted_at`` and
+    ``relaxed_at`` in one array of two (set it to NaN to forget that period)."""
+    last_period = np.full(2, np.nan)
     bound = np.ascontiguousarray(drift_bound, float)
-    check = _new_check(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), predicted_at,
-                       np.zeros(n), bound, np.zeros(n))  # fmt: skip
-    return check, predicted_at
+    check = _new_check(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), last_period[:1],
+                       np.zeros(n), bound, np.zeros(n), last_period[1:], np.zeros(1))  # fmt: skip
+    return check, last_period
 
 
 class ConstrainedWork(NamedTuple):
@@ -210,14 +224,21 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
 @nb.njit(cache=True, error_model="numpy")
 def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
               m_solved, gain, damping, rho, dt, tracking, obstacles, obstacle_work,
-              has_obstacles, u):  # fmt: skip
+              has_obstacles, relaxed, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
     ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. ``tracking`` (a trajectory
     tracker, :mod:`pathfollow.control.tracking`): no row is preferred when they give way; stage
     2 is skipped and stage 3 weighs every row alike (a least-squares servo). With
     ``has_obstacles``, the obstacles' barrier rows (:mod:`pathfollow.control.obstacles`, their
-    terms as ``obstacle_work`` has them this step) follow the limits' rows. Returns (stage,
+    terms as ``obstacle_work`` has them this step) follow the limits' rows. With ``relaxed``
+    (``limits.wait_out_of_reach``, and the period before gave way on the cross-track rows
+    and could not meet them: a path out of the arm's reach) the stages start at 3, the
+    joints are damped and η's row is left out: trying the path exact at every period there
+    finds it feasible now and then, and the switch between the two solutions kept such arms
+    moving at their barriers, 1-3 rad/s, instead of waiting at the nearest point they can
+    hold; η's row, asking the output to go on along the path, moved them off that point.
+    Whether this step's cross-track rows were met goes into ``check.unmet``. Returns (stage,
     binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
@@ -261,10 +282,12 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         scale = max(scale, W[j, j])
     for i in range(p):
         cw.nu[i] = v[i] - alpha[i]
-    stage = PATH_EXACT
+    stage = PATH_RELAXED if relaxed else PATH_EXACT
     outcome = -1
     while stage <= PATH_RELAXED:
-        me = _objective(cw, W, beta, r, mu2, scale, stage, tracking)
+        me = _objective(cw, W, beta, r, mu2, scale, stage, tracking, lim.wait, relaxed)
+        if relaxed and stage == PATH_RELAXED:
+            _damp_joints(cw, gain, dq, DAMPING_RATE, scale)
         outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
                               cw.qp)  # fmt: skip
         if outcome == SOLVED:
@@ -274,12 +297,13 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     if outcome != SOLVED:  # the barriers cannot all be held: as nearly as the inputs allow
         extra = obstacle_work.h.shape[0] if has_obstacles else 0
         if extra > 0:  # the path's penalties of stage 3, for _soften to keep
-            _objective(cw, W, beta, r, mu2, scale, PATH_RELAXED, tracking)
+            _objective(cw, W, beta, r, mu2, scale, PATH_RELAXED, tracking, lim.wait, relaxed)
         outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p, extra, tracking)
         x, lam, me_used = cw.soft.qp.x, cw.soft.qp.multipliers, 0
     if outcome != SOLVED:  # (numerically lost): eq. (33)'s u inside the input bounds
         for i in range(n):
             u[i] = min(max(u[i], lim.u_lower[i]), lim.u_upper[i])
+        check.unmet[0] = 0.0
         return UNSOLVED, -1, 0, 0.0
     for j in range(ni):
         u[j] = x[j]
@@ -306,7 +330,44 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     achieved = alpha[0]
     for j in range(ni):
         achieved += beta[0, j] * u[j]
+    check.unmet[0] = 1.0 if stage >= PATH_RELAXED and not _cross_track_met(cw, beta, u) else 0.0
     return stage, binding, active, v[0] - achieved
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _damp_joints(cw, gain, dq, rate, scale):
+    """Stage 3 at a path out of reach: a penalty DAMPING_SHARE · w_ξ on each joint's
+    (q̈_i + k q̇_i)², q̈ = M⁻¹A u + f_q, into cw.H and cw.g: zero at rest, so the nearest
+    point stays where it is, and it takes away the bang-bang between a joint's barriers that
+    the cross-track rows' residual drives there (their gradient in u flips sign with q̇
+    near a stretched arm's singularity)."""
+    n = dq.shape[0]
+    H, g, minv = cw.H, cw.g, cw.minv
+    for i in range(n):
+        norm = 0.0
+        for j in range(n):
+            norm += (minv[i, j] * gain[j]) ** 2
+        weight = DAMPING_SHARE * CROSS_TRACK_PENALTY * scale / max(norm, 1e-300)
+        target = -rate * dq[i] - cw.fq[i]
+        for a in range(n):
+            ra = minv[i, a] * gain[a]
+            g[a] -= weight * ra * target
+            for b in range(n):
+                H[a, b] += weight * ra * minv[i, b] * gain[b]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cross_track_met(cw, beta, u):
+    """Whether u meets the cross-track rows β_ξ u = v_ξ − α_ξ (rows 1 …) to ``MET_SHARE``."""
+    p, ni = beta.shape
+    residual, wanted = 0.0, 0.0
+    for i in range(1, p):
+        r = -cw.nu[i]
+        for j in range(ni):
+            r += beta[i, j] * u[j]
+        residual += r * r
+        wanted += cw.nu[i] * cw.nu[i]
+    return np.sqrt(residual) <= MET_SHARE * np.sqrt(wanted) + 1e-9
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -398,20 +459,25 @@ def _posture_objective(W, r, H, g):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _objective(cw, W, beta, r, mu2, scale, stage, tracking):
+def _objective(cw, W, beta, r, mu2, scale, stage, tracking, uniform, waiting):
     """H, g and the exact rows (E, f) of ``stage``; returns their number. Row 0 of β is η's,
     the others ξ's; a penalty w (βᵢ u − νᵢ)² adds w βᵢᵀβᵢ to H and −w βᵢ νᵢ to g. With
-    ``tracking``, stage 3's rows share one weight (the largest row's norm sets it)."""
+    ``tracking``, stage 3's rows share one weight (the largest row's norm sets it); with
+    ``uniform`` (``limits.wait_out_of_reach``), stage 3's cross-track rows do (their largest
+    norm), else each row's weight is scaled by its own norm; ``waiting`` (stage 3 held at a
+    path out of reach) leaves η's row out."""
     p, ni = beta.shape
     H, g, E, f, nu = cw.H, cw.g, cw.E, cw.f, cw.nu
     _posture_objective(W, r, H, g)
     me = 0
-    largest = 1e-300
+    largest, largest_xi = 1e-300, 1e-300
     for i in range(p):
         norm = 0.0
         for j in range(ni):
             norm += beta[i, j] * beta[i, j]
         largest = max(largest, norm)
+        if i > 0:
+            largest_xi = max(largest_xi, norm)
     for i in range(p):
         norm = 0.0
         for j in range(ni):
@@ -422,11 +488,11 @@ def _objective(cw, W, beta, r, mu2, scale, stage, tracking):
             if mu2 > 0.0:
                 weight = min(weight, 1.0 / mu2)
         elif i == 0 and stage >= SPEED_RELAXED:
-            weight = SPEED_PENALTY * scale / norm
+            weight = 0.0 if waiting else SPEED_PENALTY * scale / norm
             if mu2 > 0.0:
                 weight = min(weight, 1.0 / mu2)
         elif i > 0 and stage >= PATH_RELAXED:
-            weight = CROSS_TRACK_PENALTY * scale / norm
+            weight = CROSS_TRACK_PENALTY * scale / (largest_xi if uniform else norm)
             if mu2 > 0.0:
                 weight = min(weight, 1.0 / mu2)
         elif mu2 > 0.0:

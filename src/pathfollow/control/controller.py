@@ -543,7 +543,7 @@ class Controller:
         bound = np.zeros(n)
         finite = np.isfinite(self.hard_limits.dq_limit)
         bound[finite] = DRIFT_SHARE * self.hard_limits.dq_limit[finite]
-        self._check, self._predicted_at = check_work(n, bound)
+        self._check, self._last_period = check_work(n, bound)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._lam = self._state.arrays.lam  # (the step reads it first, each time)
         self._trial = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1)).arrays
@@ -584,7 +584,7 @@ class Controller:
         st.speed_integral, st.t, st.lam = 0.0, float(t), None
         st.arrays.mu_ref[0] = np.nan  # the tracked point: the closest one at the first step
         st.arrays.base_held[0] = 0.0
-        self._predicted_at[0] = np.nan  # no period before
+        self._last_period[:] = np.nan  # no period before
 
     @property
     def base_held(self) -> bool:

@@ -66,6 +66,11 @@ class LimitsConfig:
         enabled: keep the limits below as hard rows of a QP; False: eq. (33) alone.
         barrier_rate: k of the barriers [1/s]: how fast a limit may be approached.
         position_margin: the distance kept from a joint's position limits [rad].
+        wait_out_of_reach: where the path leaves the arm's reach, hold stage 3 of
+            :mod:`~pathfollow.control.constrained` (its cross-track rows one weight, the
+            joints damped), so that the arm waits still at the nearest point it can hold;
+            False: every period tries the path exact first (docs/limits.md says what each
+            costs).
         velocity_margin: the share of a joint's velocity limit kept free (0.1: 10 %; on MuJoCo,
             whose arm is not the controller's model, 2 % let the Panda pass a limit by 8 %).
         joint_position: per joint, (lower, upper) [rad] replacing the model's position
@@ -88,6 +93,12 @@ class LimitsConfig:
         math.radians(0.5), "nonneg", "distance kept from joint position limits [°]",
         key="position_margin_deg", to_scenario=math.degrees, from_scenario=math.radians,
     )  # fmt: skip
+    wait_out_of_reach: bool = setting(
+        False,
+        "bool",
+        "where the path leaves the arm's reach, wait still at the nearest point "
+        "the arm can hold (docs/limits.md, stage 3); false: try the path exact every period",
+    )
     velocity_margin: float = setting(
         0.1, "nonneg", "share of each velocity limit kept free (0.1 = 10 %; see docs/limits.md)"
     )
@@ -138,6 +149,8 @@ class HardLimits(NamedTuple):
     dq_limit: np.ndarray
     gamma_limit: np.ndarray
     psi_limit: float
+    #: ``LimitsConfig.wait_out_of_reach`` (constrained.py's stage 3)
+    wait: bool
 
 
 #: the slowest velocity limit a scenario may set [rad/s or m/s]: below it the 1 kHz hold's
@@ -251,6 +264,7 @@ def hard_limits(
         bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin, vel * keep,
         np.array(u_upper, float), np.array(u_lower, float), gamma * keep, gamma_dot,
         float(psi_max) - margin, float(gamma_s_max), hi, lo, vel, gamma, float(psi_max),
+        bool(config.wait_out_of_reach),
     )  # fmt: skip
 
 

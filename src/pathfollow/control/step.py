@@ -383,13 +383,34 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     w, g, kin, robot = plan.work, plan.gains, plan.work.kinematics, plan.robot
     w_inv = w.redundancy.w_inv if psi.shape[0] > 0 else plan.w_inv  # as control_law used it
     mu2 = w.diagnostics[plan.offsets.mu2]
+    relaxed = plan.hard.wait and not evaluation and plan.check.relaxed_at[0] == state.t[0]
+    if relaxed:  # (and not while the output moves away from the path: then it is not held)
+        relaxed = not _receding(w.diagnostics, plan.offsets, w.v.shape[0] - 1)
     stage, binding, active, shortfall = constrain(
         plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
         state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
         plan.reference.kind == TRACK_TRAJECTORY, plan.obstacles, plan.obstacle_work,
-        plan.has_obstacles, w.u,
+        plan.has_obstacles, relaxed, w.u,
     )  # fmt: skip
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
+
+
+#: an output that moves away from its path faster than this [m/s], d‖ξ1‖/dt = ξ1·ξ2 / ‖ξ1‖,
+#: is not held at stage 3 (constrained.py) by the period before: a TIAGo held there drifted
+#: from 9 to 118 mm off a path it can follow, at 13 mm/s at first; at 5 mm/s it ended 8 mm
+#: off, at 1 mm/s within 1 mm
+RECEDING_SPEED = 1e-3
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _receding(d, lay, m):
+    """Whether the diagnostics ``d`` have the output moving away from its path faster than
+    ``RECEDING_SPEED``."""
+    along, size = 0.0, 0.0
+    for j in range(m):
+        along += d[lay.xi1 + j] * d[lay.xi2 + j]
+        size += d[lay.xi1 + j] * d[lay.xi1 + j]
+    return along > RECEDING_SPEED * np.sqrt(size)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -432,6 +453,8 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
         if plan.hard_on:  # the velocities this period's rows predict, for the next one's
             check = plan.check
             check.predicted_at[0] = state.t[0] + dt if stage != UNSOLVED else np.nan
+            unmet = stage >= PATH_RELAXED and stage != UNSOLVED and check.unmet[0] != 0.0
+            check.relaxed_at[0] = state.t[0] + dt if unmet else np.nan
             for j in range(n):
                 check.predicted[j] = check.next_velocity[j]
         for j in range(gamma_b.shape[0]):
