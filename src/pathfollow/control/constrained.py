@@ -330,7 +330,8 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     achieved = alpha[0]
     for j in range(ni):
         achieved += beta[0, j] * u[j]
-    check.unmet[0] = 1.0 if stage >= PATH_RELAXED and not _cross_track_met(cw, beta, u) else 0.0
+    unmet = lim.wait and stage >= PATH_RELAXED and not _cross_track_met(cw, beta, u)
+    check.unmet[0] = 1.0 if unmet else 0.0  # (only waiting at a path out of reach reads it)
     return stage, binding, active, v[0] - achieved
 
 

@@ -68,9 +68,9 @@ class LimitsConfig:
         position_margin: the distance kept from a joint's position limits [rad].
         wait_out_of_reach: where the path leaves the arm's reach, hold stage 3 of
             :mod:`~pathfollow.control.constrained` (its cross-track rows one weight, the
-            joints damped), so that the arm waits still at the nearest point it can hold;
-            False: every period tries the path exact first (docs/limits.md says what each
-            costs).
+            joints damped, η's row left out), so that the arm waits still at the nearest
+            point it can hold; False: every period tries the path exact first
+            (docs/limits.md says what each costs).
         velocity_margin: the share of a joint's velocity limit kept free (0.1: 10 %; on MuJoCo,
             whose arm is not the controller's model, 2 % let the Panda pass a limit by 8 %).
         joint_position: per joint, (lower, upper) [rad] replacing the model's position
