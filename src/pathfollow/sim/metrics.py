@@ -292,6 +292,61 @@ def _slowdown(result: Result) -> str | None:
     return line
 
 
+def _passed_limits(result: Result) -> list[str]:
+    """One line for each kind of joint limit the run passed (position, velocity, input):
+    the joint that went farthest past it, by how much, where it first did (t, η1), and
+    whether its barriers gave way (limit_stage 4 or 5: the inputs could not hold them, such
+    as a joint moving toward its bound faster than its torque can brake). An excess seen
+    only between logged rows is said as such, with the run's largest figure."""
+    hard, robot = result.hard_limits, result.robot
+    if not len(result.t):
+        return []
+    arm, n = robot.arm, robot.n
+    q, dq, u = result.block("q"), result.block("dq"), result.block("u")[:, :n]
+    upper = arm.upper if hard is None else hard.q_upper_limit
+    lower = arm.lower if hard is None else hard.q_lower_limit
+    kinds = [("position", np.maximum(q - upper, lower - q), "joint_limit_violation_max")]
+    if hard is not None:
+        kinds += [("velocity", np.abs(dq) - hard.dq_limit, "joint_velocity_violation_max"),
+                  ("input", np.maximum(u - hard.u_upper, hard.u_lower - u),
+                   "input_violation_max")]  # fmt: skip
+    totals = limit_violations(result)
+    stage = result["limit_stage"] if hard is not None else np.zeros(len(result.t))
+    out = []
+    for kind, excess, key in kinds:
+        if not totals[key] > 0.0:
+            continue
+        excess = np.where(np.isfinite(excess), excess, 0.0)
+        worst = float(excess.max()) if excess.size else 0.0
+        if not worst > 0.0:
+            out.append(
+                f"a joint passed its {kind} limit by {totals[key]:.3g} between logged "
+                "rows (every control period is checked; log_rate higher shows it)"
+            )
+            continue
+        j = int(np.argmax(excess.max(axis=0)))
+        first = int(np.argmax(excess[:, j] > 0.0))
+        unit = {"position": "m" if arm.prismatic[j] else "rad",
+                "velocity": "m/s" if arm.prismatic[j] else "rad/s",
+                "input": "N" if arm.prismatic[j] and arm.actuator.unit == "N·m"
+                else arm.actuator.unit}[kind]  # fmt: skip
+        shown = f"{worst:.3g} {unit}"
+        if kind == "position" and not arm.prismatic[j]:
+            shown += f" ({math.degrees(worst):.3g}°)"
+        line = (
+            f"{arm.joint_names[j]} passed its {kind} limit by {shown} at most, first at "
+            f"t = {result.t[first]:.3f} s (η1 = {result['eta1'][first]:.3f} m)"
+        )
+        if hard is None:
+            line += "; hard limits are off ([limits] enabled = false)"
+        elif np.any(stage[: first + 1] >= LIMITS_SOFT):
+            line += ("; the barriers gave way (limit_stage 4 or 5): the inputs could not hold "
+                     "them, as for a joint moving toward its bound faster than its input "
+                     "can brake")  # fmt: skip
+        out.append(line)
+    return out
+
+
 def _saturation(result: Result) -> tuple[float, float | None]:
     """Fraction of logged instants where an arm input exceeds its limit, and the first."""
     n = result.robot.n
@@ -322,6 +377,7 @@ def diagnosis(result: Result) -> list[str]:
         out.append(f"arm inputs beyond their limits in {100 * fraction:.0f} % of the logged "
                    f"instants, first at t = {first:.3f} s (the nominal plant does not clip "
                    "them; MuJoCo's actuators do)")  # fmt: skip
+    out.extend(_passed_limits(result))
     slowdown = _slowdown(result)
     if slowdown:
         out.append(slowdown)
