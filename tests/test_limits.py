@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pathfollow.control import Measurement
-from pathfollow.control.constrained import PATH_RELAXED
+from pathfollow.control.constrained import LIMITS_SOFT, PATH_RELAXED
 from pathfollow.control.qp import SOLVED, qp_work, solve_qp
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
@@ -247,6 +247,51 @@ def test_the_check_and_the_rows_are_the_same_limits():
         agreed += 1
         passed += check
     assert agreed > 300 and 50 < passed < agreed  # both verdicts were met
+
+
+def _toward_its_bound(joint, inside_deg, share, *overrides):
+    """panda-fixed with joint ``joint`` (0-based) started ``inside_deg`` inside its upper
+    bound, moving toward it at ``share`` of its velocity limit."""
+    scenario = load_scenario("panda-fixed")
+    robot = scenario.build_robot()
+    controller = scenario.build_controller(robot, scenario.build_path())
+    start = scenario.initial_state(robot, controller)
+    q, dq = np.degrees(start.q), np.zeros(robot.n)
+    hard = controller.hard_limits
+    q[joint] = np.degrees(hard.q_upper_limit[joint]) - inside_deg
+    dq[joint] = share * hard.dq_limit[joint]
+    sets = [f"initial.q_deg={[float(v) for v in q]}", f"initial.dq={[float(v) for v in dq]}"]
+    return _run("panda-fixed", *sets, *overrides)
+
+
+@pytest.mark.parametrize("joint", [3, 5])
+def test_a_joint_moving_fast_toward_its_bound_is_braked_before_it(joint):
+    """1° inside its bound at 0.9 of its velocity limit: the exponential barrier alone let the
+    Panda's fourth and sixth joints pass their bounds by 56 and 71 mrad (it is forward
+    invariant only from ḣ + k h >= 0); the braking row stops them inside."""
+    result = _toward_its_bound(joint, 1.0, 0.9, "duration=2")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
+    assert result.block("dq")[1, joint] < 0.8 * result.hard_limits.dq_limit[joint]  # braked
+    assert summary["cross_track_max_ss"] < 5e-3  # and back on its path
+
+
+def test_a_joint_too_fast_to_brake_passes_its_bound_least_and_keeps_the_velocity_limits():
+    """The Panda's second joint 0.1° inside its bound at 0.9 of its velocity limit cannot
+    stop in time with its 87 N·m: the barriers give way (stage 4) and the joint passes its
+    bound by less than half what the exponential barrier alone let it (63 mrad), while no
+    neighbour is driven past its velocity limit to help it (with a squared penalty alone, the
+    sixth went to 8.5 rad/s against 2.6), and the run says so."""
+    result = _toward_its_bound(1, 0.1, 0.9, "duration=1", "log_rate=1000")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    assert 0.0 < summary["joint_limit_violation_max"] < 0.03
+    assert summary["joint_velocity_violation_max"] == 0.0
+    assert summary["input_violation_max"] == 0.0
+    assert result["limit_stage"][0] == LIMITS_SOFT  # from the first period
+    line = next(d for d in summary["diagnosis"] if "passed its position limit" in d)
+    assert line.startswith("panda_joint2 ") and "barriers gave way" in line
 
 
 @pytest.mark.parametrize("base_acceleration", [None, [1e6, 1e6, 1e6]])

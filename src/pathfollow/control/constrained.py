@@ -20,7 +20,8 @@ priority, never the limits (each stage runs only if the one before is infeasible
       base's speeds and the steering angle: states the inputs steer, where a limit
       cannot always be held by the inputs there are, a joint moving fast toward its
       bound with too little torque to brake, say): each is held as nearly as the input
-      bounds allow, by a slack s_i in C_i u − s_i <= d_i with a penalty w_s s_i², and
+      bounds allow, by a slack s_i >= 0 in C_i u − s_i <= d_i with a penalty linear in
+      s_i (and a little squared), so that no barrier is passed to help another, and
       the path is let go for that step; the input bounds stay exact
 ====  ============================================================================
 
@@ -65,6 +66,17 @@ OBSTACLE_SLACK_PENALTY = 1e5
 #: stage 4's penalty of a barrier's slack, relative to W and to the row's norm: above the
 #: cross-track rows' (a barrier comes before the path), within the solver's conditioning
 SLACK_PENALTY = 1e8
+#: the share of stage 4's barrier penalty that is quadratic in the slack: the rest is linear
+#: (an exact penalty), so that a barrier the inputs cannot hold is not helped by passing
+#: another. With the squared penalty alone, a Panda's second joint that could not brake in
+#: time was helped through the arm's coupling by its sixth, driven to 8.5 rad/s against 2.6
+SLACK_CURVATURE = 1e-4
+#: stage 4's penalty of a joint velocity row's excess, relative to a position row's: a joint
+#: too fast to brake before its bound passes that bound rather than have a neighbour pass its
+#: velocity limit to help it through the coupling (at 1, a Panda's fourth joint was driven
+#: 0.98 rad/s past its 2.175 to hold back its second; at 10, none passed, and the second's
+#: overshoot grew from 11 to 25 mrad, against 60-82 mrad before stage 4 braked at all)
+VELOCITY_PRIORITY = 10.0
 #: a row counts as passed beyond this share of (1 + |d|)
 TOLERANCE = 1e-9
 #: stage 3's cross-track rows count as met while their residual is within this share of
@@ -139,12 +151,14 @@ class ConstrainedWork(NamedTuple):
 
 
 class SoftWork(NamedTuple):
-    """Stage 4's problem (:func:`_soften`): the unknowns (u, s), one slack s_k a barrier row."""
+    """Stage 4's problem (:func:`_soften`): the unknowns (u, s), one slack s_k a barrier row;
+    the rows are the limits' (each barrier's through its slack) and then s_k >= 0."""
 
     barriers: np.ndarray  # (mb,) int: the barrier rows of :func:`limit_rows`
     H: np.ndarray  # (ni + mb, ni + mb)
     g: np.ndarray  # (ni + mb,)
-    C: np.ndarray  # (mc, ni + mb)
+    C: np.ndarray  # (mc + mb, ni + mb)
+    d: np.ndarray  # (mc + mb,)
     E: np.ndarray  # (1, ni + mb) (no equality: a placeholder)
     f: np.ndarray  # (1,)
     qp: QPWork
@@ -162,15 +176,18 @@ def soft_work(n: int, db: int, ds: int, extra: int = 0) -> SoftWork:
     """Stage 4's buffers; ``extra`` obstacle rows follow the limits' (barriers too)."""
     ni, mc = n + db + ds, row_count(n, db, ds) + extra
     barriers = np.concatenate((barrier_rows(n, db, ds), mc - extra + np.arange(extra)))
-    nv = ni + len(barriers)
-    qp = qp_work(nv, 1, mc)
+    mb = len(barriers)
+    nv = ni + mb
+    qp = qp_work(nv, 1, mc + mb)
     first, last = _columns(n, db, ds, extra)
-    last[barriers] = ni + 1 + np.arange(len(barriers))  # (through the row's own slack)
-    qp.first[:], qp.last[:] = first, last
-    C = np.zeros((mc, nv))
-    C[barriers, ni + np.arange(len(barriers))] = -1.0
-    return SoftWork(barriers, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros((1, nv)),
-                    np.zeros(1), qp)  # fmt: skip
+    last[barriers] = ni + 1 + np.arange(mb)  # (through the row's own slack)
+    slacks = ni + np.arange(mb)  # the rows s_k >= 0, each in its own column
+    qp.first[:], qp.last[:] = np.concatenate((first, slacks)), np.concatenate((last, slacks + 1))
+    C = np.zeros((mc + mb, nv))
+    C[barriers, slacks] = -1.0
+    C[mc + np.arange(mb), slacks] = -1.0
+    return SoftWork(barriers, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros(mc + mb),
+                    np.zeros((1, nv)), np.zeros(1), qp)  # fmt: skip
 
 
 def _columns(n: int, db: int, ds: int, extra: int) -> tuple[np.ndarray, np.ndarray]:
@@ -373,8 +390,13 @@ def _cross_track_met(cw, beta, u):
 
 @nb.njit(cache=True, error_model="numpy")
 def _soften(cw, W, beta, r, mu2, scale, C, d, p, obstacle_rows, tracking):
-    """Stage 4 (module docstring): ‖u − r‖²_W and a slack of penalty ``SLACK_PENALTY`` ·
-    scale / ‖C_k‖² for each barrier row k, the input bounds exact. The path's rows are left
+    """Stage 4 (module docstring): ‖u − r‖²_W and, for each barrier row k, a slack s_k >= 0
+    of penalty ``SLACK_PENALTY`` · scale · (σ_k + ``SLACK_CURVATURE`` σ_k² / 2), σ_k =
+    s_k / ‖C_k‖ the row's excess by its norm, the input bounds exact. Linear in σ_k (an
+    exact penalty), a barrier that cannot be held is not traded for another's excess: with
+    the square alone, the larger a barrier's slack the more it paid to pass its neighbours'
+    (a Panda's second joint, too fast to brake, was helped through the arm's coupling by its
+    sixth, driven to 8.5 rad/s against 2.6 rad/s). The path's rows are left
     out: with them, a cross-track error large enough outweighs any penalty, and the barriers
     come first. Always feasible (the input bounds are); returns the solver's outcome,
     INACCURATE taken as solved (the step clips u to its bounds).
@@ -392,24 +414,34 @@ def _soften(cw, W, beta, r, mu2, scale, C, d, p, obstacle_rows, tracking):
             H[a, b] = 0.0
         g[a] = 0.0
     _posture_objective(W, r, H, g)
-    for i in range(C.shape[0]):
+    mc = C.shape[0]
+    for i in range(mc):
         for j in range(ni):
             sw.C[i, j] = C[i, j]
+        sw.d[i] = d[i]
     for k in range(sw.barriers.shape[0]):
         row = sw.barriers[k]
+        sw.d[mc + k] = 0.0  # s_k >= 0
         norm = 0.0
         for j in range(ni):
             norm += C[row, j] * C[row, j]
         # (a row without a bound, d = +inf, or without inputs, C_k = 0: the slack stays 0)
-        penalty = SLACK_PENALTY if row < C.shape[0] - obstacle_rows else OBSTACLE_SLACK_PENALTY
-        H[ni + k, ni + k] = penalty * scale / (norm if norm > 1e-12 else 1.0)
+        norm = norm if norm > 1e-12 else 1.0
+        if row < mc - obstacle_rows:  # a limit: the row's excess (by its norm) in the first
+            velocity = row < 6 * cw.minv.shape[0] and 2 <= row % 6 <= 3  # a joint's velocity
+            weight = VELOCITY_PRIORITY * SLACK_PENALTY if velocity else SLACK_PENALTY
+            g[ni + k] = weight * scale / np.sqrt(norm)  # power, and a little squared
+            H[ni + k, ni + k] = SLACK_PENALTY * SLACK_CURVATURE * scale / norm
+        else:
+            H[ni + k, ni + k] = OBSTACLE_SLACK_PENALTY * scale / norm
     if obstacle_rows > 0:  # the path's rows as stage 3's penalties
         for a in range(ni):  # (_objective wrote them into cw.H and cw.g: the same numbers)
             g[a] = cw.g[a]
             for b in range(ni):
                 H[a, b] = cw.H[a, b]
-    mc = C.shape[0]
-    outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, sw.C, d, mc, TOLERANCE, 8 * (mc + p), sw.qp)
+    rows = mc + sw.barriers.shape[0]
+    outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, sw.C, sw.d, rows, TOLERANCE, 8 * (rows + p),
+                          sw.qp)  # fmt: skip
     return SOLVED if outcome == INACCURATE else outcome
 
 

@@ -295,6 +295,7 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
     k = lim.rate
     fast = 1.0 / dt if dt > 0.0 else k  # the rows of relative degree 1: one held period
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0  # their return from past a bound
+    hold = dt if dt > 0.0 else 1.0 / k  # (continuous: 1/k stands in for the period)
     for r in range(C.shape[0]):
         for j in range(ni):
             C[r, j] = 0.0
@@ -308,8 +309,17 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
             C[r + 3, j] = -gq
         up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
         pull = recovery_cap(lim, i, k)
+        aim_upper, aim_lower = braking_aims(lim, i)
         d[r] = -fq[i] - up - 2.0 * k * dq[i] + k * k * max(lim.q_upper[i] - q[i], -pull)
         d[r + 1] = fq[i] - down + 2.0 * k * dq[i] + k * k * max(q[i] - lim.q_lower[i], -pull)
+        d[r] = min(
+            d[r],
+            -fq[i] - up + braking(dq[i], aim_upper - q[i], lim.q_upper[i] - q[i], k, hold),
+        )
+        d[r + 1] = min(
+            d[r + 1],
+            fq[i] - down + braking(-dq[i], q[i] - aim_lower, q[i] - lim.q_lower[i], k, hold),
+        )
         if lim.q_upper[i] == np.inf:
             d[r] = np.inf
         if lim.q_lower[i] == -np.inf:
@@ -324,7 +334,6 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
         d[r + 4] = lim.u_upper[i]
         C[r + 5, i] = -1.0
         d[r + 5] = -lim.u_lower[i]
-    hold = dt if dt > 0.0 else 1.0 / k
     decay = np.exp(rho * hold)
     reach = (decay - 1.0) / rho if rho != 0.0 else hold
     for j in range(db):
@@ -393,6 +402,38 @@ def past_bound(lim, i, q_i, dq_i, drift_i, dt):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
+def braking_aims(lim, i):
+    """Where :func:`braking` stops joint i, (upper, lower): halfway between the margined
+    bound and the physical one, so that the hold's own error (µrad) stays inside the latter."""
+    return (0.5 * (lim.q_upper[i] + lim.q_upper_limit[i]),
+            0.5 * (lim.q_lower[i] + lim.q_lower_limit[i]))  # fmt: skip
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def braking(toward, room, margined, k, hold):
+    """The largest acceleration toward a bound [rad/s² or m/s²] that still stops a joint
+    moving toward it at ``toward`` [rad/s or m/s] within ``room`` (the distance to the point
+    :func:`braking_aims` at, inside the physical bound), for a joint outside the position
+    barrier's invariant set ḣ + k h >= 0 (``margined`` = h, the distance to the margined
+    bound): −toward² / (2 room), a constant deceleration that ends at rest there (exact
+    under the hold: the next period asks the same). ``room`` is floored at half a period's
+    travel, toward · ``hold`` / 2, so that a joint at or past that point and still moving
+    out is asked to stop within one period (−toward / hold) rather than by an infinite
+    deceleration. +inf inside the barrier's set (toward <= k h: the barrier alone keeps
+    h >= 0 from there), where the joint is at rest or moves away, and for an infinite bound.
+
+    The exponential barrier is forward invariant only from its set: a joint moving toward
+    its bound faster than k h (a start so, or a plant that overshot) was let decelerate too
+    gently and passed the bound, and past it was asked back at the barrier's rate only, so
+    one still moving out coasted on. At the set's edge (toward = k h) the barrier asks the
+    deceleration k² h and this row less than k² h / 2, so the row takes over continuously
+    (docs/limits.md has the figures)."""
+    if not (toward > 0.0 and toward > k * margined) or room == np.inf:
+        return np.inf
+    return -toward * toward / (2.0 * max(room, 0.5 * toward * hold))
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def recovery_cap(lim, i, k):
     """How far past its bound [rad] joint i's position barrier counts at most: q̇_max / k
     (inf without a velocity limit). A joint started far outside (h < 0) is then asked back at
@@ -425,15 +466,25 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     k = lim.rate
     fast = 1.0 / dt if dt > 0.0 else k
     keep = max(0.0, 1.0 - k * dt) if dt > 0.0 else 0.0
+    hold = dt if dt > 0.0 else 1.0 / k
     for i in range(n):
         up, down = past_bound(lim, i, q[i], dq[i], drift[i], dt)
         pull = recovery_cap(lim, i, k)
+        aim_upper, aim_lower = braking_aims(lim, i)
         if lim.q_upper[i] < np.inf:
             room = -up - 2.0 * k * dq[i] + k * k * max(lim.q_upper[i] - q[i], -pull)
+            room = min(
+                room,
+                -up + braking(dq[i], aim_upper - q[i], lim.q_upper[i] - q[i], k, hold),
+            )
             if qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         if lim.q_lower[i] > -np.inf:
             room = -down + 2.0 * k * dq[i] + k * k * max(q[i] - lim.q_lower[i], -pull)
+            room = min(
+                room,
+                -down + braking(-dq[i], q[i] - aim_lower, q[i] - lim.q_lower[i], k, hold),
+            )
             if -qdd[i] - room > tol * (1.0 + abs(room)):
                 return True
         vmax = lim.dq_max[i]
@@ -451,7 +502,6 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
         if lim.u_lower[i] - u[i] > tol * (1.0 + abs(lim.u_lower[i])):
             return True
     db = gamma_b.shape[0]
-    hold = dt if dt > 0.0 else 1.0 / k
     decay = np.exp(rho * hold)
     reach = (decay - 1.0) / rho if rho != 0.0 else hold
     for j in range(db):
