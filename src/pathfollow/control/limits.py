@@ -7,7 +7,9 @@ decreasing faster than the limit allows:
 
 * joint position (relative degree 2, q̈ = f_q + G_q u_m with G_q = M⁻¹A and
   f_q = −M⁻¹(Cq̇ + G + Dq̇)): ḧ + 2k ḣ + k² h >= 0 for h = q_max − margin − q (and the lower
-  side), a critically damped exponential barrier of rate k;
+  side), a critically damped exponential barrier of rate k; and, for a joint outside that
+  barrier's invariant set (moving toward the bound faster than k h), the deceleration that
+  stops it in time (:func:`braking`), the tighter of the two;
 * joint velocity (relative degree 1): the velocity after one held period stays below
   q̇_max (1 − margin), both signs. With the joint's own damping δ = (M⁻¹D)_ii (a voltage
   input's back-EMF), q̈ = a − δ q̇ over the period gives q̇(dt) = q̇ + q̈ (1 − e^{−δdt})/δ,
