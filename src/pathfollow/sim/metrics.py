@@ -218,20 +218,15 @@ def limit_violations(result: Result) -> dict[str, float]:
     logged rows counts too."""
     robot, hard = result.robot, result.hard_limits
     n, db, ds = robot.n, robot.base.delta_b, robot.base.delta_s
-    arm = robot.arm
     out = {"joint_limit_violation_max": 0.0, "joint_velocity_violation_max": 0.0,
            "input_violation_max": 0.0, "base_limit_violation_max": 0.0}  # fmt: skip
     if not len(result.t):
         return out
-    q, dq, u = result.block("q"), result.block("dq"), result.block("u")
-    upper = arm.upper if hard is None else hard.q_upper_limit
-    lower = arm.lower if hard is None else hard.q_lower_limit
-    out["joint_limit_violation_max"] = _over(np.maximum(q - upper, lower - q))
+    for key, (_, excess) in joint_excess(result).items():
+        out[key] = _over(excess)
     if hard is None:
         return out
-    out["joint_velocity_violation_max"] = _over(np.abs(dq) - hard.dq_limit)
-    u_m = u[:, :n]
-    out["input_violation_max"] = _over(np.maximum(u_m - hard.u_upper, hard.u_lower - u_m))
+    u = result.block("u")
     base = [0.0]
     if db:
         gamma = result.block("gamma")
@@ -247,6 +242,24 @@ def limit_violations(result: Result) -> dict[str, float]:
 
         for key, value in zip(KINDS, result.period_excess, strict=True):
             out[key] = max(out[key], float(value))
+    return out
+
+
+def joint_excess(result: Result) -> dict[str, tuple[str, np.ndarray]]:
+    """Each logged row's excess over each joint's limits, (T, n), by summary key: the kind
+    ("position", "velocity", "input") and the array (positive past the limit). Position
+    limits are the model's without hard limits, and then the only kind."""
+    robot, hard = result.robot, result.hard_limits
+    arm = robot.arm
+    q = result.block("q")
+    upper = arm.upper if hard is None else hard.q_upper_limit
+    lower = arm.lower if hard is None else hard.q_lower_limit
+    out = {"joint_limit_violation_max": ("position", np.maximum(q - upper, lower - q))}
+    if hard is None:
+        return out
+    u_m = result.block("u")[:, : robot.n]
+    out["joint_velocity_violation_max"] = ("velocity", np.abs(result.block("dq")) - hard.dq_limit)
+    out["input_violation_max"] = ("input", np.maximum(u_m - hard.u_upper, hard.u_lower - u_m))
     return out
 
 
@@ -298,22 +311,13 @@ def _passed_limits(result: Result) -> list[str]:
     whether its barriers gave way (limit_stage 4 or 5: the inputs could not hold them, such
     as a joint moving toward its bound faster than its torque can brake). An excess seen
     only between logged rows is said as such, with the run's largest figure."""
-    hard, robot = result.hard_limits, result.robot
+    hard, arm = result.hard_limits, result.robot.arm
     if not len(result.t):
         return []
-    arm, n = robot.arm, robot.n
-    q, dq, u = result.block("q"), result.block("dq"), result.block("u")[:, :n]
-    upper = arm.upper if hard is None else hard.q_upper_limit
-    lower = arm.lower if hard is None else hard.q_lower_limit
-    kinds = [("position", np.maximum(q - upper, lower - q), "joint_limit_violation_max")]
-    if hard is not None:
-        kinds += [("velocity", np.abs(dq) - hard.dq_limit, "joint_velocity_violation_max"),
-                  ("input", np.maximum(u - hard.u_upper, hard.u_lower - u),
-                   "input_violation_max")]  # fmt: skip
     totals = limit_violations(result)
     stage = result["limit_stage"] if hard is not None else np.zeros(len(result.t))
     out = []
-    for kind, excess, key in kinds:
+    for key, (kind, excess) in joint_excess(result).items():
         if not totals[key] > 0.0:
             continue
         excess = np.where(np.isfinite(excess), excess, 0.0)
