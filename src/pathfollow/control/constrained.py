@@ -43,6 +43,7 @@ from numba.core import types
 from numba.experimental import structref
 
 from .limits import (
+    JOINT_ROWS,
     clip_to_boxes,
     limit_rows,
     passes_a_limit,
@@ -155,6 +156,9 @@ class SoftWork(NamedTuple):
     the rows are the limits' (each barrier's through its slack) and then s_k >= 0."""
 
     barriers: np.ndarray  # (mb,) int: the barrier rows of :func:`limit_rows`
+    #: (mb,) each barrier's linear penalty (by W's scale and its row's norm): SLACK_PENALTY,
+    #: VELOCITY_PRIORITY times it for a joint's velocity row, 0 for an obstacle's
+    linear: np.ndarray
     H: np.ndarray  # (ni + mb, ni + mb)
     g: np.ndarray  # (ni + mb,)
     C: np.ndarray  # (mc + mb, ni + mb)
@@ -186,7 +190,11 @@ def soft_work(n: int, db: int, ds: int, extra: int = 0) -> SoftWork:
     C = np.zeros((mc + mb, nv))
     C[barriers, slacks] = -1.0
     C[mc + np.arange(mb), slacks] = -1.0
-    return SoftWork(barriers, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros(mc + mb),
+    linear = np.zeros(mb)
+    for k, row in enumerate(barriers[: mb - extra]):
+        velocity = row < 6 * n and JOINT_ROWS[row % 6].startswith("velocity")
+        linear[k] = SLACK_PENALTY * (VELOCITY_PRIORITY if velocity else 1.0)
+    return SoftWork(barriers, linear, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros(mc + mb),
                     np.zeros((1, nv)), np.zeros(1), qp)  # fmt: skip
 
 
@@ -428,9 +436,7 @@ def _soften(cw, W, beta, r, mu2, scale, C, d, p, obstacle_rows, tracking):
         # (a row without a bound, d = +inf, or without inputs, C_k = 0: the slack stays 0)
         norm = norm if norm > 1e-12 else 1.0
         if row < mc - obstacle_rows:  # a limit: the row's excess (by its norm) in the first
-            velocity = row < 6 * cw.minv.shape[0] and 2 <= row % 6 <= 3  # a joint's velocity
-            weight = VELOCITY_PRIORITY * SLACK_PENALTY if velocity else SLACK_PENALTY
-            g[ni + k] = weight * scale / np.sqrt(norm)  # power, and a little squared
+            g[ni + k] = sw.linear[k] * scale / np.sqrt(norm)  # power, and a little squared
             H[ni + k, ni + k] = SLACK_PENALTY * SLACK_CURVATURE * scale / norm
         else:
             H[ni + k, ni + k] = OBSTACLE_SLACK_PENALTY * scale / norm
