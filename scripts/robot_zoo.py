@@ -275,7 +275,8 @@ def run_cell(arm: str, base: str, kind: str, folder: Path, plant: str = "nominal
         if limit:
             cell.detail += f"; binding: {limit}"
     else:
-        cell.outcome, cell.detail = "off the path", "; ".join(s["diagnosis"])[:120]
+        said = [d for d in s["diagnosis"] if not d.startswith("the model gives")]  # (assumed)
+        cell.outcome, cell.detail = "off the path", "; ".join(said)[:120]
     return cell
 
 

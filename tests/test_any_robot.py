@@ -5,6 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from pathfollow.errors import RobotError
+from pathfollow.robot.arm import assumed_limits
 from pathfollow.run import run_scenario
 from pathfollow.scenarios import load_scenario
 from test_cli import cli
@@ -117,15 +119,47 @@ def test_wrong_ee_frame_lists_the_frames(tmp_path):
     assert "panda_hand_tcp" in err
 
 
-def test_an_arm_without_finite_effort_limits_names_the_joints(tmp_path):
-    """Bravo 7's URDF gives three joints an infinite effort: eq. (31) cannot scale an input
-    without a bound, so the arm is refused, naming the joints and the key that fixes it."""
-    code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
-                       "--set", "robot.arm='bravo7_no_ee'", "--set",
-                       "robot.ee_frame='contact_point'")  # fmt: skip
-    assert code == 2 and "Traceback" not in err
-    assert "effort limits are not all finite and positive" in err
-    assert "joint1, joint4, joint6); give input limits (controller.input_limits" in err
+def test_joints_the_model_gives_no_limit_are_bounded_like_their_kind(tmp_path):
+    """Bravo 7's URDF gives its three rolls (continuous joints) no <limit>: no effort and no
+    velocity bound. It was refused ("give input limits"); given them, its wrist roll, light
+    and unbounded in speed, spun to 537 rad/s while the QP leant on it, and the state was
+    not finite at 2.3 s. Each takes the largest bound the model gives a joint of its kind
+    (9 N·m, 0.5 rad/s), which holds it, and the run says so."""
+    (tmp_path / "bravo.toml").write_text(
+        'duration = 3.0\nsettle_s = 1.0\nlog_rate = 1000.0\n[robot]\narm = "bravo7_no_ee"\n'
+        'ee_frame = "contact_point"\nbase = "fixed"\n[path]\nwaypoints = [\n'
+        "[-0.1325, 0.4117, 0.4333], [-0.1199, 0.3261, 0.4333], [-0.1364, 0.2650, 0.4333],\n"
+        "[-0.1938, 0.2385, 0.4333], [-0.2803, 0.2365, 0.4333], [-0.3668, 0.2346, 0.4333],\n"
+        "[-0.4242, 0.2081, 0.4333], [-0.4407, 0.1470, 0.4333], [-0.4281, 0.0614, 0.4333]]\n"
+        'closed = false\nframe = "rotation-minimizing"\n'
+    )  # an S ahead of the tool, as the robot zoo draws it
+    out = tmp_path / "x"
+    code, _, err = cli("simulate", str(tmp_path / "bravo.toml"), "--out", str(out), "--quiet")
+    assert code == 0 and "Traceback" not in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"] == "completed"
+    notes = "\n".join(summary["diagnosis"])
+    assert ("the model gives joint1, joint4, joint6 no effort limit; assumed: joint1 9 N·m, "
+            "joint4 9 N·m, joint6 9 N·m") in notes  # fmt: skip
+    assert "joint1, joint4, joint6 no velocity limit; assumed: joint1 0.5 rad/s" in notes
+    rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    for j in (1, 4, 6):
+        assert np.max(np.abs(rows[f"dq_{j}"])) <= 0.5, j
+
+
+def test_assumed_limits_take_the_largest_of_the_joints_own_kind():
+    """A revolute joint's torque is not taken from a prismatic joint's force: the yaw gets
+    the elbow's 30 N·m, not the lift's 500 N; a kind with no figure at all is refused for
+    effort and left unbounded for velocity."""
+    names, prismatic = ["lift", "yaw", "elbow"], [True, False, False]
+    limit, assumed = assumed_limits([500.0, 0.0, 30.0], names, prismatic, "effort")
+    np.testing.assert_array_equal(limit, [500.0, 30.0, 30.0])
+    assert assumed == {"yaw": 30.0}
+    limit, assumed = assumed_limits([np.inf, 2.0, np.nan], names, prismatic, "velocity")
+    np.testing.assert_array_equal(limit, [np.inf, 2.0, 2.0])
+    assert assumed == {"elbow": 2.0}
+    with pytest.raises(RobotError, match="the model gives joint 'lift' no effort limit"):
+        assumed_limits([0.0, 10.0, 30.0], names, prismatic, "effort")
 
 
 def test_unknown_arm_lists_the_robots(tmp_path):
@@ -240,7 +274,11 @@ def test_a_spherical_joint_inside_the_chain_is_refused_by_name(tmp_path):
 
 
 def _three_joint_urdf(
-    limits: str = 'lower="-2.5" upper="2.5"', last_mass: float = 0.5, effort: float = 50.0
+    limits: str = 'lower="-2.5" upper="2.5"',
+    last_mass: float = 0.5,
+    effort: float = 50.0,
+    elbow_effort: float = 30.0,
+    lift_effort: float = 500.0,
 ) -> str:
     """A lift, a yaw and an elbow; the elbow's limits and its link's mass as given."""
     inertia = 0.01 * last_mass
@@ -256,12 +294,12 @@ def _three_joint_urdf(
   <link name="tool"/>
   <joint name="lift" type="prismatic"><parent link="base_link"/><child link="l1"/>
     <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
-    <limit lower="0" upper="0.6" effort="500" velocity="0.3"/></joint>
+    <limit lower="0" upper="0.6" effort="{lift_effort:g}" velocity="0.3"/></joint>
   <joint name="yaw" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 0 1"/>
     <limit lower="-2.5" upper="2.5" effort="{effort}" velocity="2"/></joint>
   <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/>
     <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>
-    <limit {limits} effort="30" velocity="2"/></joint>
+    <limit {limits} effort="{elbow_effort:g}" velocity="2"/></joint>
   <joint name="t" type="fixed"><parent link="l3"/><child link="tool"/>
     <origin xyz="0.35 0 0"/></joint>
 </robot>"""
@@ -300,14 +338,34 @@ def test_an_arm_of_one_joint_follows_on_an_omni_base(tmp_path, engine):
     assert summary["laps"] > 0.1  # it goes round
 
 
+def test_a_limit_passed_under_a_weight_the_input_cannot_hold_says_so(tmp_path):
+    """The lift carries 2.5 kg (24.5 N) on a 20 N actuator: no input holds it, it sinks
+    through its barriers, and the diagnosis names the weight, not a joint moving too fast
+    to brake."""
+    (tmp_path / "three.urdf").write_text(_three_joint_urdf(lift_effort=20.0))
+    (tmp_path / "three.toml").write_text(
+        'duration = 2.0\nsettle_s = 1.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\n'
+        'base = "fixed"\n[path]\nwaypoints = [[0.5, 0.3, 0.6], [0.4, 0.4, 0.6], '
+        '[0.3, 0.5, 0.6]]\nframe = "rotation-minimizing"\n'
+    )
+    out = tmp_path / "x"
+    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--out", str(out), "--quiet")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    line = next(d for d in summary["diagnosis"] if d.startswith("lift passed its"))
+    assert ("the barriers gave way (limit_stage 4 or 5): the arm's weight alone needs 24.5 N "
+            "at lift there, more than its input's 20 N") in line, line  # fmt: skip
+
+
 @pytest.mark.parametrize(
     "kind,needle",
     [
         ("no lower and upper", "robot.urdf: joint 'elbow' cannot move: its position limits are "
                                "[0, 0] (a URDF <limit> without lower and upper means 0 and 0)"),
         ("massless", "robot.urdf: joint 'elbow' moves no inertia (M(q) is singular"),
-        ("zero effort", "robot.urdf: the model's effort limits are not all finite and positive "
-                        "([500.0, 0.0, 30.0]: yaw); give input limits (controller.input_limits"),
+        ("zero effort", "robot.urdf: the model gives joint 'yaw' no effort limit (0), nor any "
+                        "other revolute joint one to assume from; give input limits "
+                        "(controller.input_limits"),
     ],
 )  # fmt: skip
 def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, needle):
@@ -317,7 +375,7 @@ def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, n
     text = {
         "no lower and upper": _three_joint_urdf(limits=""),
         "massless": _three_joint_urdf(last_mass=0.0),
-        "zero effort": _three_joint_urdf(effort=0.0),
+        "zero effort": _three_joint_urdf(effort=0.0, elbow_effort=0.0),
     }[kind]
     (tmp_path / "three.urdf").write_text(text)
     (tmp_path / "three.toml").write_text(

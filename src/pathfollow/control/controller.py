@@ -519,6 +519,8 @@ class Controller:
         self.limit_names += pair_names(self.obstacles, n)
         #: what the controller changed of what it was asked, in words (the run's diagnosis)
         self.notes: list[str] = []
+        self.notes += _assumed_limits_notes(arm, given_inputs=config.input_limits is not None,
+                                            given_speeds=config.limits.joint_velocity)  # fmt: skip
         #: the most η2ref may ask [m/s]: what the base can carry (:func:`base_capacity`)
         self.speed_cap = math.inf
         if self.hard_limits.enabled and self.reference.kind == FOLLOW_PATH and robot.p <= 3:
@@ -901,6 +903,34 @@ def capped_profile(
         t_out.append(float(t1))
         v_out.append(float(np.clip(v1, -cap, cap)))
     return np.array(t_out), np.array(v_out)
+
+
+def _assumed_limits_notes(arm, given_inputs: bool, given_speeds) -> list[str]:
+    """The run's words for the limits the arm assumed where its model gives none
+    (:func:`~pathfollow.robot.arm.assumed_limits`), leaving out those the scenario set."""
+    notes = []
+    given = (
+        []
+        if given_speeds is None
+        else [arm.joint_names[i] for i, v in enumerate(given_speeds) if v is not None]
+    )
+    speeds = {k: v for k, v in arm.assumed_velocity.items() if k not in given}
+    for kind, assumed, units, key in (
+        ("effort", {} if given_inputs else arm.assumed_effort, ("N·m", "N"),
+         "controller.input_limits sets every bound"),
+        ("velocity", speeds, ("rad/s", "m/s"), "limits.joint_velocity sets a joint's"),
+    ):  # fmt: skip
+        if not assumed:
+            continue
+        shown = ", ".join(
+            f"{name} {value:g} {units[arm.prismatic[arm.joint_names.index(name)]]}"
+            for name, value in assumed.items()
+        )
+        notes.append(
+            f"the model gives {', '.join(assumed)} no {kind} limit; assumed: {shown} (the "
+            f"largest the model gives a joint of its kind; {key})"
+        )
+    return notes
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:

@@ -208,18 +208,20 @@ class Arm:
         #: the model's reference posture [rad] where it has one (example-robot-data's q0,
         #: from its SRDF, when that is not just the neutral configuration), else None
         self.reference: np.ndarray | None = None
+        names = [self.model.names[j] for j in range(1, self.model.njoints)]
+        #: the joints the model gives no effort bound (inf, 0 or none: a URDF's continuous
+        #: joint without ``<limit>``), each with the bound assumed for it [N·m or N]: the
+        #: largest the model gives a joint of its kind (:func:`assumed_limits`)
+        self.assumed_effort: dict[str, float] = {}
         if actuator is None:
-            limit = np.array(self.model.effortLimit, float)
-            bad = ~(np.isfinite(limit) & (limit > 0.0))
-            if np.any(bad):
-                names = [self.model.names[int(i) + 1] for i in np.flatnonzero(bad)]
-                raise RobotError(
-                    "arm",
-                    detail=f"the model's effort limits are not all finite and positive "
-                    f"({limit.tolist()}: {', '.join(names)}); give input limits "
-                    "(controller.input_limits in a scenario)",
-                )
+            limit, self.assumed_effort = assumed_limits(self.model.effortLimit, names,
+                                                        self.prismatic, "effort")  # fmt: skip
             actuator = Actuator.torque(limit)
+        #: the same for velocity limits [rad/s or m/s], written into the model's
+        #: ``velocityLimit``; a model that gives no joint of a kind one keeps none (unbounded)
+        speed, self.assumed_velocity = assumed_limits(self.model.velocityLimit, names,
+                                                      self.prismatic, "velocity")  # fmt: skip
+        self.model.velocityLimit = speed
         self.actuator = actuator
         if len(self.actuator.gain) != self.n:
             raise RobotError(
@@ -356,8 +358,12 @@ class Arm:
         hold the arm still at q against gravity, max |G_i(q)| / effort_i: above 1 the arm
         cannot hold itself there (a counterbalanced arm whose springs the model lacks: PR2's
         shoulder needs 39 N·m of its 30)."""
-        gravity = self._pin.computeGeneralizedGravity(self.model, self.model.createData(), q)
-        return float(np.max(np.abs(gravity) / effort))
+        return float(np.max(np.abs(self.gravity_torque(q)) / effort))
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """G(q): each joint's torque [N·m] or force [N] that holds the arm still at q."""
+        return np.array(self._pin.computeGeneralizedGravity(self.model, self.model.createData(),
+                                                            q))  # fmt: skip
 
     def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512,
                                  effort: np.ndarray | None = None,
@@ -602,6 +608,39 @@ def _plain_angles(model):
         out.addFrame(pin.Frame(frame.name, frame.parentJoint, frame.parentFrame,
                                frame.placement, frame.type, frame.inertia), False)  # fmt: skip
     return out
+
+
+def assumed_limits(limit, names: list[str], prismatic: list[bool],
+                   kind: str) -> tuple[np.ndarray, dict[str, float]]:  # fmt: skip
+    """The arm's ``kind`` ("effort" or "velocity") limits from the model's, one per joint
+    named in ``names``: a joint given none (inf, 0 or NaN: a URDF's continuous joint has no
+    ``<limit>``, Bravo 7's three rolls) is bounded at the largest the model gives another
+    joint of its kind (revolute or prismatic: N·m and N, rad/s and m/s are not compared).
+    Eq. (31) scales each input by its bound, so a torque without one cannot be scaled, and
+    a light wrist without a velocity bound spun up to 500 rad/s while the QP leant on it.
+    Returns the limits and the assumed ones by joint name. A joint that no joint of its
+    kind gives a figure to assume from is refused for its effort and left without a
+    velocity limit (as a model without any)."""
+    limit = np.array(limit, float)
+    linear = np.array(prismatic, bool)
+    given = np.isfinite(limit) & (limit > 0.0)
+    assumed = {}
+    for i in (int(k) for k in np.flatnonzero(~given)):
+        same = given & (linear == linear[i])
+        if not np.any(same) and kind == "velocity":  # nothing to assume: it stays unbounded
+            continue
+        if not np.any(same):
+            what = "prismatic" if linear[i] else "revolute"
+            raise RobotError(
+                "arm",
+                detail=f"the model gives joint {names[i]!r} no {kind} limit "
+                f"({limit[i]:g}), nor any other {what} joint one to assume from; "
+                "give input limits (controller.input_limits in a scenario)",
+            )
+        assumed[names[i]] = float(np.max(limit[same]))
+    for i, name in enumerate(names):
+        limit[i] = assumed.get(name, limit[i])
+    return limit, assumed
 
 
 def joints_view(matrix: np.ndarray) -> np.ndarray:

@@ -344,11 +344,33 @@ def _passed_limits(result: Result) -> list[str]:
         if hard is None:
             line += "; hard limits are off ([limits] enabled = false)"
         elif np.any(stage[: first + 1] >= LIMITS_SOFT):
-            line += ("; the barriers gave way (limit_stage 4 or 5): the inputs could not hold "
-                     "them, as for a joint moving toward its bound faster than its input "
-                     "can brake")  # fmt: skip
+            line += "; the barriers gave way (limit_stage 4 or 5): " + (
+                _too_heavy(result, int(np.argmax(stage >= LIMITS_SOFT)))
+                or "the inputs could not hold them, as for a joint moving toward its bound "
+                "faster than its input can brake"
+            )  # fmt: skip
         out.append(line)
     return out
+
+
+def _too_heavy(result: Result, row: int) -> str:
+    """Words for a posture the inputs cannot hold against gravity where the barriers first
+    gave way (logged row ``row``; Bravo 7, an underwater arm, in air): the joint whose
+    |G_i(q)| exceeds its input's bound by the largest share, or "" when every joint's bound
+    holds the arm there."""
+    arm, hard = result.robot.arm, result.hard_limits
+    assert hard is not None  # (the barriers gave way: hard limits are on)
+    effort = np.abs(arm.actuator.gain) * np.maximum(np.abs(hard.u_lower), np.abs(hard.u_upper))
+    gravity = np.abs(arm.gravity_torque(result.block("q")[row]))
+    j = int(np.argmax(gravity / effort))
+    if not gravity[j] > effort[j]:
+        return ""
+    unit = "N" if arm.prismatic[j] else "N·m"
+    return (
+        f"the arm's weight alone needs {gravity[j]:.3g} {unit} at {arm.joint_names[j]} "
+        f"there, more than its input's {effort[j]:.3g} {unit}: no input holds that posture "
+        "against gravity"
+    )
 
 
 def _saturation(result: Result) -> tuple[float, float | None]:
