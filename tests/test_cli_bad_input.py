@@ -208,6 +208,29 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "limits.joint_velocity.elbo: no such joint; joints are waist, shoulder, elbow, wrist",
     ),
+    # a path no point of which the arm can reach: it drove its barriers for the whole run, 1.1
+    # to 1.3 m off the path and moving along it at 0.2-0.4 m/s, saying a limit "slowed" it
+    (
+        "refused",
+        [
+            "panda-omni",
+            "--set",
+            "path.waypoints=[[1, 0, 2.8], [0, 1, 2.8], [-1, 0, 2.8], [0, -1, 2.8], [1, 0, 2.8]]",
+        ],
+        {},
+        "path.waypoints: no point of the path is in the arm's reach: the nearest, at λ = ",
+    ),
+    (
+        "refused",
+        [
+            "panda-fixed",
+            "--set",
+            "path.waypoints=[[2.5, 0.1, 0.3], [2.5, 0, 0.4], "
+            "[2.5, -0.1, 0.3], [2.5, 0, 0.2], [2.5, 0.1, 0.3]]",
+        ],
+        {},
+        "m from the arm's first joint, and the tool is never more than 1.09 m from that joint",
+    ),
     # values that were accepted and led to nonsense
     (
         "refused",

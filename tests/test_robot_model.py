@@ -140,3 +140,25 @@ def test_the_steps_tool_terms_are_pinocchios():
     jacobian = np.zeros((6, 3))
     tool_jacobian(branched.joint_jacobians, branched.support, position, jacobian)
     assert np.abs(jacobian[:, 2]).max() == 0.0 and np.abs(jacobian[:, :2]).max() > 0.1
+
+
+@pytest.mark.parametrize(
+    "arm,frame",
+    [("panda", "panda_hand_tcp"), ("tiago_no_hand", "arm_tool_link"), ("ur5", "tool0"),
+     ("kinova", "j2s6s200_end_effector")],
+)  # fmt: skip
+def test_the_arms_reach_bounds_its_tool_at_every_posture(arm, frame):
+    """Arm.reach, from which a path no point of which the arm can reach is refused: a bound
+    on the tool's distance from the first joint at any posture (TIAGo's first joint is its
+    prismatic torso; Kinova's continuous joints turn past ±π), and not a loose one."""
+    from pathfollow.robot import make_robot
+
+    a = make_robot(arm=arm, ee_frame=frame, base="fixed").arm
+    origin, bound = a.reach()
+    rng = np.random.default_rng(5)
+    lower = np.where(np.isfinite(a.lower), a.lower, -2.0 * np.pi)
+    upper = np.where(np.isfinite(a.upper), a.upper, 2.0 * np.pi)
+    farthest = max(float(np.linalg.norm(a.position(rng.uniform(lower, upper)) - origin))
+                   for _ in range(2000))  # fmt: skip
+    assert farthest <= bound
+    assert farthest >= 0.6 * bound, (farthest, bound)

@@ -27,7 +27,7 @@ from ..linalg import subtract_symmetric_product
 from ..path import Path
 from ..path.path import MAX_COORDINATE
 from ..robot.arm import joints_view
-from ..robot.model import MobileManipulator, RobotState
+from ..robot.model import MobileManipulator, RobotState, world_from_base
 from ..settings import MAX_MAGNITUDE, expected, is_number, setting
 from .constrained import check_work, constrained_work
 from .limits import LimitsConfig, hard_limits, limit_names
@@ -690,6 +690,7 @@ class Controller:
                     "against gravity (each joint's |G_i(q)| over its bound's effort): the hard "
                     "input limits cannot keep it from falling past its velocity limits",
                 )  # fmt: skip
+        self._check_reach(np.asarray(state.base, dtype=float))
         far = np.abs(np.asarray(state.base, dtype=float)[:2]) > MAX_COORDINATE
         if far.any():
             raise ConfigError("initial.base", list(state.base[:2]), "expected a position within "
@@ -707,6 +708,42 @@ class Controller:
                     requirement=f"it overlaps the robot at the start by {-d:.3f} m (the base's "
                     "prism or an arm capsule): move it or the start",
                 )  # fmt: skip
+
+    def _check_reach(self, base: np.ndarray) -> None:
+        """Refuse a path no point of which the tool can reach (ConfigError "path"): on a
+        wheeled base, one everywhere higher or lower than the arm's reach from its first
+        joint (the base moves in the plane: only height can be out of reach); on a fixed
+        one, one everywhere farther from that joint (:meth:`~pathfollow.robot.arm.Arm.
+        reach`, a bound that holds at every posture, so that a path the arm might reach is
+        never refused). A path that leaves the reach for a stretch is not refused: the
+        output stops at its edge, on the path."""
+        if self.robot.p < 3:
+            return
+        origin, bound = self.robot.arm.reach()
+        if not math.isfinite(bound):
+            return
+        shoulder = world_from_base(base, self.robot.mount.to_base(origin))
+        lo, hi = self.path.lam_range
+        lam = np.linspace(lo, hi, REACH_SAMPLES)
+        points = np.asarray(self.path.point(lam))[:, :3]
+        spacing = float(np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+        fixed = self.robot.base.kind == "fixed"
+        offset = points - shoulder
+        distance = np.linalg.norm(offset, axis=1) if fixed else np.abs(offset[:, 2])
+        k = int(np.argmin(distance))
+        if distance[k] <= bound + spacing + REACH_TOLERANCE:
+            return
+        where = (f"{distance[k]:.3g} m from the arm's first joint" if fixed else
+                 f"{distance[k]:.3g} m {'above' if offset[k, 2] > 0 else 'below'} the arm's "
+                 f"first joint (at {shoulder[2]:.3g} m over the ground)")  # fmt: skip
+        raise ConfigError(
+            "path", shown_value="",
+            detail=f"no point of the path is in the arm's reach: the nearest, at λ = "
+            f"{lam[k]:.3g} m ({np.array2string(points[k], precision=3)}), is {where}, and the "
+            f"tool is never more than {bound:.3g} m from that joint (the chain's segments "
+            f"added up){'' if fixed else ' whatever the base does'}: move the path, or the "
+            "arm's mount (robot.mount)",
+        )  # fmt: skip
 
     def _run_law(self, evaluation: bool, m: Measurement | RobotState,
                  dt: float) -> int:  # fmt: skip
@@ -1023,6 +1060,9 @@ UNBOUNDED_INTERVAL = (-math.pi, math.pi)
 #: how far outside its range a joint may start: a turn [rad] for a revolute joint, a metre
 #: for a prismatic one (:meth:`Controller.check_start`)
 MAX_START_OUTSIDE_RAD = 2.0 * math.pi
+#: samples of the path the reach check looks at, and the distance [m] past the arm's reach a
+#: path's nearest point must be before it is refused (:meth:`Controller._check_reach`)
+REACH_SAMPLES, REACH_TOLERANCE = 4001, 1e-3
 MAX_START_OUTSIDE_M = 1.0
 #: the narrowest preferred interval [rad] (0.001°): eq. (31)'s pull is u_max over the
 #: interval's half-width, and one of 1e-300° overflowed to a non-finite state in 2 ms

@@ -15,6 +15,7 @@ diag(n² k_t k_b / R) q̇ to Cq̇ + G.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import os
 import sys
@@ -389,6 +390,28 @@ class Arm:
             if c > best_score:
                 best, best_score = q, c
         return best
+
+    def reach(self) -> tuple[np.ndarray, float]:
+        """The first joint's origin in the arm root [m], and a bound [m] on the tool's
+        distance from it at any posture: the chain's segments (from each joint's origin to
+        the next, the last to the tool) are rigid under a revolute joint, which turns them
+        about its own origin, so their lengths add up to a bound; a prismatic joint adds
+        its travel from its neutral position (an unbounded one makes the bound inf)."""
+        pin, model = self._pin, self.model
+        data = model.createData()
+        q0 = pin.neutral(model)
+        pin.forwardKinematics(model, data, q0)
+        pin.updateFramePlacements(model, data)
+        parent = model.frames[self.frame_id].parentJoint
+        chain = [j for j in model.supports[parent] if j > 0]
+        points = [np.array(data.oMi[j].translation) for j in chain]
+        points.append(np.array(data.oMf[self.frame_id].translation))
+        bound = sum(float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(points))
+        for j in chain:
+            v = model.joints[j].idx_v
+            if self.prismatic[v]:
+                bound += max(abs(self.lower[v] - q0[v]), abs(self.upper[v] - q0[v]))
+        return np.array(points[0]), bound
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """h(q), the end-effector position in the arm root [m]."""
