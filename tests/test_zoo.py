@@ -82,11 +82,13 @@ def _first_seconds(tmp_path, arm, base, kind, seconds):
 
 
 def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp_path):
-    """SO-100 on a fixed base, an S it cannot reach: at t ≈ 2 s the barriers and the input
-    bounds cannot all be met. Stage 4 dropped the barriers, and the path's penalties drove the
-    wrist to 26 rad/s past its limit within a step; the barriers softened (slack rows) brake
-    as hard as the inputs allow, and no limit is passed."""
-    result, s = _first_seconds(tmp_path, "so100", "fixed", "s-curve", 3.0)
+    """A fixed arm on a path it cannot reach: within 3 s the barriers and the input bounds
+    cannot all be met (27 periods of the UR3's ellipse). On SO-100's S, stage 4 dropped the
+    barriers, and the path's penalties drove the wrist to 26 rad/s past its limit within a
+    step; the barriers softened (slack rows) brake as hard as the inputs allow, and no limit
+    is passed. (SO-100's S is now refused at the start: none of its points is within the
+    arm's reach.)"""
+    result, s = _first_seconds(tmp_path, "ur3", "fixed", "out-of-reach", 3.0)
     assert s["termination"] == "completed"
     assert (result["limit_stage"] == 4).any()  # the case: barriers infeasible
     for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
@@ -160,3 +162,22 @@ def test_an_arm_whose_path_is_out_of_reach_waits_still_at_the_nearest_point_it_h
     assert speeds.max() <= 0.01, speeds.max()  # and still
     assert np.all(result["limit_stage"][late] == 3)  # the cross-track rows given way
     assert np.ptp(result["eta1"][late]) <= 1e-3  # not running along the path
+
+
+def test_a_fixed_arm_that_waits_at_the_edge_of_its_reach_rests(tmp_path):
+    """The UR5's ellipse leaves its reach: the output stops at the edge, on the path (stage
+    2). Its tool stood still there while its joints swung between their barriers at up to
+    2.88 rad/s (1.08 on average), the inputs at their bounds; stage 2 now damps the joints
+    once the output waits, and the arm rests."""
+    result, s = _first_seconds(tmp_path, "ur5", "fixed", "out-of-reach", 40.0)
+    assert s["termination"] == "completed"
+    late = result["t"] >= 30.0
+    speeds = np.abs(result.block("dq")[late])
+    assert speeds.max() <= 0.01, speeds.max()
+    cross = np.hypot(result["xi1_1"][late], result["xi1_2"][late])
+    assert cross.max() <= 1e-3  # on its path
+    assert np.ptp(result["eta1"][late]) <= 1e-3  # waiting there
+    assert np.all(result["limit_stage"][late] == 2)
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])

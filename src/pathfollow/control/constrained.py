@@ -10,7 +10,8 @@ priority, never the limits (each stage runs only if the one before is infeasible
 ====  ============================================================================
 1     the path exact: every row of β u = v − α an equality
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
-      so the output slows down (down to a stop) on the path instead of leaving it
+      so the output slows down (down to a stop) on the path instead of leaving it; the
+      joints are damped (:func:`_damp_joints`), so that where it stops, the arm rests
 3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η; with
       ``limits.wait_out_of_reach``, one for all of them (their least squares is then
       Euclidean: the nearest point the arm can hold), and where they are not met the
@@ -83,7 +84,9 @@ TOLERANCE = 1e-9
 #: stage 3's cross-track rows count as met while their residual is within this share of
 #: |v_ξ − α_ξ| (+ 1e-9 m/s²); a step that did not meet them starts the next one at stage 3
 MET_SHARE = 1e-3
-#: the joints' damping penalty at a path out of reach, as a share of the cross-track rows'
+#: the joints' damping penalty in stage 2 and at a path out of reach, as a share of the
+#: cross-track rows' (:func:`_damp_joints`; in stage 2 at 0.01 and 0.1 of it, the UR5 at
+#: its reach edge still swung at 0.06 and 0.0003 rad/s on average, the UR10 at 0.17 and 0.07)
 DAMPING_SHARE = 1.0
 #: and its rate k [1/s] in (q̈_i + k q̇_i)²
 DAMPING_RATE = 10.0
@@ -249,7 +252,7 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
 @nb.njit(cache=True, error_model="numpy")
 def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
               m_solved, gain, damping, rho, dt, tracking, obstacles, obstacle_work,
-              has_obstacles, relaxed, u):  # fmt: skip
+              has_obstacles, relaxed, waiting, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
     ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. ``tracking`` (a trajectory
@@ -263,7 +266,9 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     finds it feasible now and then, and the switch between the two solutions kept such arms
     moving at their barriers, 1-3 rad/s, instead of waiting at the nearest point they can
     hold; η's row, asking the output to go on along the path, moved them off that point.
-    Whether this step's cross-track rows were met goes into ``check.unmet``. Returns (stage,
+    With ``waiting`` (the output all but stopped along its path: ``step.WAITING_SPEED``),
+    stage 2 damps the joints too. Whether this step's cross-track rows were met goes into
+    ``check.unmet``. Returns (stage,
     binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
@@ -311,7 +316,7 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     outcome = -1
     while stage <= PATH_RELAXED:
         me = _objective(cw, W, beta, r, mu2, scale, stage, tracking, lim.wait, relaxed)
-        if relaxed and stage == PATH_RELAXED:
+        if (waiting and stage == SPEED_RELAXED) or (relaxed and stage == PATH_RELAXED):
             _damp_joints(cw, gain, dq, DAMPING_RATE, scale)
         outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
                               cw.qp)  # fmt: skip
@@ -362,11 +367,19 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
 
 @nb.njit(cache=True, error_model="numpy")
 def _damp_joints(cw, gain, dq, rate, scale):
-    """Stage 3 at a path out of reach: a penalty DAMPING_SHARE · w_ξ on each joint's
-    (q̈_i + k q̇_i)², q̈ = M⁻¹A u + f_q, into cw.H and cw.g: zero at rest, so the nearest
-    point stays where it is, and it takes away the bang-bang between a joint's barriers that
-    the cross-track rows' residual drives there (their gradient in u flips sign with q̇
-    near a stretched arm's singularity)."""
+    """Stage 2 on a fixed base once the output waits (the speed given way: a limit stops it
+    on its path; ``step.WAITING_SPEED``), and stage 3 at a path out of reach: a penalty
+    DAMPING_SHARE · w_ξ on each joint's (q̈_i + k q̇_i)², q̈ = M⁻¹A u + f_q, into cw.H and
+    cw.g: zero at rest, so the point where the output waits stays where it is, and it
+    takes away the bang-bang between a joint's barriers there. In stage 3 the cross-track
+    rows' residual drives it (their gradient in u flips sign with q̇ near a stretched arm's
+    singularity); in stage 2, with the cross-track rows exact, the joints' motion that
+    leaves the output where it is (the null space, the posture's pull against the
+    barriers): at the edge of their reach the UR5, UR10, Z1 and Kinova held their tools
+    still on the path while their joints swung at up to 2.9 rad/s (0.3-1.1 rad/s on
+    average), the inputs at their bounds. The cross-track rows, exact there, are not moved
+    by it; η's row, a penalty 100 times lighter, is held back by it while the joints move,
+    which is what stage 2 is for."""
     n = dq.shape[0]
     H, g, minv = cw.H, cw.g, cw.minv
     for i in range(n):

@@ -716,8 +716,9 @@ class Controller:
         one, one everywhere farther from that joint (:meth:`~pathfollow.robot.arm.Arm.
         reach`, a bound that holds at every posture, so that a path the arm might reach is
         never refused). A path that leaves the reach for a stretch is not refused: the
-        output stops at its edge, on the path."""
-        if self.robot.p < 3:
+        output stops at its edge, on the path. Nor is any with ``limits.wait_out_of_reach``,
+        where the user asks the arm to wait at the nearest point it can hold."""
+        if self.robot.p < 3 or self.hard_limits.wait:
             return
         origin, bound = self.robot.arm.reach()
         if not math.isfinite(bound):
@@ -742,7 +743,8 @@ class Controller:
             f"{lam[k]:.3g} m ({np.array2string(points[k], precision=3)}), is {where}, and the "
             f"tool is never more than {bound:.3g} m from that joint (the chain's segments "
             f"added up){'' if fixed else ' whatever the base does'}: move the path, or the "
-            "arm's mount (robot.mount)",
+            "arm's mount (robot.mount), or set limits.wait_out_of_reach = true to have the arm "
+            "wait at the nearest point it can hold",
         )  # fmt: skip
 
     def _run_law(self, evaluation: bool, m: Measurement | RobotState,

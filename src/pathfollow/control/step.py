@@ -386,15 +386,24 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     relaxed = plan.hard.wait and not evaluation and plan.check.relaxed_at[0] == state.t[0]
     if relaxed:  # (and not while the output moves away from the path: then it is not held)
         relaxed = not _receding(w.diagnostics, plan.offsets, w.v.shape[0] - 1)
+    # an arm on a fixed base whose output waits on its path: stage 2 damps its joints
+    waiting = state.gamma_b.shape[0] == 0 and abs(w.diagnostics[plan.offsets.eta2]) < WAITING_SPEED
     stage, binding, active, shortfall = constrain(
         plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
         state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
         plan.reference.kind == TRACK_TRAJECTORY, plan.obstacles, plan.obstacle_work,
-        plan.has_obstacles, relaxed, w.u,
+        plan.has_obstacles, relaxed, waiting, w.u,
     )  # fmt: skip
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
 
 
+#: an output slower along its path than this [m/s] is waiting: where a limit stops it there
+#: (stage 2, constrained.py) on a fixed base, the joints are damped so that the arm rests
+#: (at the edge of their reach the UR5, UR10, Z1 and Kinova held their tools still while
+#: their joints swung at up to 2.9 rad/s). Not on a wheeled base: there an output waits
+#: while the base turns (a car-like base at its steering bounds), and damped then, Talos'
+#: car-like loop and TIAGo Pro's S-curve left their paths by 7.6 and 1.2 mm
+WAITING_SPEED = 0.01
 #: an output that moves away from its path faster than this [m/s], d‖ξ1‖/dt = ξ1·ξ2 / ‖ξ1‖,
 #: is not held at stage 3 (constrained.py) by the period before: a TIAGo held there drifted
 #: from 9 to 118 mm off a path it can follow, at 13 mm/s at first; at 5 mm/s it ended 8 mm
