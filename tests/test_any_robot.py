@@ -125,18 +125,16 @@ def test_joints_the_model_gives_no_limit_are_bounded_like_their_kind(tmp_path):
     and unbounded in speed, spun to 537 rad/s while the QP leant on it, and the state was
     not finite at 2.3 s. Each takes the largest bound the model gives a joint of its kind
     (9 N·m, 0.5 rad/s), which holds it, and the run says so."""
-    (tmp_path / "bravo.toml").write_text(
+    # an S ahead of the tool, as the robot zoo draws it
+    out, summary = _simulated(
+        tmp_path,
         'duration = 3.0\nsettle_s = 1.0\nlog_rate = 1000.0\n[robot]\narm = "bravo7_no_ee"\n'
         'ee_frame = "contact_point"\nbase = "fixed"\n[path]\nwaypoints = [\n'
         "[-0.1325, 0.4117, 0.4333], [-0.1199, 0.3261, 0.4333], [-0.1364, 0.2650, 0.4333],\n"
         "[-0.1938, 0.2385, 0.4333], [-0.2803, 0.2365, 0.4333], [-0.3668, 0.2346, 0.4333],\n"
         "[-0.4242, 0.2081, 0.4333], [-0.4407, 0.1470, 0.4333], [-0.4281, 0.0614, 0.4333]]\n"
-        'closed = false\nframe = "rotation-minimizing"\n'
-    )  # an S ahead of the tool, as the robot zoo draws it
-    out = tmp_path / "x"
-    code, _, err = cli("simulate", str(tmp_path / "bravo.toml"), "--out", str(out), "--quiet")
-    assert code == 0 and "Traceback" not in err, err
-    summary = json.loads((out / "summary.json").read_text())
+        'closed = false\nframe = "rotation-minimizing"\n',
+    )
     assert summary["termination"] == "completed"
     notes = "\n".join(summary["diagnosis"])
     assert ("the model gives joint1, joint4, joint6 no effort limit; assumed: joint1 9 N·m, "
@@ -160,6 +158,16 @@ def test_assumed_limits_take_the_largest_of_the_joints_own_kind():
     assert assumed == {"elbow": 2.0}
     with pytest.raises(RobotError, match="the model gives joint 'lift' no effort limit"):
         assumed_limits([0.0, 10.0, 30.0], names, prismatic, "effort")
+
+
+def _simulated(tmp_path, scenario: str) -> tuple:
+    """``pathfollow simulate`` of the scenario text (its files beside it in ``tmp_path``):
+    the run folder and its summary; exit 0 and no traceback asserted."""
+    (tmp_path / "scenario.toml").write_text(scenario)
+    out = tmp_path / "run"
+    code, _, err = cli("simulate", str(tmp_path / "scenario.toml"), "--out", str(out), "--quiet")
+    assert code == 0 and "Traceback" not in err, err
+    return out, json.loads((out / "summary.json").read_text())
 
 
 def test_unknown_arm_lists_the_robots(tmp_path):
@@ -323,16 +331,13 @@ def test_an_arm_of_one_joint_follows_on_an_omni_base(tmp_path, engine):
     """N = 1, δb = 3: Pinocchio hands a single joint's (6, 1) Jacobian over as a vector,
     which the compiled step could not index (a 90-line numba TypingError, exit 3)."""
     (tmp_path / "lift.urdf").write_text(_ONE_JOINT_URDF)
-    (tmp_path / "lift.toml").write_text(
+    _, summary = _simulated(
+        tmp_path,
         f'duration = 12.0\n[robot]\nurdf = "lift.urdf"\nee_frame = "tool"\nbase = "omni"\n'
         f'[plant]\nengine = "{engine}"\n'
         "[path]\nwaypoints = [[1.0, 0.0, 0.7], [0.0, 1.0, 0.8], [-1.0, 0.0, 0.7], "
-        "[0.0, -1.0, 0.6], [1.0, 0.0, 0.7]]\nclosed = true\n[initial]\nee_xy = [1.2, 0.0]\n"
+        "[0.0, -1.0, 0.6], [1.0, 0.0, 0.7]]\nclosed = true\n[initial]\nee_xy = [1.2, 0.0]\n",
     )
-    out = tmp_path / "run"
-    code, _, err = cli("simulate", str(tmp_path / "lift.toml"), "--out", str(out), "--quiet")
-    assert code == 0, err
-    summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"] == "completed"
     assert summary["cross_track_max_ss"] < 5e-3, summary["cross_track_max_ss"]
     assert summary["laps"] > 0.1  # it goes round
@@ -343,15 +348,12 @@ def test_a_limit_passed_under_a_weight_the_input_cannot_hold_says_so(tmp_path):
     through its barriers, and the diagnosis names the weight, not a joint moving too fast
     to brake."""
     (tmp_path / "three.urdf").write_text(_three_joint_urdf(lift_effort=20.0))
-    (tmp_path / "three.toml").write_text(
+    _, summary = _simulated(
+        tmp_path,
         'duration = 2.0\nsettle_s = 1.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\n'
         'base = "fixed"\n[path]\nwaypoints = [[0.5, 0.3, 0.6], [0.4, 0.4, 0.6], '
-        '[0.3, 0.5, 0.6]]\nframe = "rotation-minimizing"\n'
+        '[0.3, 0.5, 0.6]]\nframe = "rotation-minimizing"\n',
     )
-    out = tmp_path / "x"
-    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--out", str(out), "--quiet")
-    assert code == 0, err
-    summary = json.loads((out / "summary.json").read_text())
     line = next(d for d in summary["diagnosis"] if d.startswith("lift passed its"))
     assert ("the barriers gave way (limit_stage 4 or 5): the arm's weight alone needs 24.5 N "
             "at lift there, more than its input's 20 N") in line, line  # fmt: skip
