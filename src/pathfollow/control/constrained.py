@@ -10,8 +10,9 @@ priority, never the limits (each stage runs only if the one before is infeasible
 ====  ============================================================================
 1     the path exact: every row of β u = v − α an equality
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
-      so the output slows down (down to a stop) on the path instead of leaving it; the
-      joints are damped (:func:`_damp_joints`), so that where it stops, the arm rests
+      so the output slows down (down to a stop) on the path instead of leaving it; on a
+      fixed base, once it waits there, the joints are damped (:func:`_damp_joints`), so
+      that the arm rests too
 3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η; with
       ``limits.wait_out_of_reach``, one for all of them (their least squares is then
       Euclidean: the nearest point the arm can hold), and where they are not met the
@@ -268,8 +269,8 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     hold; η's row, asking the output to go on along the path, moved them off that point.
     With ``waiting`` (the output all but stopped along its path: ``step.WAITING_SPEED``),
     stage 2 damps the joints too. Whether this step's cross-track rows were met goes into
-    ``check.unmet``. Returns (stage,
-    binding row or −1, rows active, η's shortfall v_η − η̈1 [m/s²])."""
+    ``check.unmet``. Returns (stage, binding row or −1, rows active, η's shortfall
+    v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
     col = cw.column
