@@ -948,12 +948,8 @@ def _assumed_limits_notes(arm, given_inputs: bool, given_speeds) -> list[str]:
     """The run's words for the limits the arm assumed where its model gives none
     (:func:`~pathfollow.robot.arm.assumed_limits`), leaving out those the scenario set."""
     notes = []
-    given = (
-        []
-        if given_speeds is None
-        else [arm.joint_names[i] for i, v in enumerate(given_speeds) if v is not None]
-    )
-    speeds = {k: v for k, v in arm.assumed_velocity.items() if k not in given}
+    set_here = {arm.joint_names[i] for i, v in enumerate(given_speeds or []) if v is not None}
+    speeds = {k: v for k, v in arm.assumed_velocity.items() if k not in set_here}
     for kind, assumed, units, key in (
         ("effort", {} if given_inputs else arm.assumed_effort, ("N·m", "N"),
          "controller.input_limits sets every bound"),
@@ -961,10 +957,9 @@ def _assumed_limits_notes(arm, given_inputs: bool, given_speeds) -> list[str]:
     ):  # fmt: skip
         if not assumed:
             continue
-        shown = ", ".join(
-            f"{name} {value:g} {units[arm.prismatic[arm.joint_names.index(name)]]}"
-            for name, value in assumed.items()
-        )
+        linear = dict(zip(arm.joint_names, arm.prismatic, strict=True))
+        shown = ", ".join(f"{name} {value:g} {units[1] if linear[name] else units[0]}"
+                          for name, value in assumed.items())  # fmt: skip
         notes.append(
             f"the model gives {', '.join(assumed)} no {kind} limit; assumed: {shown} (the "
             f"largest the model gives a joint of its kind; {key})"
@@ -1062,10 +1057,10 @@ UNBOUNDED_INTERVAL = (-math.pi, math.pi)
 #: how far outside its range a joint may start: a turn [rad] for a revolute joint, a metre
 #: for a prismatic one (:meth:`Controller.check_start`)
 MAX_START_OUTSIDE_RAD = 2.0 * math.pi
+MAX_START_OUTSIDE_M = 1.0
 #: samples of the path the reach check looks at, and the distance [m] past the arm's reach a
 #: path's nearest point must be before it is refused (:meth:`Controller._check_reach`)
 REACH_SAMPLES, REACH_TOLERANCE = 4001, 1e-3
-MAX_START_OUTSIDE_M = 1.0
 #: the narrowest preferred interval [rad] (0.001°): eq. (31)'s pull is u_max over the
 #: interval's half-width, and one of 1e-300° overflowed to a non-finite state in 2 ms
 MIN_INTERVAL = math.radians(1e-3)

@@ -660,9 +660,7 @@ def assumed_limits(limit, names: list[str], prismatic: list[bool],
                 f"({limit[i]:g}), nor any other {what} joint one to assume from; "
                 "give input limits (controller.input_limits in a scenario)",
             )
-        assumed[names[i]] = float(np.max(limit[same]))
-    for i, name in enumerate(names):
-        limit[i] = assumed.get(name, limit[i])
+        limit[i] = assumed[names[i]] = float(np.max(limit[same]))  # (same: given ones only)
     return limit, assumed
 
 
