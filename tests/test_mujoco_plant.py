@@ -212,3 +212,54 @@ def test_a_chassis_that_tips_over_ends_the_run_and_says_so():
     assert abs(when - result.t[-1]) < 0.05  # the log ends where the plant said it did
     upright = run_scenario(load_scenario("experiment-90-mujoco", ["duration=3"]))
     assert upright.termination == "completed"
+
+
+@pytest.mark.parametrize("name", ["panda-fixed", "panda-omni", "experiment-90-mujoco", "ur5-car"],
+                         ids=["fixed", "omni", "diff-drive", "car-like"])  # fmt: skip
+def test_a_period_stepped_compiled_is_the_period_stepped_from_python(name):
+    """A control period's MuJoCo steps and base loop run compiled (mj_step called through its
+    address); the same period stepped from Python, as with a push, gives the same state to
+    the bit, on every base kind, driven, held and released."""
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    scenario = load_scenario(name, ["plant.engine='mujoco'"])
+    robot = scenario.build_robot()
+    path = scenario.build_path()
+    start = scenario.initial_state(robot, scenario.build_controller(robot, path))
+    compiled, from_python = MujocoPlant(robot), MujocoPlant(robot)
+    assert compiled._engine is not None  # (this machine's libmujoco is found)
+    from_python._engine = None
+    runs = []
+    for plant in (compiled, from_python):
+        X = plant.reset(start)
+        rows = [X]
+        for k in range(400):
+            plant.brake(150 <= k < 250)
+            hold = np.clip(20.0 * (start.q - X[: robot.n]) - 2.0 * X[robot.n : 2 * robot.n],
+                           -5.0, 5.0)  # fmt: skip
+            gamma_b = np.full(robot.base.delta_b, 0.1) * np.cos(0.01 * k)
+            gamma_s = np.full(robot.base.delta_s, 0.2 * np.sin(0.02 * k))
+            X = plant.advance(1e-3, hold, gamma_b, gamma_s)
+            rows.append(X)
+        runs.append(np.array(rows))
+    assert np.isfinite(runs[0]).all()
+    assert np.abs(runs[0][-1] - runs[0][0]).max() > 1e-3  # it moved
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "from-python"])
+def test_mujoco_s_bad_accelerations_end_the_period_and_say_so(compiled):
+    """MuJoCo warns of bad accelerations and resets its data: the period ends there, the state
+    is NaN and the plant says why, whichever way it steps."""
+    from pathfollow.sim.mujoco_plant import MujocoPlant
+
+    robot = load_scenario("experiment-90-mujoco").build_robot()
+    plant = MujocoPlant(robot)
+    if not compiled:
+        plant._engine = None
+    plant.reset(RobotState(np.radians([90.0, 45.0, -80.0, 0.0]), np.zeros(4), np.zeros(3)))
+    assert np.isfinite(plant.advance(1e-3, np.zeros(4), np.zeros(2), np.zeros(0))).all()
+    plant.data.qfrc_applied[4] = 1e30  # a torque no arm survives: q̈ past MuJoCo's 1e10
+    X = plant.advance(1e-3, np.zeros(4), np.zeros(2), np.zeros(0))
+    assert np.isnan(X).all()
+    assert plant.failure is not None and "MuJoCo's simulation became unstable" in plant.failure

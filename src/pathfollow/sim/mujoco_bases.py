@@ -24,10 +24,14 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
+from .mujoco_native import call_mj_step
 
 WHEEL_RADIUS = 0.165  # [m]
 WHEELBASE = 0.512  # front to rear axle of the skid-steered chassis [m]
@@ -52,6 +56,15 @@ SETTLE_S = 0.2  # [s] how long a wheeled chassis settles on its tyres at reset
 TIP_OVER_DEG = 30.0
 LARGEST_COMMAND = 1e6  # any input or actuator command at least this large means a diverged run
 
+# the compiled loops (the end of this module):
+FIXED, OMNI, SKID_STEER, ACKERMANN = 0, 1, 2, 3  # the kinds' codes (MujocoBase.loop_kind)
+#: where the loop's state sits in ``Engine.loop``: the PI integrals of speed and yaw rate
+#: [m, rad], then a car's steering reference ψ [rad]
+SPEED_INTEGRAL, YAW_RATE_INTEGRAL, STEERING_REFERENCE = 0, 1, 2
+#: what :func:`run_period` (or the Python loop) reports
+RAN, ABSURD, UNSTABLE, TIPPED = 0, 1, 2, 3
+_NONE = np.zeros(0)  # no inputs (a held base reads none)
+
 
 class MujocoBase:
     """The engine's side of one base kind (subclass it to add one; register it in
@@ -65,6 +78,7 @@ class MujocoBase:
 
     actuators: ClassVar[int] = 0
     height: ClassVar[float] = 0.0
+    loop_kind: ClassVar[int] = 0  # its branch of the compiled loop (FIXED, OMNI, ...)
 
     def __init__(self, robot: MobileManipulator, friction_scale: float = 1.0):
         self.robot = robot
@@ -82,9 +96,25 @@ class MujocoBase:
         """Look up what the loop needs in the compiled model."""
         self.model, self.data = model, data
         # the engine's state and controls as numpy views, once: each `data.qpos` makes a new
-        # view (0.1-0.2 µs), and the loop reads them a few times a MuJoCo step
+        # view (0.1-0.2 µs)
         self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
         self._base_id = model.body("base").id
+        #: the compiled loop's state, the kind's constants, its steering joints' qpos indices
+        #: (:class:`Engine`)
+        self.loop, self.params, self.steer = np.zeros(3), np.zeros(3), np.zeros(2, np.int64)
+
+    def engine(self, engine: np.ndarray, bad_accelerations: np.ndarray, arm_q: np.ndarray,
+               arm_v: np.ndarray, first_arm: int, tip_over: float, X: np.ndarray,
+               layout) -> Engine:  # fmt: skip
+        """The base's :class:`Engine` record, which the plant's compiled calls take; it fills
+        X (laid out as ``layout``, a :class:`~pathfollow.robot.model.StateLayout`)."""
+        self.record = new_engine(
+            self.loop_kind, engine, self.qpos, self.qvel, self.ctrl, bad_accelerations,
+            self.loop, self.params, self.steer,
+            arm_q, arm_v, first_arm, tip_over, X[layout.q], X[layout.dq], X[layout.base],
+            X[layout.psi],
+        )  # fmt: skip
+        return self.record
 
     def place(self, state: RobotState) -> None:
         """Put the base at ``state``'s pose, at rest (after ``mj_resetData``)."""
@@ -93,43 +123,28 @@ class MujocoBase:
         """Let the base come to rest on the ground; ``hold_arm()`` puts the arm back at its
         reset posture before each step."""
 
-    def pose(self) -> tuple[float, float, float]:
-        """(x_b, y_b, θ) [m, m, rad] of the base as the engine has it."""
-        raise NotImplementedError
-
-    def steering(self) -> tuple[float, ...]:
-        """ψ [rad] as the engine has it (empty for a base that does not steer)."""
-        return ()
-
-    def tilt(self) -> float:
-        """The base body's angle from upright [rad]: 0 for a base that cannot tilt."""
-        return 0.0
-
-    def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
-        """The base's own loop, once per MuJoCo step of ``step`` [s]: turn the controller's
-        γ_b and γ_s into actuator commands. False when a command is absurd (a diverged run)."""
-        return True
-
     def hold(self) -> None:
         """The base's commands while it is held (settling, or a held-wheels disturbance):
-        its servos at zero speed."""
-        self.ctrl[: self.actuators] = 0.0
+        its servos at zero speed (:func:`drive`, held)."""
+        drive(self.record, True, _NONE, _NONE, 0.0)
 
     def resume(self) -> None:
         """The base's loop taking over again after a hold (from rest)."""
+        self.loop[SPEED_INTEGRAL] = self.loop[YAW_RATE_INTEGRAL] = 0.0
 
 
 class FixedMount(MujocoBase):
     """A fixed base: the arm's root placed at the base pose, nothing to drive."""
 
+    loop_kind = FIXED
+
     def place(self, state: RobotState) -> None:
         x, y, th = state.base
         self.model.body_pos[self._base_id] = (x, y, 0.0)
-        self.model.body_quat[self._base_id] = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
-
-    def pose(self) -> tuple[float, float, float]:
-        pos, quat = self.model.body_pos[self._base_id], self.model.body_quat[self._base_id]
-        return float(pos[0]), float(pos[1]), 2.0 * math.atan2(quat[3], quat[0])
+        quat = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
+        self.model.body_quat[self._base_id] = quat
+        # its pose as the model has it, which the compiled loop reports
+        self.params[:] = (x, y, 2.0 * math.atan2(quat[3], quat[0]))
 
 
 class OmniServo(MujocoBase):
@@ -137,6 +152,7 @@ class OmniServo(MujocoBase):
     force- and torque-limited, so the arm's reactions push it (mecanum rollers not modelled)."""
 
     actuators = 3
+    loop_kind = OMNI
     AXES = (("base_x", "slide", "1 0 0"), ("base_y", "slide", "0 1 0"),
             ("base_yaw", "hinge", "0 0 1"))  # fmt: skip
 
@@ -158,17 +174,6 @@ class OmniServo(MujocoBase):
     def place(self, state: RobotState) -> None:
         self.data.qpos[:3] = state.base
 
-    def pose(self) -> tuple[float, float, float]:
-        x, y, th = self.qpos[:3].tolist()
-        return x, y, th
-
-    def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
-        th = self.qpos.item(2)
-        c, s = math.cos(th), math.sin(th)
-        vx, vy, w = gamma_b
-        self.ctrl[:3] = (c * vx - s * vy, s * vx + c * vy, w)  # world-frame targets
-        return True
-
 
 class SkidSteerChassis(MujocoBase):
     """A differential-drive base: a rigid chassis on four wheels (a skid-steered Husky: 50 kg,
@@ -180,6 +185,7 @@ class SkidSteerChassis(MujocoBase):
 
     actuators = 4
     height = WHEEL_RADIUS
+    loop_kind = SKID_STEER
 
     def corners(self) -> tuple[tuple[str, float, float], ...]:
         """(name, x [m], side: +½ left, −½ right) of each wheel in the base frame."""
@@ -232,15 +238,8 @@ class SkidSteerChassis(MujocoBase):
         x, y, th = state.base
         self.data.qpos[:3] = (x, y, WHEEL_RADIUS + 0.002)
         self.data.qpos[3:7] = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
-        self._integral = [0.0, 0.0]  # the loop's PI integrals (speed, yaw rate)
+        self.resume()  # the loop's PI integrals from zero
         self._pose = (float(x), float(y), float(th))
-
-    def hold(self) -> None:
-        """The base's commands while it settles or is held: wheels at rest."""
-        self.data.ctrl[: self.actuators] = 0.0
-
-    def resume(self) -> None:
-        self._integral = [0.0, 0.0]  # the loop starts again from rest
 
     def settle(self, hold_arm) -> None:
         import mujoco
@@ -259,47 +258,15 @@ class SkidSteerChassis(MujocoBase):
         about_z = np.array([math.cos(turn / 2), 0.0, 0.0, math.sin(turn / 2)])
         mujoco.mju_mulQuat(data.qpos[3:7], about_z, data.qpos[3:7].copy())
 
-    def pose(self) -> tuple[float, float, float]:
-        x, y, _, w, qx, qy, qz = self.qpos[:7].tolist()
-        return x, y, math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-
-    def tilt(self) -> float:
-        """The chassis' angle from upright [rad], from its free joint's quaternion: the angle
-        between its z axis and the world's, cos = 1 − 2 (q_x² + q_y²)."""
-        _, qx, qy, _ = self.qpos[3:7].tolist()
-        return math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (qx * qx + qy * qy))))
-
     def yaw(self) -> float:
         """Heading of the chassis from its free joint's quaternion [rad], in (−π, π]."""
         w, qx, qy, qz = self.qpos[3:7].tolist()
         return math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def body_velocity(self) -> tuple[float, float]:
-        """Forward speed [m/s] and yaw rate [rad/s] of the chassis: the free joint's world
-        velocity along the heading (the heading's cos and sin straight from the quaternion)."""
-        w, qx, qy, qz = self.qpos[3:7].tolist()
-        vx, vy, _, _, _, wz = self.qvel[:6].tolist()
-        hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (w * qz + qx * qy)
-        return (hx * vx + hy * vy) / math.sqrt(hx * hx + hy * hy), wz
-
-    def speed_loop(self, reference: float, measured: float, axis: int, step: float) -> float:
-        """One PI loop of the chassis: the command for ``reference`` [m/s or rad/s]."""
-        error = reference - measured
-        self._integral[axis] += error * step
-        return reference + LOOP_GAINS[0] * error + LOOP_GAINS[1] * self._integral[axis]
-
-    def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
-        speed, yaw_rate = self.body_velocity()
-        forward = self.speed_loop(gamma_b[0], speed, 0, step)
-        turn = self.speed_loop(gamma_b[1], yaw_rate, 1, step)
-        left = (forward - 0.5 * TRACK * turn) / WHEEL_RADIUS
-        right = (forward + 0.5 * TRACK * turn) / WHEEL_RADIUS
-        if not (abs(left) < LARGEST_COMMAND and abs(right) < LARGEST_COMMAND):
-            return False
-        ctrl = self.ctrl  # (element by element: cheaper than a slice from a tuple)
-        ctrl[0] = ctrl[1] = left
-        ctrl[2] = ctrl[3] = right
-        return True
+        """Forward speed [m/s] and yaw rate [rad/s] of the chassis
+        (:func:`chassis_velocity`)."""
+        return chassis_velocity(self.qpos, self.qvel)
 
 
 class AckermannChassis(SkidSteerChassis):
@@ -332,40 +299,17 @@ class AckermannChassis(SkidSteerChassis):
             for name in ("fl", "fr")
         )
 
+    loop_kind = ACKERMANN
+
     def bind(self, model, data) -> None:
         super().bind(model, data)
-        self._steer_q = np.array([model.joint(f"steer_{s}").qposadr[0] for s in ("fl", "fr")])
+        self.steer[:] = [model.joint(f"steer_{s}").qposadr[0] for s in ("fl", "fr")]
+        self.params[:2] = (self.robot.base.wheelbase, self.robot.base.steering_limit)
 
     def place(self, state: RobotState) -> None:
         super().place(state)
-        self._psi_ref = float(state.psi[0])
-        self.data.qpos[self._steer_q] = ackermann(self._psi_ref, self.robot.base.wheelbase)
-
-    def hold(self) -> None:
-        super().hold()
-        self.data.ctrl[2:4] = ackermann(self._psi_ref, self.robot.base.wheelbase)
-
-    def steering(self) -> tuple[float, ...]:
-        """ψ from the measured front wheel angles (the inverse of :func:`ackermann`)."""
-        tl, tr = np.tan(self.data.qpos[self._steer_q]).tolist()
-        return (math.atan(2.0 * tl * tr / (tl + tr)) if tl * tr > 1e-12 else 0.5 * (tl + tr),)
-
-    def drive(self, gamma_b: list[float], gamma_s: list[float], step: float) -> bool:
-        base = self.robot.base
-        limit = base.steering_limit
-        self._psi_ref = min(max(self._psi_ref + gamma_s[0] * step, -limit), limit)
-        speed, _ = self.body_velocity()
-        command = self.speed_loop(gamma_b[0], speed, 0, step)
-        if not abs(command) < LARGEST_COMMAND:
-            return False
-        # an electronic differential: in a turn the inner rear wheel rolls slower than the
-        # outer one (at one speed the axle scrubs: at ψ = 0.2 the car turned 12 % less than
-        # v tan ψ / L, and the end-effector ran 2 % slow)
-        spread = 0.5 * TRACK * math.tan(self._psi_ref) / base.wheelbase
-        rear_left = (1.0 - spread) * command / WHEEL_RADIUS
-        self.data.ctrl[:2] = (rear_left, (1.0 + spread) * command / WHEEL_RADIUS)
-        self.data.ctrl[2:4] = ackermann(self._psi_ref, base.wheelbase)
-        return True
+        psi = self.loop[STEERING_REFERENCE] = float(state.psi[0])
+        self.data.qpos[self.steer] = ackermann(psi, self.robot.base.wheelbase)
 
 
 #: the engine's class of each base kind, by the name of its :class:`BaseKind`
@@ -380,7 +324,7 @@ MUJOCO_BASES: dict[str, type[MujocoBase]] = {
 def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:
     """(left, right) front wheel angles [rad] that turn about one point on the rear axle's
     line, for the bicycle-equivalent steering angle ψ [rad]."""
-    t, k = np.tan(psi), 0.5 * TRACK / wheelbase
+    t, k = math.tan(psi), 0.5 * TRACK / wheelbase
     if abs(k * t) >= 1.0:
         raise ConfigError(
             "steering_limit",
@@ -389,4 +333,177 @@ def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:
             f"wheel past 90° on the MuJoCo base ({TRACK} m track); keep tan ψ < {1.0 / k:.3g}",
             f"{np.degrees(abs(psi)):.4g}°",
         )
-    return float(np.arctan(t / (1.0 - k * t))), float(np.arctan(t / (1.0 + k * t)))
+    return ackermann_angles(psi, wheelbase)
+
+
+# ---- each kind's loop, compiled ------------------------------------------------------------
+# A MuJoCo step's worth of a base's loop costs a few µs from Python, two or more times a
+# control period; compiled, the period's steps and loops run in one call (:func:`run_period`).
+# numba cannot dispatch on a class, so each kind's loop is a branch on the kind's code below
+# (its class's ``loop_kind``); what each keeps is in its :class:`Engine` record.
+
+
+@structref.register
+class EngineType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class Engine(structref.StructRefProxy):
+    """What a base's compiled loop reads and writes, one pointer for the compiled calls: the
+    kind's code; ``mj_step``'s, the model's and the data's addresses
+    (:func:`~pathfollow.sim.mujoco_native.engine`, zeros where not found); views of MuJoCo's
+    ``qpos``, ``qvel``, ``ctrl`` and its count of bad-acceleration warnings (``warnings``, of
+    one element: MuJoCo resets its data when it warns); the loop's state
+    (``loop``), the kind's constants (``params``: a car's wheelbase [m] and steering limit
+    [rad]; a fixed mount's pose x, y [m], θ [rad]) and its steering joints' qpos indices
+    (``steer``); the arm's qpos and qvel indices and its first actuator; the tilt past which
+    the base has tipped over [rad]; and views of the state X's q, q̇, base pose and ψ that
+    :func:`read_state` fills."""
+
+
+_ENGINE_FIELDS = ["kind", "engine", "qpos", "qvel", "ctrl", "warnings", "loop", "params",
+                  "steer", "arm_q", "arm_v", "first_arm", "tip_over", "x_q", "x_dq", "x_base",
+                  "x_psi"]  # fmt: skip
+structref.define_proxy(Engine, EngineType, _ENGINE_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def new_engine(kind, engine, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
+               first_arm, tip_over, x_q, x_dq, x_base, x_psi):  # fmt: skip
+    return Engine(kind, engine, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
+                  first_arm, tip_over, x_q, x_dq, x_base, x_psi)  # fmt: skip
+
+
+@nb.njit(cache=True, error_model="numpy")
+def chassis_velocity(qpos, qvel):
+    """Forward speed [m/s] and yaw rate [rad/s] of a chassis on a free joint: its world
+    velocity along the heading (the heading's cos and sin straight from the quaternion)."""
+    w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
+    hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (w * qz + qx * qy)
+    return (hx * qvel[0] + hy * qvel[1]) / math.sqrt(hx * hx + hy * hy), qvel[5]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _speed_loop(reference, measured, loop, axis, step):
+    """One PI loop of the chassis: the command for ``reference`` [m/s or rad/s]."""
+    error = reference - measured
+    loop[axis] += error * step
+    return reference + LOOP_GAINS[0] * error + LOOP_GAINS[1] * loop[axis]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ackermann_angles(psi, wheelbase):
+    """(left, right) front wheel angles [rad] for ψ [rad], as :func:`ackermann` gives them
+    without its check (the loop's ψ is within the steering limit, checked where it is set)."""
+    t, k = math.tan(psi), 0.5 * TRACK / wheelbase
+    return math.atan(t / (1.0 - k * t)), math.atan(t / (1.0 + k * t))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def drive(e, held, gamma_b, gamma_s, step):
+    """The base's own loop for one MuJoCo step of ``step`` [s]: γ_b, γ_s into its actuator
+    commands, or, ``held``, its servos at zero speed (a car's steering at its angle). False
+    when a command is absurd (a diverged run)."""
+    ctrl, loop = e.ctrl, e.loop
+    if e.kind == OMNI:  # a velocity servo on the world-frame targets
+        if held:
+            ctrl[0] = ctrl[1] = ctrl[2] = 0.0
+            return True
+        th = e.qpos[2]
+        c, s = math.cos(th), math.sin(th)
+        ctrl[0] = c * gamma_b[0] - s * gamma_b[1]
+        ctrl[1] = s * gamma_b[0] + c * gamma_b[1]
+        ctrl[2] = gamma_b[2]
+        return True
+    if e.kind == SKID_STEER:  # PI on speed and yaw rate → the wheel servos' targets
+        if held:
+            ctrl[0] = ctrl[1] = ctrl[2] = ctrl[3] = 0.0
+            return True
+        speed, yaw_rate = chassis_velocity(e.qpos, e.qvel)
+        forward = _speed_loop(gamma_b[0], speed, loop, SPEED_INTEGRAL, step)
+        turn = _speed_loop(gamma_b[1], yaw_rate, loop, YAW_RATE_INTEGRAL, step)
+        left = (forward - 0.5 * TRACK * turn) / WHEEL_RADIUS
+        right = (forward + 0.5 * TRACK * turn) / WHEEL_RADIUS
+        if not (abs(left) < LARGEST_COMMAND and abs(right) < LARGEST_COMMAND):
+            return False
+        ctrl[0] = ctrl[1] = left
+        ctrl[2] = ctrl[3] = right
+        return True
+    if e.kind == ACKERMANN:  # PI on speed → the rear wheels; the front ones to ψ's angles
+        wheelbase, limit = e.params[0], e.params[1]
+        if held:
+            ctrl[0] = ctrl[1] = 0.0
+            ctrl[2], ctrl[3] = ackermann_angles(loop[STEERING_REFERENCE], wheelbase)
+            return True
+        psi = min(max(loop[STEERING_REFERENCE] + gamma_s[0] * step, -limit), limit)
+        loop[STEERING_REFERENCE] = psi
+        speed = chassis_velocity(e.qpos, e.qvel)[0]
+        command = _speed_loop(gamma_b[0], speed, loop, SPEED_INTEGRAL, step)
+        if not abs(command) < LARGEST_COMMAND:
+            return False
+        # an electronic differential: in a turn the inner rear wheel rolls slower than the
+        # outer one (at one speed the axle scrubs: at ψ = 0.2 the car turned 12 % less than
+        # v tan ψ / L, and the end-effector ran 2 % slow)
+        spread = 0.5 * TRACK * math.tan(psi) / wheelbase
+        ctrl[0] = (1.0 - spread) * command / WHEEL_RADIUS
+        ctrl[1] = (1.0 + spread) * command / WHEEL_RADIUS
+        ctrl[2], ctrl[3] = ackermann_angles(psi, wheelbase)
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def command(e, u_m, gamma_b, gamma_s):
+    """The arm's motors to u_m; False (and nothing set) when any input is NaN or absurd."""
+    for inputs in (u_m, gamma_b, gamma_s):
+        for v in inputs:
+            if not abs(v) < LARGEST_COMMAND:
+                return False
+    for j in range(u_m.shape[0]):
+        e.ctrl[e.first_arm + j] = u_m[j]
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def read_state(e):
+    """X's q, q̇, base pose (x_b, y_b, θ) and ψ from the engine, into ``e``'s views of X;
+    RAN, or TIPPED when a chassis has tilted past ``e.tip_over``."""
+    qpos, kind = e.qpos, e.kind
+    for j in range(e.arm_q.shape[0]):
+        e.x_q[j] = qpos[e.arm_q[j]]
+        e.x_dq[j] = e.qvel[e.arm_v[j]]
+    pose = e.x_base
+    if kind == FIXED:
+        pose[0], pose[1], pose[2] = e.params[0], e.params[1], e.params[2]
+    elif kind == OMNI:
+        pose[0], pose[1], pose[2] = qpos[0], qpos[1], qpos[2]
+    else:  # a chassis on a free joint: its yaw from the quaternion
+        w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
+        pose[0], pose[1] = qpos[0], qpos[1]
+        pose[2] = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if kind == ACKERMANN:  # ψ from the front wheels' angles (the inverse of ackermann)
+            tl, tr = math.tan(qpos[e.steer[0]]), math.tan(qpos[e.steer[1]])
+            product, total = tl * tr, tl + tr
+            e.x_psi[0] = math.atan(2.0 * product / total) if product > 1e-12 else 0.5 * total
+        # the chassis' angle from upright: between its z axis and the world's,
+        # cos = 1 − 2 (q_x² + q_y²)
+        if math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (qx * qx + qy * qy)))) > e.tip_over:
+            return TIPPED
+    return RAN
+
+
+@nb.njit(cache=True, error_model="numpy")
+def run_period(e, steps, step, held, u_m, gamma_b, gamma_s):
+    """One control period on MuJoCo: the arm's motors to u_m, then ``steps`` MuJoCo steps of
+    ``step`` [s], each after the base's loop (:func:`drive`), then X (:func:`read_state`).
+    RAN, ABSURD (an input or a command: nothing stepped after it), UNSTABLE (MuJoCo's
+    bad-acceleration warning: it has reset its data) or TIPPED."""
+    if not command(e, u_m, gamma_b, gamma_s):
+        return ABSURD
+    for _ in range(steps):
+        if not drive(e, held, gamma_b, gamma_s, step):
+            return ABSURD
+        call_mj_step(e.engine)
+        if e.warnings[0] != 0:
+            return UNSTABLE
+    return read_state(e)

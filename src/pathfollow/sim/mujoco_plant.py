@@ -27,12 +27,20 @@ from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
 from .interface import check_period, check_scale
 from .mujoco_bases import (
-    LARGEST_COMMAND,
+    ABSURD,
     MUJOCO_BASES,
+    RAN,
     TIP_OVER_DEG,
+    TIPPED,
+    UNSTABLE,
     WHEEL_FRICTION,
     MujocoBase,
+    command,
+    drive,
+    read_state,
+    run_period,
 )
+from .mujoco_native import engine
 
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
@@ -124,12 +132,21 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         self.base.bind(self.model, self.data)
         names = robot.arm.joint_names
-        self._arm_q = _as_slice(np.array([self.model.joint(j).qposadr[0] for j in names]))
-        self._arm_v = _as_slice(np.array([self.model.joint(j).dofadr[0] for j in names]))
+        arm_q = np.array([self.model.joint(j).qposadr[0] for j in names], dtype=np.int64)
+        arm_v = np.array([self.model.joint(j).dofadr[0] for j in names], dtype=np.int64)
+        self._arm_q, self._arm_v = _as_slice(arm_q), _as_slice(arm_v)  # (for reset)
         self._arm_ctrl = slice(self.base.actuators, self.base.actuators + self.n)
         self._tool_id = self.model.site("tool").id
-        self._bad_accelerations = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-        self._tip_over = math.radians(TIP_OVER_DEG)
+        bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._bad_accelerations = self.data.warning.number[bad : bad + 1]  # (a view)
+        #: mj_step's address and the model's and data's (None: MuJoCo stepped from Python)
+        self._engine = engine(self.model, self.data)
+        self._X = np.zeros(self.layout.size)  # the state the compiled calls fill
+        self._record = self.base.engine(
+            np.zeros(3, np.int64) if self._engine is None else self._engine,
+            self._bad_accelerations, arm_q, arm_v, self.base.actuators,
+            math.radians(TIP_OVER_DEG), self._X, self.layout,
+        )  # fmt: skip
         self._held_dt, self._held_steps = math.nan, 1  # (NaN: none held yet)
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
         self._braked = False
@@ -187,14 +204,9 @@ class MujocoPlant:
 
     def state(self) -> np.ndarray:
         """X = (q, q̇, x_b, y_b, θ, ψ) (:class:`pathfollow.robot.model.StateLayout`; ψ for a
-        car-like base only), as the engine has it."""
-        base, lay = self.base, self.layout
-        X = np.empty(lay.size)
-        X[lay.q] = base.qpos[self._arm_q]
-        X[lay.dq] = base.qvel[self._arm_v]
-        X[lay.base] = base.pose()
-        X[lay.psi] = base.steering()
-        return X
+        car-like base only), as the engine has it; a new array."""
+        read_state(self._record)
+        return self._X.copy()
 
     def tool_position(self) -> np.ndarray:
         """The engine's own tool site, in the world [m]."""
@@ -207,41 +219,49 @@ class MujocoPlant:
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Hold u_m on the arm's motors and γ_b, γ_s on the base's own loop for dt [s]; a
-        state of NaN once the run has diverged (MuJoCo is never handed an absurd command)."""
-        mj, m, d = self._mj, self.model, self.data
+        state of NaN once the run has diverged (MuJoCo is never handed an absurd command).
+        The period's MuJoCo steps and the base's loop run compiled
+        (:func:`~pathfollow.sim.mujoco_bases.run_period`); with a push, or where MuJoCo's
+        library is not found, MuJoCo is stepped from Python."""
+        d = self.data
         steps = self._substeps(dt)
-        gamma, steer = np.asarray(gamma_b).tolist(), np.asarray(gamma_s).tolist()
-        inputs = (*np.asarray(u_m).tolist(), *gamma, *steer)
-        if not all(map(LARGEST_COMMAND.__gt__, map(abs, inputs))):  # NaN or absurd
-            return np.full(self.layout.size, np.nan)
-        self.base.ctrl[self._arm_ctrl] = u_m
-        warning = self._bad_accelerations
         step = self._held_dt / steps  # (what _substeps set the model's timestep to)
-        drive = self.base.drive
-        braked, force = self._braked, self._force
         for slot, start, velocity in self._moving:  # where each moving obstacle is now
             d.mocap_pos[slot] = start + velocity * d.time
+        if self._engine is not None and self._force is None:
+            status = run_period(self._record, steps, step, self._braked, u_m, gamma_b, gamma_s)
+        else:
+            status = self._period_from_python(steps, step, u_m, gamma_b, gamma_s)
+        if status == RAN:
+            return self._X.copy()
+        if status == UNSTABLE:  # MuJoCo has reset the model
+            self.failure = (f"MuJoCo's simulation became unstable (bad accelerations) at "
+                            f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
+                            "plant.timestep may help")  # fmt: skip
+        elif status == TIPPED:  # on its side: the run means nothing more
+            self.failure = (f"the base tipped over at t = {d.time:.3f} s (its chassis tilted "
+                            f"past {TIP_OVER_DEG:g}°): the arm's load or motion is more than "
+                            "the chassis keeps upright")  # fmt: skip
+        return np.full(self.layout.size, np.nan)
+
+    def _period_from_python(self, steps: int, step: float, u_m, gamma_b, gamma_s) -> int:
+        """:func:`~pathfollow.sim.mujoco_bases.run_period` with MuJoCo stepped from Python,
+        and the push applied before each step."""
+        mj, m, d, record = self._mj, self.model, self.data, self._record
+        if not command(record, u_m, gamma_b, gamma_s):
+            return ABSURD
+        force, warning = self._force, self._bad_accelerations
         for _ in range(steps):
-            if braked:
-                self.base.hold()
-            elif not drive(gamma, steer, step):
-                return np.full(self.layout.size, np.nan)
+            if not drive(record, self._braked, gamma_b, gamma_s, step):
+                return ABSURD
             if force is not None:
                 d.qfrc_applied[:] = 0.0
                 mj.mj_applyFT(m, d, force, np.zeros(3), d.site_xpos[self._tool_id],
                               self._tool_body, d.qfrc_applied)  # fmt: skip
             mj.mj_step(m, d)
-            if warning.number:  # MuJoCo would reset the model
-                self.failure = (f"MuJoCo's simulation became unstable (bad accelerations) at "
-                                f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
-                                "plant.timestep may help")  # fmt: skip
-                return np.full(self.layout.size, np.nan)
-        if self.base.tilt() > self._tip_over:  # on its side: the run means nothing more
-            self.failure = (f"the base tipped over at t = {d.time:.3f} s (its chassis tilted "
-                            f"past {TIP_OVER_DEG:g}°): the arm's load or motion is more than "
-                            "the chassis keeps upright")  # fmt: skip
-            return np.full(self.layout.size, np.nan)
-        return self.state()
+            if warning[0]:
+                return UNSTABLE
+        return read_state(record)
 
     def _substeps(self, dt: float) -> int:
         """MuJoCo steps per hold of ``dt`` [s]: as few as keep each step at most
