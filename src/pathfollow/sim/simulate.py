@@ -76,11 +76,12 @@ class _Log:
         with that row kept), or when the plant's state is not finite (what the controller
         measured may be older, with latency: the run ends before that row)."""
         logging = k % self.every == 0 or k == self.steps
-        if logging and not np.isfinite(X).all():
+        # (a sum of floats is finite when each is, short of 1e307: 0.5 µs, np.isfinite 2.3)
+        if logging and not math.isfinite(sum(X.tolist())):
             self.reason = f"state not finite at t = {t:.3f} s"
             return False
         if logging:
-            cross = float(np.linalg.norm(diag[self._xi1]))
+            cross = math.hypot(*diag[self._xi1].tolist())
             if k == 0:
                 self.runaway_m = RUNAWAY_M + RUNAWAY_FACTOR * cross
             elif not cross <= self.runaway_m:  # (a NaN too) the figures after this are noise
