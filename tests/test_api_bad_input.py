@@ -113,6 +113,41 @@ def test_a_plant_refuses_a_hold_of_a_bad_length(robot, engine, dt):
     plant.advance(1e-3, u_m, gamma_b, np.zeros(0))  # and a good hold still runs
 
 
+@pytest.mark.parametrize("engine", ["model", "mujoco"])
+@pytest.mark.parametrize(
+    "inputs,name",
+    [
+        ((np.zeros(3), np.zeros(2), np.zeros(0)), "u_m"),  # one joint short: ran, silently
+        ((np.zeros(4), np.zeros(3), np.zeros(0)), "gamma_b"),
+        ((np.zeros(4), np.zeros(2), np.zeros(1)), "gamma_s"),  # a steering rate, no steering
+        (("0 0 0 0", np.zeros(2), np.zeros(0)), "u_m"),
+        ((np.zeros(4), [1j, 0.0], np.zeros(0)), "gamma_b"),
+        ((np.zeros((4, 1)), np.zeros(2), np.zeros(0)), "u_m"),
+    ],
+    ids=["short u_m", "long gamma_b", "gamma_s without steering", "text", "complex", "column"],
+)
+def test_a_plant_refuses_inputs_of_the_wrong_shape_and_takes_lists(robot, engine, inputs, name):
+    """A plant's inputs: float vectors of the robot's sizes, or a ConfigError naming the
+    argument, the state untouched. Before, the model plant and MuJoCo drove three of the four
+    joints from a u_m of three (the fourth kept the last period's), and a list was refused by
+    numba with a page of its internals."""
+    from pathfollow.sim.plant import NominalPlant
+
+    if engine == "model":
+        plant = NominalPlant(robot)
+    else:
+        from pathfollow.sim.mujoco_plant import MujocoPlant
+
+        plant = MujocoPlant(robot)
+    plant.reset(RobotState(GOOD_Q, np.zeros(4), GOOD_BASE))
+    before = plant.state().copy()
+    with pytest.raises(PathfollowError, match=rf"^{name}: got .*; expected \d+ "):
+        plant.advance(1e-3, *inputs)
+    np.testing.assert_array_equal(plant.state(), before)
+    from_lists = plant.advance(1e-3, [0.0, 0.0, 0.0, 0.0], [0.1, 0], [])
+    assert np.isfinite(from_lists).all()
+
+
 def test_a_step_that_starts_with_a_nan_is_refused(robot, path):
     controller = _controller(robot, path)  # no warm start yet: the global search must not run
     with pytest.raises(PathfollowError, match=r"measurement\.base: got \[nan"):

@@ -24,6 +24,47 @@ def check_period(dt: float) -> None:
         raise ConfigError("dt", dt, "expected the hold's length [s] > 0")
 
 
+_F64 = np.dtype(np.float64)
+
+
+class HeldInputs:
+    """The shapes of a plant's inputs (u_m (n,), γ_b (δb,), γ_s (δs,)) and their check: what a
+    plant's ``advance`` is handed, as float64 vectors of these shapes, or a ConfigError naming
+    the argument (a list is converted; a wrong length, text or a complex number refused).
+    ``n`` joints, ``db`` base velocity inputs, ``ds`` steering angles."""
+
+    def __init__(self, n: int, db: int, ds: int):
+        self.shapes = (n,), (db,), (ds,)
+        self._u_m, self._gamma_b, self._gamma_s = self.shapes
+
+    def checked(self, u_m, gamma_b, gamma_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The three inputs as float64 vectors of their shapes (themselves when they are:
+        ~0.3 µs)."""
+        try:
+            if (u_m.dtype == _F64 and gamma_b.dtype == _F64 and gamma_s.dtype == _F64
+                    and u_m.shape == self._u_m and gamma_b.shape == self._gamma_b
+                    and gamma_s.shape == self._gamma_s):  # fmt: skip
+                return u_m, gamma_b, gamma_s
+        except AttributeError:  # not arrays: converted below
+            pass
+        out = []
+        meaning = ("arm inputs (volts or torques)", "base velocity inputs γ_b",
+                   "steering rates γ_s [rad/s]")  # fmt: skip
+        for name, value, shape, what in zip(("u_m", "gamma_b", "gamma_s"), (u_m, gamma_b, gamma_s),
+                                            self.shapes, meaning, strict=True):  # fmt: skip
+            expected = f"expected {shape[0]} {what}, a vector of numbers"
+            try:
+                if np.iscomplexobj(value) or isinstance(value, str | bytes):
+                    raise TypeError
+                arr = np.ascontiguousarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ConfigError(name, value, expected) from None
+            if arr.shape != shape:
+                raise ConfigError(name, value, expected)
+            out.append(arr)
+        return out[0], out[1], out[2]
+
+
 #: the range of a model-error factor (``mass_scale``, ``inertia_scale``, ``friction_scale``):
 #: a plant a thousand times lighter or heavier than its model is far past any robustness
 #: test, and a mass near zero (1e-300) gave a non-finite state in the first period

@@ -25,7 +25,7 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
-from .interface import check_period, check_scale
+from .interface import HeldInputs, check_period, check_scale
 from .mujoco_bases import (
     ABSURD,
     MUJOCO_BASES,
@@ -142,6 +142,7 @@ class MujocoPlant:
         #: mj_step's address and the model's and data's (None: MuJoCo stepped from Python)
         self._engine = engine(self.model, self.data)
         self._X = np.zeros(self.layout.size)  # the state the compiled calls fill
+        self._inputs = HeldInputs(robot.n, robot.base.delta_b, robot.base.delta_s)
         self._record = self.base.engine(
             np.zeros(3, np.int64) if self._engine is None else self._engine,
             self._bad_accelerations, arm_q, arm_v, self.base.actuators,
@@ -225,6 +226,7 @@ class MujocoPlant:
         library is not found, MuJoCo is stepped from Python."""
         d = self.data
         steps = self._substeps(dt)
+        u_m, gamma_b, gamma_s = self._inputs.checked(u_m, gamma_b, gamma_s)
         step = self._held_dt / steps  # (what _substeps set the model's timestep to)
         for slot, start, velocity in self._moving:  # where each moving obstacle is now
             d.mocap_pos[slot] = start + velocity * d.time

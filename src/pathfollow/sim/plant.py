@@ -18,7 +18,7 @@ from ..compiled import bind
 from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
-from .interface import check_period, check_scale
+from .interface import HeldInputs, check_period, check_scale
 
 
 @structref.register
@@ -80,6 +80,7 @@ class NominalPlant:
         self._gain, self._damping = arm.actuator.gain, arm.actuator.damping
         self._work = robot.work()
         self._X = np.zeros(self.layout.size)
+        self._inputs = HeldInputs(robot.n, robot.base.delta_b, robot.base.delta_s)
         self._external = np.zeros(robot.n)  # a push's joint torques [N·m or N]
         self._jacobian_data = arm.model.createData()
         n, nx, base = robot.n, self.layout.size, robot.base
@@ -150,6 +151,7 @@ class NominalPlant:
         if dt != self._dt:
             check_period(dt)
             self._dt = dt
+        u_m, gamma_b, gamma_s = self._inputs.checked(u_m, gamma_b, gamma_s)
         if self._braked:
             gamma_b, gamma_s = self._still
         if self._force is not None:
@@ -159,6 +161,7 @@ class NominalPlant:
 
     def derivative(self, X, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Ẋ for held inputs (and the push, as it was at the last step's start)."""
+        u_m, gamma_b, gamma_s = self._inputs.checked(u_m, gamma_b, gamma_s)
         lay = self.layout
         dq = X[lay.dq]
         ddq = self._aba(self._model, self._data, X[lay.q], dq,
