@@ -148,6 +148,47 @@ def test_a_plant_refuses_inputs_of_the_wrong_shape_and_takes_lists(robot, engine
     assert np.isfinite(from_lists).all()
 
 
+@pytest.mark.parametrize("engine", ["model", "mujoco"])
+@pytest.mark.parametrize(
+    "state,name",
+    [
+        (RobotState(GOOD_Q[:3], np.zeros(4), GOOD_BASE), "q"),
+        (RobotState(np.array([0.5]), np.zeros(4), GOOD_BASE), "q"),
+        (RobotState(GOOD_Q, np.zeros(5), GOOD_BASE), "dq"),
+        (RobotState(GOOD_Q, np.zeros(4), GOOD_BASE[:2]), "base"),
+        (RobotState(GOOD_Q, np.zeros(4), GOOD_BASE, np.zeros(1)), "psi"),
+        (RobotState(np.array([np.nan, 0.0, 0.0, 0.0]), np.zeros(4), GOOD_BASE), "q"),
+        (RobotState(GOOD_Q, np.zeros(4), np.array([0.0, np.inf, 0.0])), "base"),
+        (RobotState(GOOD_Q, "0 0 0 0", GOOD_BASE), "dq"),
+    ],
+    ids=[
+        "short q",
+        "one q",
+        "long dq",
+        "short base",
+        "psi, no steering",
+        "NaN q",
+        "inf base",
+        "text dq",
+    ],
+)
+def test_a_plant_refuses_to_start_from_a_state_of_the_wrong_shape(robot, engine, state, name):
+    """Before, the model plant packed a short q into a state vector one short (and ran), and
+    MuJoCo reset itself to zeros from a NaN, silently, or raised numpy's broadcast error."""
+    from pathfollow.sim.plant import NominalPlant
+
+    if engine == "model":
+        plant = NominalPlant(robot)
+    else:
+        from pathfollow.sim.mujoco_plant import MujocoPlant
+
+        plant = MujocoPlant(robot)
+    with pytest.raises(PathfollowError, match=rf"^state\.{name}: got .*; expected "):
+        plant.reset(state)
+    lists = RobotState(list(GOOD_Q), [0.0] * 4, list(GOOD_BASE))  # (converted; MuJoCo's arm
+    np.testing.assert_allclose(plant.reset(lists)[:4], GOOD_Q, atol=1e-4)  # sags µrad)
+
+
 def test_a_step_that_starts_with_a_nan_is_refused(robot, path):
     controller = _controller(robot, path)  # no warm start yet: the global search must not run
     with pytest.raises(PathfollowError, match=r"measurement\.base: got \[nan"):

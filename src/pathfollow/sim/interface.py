@@ -65,6 +65,33 @@ class HeldInputs:
         return out[0], out[1], out[2]
 
 
+def checked_state(layout: StateLayout, state: RobotState) -> RobotState:
+    """``state`` as float64 vectors of ``layout``'s sizes, all finite (copies), or a
+    ConfigError naming the field: what a plant's ``reset`` places the robot at. (The model
+    plant packed a q of three for a four-joint arm into a state vector one short; MuJoCo
+    reset itself to zeros, silently, from a NaN.)"""
+    sizes = {"q": layout.n, "dq": layout.n, "base": 3, "psi": layout.ds}
+    meaning = {"q": "joint positions [rad or m]", "dq": "joint rates [rad/s or m/s]",
+               "base": "numbers (x [m], y [m], θ [rad])",
+               "psi": "steering angles [rad]"}  # fmt: skip
+    fields = []
+    for name, size in sizes.items():
+        value = getattr(state, name, None)
+        expected = f"expected {size} finite {meaning[name]}"
+        if name == "psi" and size == 0:
+            expected = "expected no steering angle (only a car-like base has one)"
+        try:
+            if np.iscomplexobj(value) or isinstance(value, str | bytes) or value is None:
+                raise TypeError
+            arr = np.array(value, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ConfigError(f"state.{name}", value, expected) from None
+        if arr.shape != (size,) or not np.isfinite(arr).all():
+            raise ConfigError(f"state.{name}", value, expected)
+        fields.append(arr)
+    return RobotState(*fields)
+
+
 #: the range of a model-error factor (``mass_scale``, ``inertia_scale``, ``friction_scale``):
 #: a plant a thousand times lighter or heavier than its model is far past any robustness
 #: test, and a mass near zero (1e-300) gave a non-finite state in the first period

@@ -25,7 +25,7 @@ from ..control.obstacles import Obstacle
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from ..settings import check_settings, setting
-from .interface import HeldInputs, check_period, check_scale
+from .interface import HeldInputs, check_period, check_scale, checked_state
 from .mujoco_bases import (
     ABSURD,
     MUJOCO_BASES,
@@ -172,7 +172,9 @@ class MujocoPlant:
         start outside a joint's range is refused (a ConfigError): MuJoCo's joint stops would
         throw the joint back in (a Panda started 4° and 14° outside two joints' ranges passed a
         velocity limit by 1.9 rad/s, and by 72 rad/s with one 234° outside; the paper's arm
-        started 1e4° outside made MuJoCo's step unstable at once)."""
+        started 1e4° outside made MuJoCo's step unstable at once), as is a field of the wrong
+        size or not finite."""
+        state = checked_state(self.layout, state)
         self._check_inside(np.asarray(state.q, dtype=float))
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)

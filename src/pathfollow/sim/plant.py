@@ -18,7 +18,7 @@ from ..compiled import bind
 from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
-from .interface import HeldInputs, check_period, check_scale
+from .interface import HeldInputs, check_period, check_scale, checked_state
 
 
 @structref.register
@@ -129,8 +129,9 @@ class NominalPlant:
         self._external[:] = J.T @ in_arm
 
     def reset(self, state: RobotState) -> np.ndarray:
-        """Start from ``state``; returns the state vector X."""
-        self._X = self.layout.pack(state)
+        """Start from ``state`` (a ConfigError naming a field of the wrong size, or not
+        finite); returns the state vector X."""
+        self._X = self.layout.pack(checked_state(self.layout, state))
         return self._X
 
     def state(self) -> np.ndarray:
