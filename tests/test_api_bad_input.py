@@ -366,6 +366,27 @@ def test_simulate_refuses_bad_times_by_name(robot, path, kwargs, needle):
     assert needle in str(info.value)
 
 
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"progress": 5}, "progress: got int; expected a function of the share"),
+        ({"sensing": "x"}, "sensing: got str; expected SensingConfig(...) or None"),
+        ({"estimation": {"joints": "kalman"}}, "estimation: got dict; expected Estimation"),
+        ({"disturbance": 3}, "disturbance: got int; expected DisturbanceConfig(...) or None"),
+    ],
+)
+def test_simulate_refuses_arguments_of_the_wrong_kind_before_it_starts(robot, path, kwargs,
+                                                                       needle):  # fmt: skip
+    """Before: the run started and stopped in its first period with Python's TypeError
+    (progress), or simulate raised an AttributeError (sensing, disturbance), or ignored it
+    (estimation)."""
+    controller = _controller(robot, path)
+    state = Measurement(GOOD_Q, np.zeros(4), GOOD_BASE)
+    with pytest.raises(PathfollowError) as info:
+        simulate(controller, state, 0.1, **kwargs)
+    assert needle in str(info.value)
+
+
 @pytest.mark.parametrize("base", [[2e6, 0.0, 0.0], [0.0, -1e300, 0.0]])
 def test_simulate_refuses_a_base_beyond_a_path_s_coordinates(robot, path, base):
     controller = _controller(robot, path)

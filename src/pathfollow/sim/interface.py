@@ -81,7 +81,7 @@ def checked_state(layout: StateLayout, state: RobotState) -> RobotState:
         if name == "psi" and size == 0:
             expected = "expected no steering angle (only a car-like base has one)"
         try:
-            if np.iscomplexobj(value) or isinstance(value, str | bytes) or value is None:
+            if value is None or isinstance(value, str | bytes) or np.iscomplexobj(value):
                 raise TypeError
             arr = np.array(value, dtype=float).ravel()
         except (TypeError, ValueError):

@@ -156,6 +156,7 @@ def simulate(
             f"expected at most control_rate = {control_rate!r} [Hz] (one row per control step)",
             repr(log_rate),
         )
+    _check_configs(progress, sensing, estimation, disturbance)
     initial = controller._checked(initial, "initial")
     controller.check_start(initial)
     robot = controller.robot
@@ -255,6 +256,22 @@ def simulate(
         obstacle_data=controller.obstacle_data,
         period_excess=None if log.excess is None else log.excess.largest.copy(),
     )
+
+
+def _check_configs(progress, sensing, estimation, disturbance) -> None:
+    """Refuse an argument of :func:`simulate` of the wrong kind (a ConfigError naming it),
+    before the run starts rather than with Python's error in its first period."""
+    from ..estimation import EstimationConfig
+
+    if progress is not None and not callable(progress):
+        raise ConfigError("progress", progress, "expected a function of the share of the run "
+                          "done (0 to 1), or None", type(progress).__name__)  # fmt: skip
+    for name, value, kind in (("sensing", sensing, SensingConfig),
+                              ("estimation", estimation, EstimationConfig),
+                              ("disturbance", disturbance, DisturbanceConfig)):  # fmt: skip
+        if value is not None and not isinstance(value, kind):
+            raise ConfigError(name, value, f"expected {kind.__name__}(...) or None",
+                              type(value).__name__)  # fmt: skip
 
 
 class _Sensing(NamedTuple):
