@@ -293,6 +293,41 @@ def test_make_robot_refuses_a_mount_no_base_carries(mount, needle):
         make_robot(mount=Mount(*mount))
 
 
+PANDA = {"arm": "panda", "ee_frame": "panda_hand"}
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"output_dim": 2.0}, r"^output_dim: got 2.0; valid values are 2, 3, 4 \(an integer\)"),
+        ({"output_dim": "3"}, r"^output_dim: got '3'; valid values"),
+        ({"footprint": (-1.0, 0.5)}, r"^footprint: got \[-1.0, 0.5\]; expected \(length, width\)"),
+        ({"footprint": (1.0, 0.5, 2.0)}, r"^footprint: got \[1.0, 0.5, 2.0\]; expected"),
+        ({"footprint": "big"}, r"^footprint: got 'big'; expected \(length, width\) \[m\]"),
+        ({**PANDA, "locked_joints": 7}, r"^locked_joints: got 7; expected a list of joint names"),
+        ({**PANDA, "locked_joints": [f"panda_joint{i}" for i in range(1, 8)]},
+         r"^locked_joints: got \['panda_joint1', .*; it locks every joint that moves "),
+    ],
+    ids=["float output_dim", "text output_dim", "negative footprint", "footprint of three",
+         "text footprint", "locked_joints a number", "every joint locked"],
+)  # fmt: skip
+def test_make_robot_refuses_what_it_used_to_take_or_trip_over(kwargs, needle):
+    """Before: p = 2.0 went on into the model, footprints of any shape were drawn, a string of
+    locked joints was read letter by letter, and locking every joint was numpy's "zero-size
+    array to reduction operation maximum"."""
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(PathfollowError, match=needle):
+        make_robot(**kwargs)
+
+
+def test_make_robot_takes_one_locked_joint_by_its_name():
+    from pathfollow.robot import make_robot
+
+    robot = make_robot(**PANDA, locked_joints="panda_joint7")
+    assert robot.n == 6 and "panda_joint7" not in robot.arm.joint_names  # (of 7)
+
+
 @pytest.mark.parametrize(
     "call,needle",
     [

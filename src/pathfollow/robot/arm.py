@@ -535,6 +535,9 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
                 f"{model.joints[j].nv} degrees of freedom) inside the chain; only revolute, "
                 "continuous and prismatic joints are supported",
             )
+    if all(model.names[j] in locked_names for j in chain):
+        raise RobotError("locked_joints", list(locked_names), f"it locks every joint that "
+                         f"moves {ee_frame!r}; at least one must move")  # fmt: skip
     locked = [j for j in range(1, model.njoints)
               if j not in chain or model.names[j] in locked_names]  # fmt: skip
     if locked:

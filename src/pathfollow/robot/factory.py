@@ -42,6 +42,16 @@ def make_robot(
     each) to a torque-driven arm (URDFs rarely carry it; a link with almost no inertia
     otherwise makes the dynamics stiff, and one with none makes M singular, which is refused).
     """
+    if isinstance(output_dim, bool) or not isinstance(output_dim, int | np.integer):
+        raise RobotError("output_dim", output_dim, "valid values are 2, 3, 4 (an integer)")
+    if isinstance(locked_joints, str):  # one joint's name
+        locked_joints = [locked_joints]
+    if not isinstance(locked_joints, list | tuple) or not all(
+        isinstance(name, str) for name in locked_joints
+    ):
+        raise RobotError("locked_joints", locked_joints, "expected a list of joint names")
+    if footprint is not None:
+        _check_footprint(footprint)
     if mount is not None and not isinstance(mount, Mount):
         raise RobotError("mount", mount, "expected a Mount(x, y, z, yaw) [m, m, m, rad]")
     if mount is not None:
@@ -89,6 +99,17 @@ def make_robot(
     )  # fmt: skip
     return MobileManipulator(chain, vehicle, mount or default_mount, output_dim,
                              name=f"{name}-{base}", pitch_axis=pitch_axis)  # fmt: skip
+
+
+def _check_footprint(footprint) -> None:
+    """Refuse a footprint that is not two positive lengths [m] (a RobotError)."""
+    expected = "expected (length, width) [m], two positive numbers"
+    try:
+        values = np.asarray(footprint, dtype=float)
+    except (TypeError, ValueError):
+        raise RobotError("footprint", footprint, expected) from None
+    if values.shape != (2,) or not (np.isfinite(values).all() and (values > 0.0).all()):
+        raise RobotError("footprint", footprint, expected)
 
 
 def _with_armature(arm: Arm, armature: float | list[float]) -> Arm:
