@@ -107,8 +107,8 @@ def _compile(args: argparse.Namespace) -> int:
     the base or the output dimension, so this serves every scenario. The chart and the frame
     called from Python (a run's metrics and figures call them on the log's rows), a path with
     the rotation-minimizing frame (its normals are transported by a kernel), and with MuJoCo
-    installed a few steps of experiment-90-mujoco for the estimator's kernels, complete the
-    set.
+    installed a few steps of experiment-90-mujoco for the estimator's and the MuJoCo period's
+    kernels (and a few with a push, which steps MuJoCo from Python), complete the set.
 
     What it compiles is cached beside the sources (numba stamps it with the sources' content
     hash, not their time), so it survives being packed: ``make wheel`` ships it in the wheel,
@@ -138,8 +138,12 @@ def _compile(args: argparse.Namespace) -> int:
         path = load_scenario("experiment-90", [f"path.frame='{frame}'"]).build_path()
         path.chart(path.point(0.0) + 0.01, np.zeros(path.dim))
         path.frame(0.0)
-    if importlib.util.find_spec("mujoco") is not None:
+    if importlib.util.find_spec("mujoco") is not None:  # (with a push: MuJoCo stepped from
+        # Python, its base loop compiled on its own)
         run_scenario(load_scenario("experiment-90-mujoco", ["duration=0.01", "log_rate=100"]))
+        run_scenario(load_scenario("experiment-90-mujoco", [
+            "duration=0.01", "log_rate=100", "disturbance.push=[0.0, 0.0, 1.0]",
+            "disturbance.push_interval=[0.0, 0.002]"]))  # fmt: skip
     if not args.quiet:
         print(f"pathfollow: kernels compiled and cached in {clock.perf_counter() - start:.1f} s")
     return EXIT_COMPLETED
