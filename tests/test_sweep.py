@@ -96,6 +96,9 @@ def test_the_attraction_preset_maps_which_starts_converge(tmp_path):
         (["--random", "controller.rho=a:b"], "expected LO:HI, two numbers"),
         (["--grid", "controller.rho=-1", "--color", "nope"], "--color: got 'nope'; valid are"),
         (["--grid", "controller.rho=-1", "--workers", "0"], "--workers: got 0"),
+        (["--grid", "controller.rho=-1", "--seed", "-1"], "--seed: got -1; expected a whole "
+         "number >= 0"),  # (was numpy's ValueError, a traceback)
+        (["--preset", "attraction", "--seed", "-2"], "--seed: got -2; expected a whole number"),
         ([], "sweep: give --grid KEY=V1,V2,... or --random KEY=LO:HI"),
         (["--grid", "controller.rho=-1", "--random", "controller.rho=-2:-1"],
          "a key is swept twice"),

@@ -89,6 +89,14 @@ def _split(item: str, flag: str, form: str) -> tuple[str, str]:
     return key.strip(), text
 
 
+def _rng(seed: int) -> np.random.Generator:
+    """The draws' generator, or a ScenarioError for a seed that is not a whole number >= 0
+    (numpy's SeedSequence raised its own ValueError from inside, a traceback on the CLI)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ScenarioError(f"--seed: got {seed!r}; expected a whole number >= 0")
+    return np.random.default_rng(seed)
+
+
 def grid_plan(
     grid: list[tuple[str, list[Any]]],
     random: list[tuple[str, float, float]],
@@ -100,7 +108,7 @@ def grid_plan(
     keys = [k for k, _ in grid] + [k for k, _, _ in random]
     if len(set(keys)) != len(keys):
         raise ScenarioError(f"--grid/--random: a key is swept twice ({', '.join(keys)})")
-    rng = np.random.default_rng(seed)
+    rng = _rng(seed)
     specs = []
     for combo in product(*(values for _, values in grid)):
         for _ in range(samples if random else 1):
@@ -123,7 +131,7 @@ def attraction_plan(
     path = scenario.build_path()
     controller = scenario.build_controller(robot, path)
     lo, hi = controller.limits.q_min, controller.limits.q_max
-    rng = np.random.default_rng(seed)
+    rng = _rng(seed)
     start, end = path.lam_range
     specs = []
     for _ in range(samples):
