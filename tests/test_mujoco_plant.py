@@ -227,8 +227,8 @@ def test_a_period_stepped_compiled_is_the_period_stepped_from_python(name):
     path = scenario.build_path()
     start = scenario.initial_state(robot, scenario.build_controller(robot, path))
     compiled, from_python = MujocoPlant(robot), MujocoPlant(robot)
-    assert compiled._engine is not None  # (this machine's libmujoco is found)
-    from_python._engine = None
+    assert compiled._addresses is not None  # (this machine's libmujoco is found)
+    from_python._addresses = None
     runs = []
     for plant in (compiled, from_python):
         X = plant.reset(start)
@@ -256,7 +256,7 @@ def test_mujoco_s_bad_accelerations_end_the_period_and_say_so(compiled):
     robot = load_scenario("experiment-90-mujoco").build_robot()
     plant = MujocoPlant(robot)
     if not compiled:
-        plant._engine = None
+        plant._addresses = None
     plant.reset(RobotState(np.radians([90.0, 45.0, -80.0, 0.0]), np.zeros(4), np.zeros(3)))
     assert np.isfinite(plant.advance(1e-3, np.zeros(4), np.zeros(2), np.zeros(0))).all()
     plant.data.qfrc_applied[4] = 1e30  # a torque no arm survives: q̈ past MuJoCo's 1e10

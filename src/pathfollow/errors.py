@@ -22,6 +22,15 @@ def shown(value: Any) -> str:
     return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
 
 
+def float_vector(value: Any) -> np.ndarray:
+    """``value`` as a contiguous float64 array (itself when it is one), or a TypeError or
+    ValueError for text, a complex number or what numpy cannot read as real numbers: the
+    caller names the field and checks the shape."""
+    if isinstance(value, str | bytes) or np.iscomplexobj(value):
+        raise TypeError("not real numbers")
+    return np.ascontiguousarray(value, dtype=float)
+
+
 def is_duration(dt: Any) -> bool:
     """True for a positive, finite number of seconds (not a bool): a step's or a hold's dt."""
     number = not isinstance(dt, bool) and isinstance(dt, int | float | np.floating)

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..compiled import bind
-from ..errors import ConfigError, PathfollowError, is_duration, shown
+from ..errors import ConfigError, PathfollowError, float_vector, is_duration, shown
 from ..layout import size as record_size
 from ..layout import slices
 from ..linalg import subtract_symmetric_product
@@ -846,9 +846,7 @@ class Controller:
         for name, value, size in zip(_FIELDS, (q, dq, base, psi), sizes, strict=True):
             meaning = _FIELD_MEANING[name].format(n=size[0], base=self.robot.base.kind)
             try:
-                if np.iscomplexobj(value) or isinstance(value, str | bytes):
-                    raise TypeError
-                arr = np.ascontiguousarray(value, dtype=float)
+                arr = float_vector(value)
             except (TypeError, ValueError):
                 raise MeasurementError(
                     f"{what}.{name}: got {shown(value)}; expected {meaning}"

@@ -12,7 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import ConfigError, is_duration
+from ..errors import ConfigError, float_vector, is_duration
 from ..robot.model import RobotState, StateLayout
 from ..settings import is_number
 
@@ -54,9 +54,7 @@ class HeldInputs:
                                             self.shapes, meaning, strict=True):  # fmt: skip
             expected = f"expected {shape[0]} {what}, a vector of numbers"
             try:
-                if np.iscomplexobj(value) or isinstance(value, str | bytes):
-                    raise TypeError
-                arr = np.ascontiguousarray(value, dtype=float)
+                arr = float_vector(value)
             except (TypeError, ValueError):
                 raise ConfigError(name, value, expected) from None
             if arr.shape != shape:
@@ -66,7 +64,7 @@ class HeldInputs:
 
 
 def checked_state(layout: StateLayout, state: RobotState) -> RobotState:
-    """``state`` as float64 vectors of ``layout``'s sizes, all finite (copies), or a
+    """``state`` as float64 vectors of ``layout``'s sizes, all finite, or a
     ConfigError naming the field: what a plant's ``reset`` places the robot at. (The model
     plant packed a q of three for a four-joint arm into a state vector one short; MuJoCo
     reset itself to zeros, silently, from a NaN.)"""
@@ -81,9 +79,7 @@ def checked_state(layout: StateLayout, state: RobotState) -> RobotState:
         if name == "psi" and size == 0:
             expected = "expected no steering angle (only a car-like base has one)"
         try:
-            if value is None or isinstance(value, str | bytes) or np.iscomplexobj(value):
-                raise TypeError
-            arr = np.array(value, dtype=float).ravel()
+            arr = float_vector(value)
         except (TypeError, ValueError):
             raise ConfigError(f"state.{name}", value, expected) from None
         if arr.shape != (size,) or not np.isfinite(arr).all():

@@ -103,13 +103,13 @@ class MujocoBase:
         #: (:class:`Engine`)
         self.loop, self.params, self.steer = np.zeros(3), np.zeros(3), np.zeros(2, np.int64)
 
-    def engine(self, engine: np.ndarray, bad_accelerations: np.ndarray, arm_q: np.ndarray,
+    def make_record(self, addresses: np.ndarray, bad_accelerations: np.ndarray, arm_q: np.ndarray,
                arm_v: np.ndarray, first_arm: int, tip_over: float, X: np.ndarray,
                layout) -> Engine:  # fmt: skip
         """The base's :class:`Engine` record, which the plant's compiled calls take; it fills
         X (laid out as ``layout``, a :class:`~pathfollow.robot.model.StateLayout`)."""
         self.record = new_engine(
-            self.loop_kind, engine, self.qpos, self.qvel, self.ctrl, bad_accelerations,
+            self.loop_kind, addresses, self.qpos, self.qvel, self.ctrl, bad_accelerations,
             self.loop, self.params, self.steer,
             arm_q, arm_v, first_arm, tip_over, X[layout.q], X[layout.dq], X[layout.base],
             X[layout.psi],
@@ -351,8 +351,8 @@ class EngineType(types.StructRef):
 
 class Engine(structref.StructRefProxy):
     """What a base's compiled loop reads and writes, one pointer for the compiled calls: the
-    kind's code; ``mj_step``'s, the model's and the data's addresses
-    (:func:`~pathfollow.sim.mujoco_native.engine`, zeros where not found); views of MuJoCo's
+    kind's code; ``mj_step``'s, the model's and the data's ``addresses``
+    (:func:`~pathfollow.sim.mujoco_native.step_addresses`, zeros where not found); views of MuJoCo's
     ``qpos``, ``qvel``, ``ctrl`` and its count of bad-acceleration warnings (``warnings``, of
     one element: MuJoCo resets its data when it warns); the loop's state
     (``loop``), the kind's constants (``params``: a car's wheelbase [m] and steering limit
@@ -362,16 +362,16 @@ class Engine(structref.StructRefProxy):
     :func:`read_state` fills."""
 
 
-_ENGINE_FIELDS = ["kind", "engine", "qpos", "qvel", "ctrl", "warnings", "loop", "params",
+_ENGINE_FIELDS = ["kind", "addresses", "qpos", "qvel", "ctrl", "warnings", "loop", "params",
                   "steer", "arm_q", "arm_v", "first_arm", "tip_over", "x_q", "x_dq", "x_base",
                   "x_psi"]  # fmt: skip
 structref.define_proxy(Engine, EngineType, _ENGINE_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def new_engine(kind, engine, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
+def new_engine(kind, addresses, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
                first_arm, tip_over, x_q, x_dq, x_base, x_psi):  # fmt: skip
-    return Engine(kind, engine, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
+    return Engine(kind, addresses, qpos, qvel, ctrl, warnings, loop, params, steer, arm_q, arm_v,
                   first_arm, tip_over, x_q, x_dq, x_base, x_psi)  # fmt: skip
 
 
@@ -503,7 +503,7 @@ def run_period(e, steps, step, held, u_m, gamma_b, gamma_s):
     for _ in range(steps):
         if not drive(e, held, gamma_b, gamma_s, step):
             return ABSURD
-        call_mj_step(e.engine)
+        call_mj_step(e.addresses)
         if e.warnings[0] != 0:
             return UNSTABLE
     return read_state(e)

@@ -8,8 +8,9 @@ bindings give every MjModel and MjData's address (``_address``). :func:`call_mj_
 ``mj_step`` through its address, handed to it as an argument like the model's and the data's:
 nothing of this process is compiled into the code, so numba's cache of it serves any other.
 
-Where the library is not found (a platform whose file is named otherwise), :func:`engine`
-gives None and the plant steps MuJoCo from Python, through the same compiled loop of the base.
+Where the library is not found (a platform whose file is named otherwise),
+:func:`step_addresses` gives None and the plant steps MuJoCo from Python, through the same
+compiled loop of the base.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def mj_step_address() -> int | None:
     return None
 
 
-def engine(model, data) -> np.ndarray | None:
+def step_addresses(model, data) -> np.ndarray | None:
     """(mj_step's address, the model's, the data's) as int64, what :func:`call_mj_step`
     takes; None where ``mj_step`` is not found."""
     step = mj_step_address()
@@ -68,6 +69,6 @@ def _call_void_2(typingctx, function, first, second):
 
 
 @nb.njit(cache=True)
-def call_mj_step(engine):
-    """One ``mj_step(model, data)``, ``engine`` as :func:`engine` gives it."""
-    _call_void_2(engine[0], engine[1], engine[2])
+def call_mj_step(addresses):
+    """One ``mj_step(model, data)``, ``addresses`` as :func:`step_addresses` gives them."""
+    _call_void_2(addresses[0], addresses[1], addresses[2])

@@ -40,7 +40,7 @@ from .mujoco_bases import (
     read_state,
     run_period,
 )
-from .mujoco_native import engine
+from .mujoco_native import step_addresses
 
 SETTLE_TIMESTEP = 0.0005  # [s] the largest step of the settling at reset
 #: [s] the longest MuJoCo step that resolves the tyres and the wheel servos: on
@@ -140,11 +140,11 @@ class MujocoPlant:
         bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._bad_accelerations = self.data.warning.number[bad : bad + 1]  # (a view)
         #: mj_step's address and the model's and data's (None: MuJoCo stepped from Python)
-        self._engine = engine(self.model, self.data)
+        self._addresses = step_addresses(self.model, self.data)
         self._X = np.zeros(self.layout.size)  # the state the compiled calls fill
         self._inputs = HeldInputs(robot.n, robot.base.delta_b, robot.base.delta_s)
-        self._record = self.base.engine(
-            np.zeros(3, np.int64) if self._engine is None else self._engine,
+        self._record = self.base.make_record(
+            np.zeros(3, np.int64) if self._addresses is None else self._addresses,
             self._bad_accelerations, arm_q, arm_v, self.base.actuators,
             math.radians(TIP_OVER_DEG), self._X, self.layout,
         )  # fmt: skip
@@ -232,7 +232,7 @@ class MujocoPlant:
         step = self._held_dt / steps  # (what _substeps set the model's timestep to)
         for slot, start, velocity in self._moving:  # where each moving obstacle is now
             d.mocap_pos[slot] = start + velocity * d.time
-        if self._engine is not None and self._force is None:
+        if self._addresses is not None and self._force is None:
             status = run_period(self._record, steps, step, self._braked, u_m, gamma_b, gamma_s)
         else:
             status = self._period_from_python(steps, step, u_m, gamma_b, gamma_s)
