@@ -249,6 +249,82 @@ def test_the_check_and_the_rows_are_the_same_limits():
     assert agreed > 300 and 50 < passed < agreed  # both verdicts were met
 
 
+def test_the_holding_check_and_the_holding_rows_are_the_same_limits():
+    """The holding rows (an arm too weak for its own weight somewhere): the step's check
+    (passes_holding, from q̈) and the rows C u <= d (holding_rows, in u) say the same of any
+    state and input, inside the holding set or outside it."""
+    from pathfollow.control.limits import (
+        HOLDING_ROWS_SHARE,
+        LimitsConfig,
+        hard_limits,
+        holding_rows,
+        passes_holding,
+    )
+
+    rng = np.random.default_rng(11)
+    n = 5
+    agreed = passed = 0
+    for trial in range(400):
+        u_max = rng.uniform(5, 20, n)
+        gain = rng.uniform(0.5, 2.0, n)
+        lim = hard_limits(LimitsConfig(), -np.ones(n), np.ones(n), np.ones(n), -u_max, u_max, 0,
+                          np.inf, np.inf, [f"j{i}" for i in range(n)], None, gain)  # fmt: skip
+        assert lim.holding
+        np.testing.assert_allclose(lim.g_upper, HOLDING_ROWS_SHARE * gain * u_max)
+        np.testing.assert_allclose(lim.g_lower, -HOLDING_ROWS_SHARE * gain * u_max)
+        Q = rng.normal(size=(n, n))
+        minv = np.linalg.inv(Q @ Q.T + n * np.eye(n))
+        gravity = rng.uniform(-1.0, 1.0, n) * gain * u_max  # some outside the set
+        jacobian = rng.normal(size=(n, n)) * 5.0
+        curvature = rng.normal(size=n) * (0.0 if trial % 2 else 3.0)
+        dq, fq = rng.normal(size=n), rng.normal(size=n)
+        u = rng.normal(size=n) * rng.choice([0.1, 1.0, 10.0])
+        C, d = np.zeros((2 * n + 3, n)), np.zeros(2 * n + 3)
+        holding_rows(lim, gravity, jacobian, curvature, dq, minv, fq, gain, 3, C, d)
+        assert not C[:3].any() and not d[:3].any()  # from row ``first`` on
+        excess = (C[3:] @ u - d[3:]) / (1.0 + np.abs(d[3:]))
+        if np.min(np.abs(excess)) < 1e-6:
+            continue
+        qdd = fq + minv @ (gain * u)
+        check = passes_holding(lim, gravity, jacobian, curvature, dq, qdd, 1e-9)
+        assert check == bool(np.any(excess > 0.0)), trial
+        agreed += 1
+        passed += check
+    assert agreed > 300 and 50 < passed < agreed
+
+
+def test_the_holding_terms_are_gravity_and_its_derivatives():
+    """Arm.holding_terms (the holding rows' G(q), ∂G/∂q, q̇ᵀ∇²G_i q̇) against central
+    differences of G and of ∂G/∂q, on Bravo 7 (an arm that needs the rows) at random
+    postures and velocities."""
+    from pathfollow.robot import make_robot
+
+    arm = make_robot(arm="bravo7_no_ee", ee_frame="contact_point", base="fixed").arm
+    rng = np.random.default_rng(2)
+    n = arm.n
+    gravity, jacobian, curvature = np.zeros(n), np.zeros((n, n)), np.zeros(n)
+    for _ in range(20):
+        q = rng.uniform(np.maximum(arm.lower, -3), np.minimum(arm.upper, 3))
+        dq = rng.normal(size=n)
+        arm.holding_terms(q, dq, gravity, jacobian, curvature)
+        np.testing.assert_allclose(gravity, arm.gravity_torque(q), atol=1e-12)
+        h = 1e-6
+        numeric = np.column_stack([
+            (arm.gravity_torque(q + h * e) - arm.gravity_torque(q - h * e)) / (2 * h)
+            for e in np.eye(n)
+        ])  # fmt: skip
+        scale = np.max(np.abs(numeric))
+        np.testing.assert_allclose(jacobian, numeric, atol=1e-7 * scale)
+        plus, minus = np.zeros(n), np.zeros(n)
+        jp, jm = np.zeros((n, n)), np.zeros((n, n))
+        arm.holding_terms(q + h * dq, dq, plus, jp, plus.copy())
+        arm.holding_terms(q - h * dq, dq, minus, jm, minus.copy())
+        second = (jp - jm) @ dq / (2 * h)  # d/dt (∂G/∂q q̇) at q̈ = 0
+        np.testing.assert_allclose(curvature, second, atol=1e-5 * max(np.abs(second).max(), 1))
+        arm.holding_terms(q, np.zeros(n), gravity, jacobian, curvature)
+        assert not curvature.any()
+
+
 def _toward_its_bound(joint, inside_deg, share, *overrides):
     """panda-fixed with joint ``joint`` (0-based) started ``inside_deg`` inside its upper
     bound, moving toward it at ``share`` of its velocity limit."""

@@ -26,6 +26,10 @@ CELLS = [
     # Talos' arm reaches the path, but its shoulder's torque cannot hold it there: out of
     # reach (it left the path, 28 mm, and the table said "off the path")
     ("talos_arm", "fixed", "out-of-reach", "out of reach"),
+    # Bravo 7 cannot hold itself at a third of its postures: its shoulder sank through its
+    # velocity barrier (by 2.5 rad/s) and the arm ended 0.77 m off the path; the holding rows
+    # keep it where its inputs hold it, and it stops on the path where they bind
+    ("bravo7_no_ee", "fixed", "out-of-reach", "stops on the path"),
 ]
 
 
@@ -111,6 +115,31 @@ def test_a_posture_the_arm_cannot_hold_against_gravity_is_not_preferred(tmp_path
     for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
                 "input_violation_max"):  # fmt: skip
         assert s[key] == 0.0, (key, s[key])
+
+
+def test_an_arm_too_weak_for_its_weight_keeps_to_the_postures_it_holds(tmp_path):
+    """Bravo 7's shoulder needs 11.3 N·m of its 9 in the middle of its range: on its fixed
+    loop it sank at its input bound through its velocity barrier (by 2.1 rad/s, at
+    t = 0.9 s). With the holding rows (an arm that needs more than 90 % of a bound somewhere
+    keeps them) the torque that holds it stays inside 90 % of each bound at every logged
+    period, and no limit is passed. An arm that holds itself everywhere (the Panda) pays for
+    no such rows."""
+    from pathfollow.control.limits import HOLDING_ROWS_SHARE, needs_holding
+    from pathfollow.robot import make_robot
+
+    result, s = _first_seconds(tmp_path, "bravo7_no_ee", "fixed", "loop", 3.0)
+    assert result.hard_limits.holding
+    assert s["termination"] == "completed"
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+    arm = result.robot.arm
+    effort = arm.actuator.gain * arm.actuator.limit
+    q = result.block("q")
+    shares = [arm.holding_share(q[k], effort) for k in range(0, len(q), 10)]
+    assert max(shares) <= HOLDING_ROWS_SHARE * (1 + 1e-3), max(shares)
+    panda = make_robot(arm="panda", ee_frame="panda_hand_tcp", base="fixed").arm
+    assert not needs_holding(panda, panda.actuator.gain * panda.actuator.limit)
 
 
 def test_a_joint_driven_past_its_velocity_limit_by_its_neighbours_is_held():

@@ -45,10 +45,14 @@ from numba.core import types
 from numba.experimental import structref
 
 from .limits import (
+    HOLDING_ROWS,
     JOINT_ROWS,
     clip_to_boxes,
+    holding_first,
+    holding_rows,
     limit_rows,
     passes_a_limit,
+    passes_holding,
     row_columns,
     row_count,
     velocity_rate,
@@ -110,30 +114,48 @@ class CheckWork(structref.StructRefProxy):
     they missed, within ±drift_bound (n,), and next_velocity (n,) the prediction the step makes
     for the next period; relaxed_at (1,) [s] the time of the next period when this one's
     cross-track rows gave way and were not met (:func:`constrain` then starts there; NaN: it
-    starts with the path exact), and unmet (1,) this step's verdict (1.0: not met)."""
+    starts with the path exact), and unmet (1,) this step's verdict (1.0: not met); the
+    holding rows' terms at the state (:meth:`~pathfollow.robot.arm.Arm.holding_terms`, which
+    the controller calls before the law when the rows are kept): gravity (n,) G(q),
+    gravity_jacobian (n, n) ∂G/∂q, gravity_curvature (n,) q̇ᵀ∇²G_i q̇."""
 
 
 _CHECK_FIELDS = ["qdd", "minv_diag", "column", "predicted", "predicted_at", "drift",
-                 "drift_bound", "next_velocity", "relaxed_at", "unmet"]  # fmt: skip
+                 "drift_bound", "next_velocity", "relaxed_at", "unmet", "gravity",
+                 "gravity_jacobian", "gravity_curvature"]  # fmt: skip
 structref.define_proxy(CheckWork, CheckWorkType, _CHECK_FIELDS)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _new_check(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
-               next_velocity, relaxed_at, unmet):  # fmt: skip
+               next_velocity, relaxed_at, unmet, gravity, gravity_jacobian,
+               gravity_curvature):  # fmt: skip
     return CheckWork(qdd, minv_diag, column, predicted, predicted_at, drift, drift_bound,
-                     next_velocity, relaxed_at, unmet)  # fmt: skip
+                     next_velocity, relaxed_at, unmet, gravity, gravity_jacobian,
+                     gravity_curvature)  # fmt: skip
 
 
-def check_work(n: int, drift_bound: np.ndarray) -> tuple[CheckWork, np.ndarray]:
+class HoldingBuffers(NamedTuple):
+    """The holding rows' terms as :class:`CheckWork` reads them, for the controller to fill
+    (:meth:`~pathfollow.robot.arm.Arm.holding_terms`)."""
+
+    gravity: np.ndarray  # (n,) G(q) [N·m or N]
+    jacobian: np.ndarray  # (n, n) ∂G/∂q
+    curvature: np.ndarray  # (n,) q̇ᵀ∇²G_i q̇
+
+
+def check_work(n: int, drift_bound: np.ndarray) -> tuple[CheckWork, np.ndarray, HoldingBuffers]:
     """The check's buffers, ``drift_bound`` the largest correction of a joint's velocity rows
-    [rad/s]; and the times by which it remembers the last period, ``predicted_at`` and
-    ``relaxed_at`` in one array of two (set it to NaN to forget that period)."""
+    [rad/s]; the times by which it remembers the last period, ``predicted_at`` and
+    ``relaxed_at`` in one array of two (set it to NaN to forget that period); and the
+    holding rows' terms."""
     last_period = np.full(2, np.nan)
     bound = np.ascontiguousarray(drift_bound, float)
+    holding = HoldingBuffers(np.zeros(n), np.zeros((n, n)), np.zeros(n))
     check = _new_check(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), last_period[:1],
-                       np.zeros(n), bound, np.zeros(n), last_period[1:], np.zeros(1))  # fmt: skip
-    return check, last_period
+                       np.zeros(n), bound, np.zeros(n), last_period[1:], np.zeros(1),
+                       *holding)  # fmt: skip
+    return check, last_period, holding
 
 
 class ConstrainedWork(NamedTuple):
@@ -172,22 +194,25 @@ class SoftWork(NamedTuple):
     qp: QPWork
 
 
-def barrier_rows(n: int, db: int, ds: int) -> np.ndarray:
-    """The rows of :func:`limit_rows` that bound a state the inputs steer (a joint's
-    position and velocity, the base's γ_b, the steering angle), not an input itself."""
+def barrier_rows(n: int, db: int, ds: int, holding: bool = False) -> np.ndarray:
+    """The rows of :func:`limit_rows` (and :func:`holding_rows`) that bound a state the inputs
+    steer (a joint's position and velocity, the base's γ_b, the steering angle, the holding
+    torque), not an input itself."""
     rows = [6 * i + k for i in range(n) for k in range(4)]
     rows += [6 * n + 4 * j + k for j in range(db + ds) for k in range(2)]
+    if holding:
+        rows += list(holding_first(n, db, ds) + np.arange(len(HOLDING_ROWS) * n))
     return np.array(rows, np.int64)
 
 
-def soft_work(n: int, db: int, ds: int, extra: int = 0) -> SoftWork:
+def soft_work(n: int, db: int, ds: int, extra: int = 0, holding: bool = False) -> SoftWork:
     """Stage 4's buffers; ``extra`` obstacle rows follow the limits' (barriers too)."""
-    ni, mc = n + db + ds, row_count(n, db, ds) + extra
-    barriers = np.concatenate((barrier_rows(n, db, ds), mc - extra + np.arange(extra)))
+    ni, mc = n + db + ds, row_count(n, db, ds, holding) + extra
+    barriers = np.concatenate((barrier_rows(n, db, ds, holding), mc - extra + np.arange(extra)))
     mb = len(barriers)
     nv = ni + mb
     qp = qp_work(nv, 1, mc + mb)
-    first, last = _columns(n, db, ds, extra)
+    first, last = _columns(n, db, ds, extra, holding)
     last[barriers] = ni + 1 + np.arange(mb)  # (through the row's own slack)
     slacks = ni + np.arange(mb)  # the rows s_k >= 0, each in its own column
     qp.first[:], qp.last[:] = np.concatenate((first, slacks)), np.concatenate((last, slacks + 1))
@@ -202,26 +227,28 @@ def soft_work(n: int, db: int, ds: int, extra: int = 0) -> SoftWork:
                     np.zeros((1, nv)), np.zeros(1), qp)  # fmt: skip
 
 
-def _columns(n: int, db: int, ds: int, extra: int) -> tuple[np.ndarray, np.ndarray]:
+def _columns(n: int, db: int, ds: int, extra: int,
+             holding: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """:func:`row_columns` with ``extra`` obstacle rows after them, in every column."""
-    first, last = row_columns(n, db, ds)
+    first, last = row_columns(n, db, ds, holding)
     ni = n + db + ds
     return (np.concatenate((first, np.zeros(extra, np.int64))),
             np.concatenate((last, np.full(extra, ni, np.int64))))  # fmt: skip
 
 
 def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray,
-                     extra: int = 0) -> ConstrainedWork:  # fmt: skip
+                     extra: int = 0, holding: bool = False) -> ConstrainedWork:  # fmt: skip
     """Buffers for an arm of n joints on a base with δb, δs inputs, p outputs; ``w_inv`` the
-    controller's W⁻¹ (W is kept, inverted once); ``extra`` obstacle rows after the limits'."""
+    controller's W⁻¹ (W is kept, inverted once); ``extra`` obstacle rows after the limits'
+    (and, with ``holding``, the holding rows)."""
     ni = n + db + ds
-    mc = row_count(n, db, ds) + extra
+    mc = row_count(n, db, ds, holding) + extra
     qp = qp_work(ni, p, mc)
-    qp.first[:], qp.last[:] = _columns(n, db, ds, extra)
+    qp.first[:], qp.last[:] = _columns(n, db, ds, extra, holding)
     return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
                            np.zeros(max(n, ni)), np.linalg.inv(w_inv), np.zeros((ni, ni)),
                            np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
-                           np.zeros(p), qp, soft_work(n, db, ds, extra))  # fmt: skip
+                           np.zeros(p), qp, soft_work(n, db, ds, extra, holding))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -243,6 +270,9 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
         _inverse_diagonal(m_chol, n, diag, col)
     if passes_a_limit(lim, q, dq, check.drift, gamma_b, psi, qdd, diag, damping, u, rho, dt,
                       TOLERANCE):  # fmt: skip
+        return True
+    if lim.holding and passes_holding(lim, check.gravity, check.gravity_jacobian,
+                                      check.gravity_curvature, dq, qdd, TOLERANCE):  # fmt: skip
         return True
     for j in range(n):  # u stands: the velocities its rows predict for the next period
         rate = velocity_rate(lim.rate, diag[j], damping[j], dt)
@@ -285,6 +315,10 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     C, d = cw.C, cw.d
     limit_rows(lim, q, dq, check.drift, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt,
                C, d)  # fmt: skip
+    if lim.holding:  # after limit_rows' (6 a joint, 4 a base input or steering angle)
+        first = 6 * n + 4 * (gamma_b.shape[0] + psi.shape[0])
+        holding_rows(lim, check.gravity, check.gravity_jacobian, check.gravity_curvature, dq,
+                     cw.minv, cw.fq, gain, first, C, d)  # fmt: skip
     if has_obstacles:
         first = C.shape[0] - obstacle_work.h.shape[0]
         effort = cw.column  # each input's largest magnitude inside its bounds

@@ -30,7 +30,7 @@ from ..robot.arm import joints_view
 from ..robot.model import MobileManipulator, RobotState, world_from_base
 from ..settings import MAX_MAGNITUDE, expected, is_number, setting
 from .constrained import check_work, constrained_work
-from .limits import LimitsConfig, hard_limits, limit_names
+from .limits import LimitsConfig, hard_limits, limit_names, needs_holding
 from .loops import (
     CRUISE,
     STOP_AT_END,
@@ -190,7 +190,8 @@ POSTURES = ("reference", "middle")
 #: not preferred: "reference" then takes the best-conditioned posture near it
 SINGULAR_POSTURE = 0.2
 #: nor is one the arm holds against gravity only with more than this share of a joint's
-#: effort bound (the rest is for moving): "reference" then takes one it holds with less
+#: effort bound (the rest is for moving): "reference" then takes one it holds with less (below
+#: the holding rows' share, limits.HOLDING_ROWS_SHARE, which keeps the arm where it holds)
 HOLDING_SHARE = 0.8
 #: with obstacles and no ``[limits] base_speed`` / ``base_acceleration`` given, the base's
 #: speeds and accelerations are bounded by these ([m/s or m/s², rad/s or rad/s²] for its
@@ -485,13 +486,17 @@ class Controller:
                 base_speed=limits_config.base_speed or list(base.spec.speed),
                 base_acceleration=limits_config.base_acceleration or list(base.spec.acceleration),
             )
+        # an arm too weak for its own weight somewhere keeps the holding rows (limits.py)
+        holding = config.limits.enabled and needs_holding(arm, effort)
         self.hard_limits = hard_limits(
             limits_config, arm.lower, arm.upper, np.array(arm.model.velocityLimit, float),
             -u_max, u_max, base.delta_b, base.steering_limit if steering else np.inf,
             base.steering_rate_limit if steering else np.inf, arm.joint_names, arm.prismatic,
+            np.abs(arm.actuator.gain) if holding else None,
         )  # fmt: skip
         #: the name of each limit row (the diagnostics' ``binding_limit`` indexes it)
-        self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s)
+        self.limit_names = limit_names(arm.joint_names, base.spec.gamma_names, base.delta_s,
+                                       holding)  # fmt: skip
         #: the obstacles the robot keeps ``config.clearance`` from (control/obstacles.py)
         self.obstacles = list(obstacles or [])
         if self.obstacles and not config.limits.enabled:
@@ -540,12 +545,12 @@ class Controller:
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv,
-                                             len(self._obstacle_work.h))  # fmt: skip
+                                             len(self._obstacle_work.h), holding)  # fmt: skip
         # the velocity rows' correction (limits.velocity_drift): at most a tenth of the limit
         bound = np.zeros(n)
         finite = np.isfinite(self.hard_limits.dq_limit)
         bound[finite] = DRIFT_SHARE * self.hard_limits.dq_limit[finite]
-        self._check, self._last_period = check_work(n, bound)
+        self._check, self._last_period, holding_buffers = check_work(n, bound)
         self._state = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1))
         self._lam = self._state.arrays.lam  # (the step reads it first, each time)
         self._trial = ControllerState(np.zeros(base.delta_b), 0.0, np.zeros(robot.p - 1)).arrays
@@ -563,6 +568,13 @@ class Controller:
         #: u = (u_m, u_b, γ_s) of the last step, eq. (33)'s input: a view each step overwrites
         self.last_u = self._output[lay.u]
         self._law_terms = robot.arm.law_terms
+        if holding:  # the holding rows' terms too, after the law's own pass
+
+            def law_and_holding_terms(q: np.ndarray, dq: np.ndarray) -> None:
+                arm.law_terms(q, dq)
+                arm.holding_terms(q, dq, *holding_buffers)
+
+            self._law_terms = law_and_holding_terms
         self._sizes = ((n,), (3,), (robot.base.delta_s,))  # q and dq, base pose, ψ
         # what the compiled law leaves out: the tracker's branch, the obstacles' check
         self._tracking, self._with_obstacles = variant(

@@ -20,7 +20,12 @@ decreasing faster than the limit allows:
   e^{ρdt} γ_b + (e^{ρdt} − 1)/ρ u_b <= γ_max, both signs; their accelerations
   |ρ γ_b + u_b| <= a_max;
 * steering (car-like): ψ + dt γ_s <= ψ_max, exact under the hold, both signs, and the rate
-  |γ_s| <= γ_s,max.
+  |γ_s| <= γ_s,max;
+* holding (an arm too weak for its own weight at some postures, :func:`needs_holding`): the
+  torque that holds the arm still against gravity kept inside a share of each input's bound,
+  h = g_max − G_i(q) >= 0 and G_i(q) − g_min >= 0, relative degree 2 like a position
+  (ḣ = −∂G_i/∂q q̇, ḧ = −q̇ᵀ∇²G_i q̇ − ∂G_i/∂q q̈), the same exponential barrier, on the terms
+  the step has at the state (:func:`holding_rows`).
 
 The rows of relative degree 1 (joint and base velocities, steering angles) let one period
 reach the bound, not pass it; a state already past it (a start outside, a plant that
@@ -58,6 +63,14 @@ JOINT_ROWS = ("position upper", "position lower", "velocity upper", "velocity lo
 BASE_ROWS = ("upper", "lower", "acceleration upper", "acceleration lower")
 #: the rows of one steering angle
 STEERING_ROWS = ("angle upper", "angle lower", "rate upper", "rate lower")
+#: the rows of one joint's holding torque G_i(q) (after every other row, when kept)
+HOLDING_ROWS = ("holding upper", "holding lower")
+#: the share of each input's bound the holding rows let gravity take (the rest is for
+#: moving); an arm that needs more at some posture than this keeps them (:func:`needs_holding`).
+#: Of the robot zoo's 27 cells of the three arms that need them (docs/robots.md), at 0.8
+#: Talos' fixed S-curve could not reach its path (37 mm off), at 0.95 PR2's car-like loop
+#: left its path by 1.9 mm; at 0.9 every cell but Bravo 7's car-like S-curve stays on it
+HOLDING_ROWS_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -153,6 +166,11 @@ class HardLimits(NamedTuple):
     psi_limit: float
     #: ``LimitsConfig.wait_out_of_reach`` (constrained.py's stage 3)
     wait: bool
+    #: whether the holding rows are kept (:func:`needs_holding`), and the torques [N·m or N]
+    #: G(q) is kept within, (n,) each: HOLDING_ROWS_SHARE of the inputs' bounds at rest
+    holding: bool
+    g_upper: np.ndarray
+    g_lower: np.ndarray
 
 
 #: the slowest velocity limit a scenario may set [rad/s or m/s]: below it the 1 kHz hold's
@@ -161,14 +179,22 @@ class HardLimits(NamedTuple):
 MIN_JOINT_VELOCITY = 1e-3
 
 
-def row_count(n: int, db: int, ds: int) -> int:
-    return len(JOINT_ROWS) * n + len(BASE_ROWS) * db + len(STEERING_ROWS) * ds
+def row_count(n: int, db: int, ds: int, holding: bool = False) -> int:
+    """How many rows :func:`limit_rows` and (with ``holding``) :func:`holding_rows` fill."""
+    return (len(JOINT_ROWS) * n + len(BASE_ROWS) * db + len(STEERING_ROWS) * ds
+            + (len(HOLDING_ROWS) * n if holding else 0))  # fmt: skip
 
 
-def row_columns(n: int, db: int, ds: int) -> tuple[np.ndarray, np.ndarray]:
+def holding_first(n: int, db: int, ds: int) -> int:
+    """The first holding row (they follow the steering rows)."""
+    return row_count(n, db, ds)
+
+
+def row_columns(n: int, db: int, ds: int, holding: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """For each row of :func:`limit_rows`, the columns of u it can be non-zero in,
     [first, last): a joint's position and velocity rows the arm's inputs (through M⁻¹), its
-    input rows its own input, a base or steering row its own input."""
+    input rows its own input, a base or steering row its own input, a holding row the arm's
+    inputs."""
     first, last = [], []
     for i in range(n):
         first += [0, 0, 0, 0, i, i]
@@ -176,14 +202,21 @@ def row_columns(n: int, db: int, ds: int) -> tuple[np.ndarray, np.ndarray]:
     for j in range(db + ds):
         first += [n + j] * 4
         last += [n + j + 1] * 4
+    if holding:
+        first += [0] * (len(HOLDING_ROWS) * n)
+        last += [n] * (len(HOLDING_ROWS) * n)
     return np.array(first, np.int64), np.array(last, np.int64)
 
 
-def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int) -> list[str]:
-    """Every row's name, in the rows' order: ``"panda_joint4 position upper"``, ..."""
+def limit_names(joint_names: list[str], gamma_names: tuple[str, ...], ds: int,
+                holding: bool = False) -> list[str]:  # fmt: skip
+    """Every row's name, in the rows' order: ``"panda_joint4 position upper"``, ...,
+    ``"joint2 holding upper"`` (the holding rows, when kept)."""
     names = [f"{j} {r}" for j in joint_names for r in JOINT_ROWS]
     names += [f"base {g.split(' [')[0]} {r}" for g in gamma_names for r in BASE_ROWS]
     names += [f"steering {r}" for _ in range(ds) for r in STEERING_ROWS]
+    if holding:
+        names += [f"{j} {r}" for j in joint_names for r in HOLDING_ROWS]
     return names
 
 
@@ -191,10 +224,13 @@ def hard_limits(
     config: LimitsConfig, lower: np.ndarray, upper: np.ndarray, velocity: np.ndarray,
     u_lower: np.ndarray, u_upper: np.ndarray, db: int, psi_max: float, gamma_s_max: float,
     joint_names: list[str], prismatic: list[bool] | None = None,
+    holding: np.ndarray | None = None,
 ) -> HardLimits:  # fmt: skip
     """The :class:`HardLimits` of an arm with position limits ``lower``/``upper`` [rad]
     (±inf: none), velocity limits ``velocity`` (inf or <= 0: none) and input bounds, on a base
     with δb velocity inputs and steering range ψ_max, rate γ_s,max (inf: no steering).
+    ``holding``: the actuators' gains (τ = gain u at rest) when the holding rows are kept
+    (:func:`needs_holding`); None: they are not.
 
     Errors name the ``[limits]`` key (``limits.joint_position_deg.<joint>``), in its unit:
     degrees, or metres for the joints ``prismatic`` marks."""
@@ -266,8 +302,35 @@ def hard_limits(
         bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin, vel * keep,
         np.array(u_upper, float), np.array(u_lower, float), gamma * keep, gamma_dot,
         float(psi_max) - margin, float(gamma_s_max), hi, lo, vel, gamma, float(psi_max),
-        bool(config.wait_out_of_reach),
+        bool(config.wait_out_of_reach), holding is not None, *_holding_bounds(holding, u_lower,
+                                                                                 u_upper),
     )  # fmt: skip
+
+
+def _holding_bounds(gain, u_lower, u_upper) -> tuple[np.ndarray, np.ndarray]:
+    """(g_upper, g_lower) of :class:`HardLimits`: HOLDING_ROWS_SHARE of the torques the inputs
+    give at rest (±inf: no holding rows)."""
+    n = len(u_upper)
+    if gain is None:
+        return np.full(n, np.inf), np.full(n, -np.inf)
+    at_rest = np.stack((np.asarray(gain) * u_lower, np.asarray(gain) * u_upper))
+    return (HOLDING_ROWS_SHARE * np.max(at_rest, axis=0).astype(float),
+            HOLDING_ROWS_SHARE * np.min(at_rest, axis=0).astype(float))  # fmt: skip
+
+
+def needs_holding(arm, effort: np.ndarray, samples: int = 512) -> bool:
+    """Whether an arm needs the holding rows: at some posture inside its limits (the
+    reference and ``samples`` seeded draws; a joint without limits within a turn) some joint
+    needs more than HOLDING_ROWS_SHARE of its ``effort`` bound [N·m or N] to hold it against
+    gravity. An arm that holds itself everywhere (every arm example-robot-data ships but
+    Bravo 7, PR2's and Talos') does not pay for them."""
+    lo, hi = np.array(arm.lower, float), np.array(arm.upper, float)
+    free = ~(np.isfinite(lo) & np.isfinite(hi))
+    lo[free], hi[free] = -math.pi, math.pi
+    draws = np.random.default_rng(0).uniform(lo, hi, (samples, len(lo)))
+    bound = HOLDING_ROWS_SHARE * np.asarray(effort, float)
+    return any(np.any(np.abs(arm.gravity_torque(q)) > bound)
+               for q in np.vstack((0.5 * (lo + hi), draws)))  # fmt: skip
 
 
 def _per_input(values, db: int, name: str) -> np.ndarray:
@@ -361,6 +424,55 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
         d[r + 1] = fast * (relaxed(lim.psi_max, -psi[j], keep) + psi[j])
         d[r + 2] = lim.gamma_s_max
         d[r + 3] = lim.gamma_s_max
+
+
+@nb.njit(cache=True, error_model="numpy")
+def holding_rows(lim, gravity, jacobian, curvature, dq, minv, fq, gain, first, C, d):
+    """The holding rows C u <= d from row ``first`` (module docstring), two a joint, upper
+    then lower, at the state: ``gravity`` G(q) (n,) [N·m or N], ``jacobian`` ∂G/∂q (n, n),
+    ``curvature`` q̇ᵀ∇²G_i q̇ (n,) (:meth:`~pathfollow.robot.arm.Arm.holding_terms`);
+    ``minv``, ``fq``, ``gain`` as for :func:`limit_rows`, which has zeroed C. With
+    a = ∂G_i/∂q, ḧ + 2k ḣ + k² h >= 0 for h = g_upper − G_i reads
+    a M⁻¹A u <= −q̇ᵀ∇²G_i q̇ − a f_q − 2k a q̇ + k² h (and the lower side, mirrored)."""
+    n = dq.shape[0]
+    k = lim.rate
+    for i in range(n):
+        r = first + 2 * i
+        rate = 0.0  # Ġ_i = a q̇
+        drift = 0.0  # a f_q
+        for j in range(n):
+            rate += jacobian[i, j] * dq[j]
+            drift += jacobian[i, j] * fq[j]
+        for c in range(n):
+            a = 0.0
+            for j in range(n):
+                a += jacobian[i, j] * minv[j, c]
+            C[r, c] = a * gain[c]
+            C[r + 1, c] = -a * gain[c]
+        lift = curvature[i] + drift + 2.0 * k * rate
+        d[r] = -lift + k * k * (lim.g_upper[i] - gravity[i])
+        d[r + 1] = lift + k * k * (gravity[i] - lim.g_lower[i])
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def passes_holding(lim, gravity, jacobian, curvature, dq, qdd, tol):
+    """Whether the joint accelerations ``qdd`` pass a row of :func:`holding_rows` by more
+    than ``tol`` × (1 + |d|) (the rows without building them: a M⁻¹A u = a (q̈ − f_q))."""
+    n = dq.shape[0]
+    k = lim.rate
+    for i in range(n):
+        rate = 0.0
+        ahead = 0.0
+        for j in range(n):
+            rate += jacobian[i, j] * dq[j]
+            ahead += jacobian[i, j] * qdd[j]
+        room = -curvature[i] - 2.0 * k * rate + k * k * (lim.g_upper[i] - gravity[i])
+        if ahead - room > tol * (1.0 + abs(room)):
+            return True
+        room = curvature[i] + 2.0 * k * rate + k * k * (gravity[i] - lim.g_lower[i])
+        if -ahead - room > tol * (1.0 + abs(room)):
+            return True
+    return False
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -54,6 +54,12 @@ class ArmTerms(NamedTuple):
     nle: np.ndarray  # C q̇ + G (N,) [N·m]
 
 
+#: the step of :meth:`Arm.holding_terms`' second difference [rad or m] on the fastest joint,
+#: between its truncation error (∝ h²) and its rounding (∝ ε|G| / h²); a test holds it to
+#: 1e-5 of a central difference of ∂G/∂q along q̇
+HOLDING_STEP = 1e-3
+
+
 @dataclass(frozen=True)
 class Actuator:
     """u_m → joint torque: τ = gain ⊙ u_m − damping ⊙ q̇ (per joint).
@@ -249,6 +255,8 @@ class Arm:
             self.data.v[parent].np, self.data.a[parent].np,
             np.array(placement.rotation), np.array(placement.translation),
         )  # fmt: skip
+        #: a Pinocchio data for :meth:`holding_terms`
+        self._holding_data = self.model.createData()
         self.support = np.zeros(self.n)
         for joint in self.model.supports[parent]:
             if joint > 0:
@@ -363,8 +371,26 @@ class Arm:
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
         """G(q): each joint's torque [N·m] or force [N] that holds the arm still at q."""
-        return np.array(self._pin.computeGeneralizedGravity(self.model, self.model.createData(),
-                                                            q))  # fmt: skip
+        return np.array(self._pin.computeGeneralizedGravity(self.model, self._holding_data, q))
+
+    def holding_terms(self, q: np.ndarray, dq: np.ndarray, gravity: np.ndarray,
+                      jacobian: np.ndarray, curvature: np.ndarray) -> None:  # fmt: skip
+        """The terms of the holding rows (:func:`~pathfollow.control.limits.holding_rows`) at
+        (q, q̇), written in place: G(q) (n,), ∂G/∂q (n, n) (Pinocchio's
+        computeGeneralizedGravityDerivatives) and q̇ᵀ∇²G_i q̇ (n,), the second difference of G
+        along q̇ (a step of :data:`HOLDING_STEP` rad on the fastest joint), on a Pinocchio
+        data of their own (the step reads what the law's pass left in :attr:`data`)."""
+        pin, model, data = self._pin, self.model, self._holding_data
+        gravity[:] = pin.computeGeneralizedGravity(model, data, q)
+        jacobian[:] = pin.computeGeneralizedGravityDerivatives(model, data, q)
+        fastest = float(np.max(np.abs(dq)))
+        if not fastest > 0.0:
+            curvature[:] = 0.0
+            return
+        h = HOLDING_STEP / fastest
+        ahead = np.array(pin.computeGeneralizedGravity(model, data, q + h * dq))
+        behind = pin.computeGeneralizedGravity(model, data, q - h * dq)
+        curvature[:] = (ahead - 2.0 * gravity + behind) / (h * h)
 
     def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512,
                                  effort: np.ndarray | None = None,
