@@ -167,7 +167,8 @@ def nearest_reach(scenario, starts: int = 40) -> tuple[float, float]:
     """How close the tool of a fixed-base ``scenario`` can be held still to its path: the
     least distance [m] over (q, λ) of |y(q) − σ(λ)| with every joint inside its margined
     position limits (the hard limits' barriers) and the input that holds q against gravity,
-    g(q) / gain, inside the input bounds; from ``starts`` starts (the start posture first).
+    g(q) / gain, inside the input bounds (inside the holding rows' share of them, where the
+    controller keeps those rows); from ``starts`` starts (the start posture first).
     Returns it and the λ where it is."""
     import pinocchio as pin
     from scipy.optimize import minimize
@@ -187,7 +188,10 @@ def nearest_reach(scenario, starts: int = 40) -> tuple[float, float]:
         return float(np.sum((robot.output(state)[:3] - path.point(x[-1])[:3]) ** 2))
 
     def holding(x: np.ndarray) -> np.ndarray:  # >= 0: the gravity hold inside the bounds
-        hold = pin.computeGeneralizedGravity(model, data, x[:-1]) / gain
+        torque = pin.computeGeneralizedGravity(model, data, x[:-1])
+        if hard.holding:  # the holding rows' share of the bounds (control/limits.py)
+            return np.r_[hard.g_upper - torque, torque - hard.g_lower]
+        hold = torque / gain
         return np.r_[hard.u_upper - hold, hold - hard.u_lower]
 
     rng = np.random.default_rng(0)
