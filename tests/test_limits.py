@@ -419,6 +419,39 @@ def test_the_base_rows_are_named_after_the_input_they_bound():
     ]  # fmt: skip
 
 
+def test_the_holding_rows_sit_between_the_limits_and_the_obstacles_by_name():
+    """The binding row's index names it: with the holding rows (Bravo 7) and an obstacle,
+    the names follow the QP's rows (the limits', two holding rows a joint, then the
+    obstacles'), and an arm that needs no holding rows has none."""
+    from pathfollow.control import Controller, ControllerConfig
+    from pathfollow.control.obstacles import Obstacle
+    from pathfollow.path import Path
+    from pathfollow.robot import make_robot
+
+    path = Path.from_waypoints([[0, 0, 0.5], [1, 0, 0.5], [1, 1, 0.5], [0, 1, 0.5], [0, 0, 0.5]],
+                               closed=True)  # fmt: skip
+    obstacle = Obstacle("sphere", (3.0, 3.0, 1.0), radius=0.2)
+    for arm, frame, holding in (("bravo7_no_ee", "contact_point", True),
+                                ("panda", "panda_hand_tcp", False)):  # fmt: skip
+        robot = make_robot(arm=arm, ee_frame=frame, base="omni")
+        controller = Controller(robot, path, ControllerConfig(), [obstacle])
+        n = robot.n
+        names = controller.limit_names
+        assert controller.hard_limits.holding is holding
+        assert len(names) == controller._constrained.C.shape[0]
+        first = 6 * n + 4 * 3  # an omni base: three velocity inputs
+        if holding:
+            assert names[first : first + 2] == [
+                f"{robot.arm.joint_names[0]} holding upper",
+                f"{robot.arm.joint_names[0]} holding lower",
+            ]
+            assert not any("holding" in m for m in names[first + 2 * n :])
+        else:
+            assert not any("holding" in m for m in names)
+        assert names[first - 1].startswith("base ")  # the limits' last row
+        assert names[-1].startswith("obstacle 1 (sphere) and "), names[-1]
+
+
 UR5_CAR_LOOP = """
 name = "ur5-car-loop"
 duration = 40.0

@@ -49,3 +49,28 @@ def subtract_symmetric_product(upper, x, out):
         for j in range(n):
             acc += (upper[i, j] if i <= j else upper[j, i]) * x[j]
         out[i] -= acc
+
+
+@nb.njit("float64(float64[:], float64[:], float64, float64[:], float64[:])", cache=True,
+         error_model="numpy")  # fmt: skip
+def along(x, direction, step, ahead, behind):
+    """``ahead``, ``behind`` ← x ± h·direction with h = ``step`` / max|direction|, so that the
+    largest entry moves by ``step``; returns h (0, writing nothing, for a zero direction)."""
+    top = 0.0
+    for i in range(direction.shape[0]):
+        top = max(top, abs(direction[i]))
+    if not top > 0.0:
+        return 0.0
+    h = step / top
+    for i in range(x.shape[0]):
+        ahead[i] = x[i] + h * direction[i]
+        behind[i] = x[i] - h * direction[i]
+    return h
+
+
+@nb.njit("void(float64[:], float64[:], float64[:], float64, float64[:])", cache=True,
+         error_model="numpy")  # fmt: skip
+def second_difference(ahead, at, behind, h, out):
+    """``out`` ← (f(x + h d) − 2 f(x) + f(x − h d)) / h², from the three values: dᵀ∇²f d."""
+    for i in range(out.shape[0]):
+        out[i] = (ahead[i] - 2.0 * at[i] + behind[i]) / (h * h)

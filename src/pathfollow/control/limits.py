@@ -68,8 +68,8 @@ HOLDING_ROWS = ("holding upper", "holding lower")
 #: the share of each input's bound the holding rows let gravity take (the rest is for
 #: moving); an arm that needs more at some posture than this keeps them (:func:`needs_holding`).
 #: Of the robot zoo's 27 cells of the three arms that need them (docs/robots.md), at 0.8
-#: Talos' fixed S-curve could not reach its path (37 mm off), at 0.95 PR2's car-like loop
-#: left its path by 1.9 mm; at 0.9 every cell but Bravo 7's car-like S-curve stays on it
+#: Talos' fixed S-curve could not reach its path (37 mm off); at 0.95 PR2's car-like loop
+#: left its path by 1.9 mm (at 0.9 by 0.26-1.1 mm, its car-like base at its steering bounds)
 HOLDING_ROWS_SHARE = 0.9
 
 

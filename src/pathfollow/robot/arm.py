@@ -27,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import RobotError
+from ..linalg import along, second_difference
 
 
 class ToolFrame(NamedTuple):
@@ -255,8 +256,9 @@ class Arm:
             self.data.v[parent].np, self.data.a[parent].np,
             np.array(placement.rotation), np.array(placement.translation),
         )  # fmt: skip
-        #: a Pinocchio data for :meth:`holding_terms`
-        self._holding_data = self.model.createData()
+        #: Pinocchio data for :meth:`holding_terms` (two: G at q ± h q̇ at once), and q ± h q̇
+        self._holding_data, self._ahead_data = self.model.createData(), self.model.createData()
+        self._shifted = (np.zeros(self.model.nq), np.zeros(self.model.nq))
         self.support = np.zeros(self.n)
         for joint in self.model.supports[parent]:
             if joint > 0:
@@ -378,19 +380,20 @@ class Arm:
         """The terms of the holding rows (:func:`~pathfollow.control.limits.holding_rows`) at
         (q, q̇), written in place: G(q) (n,), ∂G/∂q (n, n) (Pinocchio's
         computeGeneralizedGravityDerivatives) and q̇ᵀ∇²G_i q̇ (n,), the second difference of G
-        along q̇ (a step of :data:`HOLDING_STEP` rad on the fastest joint), on a Pinocchio
-        data of their own (the step reads what the law's pass left in :attr:`data`)."""
+        along q̇ (a step of :data:`HOLDING_STEP` rad on the fastest joint), on Pinocchio
+        data of their own (the step reads what the law's pass left in :attr:`data`): three
+        Pinocchio calls."""
         pin, model, data = self._pin, self.model, self._holding_data
-        gravity[:] = pin.computeGeneralizedGravity(model, data, q)
         jacobian[:] = pin.computeGeneralizedGravityDerivatives(model, data, q)
-        fastest = float(np.max(np.abs(dq)))
-        if not fastest > 0.0:
+        gravity[:] = data.g  # (which the derivatives' pass computes too)
+        ahead, behind = self._shifted
+        h = along(q, dq, HOLDING_STEP, ahead, behind)
+        if h == 0.0:
             curvature[:] = 0.0
             return
-        h = HOLDING_STEP / fastest
-        ahead = np.array(pin.computeGeneralizedGravity(model, data, q + h * dq))
-        behind = pin.computeGeneralizedGravity(model, data, q - h * dq)
-        curvature[:] = (ahead - 2.0 * gravity + behind) / (h * h)
+        second_difference(pin.computeGeneralizedGravity(model, self._ahead_data, ahead), gravity,
+                          pin.computeGeneralizedGravity(model, data, behind), h,
+                          curvature)  # fmt: skip
 
     def well_conditioned_posture(self, middle: np.ndarray, samples: int = 512,
                                  effort: np.ndarray | None = None,
