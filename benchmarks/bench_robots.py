@@ -49,6 +49,25 @@ def stepper(robot, path: Path):
     return _frozen(controller, meas)
 
 
+def holding_stepper(path: Path):
+    """A warm step of PR2's arm on an omni base, which keeps the holding rows (an arm that
+    cannot hold itself everywhere, docs/limits.md), frozen at its preferred posture far off
+    the path (eight rows bind: a QP); and a call of its holding terms alone."""
+    robot = make_robot(arm="pr2", ee_frame="r_gripper_tool_frame", base="omni")
+    controller = Controller(robot, path, ControllerConfig(rho=-10.0))
+    assert controller.hard_limits.holding
+    q = 0.5 * (controller.limits.q_min + controller.limits.q_max)
+    meas = Measurement(q, np.zeros(robot.n), np.zeros(3), np.zeros(0))
+    controller.step(meas, 1e-3)
+    n, dq = robot.n, np.full(robot.n, 0.1)
+    buffers = (np.zeros(n), np.zeros((n, n)), np.zeros(n))
+
+    def terms():
+        robot.arm.holding_terms(q, dq, *buffers)
+
+    return _frozen(controller, meas), terms
+
+
 def _frozen(controller, meas):
     state = controller.state
     gamma_b, lam, integral, t = state.gamma_b, state.lam, state.speed_integral, state.t
@@ -127,7 +146,10 @@ def run() -> None:
         urdf.write_text(chain_urdf(12))
         tiago = load_scenario("tiago")
         every = LimitsConfig(base_speed=[0.5, 1.0], base_acceleration=[1.0, 2.0])
+        holding, holding_terms = holding_stepper(path)
         calls = {
+            "holding": holding,
+            "holding-terms": holding_terms,
             "panda-omni": settled_stepper("panda-omni", LimitsConfig()),
             "tiago": settled_stepper("tiago", LimitsConfig()),
             "panda-omni-far": stepper(panda, path),
@@ -153,6 +175,10 @@ def run() -> None:
     report("  TIAGo, every limit on, several binding (a QP)", t["tiago-binding"], "µs", 25.0)
     report("  TIAGo, every limit on and five obstacles near its base", t["tiago-obstacles"], "µs",
            40.0)  # fmt: skip
+    report("controller.step, PR2's arm, omni, holding rows kept, far off the path (a QP)",
+           t["holding"], "µs")  # fmt: skip
+    report("  of which its holding terms (Arm.holding_terms: three Pinocchio calls)",
+           t["holding-terms"], "µs")  # fmt: skip
     for joints in (4, 7, 12):
         report(f"controller.step, diff-drive base, {joints:2d} joints", t[joints], "µs")
     report("  ratio 7 / 4 joints", t[7] / t[4], "x")
