@@ -103,9 +103,9 @@ class MujocoBase:
         #: (:class:`Engine`)
         self.loop, self.params, self.steer = np.zeros(3), np.zeros(3), np.zeros(2, np.int64)
 
-    def make_record(self, addresses: np.ndarray, bad_accelerations: np.ndarray, arm_q: np.ndarray,
-               arm_v: np.ndarray, first_arm: int, tip_over: float, X: np.ndarray,
-               layout) -> Engine:  # fmt: skip
+    def make_record(self, addresses: np.ndarray, bad_accelerations: np.ndarray,
+                    arm_q: np.ndarray, arm_v: np.ndarray, first_arm: int, tip_over: float,
+                    X: np.ndarray, layout) -> Engine:  # fmt: skip
         """The base's :class:`Engine` record, which the plant's compiled calls take; it fills
         X (laid out as ``layout``, a :class:`~pathfollow.robot.model.StateLayout`)."""
         self.record = new_engine(
