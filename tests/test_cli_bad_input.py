@@ -185,6 +185,24 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ),
     (
         "refused",
+        ["--set", "controller.carry_rate=-0.5"],
+        {},
+        "controller.carry_rate: got -0.5; expected a number >= 0",
+    ),
+    (
+        "refused",
+        ["--set", "limits.steering_speed_share=1.5"],
+        {},
+        "limits.steering_speed_share: got 1.5; expected a share in (0, 1] of the base's speed",
+    ),
+    (
+        "refused",
+        ["--set", "limits.steering_speed_share=0"],
+        {},
+        "limits.steering_speed_share: got 0; expected a positive number",
+    ),
+    (
+        "refused",
         ["--set", "limits.base_acceleration=[0.5]"],
         {},
         "limits.base_acceleration: got [0.5]; expected 2 bounds, one per base velocity input",

@@ -30,13 +30,25 @@ def test_no_binding_limit_leaves_eq33_bit_for_bit():
 
 @pytest.mark.parametrize("name", ["panda-omni", "tiago"])
 def test_builtin_robots_keep_their_velocity_limits(name):
+    """The approach, 0.25 m from the path, passes the joints' velocity limits by far without
+    them and none with them. TIAGo's is held with the path exact (no slow-down needed); the
+    Panda's, whose omni base now carries its arm (controller.carry_rate), slows along the path
+    for about 0.27 s at its sixth joint's velocity limit, its cross-track rows never relaxed;
+    with eq. (32)'s r_b = 0 (carry_rate = 0) its path stays exact too."""
     off = _run(name, "duration=2", "limits.enabled=false").summary()
     on = _run(name, "duration=2")
     summary = on.summary()
     assert off["joint_velocity_violation_max"] > 0.5  # the approach passed them by far
     assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
     assert summary["termination"] == "completed"
-    assert np.all(on["limit_stage"] <= 1)  # held with the path exact: no slow-down needed
+    if name == "tiago":
+        assert np.all(on["limit_stage"] <= 1)  # held with the path exact: no slow-down needed
+        return
+    assert np.all(on["limit_stage"] <= 2)  # slowed at most, the path's rows kept
+    slowed = on.t[on["limit_stage"] == 2]
+    assert slowed.size and slowed.max() - slowed.min() < 0.3, slowed
+    paper = _run(name, "duration=2", "controller.carry_rate=0")
+    assert np.all(paper["limit_stage"] <= 1)
 
 
 def test_steering_rate_and_angle_hold_on_a_car_like_base():
@@ -188,6 +200,35 @@ def test_the_solver_does_not_claim_a_solution_it_lost():
         on = np.isfinite(d)
         assert np.all(C[on] @ work.x <= d[on] + 1e-6 * (1 + np.abs(d[on])))
         assert np.allclose(E[:me] @ work.x, f[:me], atol=1e-6)
+
+
+def test_a_car_like_base_s_speed_bound_narrows_toward_full_steering_lock():
+    """The base's speed rows (the speed after one held period) give the bound scaled by
+    max(share, 1 − (ψ/ψ_max)²): the whole bound with the steering straight, the share at and
+    past full lock, either sign of ψ; with the share at 1 the steering does not lower it."""
+    from pathfollow.control.limits import LimitsConfig, hard_limits, limit_rows, row_count
+
+    n, db, ds = 2, 1, 1
+    ni = n + db + ds
+    for share in (0.25, 1.0):
+        lim = hard_limits(
+            LimitsConfig(base_speed=[0.8], base_acceleration=[2.0], steering_speed_share=share),
+            -np.ones(n), np.ones(n), np.full(n, 2.0), -np.full(n, 10.0), np.full(n, 10.0), db,
+            0.6, 1.0, ["a", "b"],
+        )  # fmt: skip
+        psi_max, bound = lim.psi_max, lim.gamma_max[0]
+        for frac in (0.0, 0.5, -0.8, 1.0, -1.2):
+            C, d = np.zeros((row_count(n, db, ds), ni)), np.zeros(row_count(n, db, ds))
+            gamma, psi, zero = np.array([0.1]), np.array([frac * psi_max]), np.zeros(n)
+            limit_rows(lim, zero, zero, zero, gamma, psi, np.eye(n), zero, np.ones(n), zero,
+                       -10.0, 1e-3, C, d)  # fmt: skip
+            r = 6 * n  # the base's first row: reach u_b <= d (upper), −reach u_b <= d (lower)
+            reach, decay = C[r, n], np.exp(-10.0 * 1e-3)
+            kept = bound * max(share, 1.0 - frac * frac)
+            # the speed after the period at the largest (smallest) u_b each row lets through
+            assert decay * gamma[0] + d[r] == pytest.approx(kept, rel=1e-12)
+            assert C[r + 1, n] == -reach
+            assert decay * gamma[0] - d[r + 1] == pytest.approx(-kept, rel=1e-12)
 
 
 def test_the_check_and_the_rows_are_the_same_limits():

@@ -55,10 +55,100 @@ def test_preferred_input_of_eq31_and_32():
     q = np.array([0.0, 0.5, 1.0])
     r = np.empty(6)
     limit = np.full(3, 24.0)
-    limits = Limits(np.zeros(3), np.ones(3), -limit, limit, np.zeros(3), 0.5, 1.0)
+    limits = Limits(np.zeros(3), np.ones(3), -limit, limit, np.zeros(3), 0.5, 1.0, np.zeros(2), 0.0,
+                    0.0)  # fmt: skip
     preferred_input(q, np.zeros(3), np.array([0.2]), limits, r)
     # max at q_min, 0 mid, min at q_max; base 0; steering pushed back toward ψ = 0
     np.testing.assert_allclose(r, [24.0, 0.0, -24.0, 0.0, 0.0, -0.4])
+
+
+def _carry_limits(target, rate):
+    n = 2
+    limit = np.full(n, 10.0)
+    return Limits(np.zeros(n), np.ones(n), -limit, limit, np.zeros(n), 0.6, 1.2,
+                  np.array(target, float), rate, 2.0 * rate)  # fmt: skip
+
+
+def _carry(limits, base, gamma_b, psi, y, ydot, wheelbase=0.8, rho=-10.0):
+    from pathfollow.control.redundancy import carry
+
+    n = 2
+    r = np.full(n + len(gamma_b) + len(psi), 7.0)  # the entries eq. (31)-(32) wrote
+    carry(limits, np.array(base, float), np.array(gamma_b, float), np.array(psi, float),
+          wheelbase, rho, np.array(y, float), np.array(ydot, float), n, r)  # fmt: skip
+    return r
+
+
+def test_the_carry_keeps_a_base_that_carries_its_tool_as_it_is():
+    """A tool at its place h* in the base frame, moving as that point of the base does: the
+    carry asks every base speed to stay (r_b = −ρ γ_b: γ̇_b = 0), whatever the base's heading,
+    exactly on an omni base; a diff-drive or car-like base's yaw target is a least squares
+    damped at the lever CARRY_LEVER, so it keeps its turn to within (ℓ / h*_x)² relative (h*
+    4 m ahead here). The arm's entries are left alone; c = 0 writes nothing (eq. 32)."""
+    from pathfollow.control.redundancy import CARRY_LEVER
+
+    th = 0.7
+    rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    base = [1.0, -2.0, th]
+
+    def tool(h):
+        return [*(np.array(base[:2]) + rot @ h), 0.8]
+
+    h = np.array([0.6, 0.1])
+    lim = _carry_limits(h, 0.5)
+    # omni: body speeds (vx, vy), yaw rate w: the point h* moves at (vx − w h_y, vy + w h_x)
+    vx, vy, w = 0.3, -0.2, 0.4
+    ydot = [*(rot @ [vx - w * h[1], vy + w * h[0]]), 0.0]
+    r = _carry(lim, base, [vx, vy, w], [], tool(h), ydot)
+    np.testing.assert_allclose(r, [7.0, 7.0, 10.0 * vx, 10.0 * vy, 7.0], atol=1e-12)
+    h = np.array([4.0, 0.1])
+    lim = _carry_limits(h, 0.5)
+    lever = (CARRY_LEVER / h[0]) ** 2
+    # diff-drive: no sideways speed
+    v, w = 0.3, 0.4
+    ydot = [*(rot @ [v - w * h[1], w * h[0]]), 0.0]
+    r = _carry(lim, base, [v, w], [], tool(h), ydot)
+    np.testing.assert_allclose(r[:3], [7.0, 7.0, 10.0 * v], atol=1e-12)
+    assert r[3] == pytest.approx(10.0 * w, rel=lever)  # (k_v w lever / (1 + lever) less)
+    # car-like: yaw rate v tan ψ / L; the steering held where it is
+    v, psi, L = 0.3, 0.2, 0.8
+    w = v * np.tan(psi) / L
+    ydot = [*(rot @ [v - w * h[1], w * h[0]]), 0.0]
+    r = _carry(lim, base, [v], [psi], tool(h), ydot, wheelbase=L)
+    assert r[2] == pytest.approx(10.0 * v, abs=1e-12)
+    assert abs(r[3]) < (1.2 / 0.6) * 2e-3  # ψ* within 2 mrad of ψ
+    np.testing.assert_array_equal(_carry(_carry_limits(h, 0.0), base, [v], [psi], tool(h),
+                                         ydot), np.full(4, 7.0))  # fmt: skip
+
+
+def test_the_carry_does_not_spin_a_base_whose_tool_sits_over_its_axle():
+    """h* 2 cm ahead of a diff-drive base's axle, the tool 0.1 m to its left: turning moves h*
+    sideways at ω h*_x, and ω = b / h*_x would ask 5 rad/s of it; the damped least squares
+    asks at most b / (2ℓ)."""
+    from pathfollow.control.redundancy import CARRY_LEVER
+
+    lim = _carry_limits([0.02, 0.0], 0.5)
+    r = _carry(lim, [0.0, 0.0, 0.0], [0.0, 0.0], [], [0.02, 0.1, 0.8], [0.0, 0.0, 0.0])
+    b = 0.5 * 0.1  # c e_y
+    omega_star = r[3]  # r = k_v ω* at rest (no ρ term), k_v = 2c = 1
+    assert 0.0 < omega_star <= b / (2.0 * CARRY_LEVER) + 1e-12
+
+
+def test_the_carry_moves_the_base_toward_a_tool_that_left_its_place():
+    """A tool ahead of h* pulls the base forward; to its left, it turns a diff-drive base left
+    (a positive yaw rate), steers a car-like base left, and moves an omni base left; at rest
+    on a car-like base the steering is not pulled (ψ* = 0 at v = 0)."""
+    h = np.array([0.5, 0.0])
+    lim = _carry_limits(h, 0.5)
+    base, still = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    ahead, left = [0.7, 0.0, 0.8], [0.5, 0.2, 0.8]
+    assert _carry(lim, base, [0.0, 0.0], [], ahead, still)[2] > 0.0
+    r = _carry(lim, base, [0.0, 0.0], [], left, still)
+    assert r[2] == pytest.approx(0.0) and r[3] > 0.0
+    r = _carry(lim, base, [0.0, 0.0, 0.0], [], left, still)
+    assert r[2] == pytest.approx(0.0) and r[3] > 0.0 and r[4] == 7.0
+    assert _carry(lim, base, [0.2], [0.0], left, still)[3] > 0.0
+    assert _carry(lim, base, [0.0], [0.1], left, still)[3] == pytest.approx(-2.0 * 0.1)
 
 
 def test_steering_weight_rises_toward_the_limit():

@@ -14,8 +14,14 @@ CELLS = [
     # the issue's example: an xArm7 on a car-like base diverged at t = 13.3 s; from its
     # best-conditioned posture (its ±360° limits give none) it was then held on the path by
     # the steering rate, stopping and creeping, while its base was free to race (up to
-    # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it follows
+    # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it follows,
+    # and with its base carrying the arm (controller.carry_rate) its arm no longer stretches
+    # to the edge of its reach on the way (0.005 mm off the path, of 0.17)
     ("xarm7", "car-like", "loop", "follows"),
+    # Kinova's base, its steering at full lock, sped up to 0.9 m/s while the tool waited and
+    # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock and the base
+    # carrying the arm it stays on it
+    ("kinova", "car-like", "s-curve", ("follows", "slowed")),
     # Kinova (continuous joints) from its reference posture; a singular start before
     ("kinova", "omni", "loop", "follows"),
     # SO-100's tool frame shares its name with a joint (a traceback before)
@@ -71,8 +77,9 @@ def test_the_nearest_reach_tells_a_path_out_of_reach_from_one_within_it(tmp_path
                                                   "out-of-reach"))[0] > 5e-3  # fmt: skip
 
 
-def _first_seconds(tmp_path, arm, base, kind, seconds):
-    """The zoo cell's scenario, run for its first ``seconds`` (no settling time)."""
+def _first_seconds(tmp_path, arm, base, kind, seconds, extra=()):
+    """The zoo cell's scenario, run for its first ``seconds`` (no settling time), with the
+    scenario's ``extra`` settings."""
     from pathfollow.run import run_scenario
     from pathfollow.scenarios import load_scenario
 
@@ -80,9 +87,65 @@ def _first_seconds(tmp_path, arm, base, kind, seconds):
     file = tmp_path / "cell.toml"
     points, closed = robot_zoo.waypoints(kind, base, h0, reach)
     file.write_text(robot_zoo.scenario_text(arm, base, kind, points, closed))
-    overrides = [f"duration={seconds}", "settle_s=0", "log_rate=1000"]
+    overrides = [f"duration={seconds}", "settle_s=0", "log_rate=1000", *extra]
     result = run_scenario(load_scenario(str(file), overrides))
     return result, result.summary()
+
+
+def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_path):
+    """The xArm7 on its car-like loop: with eq. (32)'s r_b = 0 (carry_rate = 0) the base moves
+    only as far as eq. (31)'s pull on the arm drags it, and falls behind: the tool drifts
+    0.73 m from h*, its place in the base frame at the preferred posture, the arm at the edge
+    of its reach. The carry (the default) brings it back within 0.06 m in about 11 s and
+    keeps it there."""
+
+    def drift(result):  # |h − h*|: the tool's distance from its place in the base frame
+        x, y, th = result["base_x"], result["base_y"], result["base_theta"]
+        dx, dy = result["y_1"] - x, result["y_2"] - y
+        h = result.limits.carry_target
+        ex = np.cos(th) * dx + np.sin(th) * dy - h[0]
+        ey = -np.sin(th) * dx + np.cos(th) * dy - h[1]
+        return np.hypot(ex, ey)
+
+    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
+    left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
+                             ["controller.carry_rate=0"])  # fmt: skip
+    assert carried.limits.carry_rate > 0.0 and left.limits.carry_rate == 0.0
+    late = carried.t >= 12.0
+    assert drift(left)[late].min() > 0.5  # the arm stretched, its base behind
+    assert drift(carried)[late].max() < 0.06, drift(carried)[late].max()
+    assert s["termination"] == "completed"
+
+
+def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path):
+    """Kinova's car-like S-curve: where the path turns harder than the steering can, the
+    steering at its bound leaves the base's speed as the only way to turn it (yaw rate
+    v tan ψ / L), and the step sped the base up to 0.9 m/s, 0.9 of its bound, while the
+    tool waited, until the arm could no longer cancel it. The speed's bound, lowered toward
+    full lock to limits.steering_speed_share of it, keeps the base slow there and the tool
+    on its path (the same run with the share at 1 is the case). Both with eq. (32)'s r_b = 0:
+    the base's carry, the default, keeps this base from reaching the case in these 18 s."""
+    from pathfollow.control.limits import STEERING_SPEED_SHARE
+
+    def at_lock(result):  # the base's fastest speed with its steering at 95 % of its bound
+        psi, gamma = np.abs(result["psi_1"]), np.abs(result["gamma_1"])
+        lock = psi >= 0.95 * result.hard_limits.psi_max
+        assert lock.any()  # the case: the steering reaches its bound
+        return float(gamma[lock].max())
+
+    paper = "controller.carry_rate=0"  # (the base's carry, on by default, avoids the case)
+    free, _ = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
+                             [paper, "limits.steering_speed_share=1"])  # fmt: skip
+    held, s = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
+                             [paper, "settle_s=15"])  # fmt: skip
+    bound = float(held.hard_limits.gamma_max[0])
+    assert at_lock(free) > 0.8 * bound  # the base raced at lock
+    # the steering swings into lock faster than the base (2 m/s²) sheds its speed, which
+    # comes down to the share's bound from above (0.3 m/s here, against 0.225)
+    assert at_lock(held) <= 1.6 * STEERING_SPEED_SHARE * bound, at_lock(held)
+    assert s["termination"] == "completed"
+    assert s["cross_track_max_ss"] <= 1e-3, s["cross_track_max_ss"]
+    assert s["base_limit_violation_max"] == 0.0
 
 
 def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp_path):

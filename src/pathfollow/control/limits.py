@@ -17,7 +17,8 @@ decreasing faster than the limit allows:
   q̈ <= k (q̇_max − q̇) under continuous control);
 * the arm's inputs: u_min <= u_m <= u_max (volts or torques);
 * the base's velocity inputs γ_b (states of eq. 8), exact under the hold:
-  e^{ρdt} γ_b + (e^{ρdt} − 1)/ρ u_b <= γ_max, both signs; their accelerations
+  e^{ρdt} γ_b + (e^{ρdt} − 1)/ρ u_b <= γ_max, both signs, γ_max lowered toward full
+  steering lock on a car-like base (:func:`turning_share`); their accelerations
   |ρ γ_b + u_b| <= a_max;
 * steering (car-like): ψ + dt γ_s <= ψ_max, exact under the hold, both signs, and the rate
   |γ_s| <= γ_s,max;
@@ -71,6 +72,14 @@ HOLDING_ROWS = ("holding upper", "holding lower")
 #: Talos' fixed S-curve could not reach its path (37 mm off); at 0.95 PR2's car-like loop
 #: left its path by 1.9 mm (at 0.9 by 0.26-1.1 mm, its car-like base at its steering bounds)
 HOLDING_ROWS_SHARE = 0.9
+#: the share of a car-like base's speed bound left at full steering lock
+#: (``LimitsConfig.steering_speed_share``, :func:`turning_share`). With the steering at its
+#: bound the yaw rate v tan ψ / L can grow only with the speed, and the step, with nothing
+#: else left to turn the base, speeds it up while the tool waits until the arm can no longer
+#: cancel it. Of the robot zoo's 28 car-like cells (docs/robots.md), before the base carried
+#: the arm (redundancy.carry): at share 1 three left their paths (by 1.1-15.5 mm), at 0.5
+#: two (1.1 and 2.4 mm), at 0.25 none; with the carry, at 1 four (2.6-16.5 mm), at 0.25 none
+STEERING_SPEED_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -98,6 +107,9 @@ class LimitsConfig:
         base_acceleration: per γ_b entry, the bound on |γ̇_b|; None: the controller's default
             (the base kind's :attr:`~pathfollow.robot.base.BaseKind.acceleration`; none on
             the paper's ideal base; with obstacles ``OBSTACLE_BASE_ACCELERATION``).
+        steering_speed_share: on a car-like base, the share of its speed bound left at full
+            steering lock: the bound is scaled by max(share, 1 − (ψ/ψ_max)²)
+            (:func:`turning_share`); 1: the steering does not lower it.
     """
 
     enabled: bool = setting(True, "bool", "keep hard limits (a QP around eq. 33); false: eq. 33")
@@ -136,12 +148,21 @@ class LimitsConfig:
         "|γ̇_b| limit per base velocity input [m/s², rad/s²] (default: 1 m/s², 2 rad/s²; "
         "2 m/s² on a car-like base; none on the paper's robot, 1 and 2 with obstacles)",
     )
+    steering_speed_share: float = setting(
+        STEERING_SPEED_SHARE,
+        "positive",
+        "car-like base: the share of its speed limit left at full steering lock (the limit "
+        "is scaled by max(share, 1 − (ψ/ψ_max)²); 1: the steering does not lower it)",
+    )
 
     def __post_init__(self) -> None:
         check_settings(self)
         if not self.velocity_margin < 1.0:
             raise ConfigError("velocity_margin", self.velocity_margin,
                               "expected a share in [0, 1) of each velocity limit")  # fmt: skip
+        if not self.steering_speed_share <= 1.0:
+            raise ConfigError("steering_speed_share", self.steering_speed_share,
+                              "expected a share in (0, 1] of the base's speed limit")  # fmt: skip
 
 
 class HardLimits(NamedTuple):
@@ -171,6 +192,8 @@ class HardLimits(NamedTuple):
     holding: bool
     g_upper: np.ndarray
     g_lower: np.ndarray
+    #: ``LimitsConfig.steering_speed_share`` (:func:`turning_share`)
+    speed_at_lock: float
 
 
 #: the slowest velocity limit a scenario may set [rad/s or m/s]: below it the 1 kHz hold's
@@ -302,8 +325,8 @@ def hard_limits(
         bool(config.enabled), float(config.barrier_rate), hi - margin, lo + margin, vel * keep,
         np.array(u_upper, float), np.array(u_lower, float), gamma * keep, gamma_dot,
         float(psi_max) - margin, float(gamma_s_max), hi, lo, vel, gamma, float(psi_max),
-        bool(config.wait_out_of_reach), holding is not None, *_holding_bounds(holding, u_lower,
-                                                                                 u_upper),
+        bool(config.wait_out_of_reach), holding is not None,
+        *_holding_bounds(holding, u_lower, u_upper), float(config.steering_speed_share),
     )  # fmt: skip
 
 
@@ -407,8 +430,9 @@ def limit_rows(lim, q, dq, drift, gamma_b, psi, minv, fq, gain, damping, rho, dt
         g = gamma_b[j]
         C[r, c] = reach
         C[r + 1, c] = -reach
-        d[r] = relaxed(lim.gamma_max[j], g, keep) - decay * g
-        d[r + 1] = relaxed(lim.gamma_max[j], -g, keep) + decay * g
+        bound = lim.gamma_max[j] * turning_share(lim, psi)
+        d[r] = relaxed(bound, g, keep) - decay * g
+        d[r + 1] = relaxed(bound, -g, keep) + decay * g
         C[r + 2, c] = 1.0
         C[r + 3, c] = -1.0
         d[r + 2] = lim.gamma_dot_max[j] - rho * g
@@ -620,7 +644,7 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
     reach = (decay - 1.0) / rho if rho != 0.0 else hold
     for j in range(db):
         ub, g = u[n + j], gamma_b[j]
-        bound = lim.gamma_max[j]
+        bound = lim.gamma_max[j] * turning_share(lim, psi)
         nxt = decay * g + reach * ub
         if nxt - relaxed(bound, g, keep) > tol * (1.0 + bound):
             return True
@@ -639,6 +663,19 @@ def passes_a_limit(lim, q, dq, drift, gamma_b, psi, qdd, minv_diag, damping, u, 
         if abs(gs) - lim.gamma_s_max > tol * (1.0 + lim.gamma_s_max):
             return True
     return False
+
+
+@nb.njit(cache=True, error_model="numpy")
+def turning_share(lim, psi):
+    """The share of a base's speed bound kept at the steering angles ``psi`` [rad]:
+    max(s, 1 − (ψ/ψ_max)²) with s = ``lim.speed_at_lock`` (1 without steering). At full lock
+    the yaw rate v tan ψ / L can grow only with the speed; the bound keeps the step from
+    using the speed to turn the base (:data:`STEERING_SPEED_SHARE`)."""
+    share = 1.0
+    for j in range(psi.shape[0]):
+        frac = psi[j] / lim.psi_max
+        share = min(share, max(lim.speed_at_lock, 1.0 - frac * frac))
+    return share
 
 
 @nb.njit(cache=True, error_model="numpy")

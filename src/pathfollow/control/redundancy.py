@@ -9,6 +9,11 @@ r(x) biases each arm input toward the middle of its (possibly artificial) joint 
 toward the middle of the steering range, as the paper suggests for steering limits:
 r = −(γ_s,max / ψ_max) ψ. Near rank loss of β the inverse is damped:
 βW⁻¹βᵀ + μ²I with μ² = max(0, ε² − λ_min(βW⁻¹βᵀ)), exact whenever λ_min >= ε².
+
+On a real base (not the paper's ideal one) the base's entries of r(x) carry the arm instead
+of eq. (32)'s zero (:func:`carry`, ``controller.carry_rate``): with r_b = 0 the base moves only
+as far as eq. (31)'s pull on the arm drags it, and on a long path the arm stretched to the
+edge of its reach while its base fell behind (docs/robots.md).
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ from .qp import _cholesky
 
 class Limits(NamedTuple):
     """The intervals of eq. (31): preferred joint intervals [rad], input bounds, the optional
-    joint-rate damping k_d, and the steering range ψ_max [rad] with its rate scale [rad/s]."""
+    joint-rate damping k_d, the steering range ψ_max [rad] with its rate scale [rad/s], and
+    the base's carry (:func:`carry`)."""
 
     q_min: np.ndarray
     q_max: np.ndarray
@@ -33,6 +39,11 @@ class Limits(NamedTuple):
     posture_damping: np.ndarray
     steering_limit: float
     steering_rate_limit: float
+    #: h*, the tool's place in the base frame at the preferred posture, (x, y) [m], which
+    #: :func:`carry` keeps it near; its rate c [1/s] (0: eq. 32's zero) and k_v [1/s]
+    carry_target: np.ndarray
+    carry_rate: float
+    carry_speed_rate: float
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -49,6 +60,80 @@ def preferred_input(q, dq, psi, limits, r):
         r[i] = 0.0
     for i in range(ds):
         r[r.shape[0] - ds + i] = -(limits.steering_rate_limit / limits.steering_limit) * psi[i]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
+    """The base's entries of r(x) (``r[n:]``, replacing eq. (32)'s zero and, on a car-like
+    base, the steering's pull toward ψ = 0) that keep the tool near h*, its place in the base
+    frame at the preferred posture (``limits.carry_target``): the base's speeds are pulled
+    toward those under which the point h*, fixed on the base, moves as the tool does plus
+    c (h − h*), with h the tool's position relative to the base and ḣ the tool's velocity,
+    both in the base frame (x forward), c = ``limits.carry_rate`` [1/s]:
+
+    * forward speed v* = ḣ_x + c e_x + ω h*_y (e = h − h*, ω the base's yaw rate); an omni
+      base's lateral speed v_y* = ḣ_y + c e_y − ω h*_x;
+    * a base that cannot move sideways turns h* toward the tool instead:
+      ω* = (ḣ_y + c e_y) h*_x / (h*_x² + ℓ²), ℓ = :data:`CARRY_LEVER` (→ (ḣ_y + c e_y) / h*_x
+      for a long lever, damped for a short one): diff-drive's yaw rate directly; a car-like
+      base's steering toward ψ* = atan(ω* L v / (v² + v₀²)) (ω = v tan ψ / L with the speed
+      regularized at v₀ = :data:`CARRY_CRAWL` so that ψ* is 0 at rest, within ±ψ_max), at
+      the steering pull's own rate γ_s,max / ψ_max.
+
+    Each velocity input follows its target at the rate k_v = ``limits.carry_speed_rate``:
+    r_b = k_v (γ* − γ_b) − ρ γ_b, the input of eq. (8) (γ̇_b = ρ γ_b + u_b) under which γ_b
+    approaches γ* at that rate. Writes nothing when c is 0 or the base is fixed. Lengths in m,
+    speeds in m/s and rad/s; ``base`` (x, y, θ), ``y``/``ydot`` the output and its rate."""
+    db = gamma_b.shape[0]
+    c, kv = limits.carry_rate, limits.carry_speed_rate
+    if c <= 0.0 or db == 0:
+        return
+    cs, sn = np.cos(base[2]), np.sin(base[2])
+    dx, dy = y[0] - base[0], y[1] - base[1]
+    hx, hy = limits.carry_target[0], limits.carry_target[1]
+    ex = cs * dx + sn * dy - hx  # e = h − h*, in the base frame
+    ey = -sn * dx + cs * dy - hy
+    vx = cs * ydot[0] + sn * ydot[1]  # ḣ, which the base's motion must match
+    vy = -sn * ydot[0] + cs * ydot[1]
+    if db == 1:  # car-like: forward speed; yaw rate v tan ψ / L
+        omega = gamma_b[0] * np.tan(psi[0]) / wheelbase
+    elif db == 2:  # diff-drive: forward speed, yaw rate
+        omega = gamma_b[1]
+    else:  # omni: v_x, v_y, yaw rate
+        omega = gamma_b[2]
+    r[n] = kv * (vx + c * ex + omega * hy - gamma_b[0]) - rho * gamma_b[0]
+    if db == 3:
+        r[n + 1] = kv * (vy + c * ey - omega * hx - gamma_b[1]) - rho * gamma_b[1]
+        return
+    # turning at ω moves h* sideways at ω h*_x: the yaw rate that best gives the lateral
+    # target, damped where that lever is short (a least squares regularized at CARRY_LEVER)
+    omega_star = (vy + c * ey) * hx / (hx * hx + CARRY_LEVER * CARRY_LEVER)
+    if db == 2:
+        r[n + 1] = kv * (omega_star - omega) - rho * omega
+    elif psi.shape[0] == 1:
+        v = gamma_b[0]
+        psi_star = np.arctan(omega_star * wheelbase * v / (v * v + CARRY_CRAWL * CARRY_CRAWL))
+        psi_star = min(max(psi_star, -limits.steering_limit), limits.steering_limit)
+        r[n + 1] = (limits.steering_rate_limit / limits.steering_limit) * (psi_star - psi[0])
+
+
+#: the carry's rate c [1/s] by default on a real base (``controller.carry_rate``; the
+#: paper's ideal base keeps eq. (32)'s zero). Of the robot zoo's 28 car-like cells
+#: (docs/robots.md), with the car-like speed's share at steering lock (before the yaw
+#: target's lever, CARRY_LEVER): at 0.5 1/s none left its path and 15 followed, at 1 1/s one
+#: left it by 1.1 mm, at 2 1/s by 1.2 mm; without the carry 14 followed (and three left
+#: their paths without the share). With the lever, 17 follow and none leaves its path
+CARRY_RATE = 0.5
+#: k_v = CARRY_SPEED_RATIO · c: the base's speeds follow their targets at twice the carry's
+#: rate, which damps e's second-order response at ζ = √(k_v / 4c) ≈ 0.71
+CARRY_SPEED_RATIO = 2.0
+#: ℓ [m]: the lever h*_x below which the carry's yaw target is damped, ω* = b h*_x / (h*_x² +
+#: ℓ²) for a lateral target b (b / h*_x for a long lever): with b / h*_x, Bravo 7's tool
+#: 0.07 m ahead of its diff-drive base's axle asked for its yaw bound, and on MuJoCo's chassis
+#: a joint passed its velocity limit by 379 %
+CARRY_LEVER = 0.2
+#: v₀ [m/s] that regularizes the car-like steering's target at low speed
+CARRY_CRAWL = 0.01
 
 
 class RedundancyWork(NamedTuple):

@@ -4,7 +4,7 @@
       ─► chart_kernel (η1, η2, ξ1, ξ2, Dφ, drift)                             path/chart.py
       ─► alpha_beta (α, β, eqs. 23-24)                                         linearization.py
       ─► tangential_reference, transversal_loop, lyapunov_redesign (v)         loops.py, robust.py
-      ─► preferred_input (r, eq. 31), resolve (u, eq. 33)                      redundancy.py
+      ─► preferred_input, carry (r, eqs. 31-32), resolve (u, eq. 33)           redundancy.py
       ─► the controller's next states: γ_b by eq. (8), the integrals
 
 What the step reads is one :class:`StepPlan` (a numba structref: one pointer to pass, however
@@ -58,6 +58,7 @@ from .obstacles import (
 from .redundancy import (
     Limits,
     base_sigma_min,
+    carry,
     preferred_input,
     redundancy_work,
     resolve,
@@ -315,6 +316,7 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
 
     limits = plan.limits
     preferred_input(q, dq, psi, limits, w.r)
+    carry(limits, base, gamma_b, psi, plan.robot.wheelbase, g.rho, w.y, w.ydot, q.shape[0], w.r)
     w_inv = plan.w_inv
     if psi.shape[0] > 0:
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
