@@ -30,25 +30,13 @@ def test_no_binding_limit_leaves_eq33_bit_for_bit():
 
 @pytest.mark.parametrize("name", ["panda-omni", "tiago"])
 def test_builtin_robots_keep_their_velocity_limits(name):
-    """The approach, 0.25 m from the path, passes the joints' velocity limits by far without
-    them and none with them. TIAGo's is held with the path exact (no slow-down needed); the
-    Panda's, whose omni base now carries its arm (controller.carry_rate), slows along the path
-    for about 0.27 s at its sixth joint's velocity limit, its cross-track rows never relaxed;
-    with eq. (32)'s r_b = 0 (carry_rate = 0) its path stays exact too."""
     off = _run(name, "duration=2", "limits.enabled=false").summary()
     on = _run(name, "duration=2")
     summary = on.summary()
     assert off["joint_velocity_violation_max"] > 0.5  # the approach passed them by far
     assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
     assert summary["termination"] == "completed"
-    if name == "tiago":
-        assert np.all(on["limit_stage"] <= 1)  # held with the path exact: no slow-down needed
-        return
-    assert np.all(on["limit_stage"] <= 2)  # slowed at most, the path's rows kept
-    slowed = on.t[on["limit_stage"] == 2]
-    assert slowed.size and slowed.max() - slowed.min() < 0.3, slowed
-    paper = _run(name, "duration=2", "controller.carry_rate=0")
-    assert np.all(paper["limit_stage"] <= 1)
+    assert np.all(on["limit_stage"] <= 1)  # held with the path exact: no slow-down needed
 
 
 def test_steering_rate_and_angle_hold_on_a_car_like_base():

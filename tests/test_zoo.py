@@ -14,13 +14,13 @@ CELLS = [
     # the issue's example: an xArm7 on a car-like base diverged at t = 13.3 s; from its
     # best-conditioned posture (its ±360° limits give none) it was then held on the path by
     # the steering rate, stopping and creeping, while its base was free to race (up to
-    # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it follows,
-    # and with its base carrying the arm (controller.carry_rate) its arm no longer stretches
-    # to the edge of its reach on the way (0.005 mm off the path, of 0.17)
-    ("xarm7", "car-like", "loop", "follows"),
+    # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it followed,
+    # and with the base's speed lowered toward full steering lock it slows on the path where
+    # its base turns at lock (limits.steering_speed_share; docs/robots.md gives the trade;
+    # with controller.carry_rate = 0.5 it follows)
+    ("xarm7", "car-like", "loop", ("follows", "slowed")),
     # Kinova's base, its steering at full lock, sped up to 0.9 m/s while the tool waited and
-    # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock and the base
-    # carrying the arm it stays on it
+    # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock it stays on it
     ("kinova", "car-like", "s-curve", ("follows", "slowed")),
     # Kinova (continuous joints) from its reference posture; a singular start before
     ("kinova", "omni", "loop", "follows"),
@@ -93,11 +93,11 @@ def _first_seconds(tmp_path, arm, base, kind, seconds, extra=()):
 
 
 def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_path):
-    """The xArm7 on its car-like loop: with eq. (32)'s r_b = 0 (carry_rate = 0) the base moves
-    only as far as eq. (31)'s pull on the arm drags it, and falls behind: the tool drifts
-    0.73 m from h*, its place in the base frame at the preferred posture, the arm at the edge
-    of its reach. The carry (the default) brings it back within 0.06 m in about 11 s and
-    keeps it there."""
+    """The xArm7 on its car-like loop: with eq. (32)'s r_b = 0 (carry_rate = 0, the default)
+    the base moves only as far as eq. (31)'s pull on the arm drags it, and falls behind: the
+    tool drifts 0.73 m from h*, its place in the base frame at the preferred posture, the arm
+    at the edge of its reach. The carry (carry_rate = 0.5) brings it back within 0.06 m in
+    about 11 s and keeps it there."""
 
     def drift(result):  # |h − h*|: the tool's distance from its place in the base frame
         x, y, th = result["base_x"], result["base_y"], result["base_theta"]
@@ -107,9 +107,9 @@ def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_pa
         ey = -np.sin(th) * dx + np.cos(th) * dy - h[1]
         return np.hypot(ex, ey)
 
-    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
-    left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
-                             ["controller.carry_rate=0"])  # fmt: skip
+    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
+                                ["controller.carry_rate=0.5"])  # fmt: skip
+    left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
     assert carried.limits.carry_rate > 0.0 and left.limits.carry_rate == 0.0
     late = carried.t >= 12.0
     assert drift(left)[late].min() > 0.5  # the arm stretched, its base behind
@@ -124,7 +124,7 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
     tool waited, until the arm could no longer cancel it. The speed's bound, lowered toward
     full lock to limits.steering_speed_share of it, keeps the base slow there and the tool
     on its path (the same run with the share at 1 is the case). Both with eq. (32)'s r_b = 0:
-    the base's carry, the default, keeps this base from reaching the case in these 18 s."""
+    the base's carry (controller.carry_rate) keeps this base from reaching the case."""
     from pathfollow.control.limits import STEERING_SPEED_SHARE
 
     def at_lock(result):  # the base's fastest speed with its steering at 95 % of its bound
@@ -133,7 +133,7 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
         assert lock.any()  # the case: the steering reaches its bound
         return float(gamma[lock].max())
 
-    paper = "controller.carry_rate=0"  # (the base's carry, on by default, avoids the case)
+    paper = "controller.carry_rate=0"  # (the default; the base's carry avoids the case)
     free, _ = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
                              [paper, "limits.steering_speed_share=1"])  # fmt: skip
     held, s = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,

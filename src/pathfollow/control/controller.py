@@ -47,7 +47,7 @@ from .obstacles import (
     path_blocked,
     robot_distances,
 )
-from .redundancy import CARRY_RATE, CARRY_SPEED_RATIO, Limits
+from .redundancy import CARRY_SPEED_RATIO, Limits
 from .robust import robust_parameters
 from .step import (
     DIAGNOSTICS,
@@ -87,8 +87,8 @@ class ControllerConfig:
         posture_damping: optional −k_d q̇ added to r(x) per joint (0 = the paper's eq. 31).
         carry_rate: c [1/s] of the base's entries of r(x), which keep the tool near its place
             in the base frame at the preferred posture
-            (:func:`~pathfollow.control.redundancy.carry`); 0: eq. (32)'s zero; None: 0.5
-            (``CARRY_RATE``), and 0 on the paper's ideal base.
+            (:func:`~pathfollow.control.redundancy.carry`); 0 (the default): eq. (32)'s zero
+            (``redundancy.CARRY_RATE`` says what 0.5 did in the robot zoo).
         damping_threshold: ε, the damped inverse acts when λ_min(βW⁻¹βᵀ) < ε².
         robust_bound: ϱ of the Lyapunov-redesign term on the transversal loop [m/s²]
             (0 = off; :mod:`pathfollow.control.robust`).
@@ -135,10 +135,10 @@ class ControllerConfig:
     posture_damping: npt.ArrayLike | None = setting(
         None, "nonnegs", "extra −k_d q̇ in r(x) per joint (default 0)"
     )
-    carry_rate: float | None = setting(
-        None, "nonneg", "c [1/s] at which the base brings the tool back to its place in the "
-        "base frame at the preferred posture (r(x)'s base entries; 0: eq. 32's zero; "
-        "default 0.5, 0 on the paper's robot)",
+    carry_rate: float = setting(
+        0.0, "nonneg", "c [1/s] at which the base brings the tool back to its place in the "
+        "base frame at the preferred posture (r(x)'s base entries; 0: eq. 32's zero; the "
+        "robot zoo's car-like cells: 0.5)",
     )  # fmt: skip
     damping_threshold: float = setting(1e-3, "positive", "ε of the damped inverse of βW⁻¹βᵀ")
     robust_bound: float = setting(0.0, "nonneg", "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)")
@@ -477,8 +477,6 @@ class Controller:
             kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
         base = robot.base
         carry_rate = config.carry_rate
-        if carry_rate is None:  # the paper's ideal base keeps eq. (32)'s r_b = 0
-            carry_rate = 0.0 if base.ideal else CARRY_RATE
         # h*: where the tool sits in the base frame at the preferred posture
         target = robot.mount.to_base(robot.arm.position(0.5 * (q_min + q_max)))[:2]
         self.limits = Limits(q_min, q_max, -u_max, u_max, kd, float(base.steering_limit),

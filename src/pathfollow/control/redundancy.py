@@ -10,10 +10,10 @@ toward the middle of the steering range, as the paper suggests for steering limi
 r = −(γ_s,max / ψ_max) ψ. Near rank loss of β the inverse is damped:
 βW⁻¹βᵀ + μ²I with μ² = max(0, ε² − λ_min(βW⁻¹βᵀ)), exact whenever λ_min >= ε².
 
-On a real base (not the paper's ideal one) the base's entries of r(x) carry the arm instead
-of eq. (32)'s zero (:func:`carry`, ``controller.carry_rate``): with r_b = 0 the base moves only
-as far as eq. (31)'s pull on the arm drags it, and on a long path the arm stretched to the
-edge of its reach while its base fell behind (docs/robots.md).
+With ``controller.carry_rate`` > 0 the base's entries of r(x) carry the arm instead of eq.
+(32)'s zero (:func:`carry`): with r_b = 0 the base moves only as far as eq. (31)'s pull on the
+arm drags it, and on a long path the arm stretched to the edge of its reach while its base
+fell behind (docs/robots.md says what the carry gains and where it fails).
 """
 
 from __future__ import annotations
@@ -117,8 +117,9 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
         r[n + 1] = (limits.steering_rate_limit / limits.steering_limit) * (psi_star - psi[0])
 
 
-#: the carry's rate c [1/s] by default on a real base (``controller.carry_rate``; the
-#: paper's ideal base keeps eq. (32)'s zero). Of the robot zoo's 28 car-like cells
+#: the carry's rate c [1/s] the robot zoo measured (``controller.carry_rate``, 0 by default:
+#: eq. (32)'s zero; with 0.5 a Panda on a tight car-like loop left its path by 133 mm, and on
+#: MuJoCo PR2's diff-drive base tipped over, docs/robots.md). Of the robot zoo's 28 car-like cells
 #: (docs/robots.md), with the car-like speed's share at steering lock (before the yaw
 #: target's lever, CARRY_LEVER): at 0.5 1/s none left its path and 15 followed, at 1 1/s one
 #: left it by 1.1 mm, at 2 1/s by 1.2 mm; without the carry 14 followed (and three left
