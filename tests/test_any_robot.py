@@ -112,11 +112,29 @@ def test_pitch_output_p4_closed_loop():
 
 
 def test_wrong_ee_frame_lists_the_frames(tmp_path):
+    """An unknown frame: the error gives the nearest names first, then every frame."""
     code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
                        "--set", "robot.ee_frame='hand'")  # fmt: skip
     assert code == 2 and "Traceback" not in err
-    assert "robot.ee_frame: no frame 'hand' in panda; frames are" in err
-    assert "panda_hand_tcp" in err
+    head = "robot.ee_frame: no frame 'hand' in panda; the nearest names: "
+    assert head in err
+    nearest, every = err.split(head)[1].split("; frames are ")
+    assert "panda_hand" in nearest.split(", ") and "panda_hand_tcp" in nearest.split(", ")
+    assert "panda_link0" not in nearest and "panda_link0" in every
+
+
+def test_a_misspelt_ee_frame_is_suggested():
+    """Baxter has 146 frames; a name near one (a typo, a different suffix) is named first."""
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(RobotError) as raised:
+        make_robot(arm="baxter", ee_frame="right_grippr", base="fixed")
+    nearest = str(raised.value).split("the nearest names: ")[1].split(";")[0].split(", ")
+    assert nearest[0] == "right_gripper"
+    assert len(nearest) <= 5
+    with pytest.raises(RobotError) as raised:  # nothing near: no suggestion, the full list
+        make_robot(arm="baxter", ee_frame="qqqqqqqq", base="fixed")
+    assert "nearest" not in str(raised.value) and "right_gripper" in str(raised.value)
 
 
 def test_joints_the_model_gives_no_limit_are_bounded_like_their_kind(tmp_path):

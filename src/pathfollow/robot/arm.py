@@ -516,9 +516,10 @@ def frame_id(model, name: str, where: str = "the model") -> int:
 
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     if not ids:
-        names = [f.name for f in model.frames if f.name != "universe"]
-        raise RobotError("ee_frame", detail=f"no frame {name!r} in {where}; frames are "
-                         + ", ".join(dict.fromkeys(names)))  # fmt: skip
+        names = list(dict.fromkeys(f.name for f in model.frames if f.name != "universe"))
+        nearest = _closest_frames(name, names)
+        raise RobotError("ee_frame", detail=f"no frame {name!r} in {where}; {nearest}frames "
+                         "are " + ", ".join(names))  # fmt: skip
     for kind in _FRAME_PREFERENCE:
         typed = [i for i in ids if model.frames[i].type == getattr(pin.FrameType, kind)]
         if len(typed) == 1:
@@ -532,6 +533,24 @@ def frame_id(model, name: str, where: str = "the model") -> int:
                 f"{candidates}; rename one in the URDF",
             )
     return ids[0]
+
+
+def _closest_frames(name: str, names: list[str]) -> str:
+    """The frames whose names are nearest ``name`` (those that hold it or it holds, then
+    difflib's close matches), as the start of an error's detail ("" when none is near): a
+    robot's frames run to hundreds (baxter's 146), and the one meant is rarely found by
+    reading them all."""
+    import difflib
+
+    low = name.lower()
+    holding = [f for f in names if low in f.lower() or (len(f) >= 4 and f.lower() in low)]
+    close = difflib.get_close_matches(name, names, n=CLOSEST_FRAMES, cutoff=0.6)
+    nearest = list(dict.fromkeys([*holding, *close]))[:CLOSEST_FRAMES]
+    return f"the nearest names: {', '.join(nearest)}; " if nearest else ""
+
+
+#: how many of the nearest frame names an unknown ``ee_frame``'s error gives first
+CLOSEST_FRAMES = 5
 
 
 def _chain_model(model, ee_frame: str, where: str, locked_names=()):
