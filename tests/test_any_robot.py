@@ -192,8 +192,11 @@ def test_unknown_arm_lists_the_robots(tmp_path):
     code, _, err = cli("simulate", "panda-omni", "--out", str(tmp_path / "x"),
                        "--set", "robot.arm='pandas'")  # fmt: skip
     assert code == 2 and "Traceback" not in err
-    assert "robot.arm: no robot 'pandas' in example-robot-data; robots are" in err
-    assert "ur5" in err and "tiago" in err
+    head = "robot.arm: no robot 'pandas' in example-robot-data; the nearest names: "
+    assert head in err
+    nearest, every = err.split(head)[1].split("; robots are ")
+    assert nearest.split(", ")[0] == "panda" and "ur5" not in nearest
+    assert "ur5" in every and "tiago" in every
 
 
 def test_unknown_base_lists_the_kinds(tmp_path):

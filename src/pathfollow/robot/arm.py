@@ -177,8 +177,9 @@ class Arm:
                 "pip install example-robot-data-loaders",
             )
         if name not in names:
-            raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; robots are "
-                             + ", ".join(names))  # fmt: skip
+            nearest = _nearest_names(str(name), names)
+            raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; {nearest}"
+                             "robots are " + ", ".join(names))  # fmt: skip
         wrapper = _example_loader(name)(verbose=False).robot
         model = wrapper.model
         arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
@@ -517,7 +518,7 @@ def frame_id(model, name: str, where: str = "the model") -> int:
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     if not ids:
         names = list(dict.fromkeys(f.name for f in model.frames if f.name != "universe"))
-        nearest = _closest_frames(name, names)
+        nearest = _nearest_names(name, names)
         raise RobotError("ee_frame", detail=f"no frame {name!r} in {where}; {nearest}frames "
                          "are " + ", ".join(names))  # fmt: skip
     for kind in _FRAME_PREFERENCE:
@@ -535,22 +536,22 @@ def frame_id(model, name: str, where: str = "the model") -> int:
     return ids[0]
 
 
-def _closest_frames(name: str, names: list[str]) -> str:
-    """The frames whose names are nearest ``name`` (those that hold it or it holds, then
-    difflib's close matches), as the start of an error's detail ("" when none is near): a
-    robot's frames run to hundreds (baxter's 146), and the one meant is rarely found by
-    reading them all."""
+def _nearest_names(name: str, names: list[str]) -> str:
+    """The names nearest ``name`` among ``names`` (a model's frames, example-robot-data's
+    robots; those that hold it or it holds, then difflib's close matches), as the start of
+    an error's detail ("" when none is near): a robot's frames run to hundreds (baxter's
+    146), and the one meant is rarely found by reading them all."""
     import difflib
 
     low = name.lower()
     holding = [f for f in names if low in f.lower() or (len(f) >= 4 and f.lower() in low)]
-    close = difflib.get_close_matches(name, names, n=CLOSEST_FRAMES, cutoff=0.6)
-    nearest = list(dict.fromkeys([*holding, *close]))[:CLOSEST_FRAMES]
+    close = difflib.get_close_matches(name, names, n=NEAREST_NAMES, cutoff=0.6)
+    nearest = list(dict.fromkeys([*holding, *close]))[:NEAREST_NAMES]
     return f"the nearest names: {', '.join(nearest)}; " if nearest else ""
 
 
-#: how many of the nearest frame names an unknown ``ee_frame``'s error gives first
-CLOSEST_FRAMES = 5
+#: how many of the nearest names an unknown ``ee_frame`` or ``arm`` error gives first
+NEAREST_NAMES = 5
 
 
 def _chain_model(model, ee_frame: str, where: str, locked_names=()):
