@@ -135,6 +135,9 @@ def test_a_misspelt_ee_frame_is_suggested():
     with pytest.raises(RobotError) as raised:  # nothing near: no suggestion, the full list
         make_robot(arm="baxter", ee_frame="qqqqqqqq", base="fixed")
     assert "nearest" not in str(raised.value) and "right_gripper" in str(raised.value)
+    with pytest.raises(RobotError) as raised:  # a letter is in most names: not a suggestion
+        make_robot(arm="baxter", ee_frame="r", base="fixed")
+    assert "nearest" not in str(raised.value)
 
 
 def test_joints_the_model_gives_no_limit_are_bounded_like_their_kind(tmp_path):

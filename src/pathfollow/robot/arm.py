@@ -544,7 +544,11 @@ def _nearest_names(name: str, names: list[str]) -> str:
     import difflib
 
     low = name.lower()
-    holding = [f for f in names if low in f.lower() or (len(f) >= 4 and f.lower() in low)]
+    holding = [
+        f
+        for f in names
+        if (len(low) >= 3 and low in f.lower()) or (len(f) >= 4 and f.lower() in low)
+    ]  # (a letter or two is in every name)
     close = difflib.get_close_matches(name, names, n=NEAREST_NAMES, cutoff=0.6)
     nearest = list(dict.fromkeys([*holding, *close]))[:NEAREST_NAMES]
     return f"the nearest names: {', '.join(nearest)}; " if nearest else ""
