@@ -34,6 +34,36 @@ def test_mujoco_plant_is_built_from_the_same_description():
         np.testing.assert_allclose(lifted, robot.output(settled), atol=5e-5)
 
 
+def test_a_link_without_rotational_inertia_is_built_and_runs():
+    """iCub's r_wrist_pitch link is a point mass (zero inertia): MuJoCo refused the model
+    ("inertia must have positive eigenvalues"); the plant raises that link's principal inertias
+    to MIN_LINK_INERTIA, and leaves every other link as the model has it."""
+    import mujoco
+
+    from pathfollow.robot import make_robot
+    from pathfollow.sim.mujoco_plant import MIN_LINK_INERTIA, MujocoPlant
+
+    robot = make_robot(arm="icub_reduced", ee_frame="r_gripper", base="fixed")
+    inertias = [robot.arm.model.inertias[i] for i in range(1, robot.arm.model.njoints)]
+    least = [float(np.linalg.eigvalsh(body.inertia).min()) for body in inertias]
+    assert min(least) == 0.0  # the model's own point mass
+    plant = MujocoPlant(robot)
+    bodies = [mujoco.mj_id2name(plant.model, mujoco.mjtObj.mjOBJ_BODY, b)
+              for b in range(plant.model.nbody)]  # fmt: skip
+    for i, body in enumerate(inertias):
+        engine = plant.model.body_inertia[bodies.index(f"{robot.arm.joint_names[i]}_link")]
+        if least[i] == 0.0:
+            np.testing.assert_allclose(engine, MIN_LINK_INERTIA)
+        else:  # every other link as the model has it
+            np.testing.assert_allclose(np.sort(engine), np.linalg.eigvalsh(body.inertia),
+                                       rtol=1e-5)  # fmt: skip
+    q = 0.5 * (robot.arm.lower + robot.arm.upper)
+    X = plant.reset(RobotState(q, np.zeros(robot.n), np.zeros(3)))
+    for _ in range(100):  # held at rest by the inputs that hold it against gravity
+        X = plant.advance(1e-3, robot.arm.gravity_torque(q), np.zeros(0), np.zeros(0))
+    assert np.all(np.isfinite(X))
+
+
 def test_mujoco_base_turns_without_judder_and_tracks_its_command():
     """Skid-steering on rigid wheels judders at 30-60 Hz; the compliant tyres must not, and the
     base's own loop must deliver the commanded speed and yaw rate."""

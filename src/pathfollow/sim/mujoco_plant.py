@@ -50,6 +50,12 @@ MAX_TIMESTEP = 0.001
 #: the shortest MuJoCo step [s]: shorter resolves nothing more, and a run of 30 s would take
 #: 3e7 steps per microsecond below it (1e-9 s: hours for a second)
 MIN_TIMESTEP = 1e-6
+#: [kg·m²] the least principal inertia the MuJoCo plant gives an arm's link
+#: (:func:`_positive_inertia`): MuJoCo refuses a moving body whose inertia is not positive
+#: definite, and a URDF may give a link none (iCub's ``r_wrist_pitch``, a 0.1 kg point
+#: mass). Far below any real link's (the zoo's least is TIAGo's 4e-6), so the plant's
+#: dynamics are the model's but for such a link, and every other link is as the model has it
+MIN_LINK_INERTIA = 1e-9
 
 
 @dataclass(frozen=True)
@@ -286,6 +292,16 @@ def _as_slice(index: np.ndarray) -> np.ndarray | slice:
     return index
 
 
+def _positive_inertia(rotational: np.ndarray) -> np.ndarray:
+    """A link's rotational inertia (3, 3) [kg·m²] with its principal values raised to
+    :data:`MIN_LINK_INERTIA` where they are below it (MuJoCo refuses one that is not positive
+    definite); a link whose least is above it unchanged, to the bit."""
+    values, axes = np.linalg.eigh(rotational)
+    if values[0] >= MIN_LINK_INERTIA:
+        return rotational
+    return (axes * np.maximum(values, MIN_LINK_INERTIA)) @ axes.T
+
+
 def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase,
          obstacles: Sequence[Obstacle] = (), link_radius: float = 0.05) -> str:  # fmt: skip
     """The MJCF of the robot: ``base``'s body holding the arm's, from its Pinocchio model; the
@@ -308,7 +324,7 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase,
         placement = model.jointPlacements[i]
         quat = pin.Quaternion(placement.rotation)
         inertia = model.inertias[i]
-        rot = inertia.inertia * config.mass_scale * config.inertia_scale
+        rot = _positive_inertia(inertia.inertia * config.mass_scale * config.inertia_scale)
         S = np.array(data.joints[i].S).ravel()
         prismatic = arm.prismatic[i - 1]
         axis = S[:3] if prismatic else S[3:]
