@@ -386,6 +386,19 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "plant.timestep: got 1e-09; expected at least 1e-06 s",
     ),
+    ("refused", ["--set", "plant.base_mass=0"], {}, "plant.base_mass: got 0; expected a positive"),
+    (
+        "refused",
+        ["experiment-90-mujoco", "--set", "plant.base_mass=1e6"],
+        {},
+        "plant.base_mass: got 1000000.0; expected a mass in [1, 10000] kg",
+    ),
+    (
+        "refused",
+        ["--set", "plant.base_mass=0.5"],
+        {},
+        "plant.base_mass: got 0.5; expected a mass in [1, 10000] kg",
+    ),
     (
         "refused",
         ["--set", "robot.mount=[0, 0, 1e9, 0]"],

@@ -240,8 +240,34 @@ def test_a_chassis_that_tips_over_ends_the_run_and_says_so():
     when = float(result.termination.split("tipped over at t = ")[1].split(" s")[0])
     assert 1.0 < when < 1.6 + 0.5  # during the shove or just after it, as the run counts time
     assert abs(when - result.t[-1]) < 0.05  # the log ends where the plant said it did
+    assert "(arm 8.3 kg, chassis 50 kg: plant.base_mass)" in result.termination
     upright = run_scenario(load_scenario("experiment-90-mujoco", ["duration=3"]))
     assert upright.termination == "completed"
+    # a chassis three times as heavy (its inertia with it) keeps upright under the same shove
+    heavy = run_scenario(load_scenario("experiment-90-mujoco", [*shove, "plant.base_mass=150"]))
+    assert heavy.termination == "completed"
+
+
+def test_the_chassis_mass_is_what_the_engine_has():
+    """plant.base_mass: the chassis body's mass, its inertia the default's scaled with it, an
+    omni base's servo gains too; the default builds the model it always did."""
+    from pathfollow.sim.mujoco_bases import BASE_MASS, CHASSIS_INERTIA
+    from pathfollow.sim.mujoco_plant import MujocoPlant, PlantConfig
+
+    for name in ("experiment-90-mujoco", "panda-omni", "ur5-car"):
+        robot = load_scenario(name).build_robot()
+        default = MujocoPlant(robot)
+        heavy = MujocoPlant(robot, PlantConfig(base_mass=120.0))
+        base = default.model.body("base").id
+        assert default.model.body_mass[base] == BASE_MASS
+        assert heavy.model.body_mass[base] == 120.0
+        np.testing.assert_allclose(np.sort(heavy.model.body_inertia[base]),
+                                   np.sort(CHASSIS_INERTIA) * 120.0 / BASE_MASS)  # fmt: skip
+        if robot.base.kind == "omni":
+            np.testing.assert_allclose(
+                heavy.model.actuator_gainprm[:3, 0],
+                default.model.actuator_gainprm[:3, 0] * 120.0 / BASE_MASS,
+            )
 
 
 @pytest.mark.parametrize("name", ["panda-fixed", "panda-omni", "experiment-90-mujoco", "ur5-car"],

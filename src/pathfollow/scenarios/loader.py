@@ -39,7 +39,7 @@ from ..settings import (
     scenario_values,
 )
 from ..sim.disturbance import DisturbanceConfig
-from ..sim.mujoco_plant import PlantConfig, check_timestep
+from ..sim.mujoco_plant import PlantConfig, check_base_mass, check_timestep
 from ..sim.sensing import SensingConfig
 from ..sim.simulate import MAX_CONTROL_STEPS
 
@@ -611,6 +611,7 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
         )
     try:
         check_timestep(values["plant"]["timestep"])
+        check_base_mass(values["plant"]["base_mass"])
     except ConfigError as exc:
         raise scenario_error(exc, "plant") from None
     try:

@@ -47,6 +47,8 @@ LOOP_GAINS = (3.0, 20.0)  # P and I gains of the base's own speed and yaw-rate l
 OMNI_SERVO_BANDWIDTH = 20.0  # omni base velocity servo: kv = mass (inertia) × this [1/s]
 OMNI_FORCE_LIMIT = (400.0, 400.0, 150.0)  # [N, N, N·m]
 OMNI_YAW_INERTIA = 5.5  # [kg·m²]
+#: the chassis' principal inertias at BASE_MASS [kg·m²] (roll, pitch, yaw)
+CHASSIS_INERTIA = (2.2, 4.5, OMNI_YAW_INERTIA)
 STEERING_SERVO = (200.0, 10.0)  # car-like steering position servo [N·m/rad, N·m·s/rad]
 STEERING_TORQUE_LIMIT = 50.0  # [N·m]
 SETTLE_S = 0.2  # [s] how long a wheeled chassis settles on its tyres at reset
@@ -80,9 +82,18 @@ class MujocoBase:
     height: ClassVar[float] = 0.0
     loop_kind: ClassVar[int] = 0  # its branch of the compiled loop (FIXED, OMNI, ...)
 
-    def __init__(self, robot: MobileManipulator, friction_scale: float = 1.0):
+    def __init__(self, robot: MobileManipulator, friction_scale: float = 1.0,
+                 mass: float = BASE_MASS):  # fmt: skip
         self.robot = robot
         self.friction_scale = friction_scale
+        #: the chassis' mass [kg] (``plant.base_mass``); its inertia is the Husky's scaled by
+        #: mass / BASE_MASS (the same shape), and an omni base's servo gains with it
+        self.mass = mass
+        self.inertia_scale = mass / BASE_MASS
+
+    def _inertia(self) -> str:
+        """The chassis' principal inertias [kg·m²] for MJCF: the Husky's, scaled by mass."""
+        return " ".join(f"{v * self.inertia_scale:.9g}" for v in CHASSIS_INERTIA)
 
     def body(self, arm: str) -> str:
         """The MJCF ``<body name="base">`` holding the arm's bodies ``arm``."""
@@ -159,12 +170,12 @@ class OmniServo(MujocoBase):
     def body(self, arm: str) -> str:
         joints = "".join(f'<joint name="{n}" type="{t}" axis="{a}"/>' for n, t, a in self.AXES)
         return f"""<body name="base" pos="0 0 0">{joints}
-      <inertial pos="0 0 0.2" mass="{BASE_MASS}" diaginertia="2.2 4.5 {OMNI_YAW_INERTIA}"/>
+      <inertial pos="0 0 0.2" mass="{self.mass:.9g}" diaginertia="{self._inertia()}"/>
       {arm}
     </body>"""
 
     def actuator_xml(self) -> str:
-        gains = (BASE_MASS, BASE_MASS, OMNI_YAW_INERTIA)
+        gains = (self.mass, self.mass, OMNI_YAW_INERTIA * self.inertia_scale)
         return "".join(
             f'<velocity joint="{name}" kv="{g * OMNI_SERVO_BANDWIDTH:.6g}" '
             f'forcerange="{-f} {f}" forcelimited="true"/>'
@@ -217,7 +228,7 @@ class SkidSteerChassis(MujocoBase):
         middle = self.middle()
         return f"""<body name="base" pos="0 0 {WHEEL_RADIUS}">
       <freejoint/>
-      <inertial pos="{middle} 0 0.05" mass="{BASE_MASS}" diaginertia="2.2 4.5 5.5"/>
+      <inertial pos="{middle} 0 0.05" mass="{self.mass:.9g}" diaginertia="{self._inertia()}"/>
       <geom type="box" size="{length / 2} {width / 2} {BASE_HEIGHT / 2}" pos="{middle} 0 0.1"
             contype="0" conaffinity="0" mass="0"/>
       {wheels}

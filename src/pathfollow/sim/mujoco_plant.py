@@ -28,6 +28,7 @@ from ..settings import check_settings, setting
 from .interface import HeldInputs, check_period, check_scale, checked_state
 from .mujoco_bases import (
     ABSURD,
+    BASE_MASS,
     MUJOCO_BASES,
     RAN,
     TIP_OVER_DEG,
@@ -56,6 +57,9 @@ MIN_TIMESTEP = 1e-6
 #: mass). Far below any real link's (the zoo's least is TIAGo's 4e-6), so the plant's
 #: dynamics are the model's but for such a link, and every other link is as the model has it
 MIN_LINK_INERTIA = 1e-9
+#: [kg] the lightest and heaviest chassis ``plant.base_mass`` takes: below 1 kg the tyres'
+#: springs (tuned to 2.5 kg wheels) outweigh it; above 10 t nothing the arm does moves it
+MIN_BASE_MASS, MAX_BASE_MASS = 1.0, 1e4
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,8 @@ class PlantConfig:
         mass_scale: factor on the arm's link masses (and rotational inertias).
         inertia_scale: a further factor on their rotational inertias.
         friction_scale: factor on the wheel-ground friction (MuJoCo plant only).
+        base_mass: the MuJoCo chassis' mass [kg] (its inertia scales with it), in
+            [:data:`MIN_BASE_MASS`, :data:`MAX_BASE_MASS`].
         timestep: the longest MuJoCo step [s], at most :data:`MAX_TIMESTEP`; each held
             period is split into equal steps no longer than this.
     """
@@ -76,12 +82,24 @@ class PlantConfig:
     timestep: float = setting(
         0.0005, "positive", f"the longest MuJoCo step [s], at most {MAX_TIMESTEP:g}"
     )
+    base_mass: float = setting(
+        BASE_MASS, "positive", "the MuJoCo chassis' mass [kg] (a Husky's by default)"
+    )
 
     def __post_init__(self) -> None:
         check_settings(self)
         for name in ("mass_scale", "inertia_scale", "friction_scale"):
             check_scale(name, getattr(self, name))
         check_timestep(self.timestep)
+        check_base_mass(self.base_mass)
+
+
+def check_base_mass(mass: float) -> None:
+    """Refuse a chassis mass outside [:data:`MIN_BASE_MASS`, :data:`MAX_BASE_MASS`] kg (a
+    :class:`ConfigError`)."""
+    if not MIN_BASE_MASS <= mass <= MAX_BASE_MASS:
+        raise ConfigError("base_mass", mass, f"expected a mass in [{MIN_BASE_MASS:g}, "
+                          f"{MAX_BASE_MASS:g}] kg")  # fmt: skip
 
 
 def check_timestep(timestep: float) -> None:
@@ -119,7 +137,9 @@ class MujocoPlant:
         self.layout = robot.state_layout
         self.config = config or PlantConfig()
         self.n = robot.n
-        self.base: MujocoBase = MUJOCO_BASES[robot.base.kind](robot, self.config.friction_scale)
+        self.base: MujocoBase = MUJOCO_BASES[robot.base.kind](
+            robot, self.config.friction_scale, self.config.base_mass
+        )
         try:
             self.model = mujoco.MjModel.from_xml_string(
                 mjcf(robot, self.config, self.base, obstacles, link_radius)
@@ -249,10 +269,19 @@ class MujocoPlant:
                             f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
                             "plant.timestep may help")  # fmt: skip
         elif status == TIPPED:  # on its side: the run means nothing more
-            self.failure = (f"the base tipped over at t = {d.time:.3f} s (its chassis tilted "
-                            f"past {TIP_OVER_DEG:g}°): the arm's load or motion is more than "
-                            "the chassis keeps upright")  # fmt: skip
+            masses = f"arm {self._arm_mass():.3g} kg, chassis {self.config.base_mass:.3g}"
+            self.failure = (
+                f"the base tipped over at t = {d.time:.3f} s (its chassis tilted past "
+                f"{TIP_OVER_DEG:g}°): the arm's load or motion is more than the chassis keeps "
+                f"upright ({masses} kg: plant.base_mass)"
+            )
         return np.full(self.layout.size, np.nan)
+
+    def _arm_mass(self) -> float:
+        """The arm's links' mass in the plant [kg] (the model's, times ``mass_scale``)."""
+        model = self.robot.arm.model
+        total = sum(model.inertias[i].mass for i in range(1, model.njoints))
+        return float(total) * self.config.mass_scale
 
     def _period_from_python(self, steps: int, step: float, u_m, gamma_b, gamma_s) -> int:
         """:func:`~pathfollow.sim.mujoco_bases.run_period` with MuJoCo stepped from Python,
