@@ -248,6 +248,29 @@ def test_a_chassis_that_tips_over_ends_the_run_and_says_so():
     assert heavy.termination == "completed"
 
 
+def test_an_arm_heavier_than_its_chassis_is_said_in_the_diagnosis():
+    """PR2's chain (123 kg: its torso link carries the locked head and left arm) on the 50 kg
+    default chassis: the plant says so, and the run's diagnosis; not on a chassis heavier than
+    the arm, nor for a fixed base (no chassis)."""
+    from pathfollow.robot import make_robot
+    from pathfollow.sim.mujoco_plant import MujocoPlant, PlantConfig
+
+    pr2 = make_robot(arm="pr2", ee_frame="r_gripper_tool_frame", base="diff-drive")
+    (note,) = MujocoPlant(pr2).notes
+    assert note.startswith("the arm (123 kg) is heavier than the MuJoCo chassis that carries it "
+                           "(50 kg, plant.base_mass")  # fmt: skip
+    assert MujocoPlant(pr2, PlantConfig(base_mass=150.0)).notes == []
+    fixed = make_robot(arm="pr2", ee_frame="r_gripper_tool_frame", base="fixed")
+    assert MujocoPlant(fixed).notes == []
+    # the paper's 8.3 kg arm on a 5 kg chassis: the summary's diagnosis has it
+    light = run_scenario(load_scenario("experiment-90-mujoco", ["duration=0.05",
+                                                                "plant.base_mass=5"]))  # fmt: skip
+    said = [d for d in light.summary()["diagnosis"] if "heavier than the MuJoCo chassis" in d]
+    assert said and said[0].startswith("the arm (8.3 kg)")
+    usual = run_scenario(load_scenario("experiment-90-mujoco", ["duration=0.05"]))
+    assert not [d for d in usual.summary()["diagnosis"] if "heavier than" in d]
+
+
 def test_the_chassis_mass_is_what_the_engine_has():
     """plant.base_mass: the chassis body's mass, its inertia the default's scaled with it, an
     omni base's servo gains too; the default builds the model it always did."""

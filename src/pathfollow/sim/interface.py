@@ -109,6 +109,9 @@ class Plant(Protocol):
     layout: StateLayout
     #: Why the plant's state stopped being finite, when the plant knows (None otherwise).
     failure: str | None
+    #: What the run's summary should say about the plant itself (its diagnosis), e.g. an arm
+    #: heavier than the chassis carrying it.
+    notes: list[str]
 
     def reset(self, state: RobotState) -> np.ndarray:
         """Place the robot at ``state``; returns X."""

@@ -176,6 +176,14 @@ class MujocoPlant:
         )  # fmt: skip
         self._held_dt, self._held_steps = math.nan, 1  # (NaN: none held yet)
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
+        self.notes: list[str] = []
+        if robot.base.kind != "fixed" and self._arm_mass() > self.config.base_mass:
+            self.notes.append(
+                f"the arm ({self._arm_mass():.3g} kg) is heavier than the MuJoCo chassis that "
+                f"carries it ({self.config.base_mass:.3g} kg, plant.base_mass; a Husky's by "
+                "default): the chassis rocks on its tyres under it and may tip over, which the "
+                "arm's joints feel; give your base's mass"
+            )
         self._braked = False
         self._force: np.ndarray | None = None
         self._tool_body = int(self.model.site_bodyid[self._tool_id])

@@ -67,6 +67,7 @@ class NominalPlant:
         self.layout = robot.state_layout
         self._dt = math.nan  # the last hold checked (NaN: none yet)
         self.failure: str | None = None
+        self.notes: list[str] = []  # (the controller's own model: nothing to say)
         check_scale("mass_scale", mass_scale)
         check_scale("inertia_scale", inertia_scale)
         arm = robot.arm

@@ -244,7 +244,7 @@ def simulate(
         control_rate=control_rate,
         duration=duration,
         termination=log.reason,
-        notes=list(controller.notes),
+        notes=[*controller.notes, *getattr(plant, "notes", ())],  # (a plant may have none)
         speed_cap=controller.speed_cap,
         base_yaw_total_variation=log.yaw_variation,
         step_seconds=np.array(log.step_seconds),
