@@ -102,6 +102,13 @@ def test_the_attraction_preset_maps_which_starts_converge(tmp_path):
         ([], "sweep: give --grid KEY=V1,V2,... or --random KEY=LO:HI"),
         (["--grid", "controller.rho=-1", "--random", "controller.rho=-2:-1"],
          "a key is swept twice"),
+        # (Ray's own init retried these for minutes: nohost:1 ran ten, a warning every 30 s)
+        (["--grid", "controller.rho=-1", "--address", "127.0.0.1:1"],
+         "--address: nothing answers at '127.0.0.1:1' within 5 s (Connection refused)"),
+        (["--grid", "controller.rho=-1", "--address", "nohost.invalid:6379"],
+         "--address: nothing answers at 'nohost.invalid:6379'"),
+        (["--grid", "controller.rho=-1", "--address", "nohost"],
+         "--address: got 'nohost'; expected HOST:PORT"),
     ],
 )  # fmt: skip
 def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
@@ -109,6 +116,27 @@ def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr
     assert not (tmp_path / "s").exists()
+
+
+def test_a_sweep_joins_a_running_cluster_at_its_address(tmp_path):
+    """``--address HOST:PORT``: the rows run on the cluster that `ray start --head` began."""
+    import socket
+
+    with socket.socket() as probe:  # a free port for the head's GCS
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    ray = str(Path(sys.executable).parent / "ray")
+    started = subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=1",
+                              "--include-dashboard=false", "--disable-usage-stats"],
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+    try:
+        assert started.returncode == 0, started.stderr
+        proc = sweep("example1", "--out", str(tmp_path / "s"), "--grid", "duration=1.0,2.0",
+                     "--address", f"127.0.0.1:{port}", "--quiet")  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert sorted(r["simulated_s"] for r in rows(tmp_path / "s")) == ["1.0", "2.0"]
+    finally:
+        subprocess.run([ray, "stop"], capture_output=True, timeout=120)
 
 
 def test_without_ray_the_sweep_says_so(tmp_path):

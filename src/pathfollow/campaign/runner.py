@@ -133,6 +133,8 @@ def run_sweep(
     header = columns(keys)
     done = _finished(results, header)
     todo = [s for s in specs if s.id not in done]
+    if todo and address:  # (before anything is written: a bad address leaves nothing)
+        _check_reachable(address)
     out.mkdir(parents=True, exist_ok=True)
     new_file = not results.exists()
     start = time.perf_counter()
@@ -187,6 +189,30 @@ def _start_ray(ray: Any, workers: int, address: str | None) -> None:
             f"--address: cannot join the Ray cluster at {address!r} ({exc})"
         ) from None
     sys.stderr.flush()
+
+
+#: how long a cluster's head may take to accept a connection before --address is refused [s]
+REACH_TIMEOUT_S = 5.0
+
+
+def _check_reachable(address: str) -> None:
+    """Refuse an ``--address`` HOST:PORT that nothing answers at (a ScenarioError): Ray's own
+    ``init`` retries such an address for many minutes (nohost:1 ran ten, printing a warning
+    every 30 s). ``auto`` and ``ray://`` (Ray Client) addresses are Ray's to find."""
+    if address == "auto" or address.startswith("ray://"):
+        return
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ScenarioError(f"--address: got {address!r}; expected HOST:PORT (the head node's "
+                            "GCS port, 6379 by default) or auto")  # fmt: skip
+    try:
+        with socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        raise ScenarioError(
+            f"--address: nothing answers at {address!r} within {REACH_TIMEOUT_S:g} s "
+            f"({exc.strerror or exc}); is `ray start --head` running there?"
+        ) from None
 
 
 def _finished(results: FilePath, header: list[str]) -> dict[str, dict[str, Any]]:
