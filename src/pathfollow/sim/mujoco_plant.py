@@ -177,9 +177,14 @@ class MujocoPlant:
         self._held_dt, self._held_steps = math.nan, 1  # (NaN: none held yet)
         self.failure: str | None = None  # why the run diverged, when MuJoCo says so
         self.notes: list[str] = []
-        if robot.base.kind != "fixed" and self._arm_mass() > self.config.base_mass:
+        model = robot.arm.model
+        #: the arm's links' mass in the plant [kg] (the model's, times ``mass_scale``)
+        self.arm_mass = self.config.mass_scale * float(
+            sum(model.inertias[i].mass for i in range(1, model.njoints))
+        )
+        if robot.base.kind != "fixed" and self.arm_mass > self.config.base_mass:
             self.notes.append(
-                f"the arm ({self._arm_mass():.3g} kg) is heavier than the MuJoCo chassis that "
+                f"the arm ({self.arm_mass:.3g} kg) is heavier than the MuJoCo chassis that "
                 f"carries it ({self.config.base_mass:.3g} kg, plant.base_mass; a Husky's by "
                 "default): the chassis rocks on its tyres under it and may tip over, which the "
                 "arm's joints feel; give your base's mass"
@@ -277,19 +282,13 @@ class MujocoPlant:
                             f"t = {d.time:.3f} s with a {step:g} s step; a smaller "
                             "plant.timestep may help")  # fmt: skip
         elif status == TIPPED:  # on its side: the run means nothing more
-            masses = f"arm {self._arm_mass():.3g} kg, chassis {self.config.base_mass:.3g}"
+            masses = f"arm {self.arm_mass:.3g} kg, chassis {self.config.base_mass:.3g}"
             self.failure = (
                 f"the base tipped over at t = {d.time:.3f} s (its chassis tilted past "
                 f"{TIP_OVER_DEG:g}°): the arm's load or motion is more than the chassis keeps "
                 f"upright ({masses} kg: plant.base_mass)"
             )
         return np.full(self.layout.size, np.nan)
-
-    def _arm_mass(self) -> float:
-        """The arm's links' mass in the plant [kg] (the model's, times ``mass_scale``)."""
-        model = self.robot.arm.model
-        total = sum(model.inertias[i].mass for i in range(1, model.njoints))
-        return float(total) * self.config.mass_scale
 
     def _period_from_python(self, steps: int, step: float, u_m, gamma_b, gamma_s) -> int:
         """:func:`~pathfollow.sim.mujoco_bases.run_period` with MuJoCo stepped from Python,
