@@ -84,3 +84,19 @@ def test_a_figure_that_cannot_be_drawn_does_not_lose_the_run(tmp_path, monkeypat
     assert note in summary["diagnosis"] and note in result.summary()["diagnosis"]
     assert summary["termination"] == "completed"
     assert len((out / "trajectory.csv").read_text().splitlines()) == 52  # header, 0 … 0.5 s
+
+
+def test_a_slowdown_of_a_few_instants_is_not_reported_as_zero_percent():
+    result = run_scenario(load_scenario("example1", ["duration=2"]))
+    slowed = result.columns.index("speed_limited")
+    binding = result.columns.index("binding_limit")
+    result.data[:, slowed] = 0.0
+    result.data[3, slowed], result.data[3, binding] = 1.0, 0.0  # one logged instant
+    rows = len(result.t)
+    assert rows > 200  # so that one is less than half a percent
+    line = next(d for d in result.diagnosis() if "slowed the output" in d)
+    assert f"in {100 / rows:.2g} % (a few instants) of the logged instants" in line, line
+    assert result.limit_names[0] in line
+    result.data[3:60, slowed] = 1.0  # 57 of them: a share that rounds as it is
+    line = next(d for d in result.diagnosis() if "slowed the output" in d)
+    assert f"in {5700 / rows:.0f} % of the logged instants" in line, line

@@ -296,7 +296,9 @@ def _slowdown(result: Result) -> str | None:
         name = "none by name: the barriers themselves gave way (limit_stage 4 or 5)"
     else:
         name = "none by name"
-    line = (f"a limit slowed the output along the path in {100 * np.mean(slowed):.0f} % of the "
+    share = 100 * np.mean(slowed)
+    shown = f"{share:.0f} %" if share >= 0.5 else f"{share:.2g} % (a few instants)"
+    line = (f"a limit slowed the output along the path in {shown} of the "
             f"logged instants, first at η1 = {eta[first]:.3f} m (t = {t[first]:.2f} s); the "
             f"binding limit most of that time: {name}")  # fmt: skip
     if slowed[-1] and abs(result["eta2"][-1]) < 1e-3 <= abs(result["eta2_ref"][-1]):
