@@ -245,3 +245,21 @@ def test_the_urdf_moves_as_the_model_does(name):
                           tool[2]])  # fmt: skip
         y = robot.output(RobotState(q, np.zeros(robot.n), base, np.zeros(robot.base.delta_s)))
         np.testing.assert_allclose(world[: min(robot.p, 3)], y[: min(robot.p, 3)], atol=1e-8)
+
+
+def test_the_signals_bytes_are_the_type_store_s_serialization():
+    from rosbags.typesys import Stores, get_typestore
+
+    from pathfollow.bag import ROS_DISTRIBUTION, float64_cdr
+
+    store = get_typestore(Stores(ROS_DISTRIBUTION))
+    Float64 = store.types["std_msgs/msg/Float64"]
+    values = np.array([0.0, -0.0, 1.5, -2.25e-300, 1e300, np.inf, -np.inf, np.nan, 0.1])
+    rows = float64_cdr(values)
+    assert rows.shape == (len(values), 12)
+    for value, row in zip(values, rows, strict=True):
+        expected = bytes(store.serialize_cdr(Float64(data=float(value)), Float64.__msgtype__))
+        assert row.tobytes() == expected, value
+    # a column of the log (strided, not contiguous) gives the same
+    table = np.column_stack([values, 2 * values])
+    assert np.array_equal(float64_cdr(table[:, 1]), float64_cdr(2 * values))

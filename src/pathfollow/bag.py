@@ -126,9 +126,28 @@ def write_bag(
         def put(topic: str, stamp: int, message: Any) -> None:
             writer.write(conn[topic], stamp, store.serialize_cdr(message, message.__msgtype__))
 
+        def put_raw(topic: str, stamp: int, data: bytes) -> None:
+            writer.write(conn[topic], stamp, data)
+
         _write_once(result, msgs, put)
-        _write_rows(result, msgs, put, progress)
+        _write_rows(result, msgs, put, put_raw, progress)
     return folder
+
+
+#: the CDR encapsulation header of a little-endian message (ROS 2's default)
+CDR_LE = b"\x00\x01\x00\x00"
+
+
+def float64_cdr(values: np.ndarray) -> np.ndarray:
+    """The serialized std_msgs/Float64 message of each value, one row of 12 bytes each: the
+    CDR header and the float64, little-endian (what the type store's ``serialize_cdr`` makes
+    of ``Float64(data=v)``, byte for byte: tests/test_bag.py). Two thirds of a bag's messages
+    are these signals; made here at once, the export of experiment-90 (17,001 rows) takes
+    about a third less time."""
+    rows = np.empty((len(values), 12), np.uint8)
+    rows[:, :4] = np.frombuffer(CDR_LE, np.uint8)
+    rows[:, 4:] = np.ascontiguousarray(values, "<f8").reshape(-1, 1).view(np.uint8)
+    return rows
 
 
 def _write_once(result: Result, msgs: _Messages, put: Callable[[str, int, Any], None]) -> None:
@@ -163,7 +182,7 @@ def _write_once(result: Result, msgs: _Messages, put: Callable[[str, int, Any], 
     put("/path_marker", stamp, T["visualization_msgs/msg/MarkerArray"](markers=[line]))
 
 
-def _write_rows(result: Result, msgs: _Messages, put, progress) -> None:
+def _write_rows(result: Result, msgs: _Messages, put, put_raw, progress) -> None:
     """Every logged row: /tf, /joint_states, the end-effector, the commands, the signals."""
     import pinocchio as pin
 
@@ -178,11 +197,10 @@ def _write_rows(result: Result, msgs: _Messages, put, progress) -> None:
     gamma = result.block("gamma") if db else np.zeros((len(t), 0))
     true_y = result.true_output()
     seen_y = None if result.truth_is_logged else result.block("y")
-    signals = [(f"/pathfollow/{c}", result[c]) for c in signal_columns(result)]
+    signals = [(f"/pathfollow/{c}", float64_cdr(result[c])) for c in signal_columns(result)]
     tree = arm_tree(robot)
     names = list(robot.arm.joint_names)
     tool_z = _tool_heights(result) if robot.p < 3 else None
-    Float64 = T["std_msgs/msg/Float64"]
     Point = T["geometry_msgs/msg/PointStamped"]
     every = max(1, len(t) // 100)
     for k in range(len(t)):
@@ -209,8 +227,8 @@ def _write_rows(result: Result, msgs: _Messages, put, progress) -> None:
             put("/cmd_vel", stamp, msgs.twist(robot.base.kind, gamma[k]))
         put("/arm_controller/commands", stamp, T["std_msgs/msg/Float64MultiArray"](
             layout=msgs.no_layout, data=u[k]))  # fmt: skip
-        for topic, values in signals:
-            put(topic, stamp, Float64(data=float(values[k])))
+        for topic, cdr in signals:
+            put_raw(topic, stamp, cdr[k].tobytes())
         if progress is not None and k % every == 0:
             progress(k / len(t))
 
