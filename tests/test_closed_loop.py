@@ -76,6 +76,15 @@ def test_hold_error_shrinks_in_proportion_to_the_control_period():
         assert 1.8 < coarse / fine < 2.3, devs  # first order in the period
 
 
+def test_a_slow_control_rate_is_a_slower_loop_not_a_wrong_plant():
+    # at 20 Hz the nominal plant integrates each 50 ms hold in 1 ms steps; in one RK4 step of
+    # 50 ms (as it did) the plant's own error drove example1 off its path in 0.4 s
+    result = run("example1", "control_rate=20", "log_rate=20", "duration=12.0")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    assert summary["cross_track_max_ss"] < 0.01  # the hold's error: 6.6 mm (0.04 at 1 kHz)
+
+
 @pytest.fixture(scope="module")
 def example1():
     return run("example1")

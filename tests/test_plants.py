@@ -112,3 +112,38 @@ def test_the_engine_s_tool_is_the_model_s_at_reset_for_real_arms(scenario, kind)
     np.testing.assert_allclose(back.q, state.q, atol=1e-5)
     y = robot.output_of_tool(*plant.tool_pose())
     np.testing.assert_allclose(y, robot.output(back), atol=1e-3)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_long_hold_is_integrated_in_steps_of_at_most_a_millisecond(kind):
+    from pathfollow.sim.plant import MAX_STEP
+
+    robot = robot_on(kind)
+    state, _ = random_state(robot, np.random.default_rng(3))
+    u_m = np.linspace(-1.0, 1.0, robot.n)
+    gamma_b = np.full(robot.base.delta_b, 0.3)
+    gamma_s = np.full(robot.base.delta_s, 0.2)
+
+    def held(period, pieces):
+        plant = NominalPlant(robot)
+        plant.reset(state)
+        for _ in range(pieces):
+            X = plant.advance(period / pieces, u_m, gamma_b, gamma_s)
+        return X.copy()
+
+    for period, steps in ((0.01, 10), (0.05, 50), (0.0025, 3)):
+        # one advance of the period is its ⌈period / MAX_STEP⌉ RK4 steps, to the bit
+        np.testing.assert_array_equal(held(period, 1), held(period, steps))
+        fine = held(period, 50 * steps)
+        plant = NominalPlant(robot)
+        plant.reset(state)  # one RK4 step of the whole period, as the plant did before
+        single = plant.rk4(plant.state(), period, u_m, gamma_b, gamma_s)
+        split, whole = np.abs(held(period, 1) - fine).max(), np.abs(single - fine).max()
+        # RK4 is of fourth order: k steps over the period err about k⁻⁴ times one step's
+        assert split < max(2.0 * whole / steps**4, 1e-12), (period, split, whole)
+    # up to MAX_STEP, one RK4 step a period (1 kHz runs as before)
+    once = NominalPlant(robot)
+    once.reset(state)
+    np.testing.assert_array_equal(once.advance(MAX_STEP, u_m, gamma_b, gamma_s),
+                                  once.rk4(once.layout.pack(state), MAX_STEP, u_m, gamma_b,
+                                           gamma_s))  # fmt: skip

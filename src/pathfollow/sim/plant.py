@@ -1,4 +1,5 @@
-"""The nominal plant: the controller's own model (eqs. 1, 3, 4), integrated by RK4.
+"""The nominal plant: the controller's own model (eqs. 1, 3, 4), integrated by RK4 in steps of
+at most :data:`MAX_STEP`.
 
 State X = (q, q̇, x_b, θ, ψ); inputs u_m (arm), γ_b (base velocity command, held by the base as
 the Husky's low-level loop does), γ_s (steering rate).
@@ -19,6 +20,13 @@ from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
 from .interface import HeldInputs, check_period, check_scale, checked_state
+
+#: the longest RK4 step [s]: a held period longer than this is ⌈period / MAX_STEP⌉ equal steps
+#: (at 1 kHz and faster, one step a period, as before). One RK4 step of the whole period
+#: misses the held inputs' motion by a part in 10³ of q̇ a period at 10 ms (example1, from a
+#: rest of 0.3 rad/s; against 64 steps), by 2 % at 20 ms and more than the motion itself at
+#: 50 ms, where example1 at 20 Hz "diverged" in 0.4 s: the plant's error, not the step's.
+MAX_STEP = 1e-3
 
 
 @structref.register
@@ -66,6 +74,7 @@ class NominalPlant:
         self.robot = robot
         self.layout = robot.state_layout
         self._dt = math.nan  # the last hold checked (NaN: none yet)
+        self._steps, self._step = 1, math.nan  # its RK4 steps, and their length [s]
         self.failure: str | None = None
         self.notes: list[str] = []  # (the controller's own model: nothing to say)
         check_scale("mass_scale", mass_scale)
@@ -149,17 +158,23 @@ class NominalPlant:
         return self.robot.tool_pose(self.layout.unpack(self._X, copy=False))
 
     def advance(self, dt: float, u_m, gamma_b, gamma_s) -> np.ndarray:
-        """Hold the inputs for dt [s] (one RK4 step); returns X."""
+        """Hold the inputs for dt [s] (RK4 steps of at most :data:`MAX_STEP`, equal, adding
+        up to dt); returns X."""
         if dt != self._dt:
             check_period(dt)
             self._dt = dt
+            self._steps = max(1, math.ceil(dt / MAX_STEP - 1e-9))
+            self._step = dt / self._steps
         u_m, gamma_b, gamma_s = self._inputs.checked(u_m, gamma_b, gamma_s)
         if self._braked:
             gamma_b, gamma_s = self._still
         if self._force is not None:
             self._push_torque(self._X)
-        self._X = self.rk4(self._X, dt, u_m, gamma_b, gamma_s)
-        return self._X
+        X = self._X
+        for _ in range(self._steps):
+            X = self.rk4(X, self._step, u_m, gamma_b, gamma_s)
+        self._X = X
+        return X
 
     def derivative(self, X, u_m, gamma_b, gamma_s) -> np.ndarray:
         """Ẋ for held inputs (and the push, as it was at the last step's start)."""
