@@ -83,6 +83,22 @@ def test_a_bad_step_length_is_refused_and_changes_nothing(robot, path, dt):
     np.testing.assert_array_equal(a.diagnostics, b.diagnostics)
 
 
+@pytest.mark.parametrize("dt", [1.0, 10.0, 1e9])
+def test_a_step_of_a_second_or_more_is_milliseconds_given_for_seconds(robot, path, dt):
+    fresh, used = _controller(robot, path), _controller(robot, path)
+    fresh.step(_good(), 1e-3)
+    used.step(_good(), 1e-3)
+    with pytest.raises(
+        PathfollowError,
+        match=rf"^dt: got {dt!r}; expected the step's length "
+        r"in seconds, less than 1 s \(a control rate above 1 Hz; 1 ms is 0.001\)$",
+    ):
+        used.step(_good(), dt)
+    a, b = fresh.step(_good(), 1e-3), used.step(_good(), 1e-3)
+    np.testing.assert_array_equal(a.diagnostics, b.diagnostics)  # as if never refused
+    assert _controller(robot, path).step(_good(), 0.999).u.shape == a.u.shape  # (just under)
+
+
 @pytest.mark.parametrize("dt", [-1.0, -1e-3, 0.0, float("nan")])
 def test_a_first_step_of_a_bad_length_is_refused(robot, path, dt):
     """(−1 was the unchecked length's sentinel: a first step of −1 s ran.)"""
@@ -383,6 +399,8 @@ def test_the_path_refuses_bad_waypoints_by_name(kwargs, needle):
         ({"duration": 1e-4}, "duration: got 0.0001; expected at least one control period"),
         ({"control_rate": 0.0}, "control_rate: got 0.0"),
         ({"control_rate": np.inf}, "control_rate: got inf"),
+        ({"control_rate": 1.0, "log_rate": 1.0}, "control_rate: got 1.0; expected more than 1 Hz"),
+        ({"control_rate": 0.5, "log_rate": 0.5}, "control_rate: got 0.5; expected more than 1 Hz"),
         ({"log_rate": NAN}, "log_rate: got nan"),
         ({"log_rate": -5.0}, "log_rate: got -5.0"),
         ({"log_rate": 5000.0}, "log_rate: got 5000.0; expected at most control_rate"),

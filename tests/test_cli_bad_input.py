@@ -315,6 +315,12 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("refused", ["--set", "log_rate=300"], {}, "log_rate: got 300; expected control_rate"),
     (
         "refused",
+        ["--set", "control_rate=0.5", "--set", "log_rate=0.5"],
+        {},
+        "control_rate: got 0.5; expected more than 1 Hz (a period under a second) [Hz]",
+    ),
+    (
+        "refused",
         ["--set", "initial.ee_xy=[1e9, 0.0]"],
         {},
         "initial.ee_xy: got [1000000000.0, 0.0]; expected a position within ±1e+06 m",

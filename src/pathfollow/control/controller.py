@@ -28,7 +28,7 @@ from ..path import Path
 from ..path.path import MAX_COORDINATE
 from ..robot.arm import joints_view
 from ..robot.model import MobileManipulator, RobotState, world_from_base
-from ..settings import MAX_MAGNITUDE, expected, is_number, setting
+from ..settings import MAX_MAGNITUDE, MIN_CONTROL_RATE, expected, is_number, setting
 from .constrained import check_work, constrained_work
 from .limits import LimitsConfig, hard_limits, limit_names, needs_holding
 from .loops import (
@@ -909,6 +909,12 @@ def _base_bounds(base, bounds: tuple[float, float]) -> list[float] | None:
 def _check_dt(dt: float) -> None:
     if not is_duration(dt):
         raise MeasurementError(f"dt: got {dt!r}; expected the step's length [s] > 0")
+    if not dt < 1.0 / MIN_CONTROL_RATE:
+        raise MeasurementError(
+            f"dt: got {dt!r}; expected the step's length in seconds, less than "
+            f"{1.0 / MIN_CONTROL_RATE:g} s (a control rate above {MIN_CONTROL_RATE:g} Hz; 1 ms "
+            "is 0.001)"
+        )  # fmt: skip
 
 
 def _reference(config: ControllerConfig, path: Path) -> Reference:

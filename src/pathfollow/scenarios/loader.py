@@ -31,6 +31,7 @@ from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
 from ..settings import (
     EXPECTED,
+    MIN_CONTROL_RATE,
     SCALAR,
     expected,
     from_scenario,
@@ -587,6 +588,9 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     """What no key can say alone: rates, durations and times that fit each other."""
     top, se = values[""], values["sensing"]
     rate, duration = top["control_rate"], top["duration"]
+    if not rate > MIN_CONTROL_RATE:
+        raise ScenarioError(f"control_rate: got {shown(rate)}; expected more than "
+                            f"{MIN_CONTROL_RATE:g} Hz (a period under a second) [Hz]")  # fmt: skip
     period = 1.0 / rate
     if duration < period * (1 - 1e-9):
         raise ScenarioError(f"duration: got {shown(duration)}; expected at least one control "

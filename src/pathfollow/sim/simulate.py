@@ -26,6 +26,7 @@ from ..compiled import bind
 from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
 from ..errors import ConfigError
 from ..robot.model import RobotState
+from ..settings import MIN_CONTROL_RATE
 from .disturbance import DisturbanceConfig, Disturbances
 from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
@@ -149,6 +150,9 @@ def simulate(
             raise ConfigError(arg, value, "expected a positive number", repr(value))
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(arg, value, "expected a positive number", repr(value))
+    if not control_rate > MIN_CONTROL_RATE:
+        raise ConfigError("control_rate", control_rate, f"expected more than {MIN_CONTROL_RATE:g} "
+                          "Hz (a period under a second)", repr(control_rate))  # fmt: skip
     if log_rate > control_rate * (1 + 1e-9):
         raise ConfigError(
             "log_rate",
