@@ -235,3 +235,14 @@ def test_compile_loads_or_builds_every_kernel_and_says_so():
     assert code == 0, err
     assert out.startswith("pathfollow: kernels compiled and cached in ")
     assert cli("compile", "--quiet")[:2] == (0, "")
+
+
+def test_a_run_that_stays_put_reports_no_negative_zero_laps(tmp_path):
+    out = tmp_path / "run"
+    # asked for no speed, the output backs up by micrometres while it closes in on the path
+    code, text, err = cli("simulate", "panda-omni", "--out", str(out), "--set", "duration=15.0",
+                          "--set", "controller.speed=0.0")  # fmt: skip
+    assert code == 0, err
+    laps = json.loads((out / "summary.json").read_text())["laps"]
+    assert -0.005 < laps < 0.0  # (what the line rounds)
+    assert " 0.00 laps;" in text and "-0.00" not in text, text

@@ -302,7 +302,8 @@ def _report(result, out) -> None:
     print(
         f"{s['scenario']}: {s['termination']}; after {s['settle_s']:g} s cross-track max "
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
-        f" {s['laps']:.2f} laps; {s['simulated_s']:g} of {s['duration_s']:g} s simulated;"
+        f" {round(s['laps'], 2) + 0.0:.2f} laps; {s['simulated_s']:g} of {s['duration_s']:g} s"
+        " simulated;"
         f" wrote {out}/"
     )
     if not result.truth_is_logged and s["estimate_error_max_ss"] is not None:
