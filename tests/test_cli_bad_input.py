@@ -317,7 +317,7 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         "refused",
         ["--set", "control_rate=0.5", "--set", "log_rate=0.5"],
         {},
-        "control_rate: got 0.5; expected more than 1 Hz (a period under a second) [Hz]",
+        "control_rate: got 0.5; expected more than 1 Hz (a period under a second)",
     ),
     (
         "refused",

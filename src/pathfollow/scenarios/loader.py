@@ -590,7 +590,7 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     rate, duration = top["control_rate"], top["duration"]
     if not rate > MIN_CONTROL_RATE:
         raise ScenarioError(f"control_rate: got {shown(rate)}; expected more than "
-                            f"{MIN_CONTROL_RATE:g} Hz (a period under a second) [Hz]")  # fmt: skip
+                            f"{MIN_CONTROL_RATE:g} Hz (a period under a second)")  # fmt: skip
     period = 1.0 / rate
     if duration < period * (1 - 1e-9):
         raise ScenarioError(f"duration: got {shown(duration)}; expected at least one control "
