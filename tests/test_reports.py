@@ -100,3 +100,24 @@ def test_a_slowdown_of_a_few_instants_is_not_reported_as_zero_percent():
     result.data[3:60, slowed] = 1.0  # 57 of them: a share that rounds as it is
     line = next(d for d in result.diagnosis() if "slowed the output" in d)
     assert f"in {5700 / rows:.0f} % of the logged instants" in line, line
+
+
+def test_a_diff_drive_base_that_waits_with_its_tool_on_the_axle_says_so():
+    result = run_scenario(load_scenario("example1", ["duration=2"]))
+    assert result.robot.base.kind == "diff-drive"
+    col = {name: result.columns.index(name) for name in
+           ("speed_limited", "binding_limit", "eta2", "sigma_min_base")}  # fmt: skip
+    result.data[:, col["speed_limited"]] = 0.0
+    result.data[-50:, col["speed_limited"]] = 1.0  # the output waits for the last 50 rows
+    result.data[-50:, col["binding_limit"]] = 0.0
+    result.data[-1, col["eta2"]] = 0.0
+    result.data[-50:, col["sigma_min_base"]] = 3e-4  # (the gantry on its axle's figure)
+
+    def line():
+        return next(d for d in result.diagnosis() if "slowed the output" in d)
+
+    assert "at the end the output waits on the path" in line()
+    assert "σ_min of β's base columns 0.0003: the tool near the line of its axle" in line()
+    assert "mount the arm ahead of the axle" in line()
+    result.data[-50:-20, col["sigma_min_base"]] = 0.2  # most of the wait away from the axle
+    assert "axle" not in line()

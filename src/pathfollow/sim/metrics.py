@@ -23,6 +23,10 @@ from .result import Result
 CROSS_TRACK_LARGE = 0.015
 #: a steady rms speed error above this is reported in the diagnosis [m/s]
 SPEED_ERROR_LARGE = 0.01
+#: a diff-drive base whose output waits on the path with σ_min of β's base columns below this
+#: (the tool near the line of its axle) can move the tool only along its heading: the
+#: diagnosis says so (a gantry mounted on the axle waited at 0.0003; 0.2 m ahead, 0.20)
+AXLE_LINE_SIGMA = 0.01
 
 
 class _Truth(NamedTuple):
@@ -304,7 +308,25 @@ def _slowdown(result: Result) -> str | None:
     if slowed[-1] and abs(result["eta2"][-1]) < 1e-3 <= abs(result["eta2_ref"][-1]):
         line += (f"; at the end the output waits on the path at η1 = {eta[-1]:.3f} m, held "
                  "by that limit")  # fmt: skip
+        line += _on_the_axle(result, slowed)
     return line
+
+
+def _on_the_axle(result: Result, slowed: np.ndarray) -> str:
+    """Why a diff-drive base does not carry the tool on: over the stretch at the end where the
+    output waits, the base's columns of β are all but one direction (σ_min, median), the tool
+    near the line of the axle, where turning moves it along the heading only."""
+    if result.robot.base.kind != "diff-drive":
+        return ""
+    start = len(slowed) - int(np.argmin(slowed[::-1])) if not slowed.all() else 0
+    sigma = float(np.median(result["sigma_min_base"][start:]))
+    if not sigma < AXLE_LINE_SIGMA:
+        return ""
+    return (
+        f"; there the base moves the tool along its heading only (σ_min of β's base "
+        f"columns {sigma:.2g}: the tool near the line of its axle), and the arm alone "
+        "cannot take it on: mount the arm ahead of the axle (robot.mount; docs/robots.md)"
+    )
 
 
 def _passed_limits(result: Result) -> list[str]:
