@@ -156,3 +156,16 @@ def test_disturbance_config_checks_its_fields():
         DisturbanceConfig(push_interval=[1, 2])
     with pytest.raises(ValueError, match="hold_base"):
         DisturbanceConfig(hold_base=[2, 2])
+
+
+def test_a_run_that_a_push_breaks_says_it_was_the_push():
+    # a meganewton on the tool: the state is not finite within milliseconds
+    result = run_scenario(load_scenario("panda-omni", [
+        "duration=3.0", "disturbance.push=[0.0, 0.0, 1e6]", "disturbance.push_interval=[1.0, 1.1]",
+    ]))  # fmt: skip
+    summary = result.summary()
+    assert summary["termination"] != "completed"
+    line = next(d for d in summary["diagnosis"] if "push" in d)
+    assert line == ("it stopped during the push of 1e+06 N on the end-effector over [1, 1.1] s "
+                    "(disturbance.push), which the controller is not told of")  # fmt: skip
+    assert summary["diagnosis"].index(line) == 1  # right after how it stopped

@@ -312,6 +312,24 @@ def _slowdown(result: Result) -> str | None:
     return line
 
 
+def _pushed(result: Result) -> str | None:
+    """For a run that stopped early while the disturbance's push acted (or within a second
+    of its end): the push, which the controller was not told of."""
+    dist = result.disturbance
+    if dist is None or dist.push is None or dist.push_interval is None or not len(result.t):
+        return None
+    t0, t1 = dist.push_interval
+    end = float(result.t[-1])
+    if not t0 <= end <= t1 + 1.0:
+        return None
+    force = float(np.linalg.norm(dist.push))
+    return (
+        f"it stopped {'during' if end <= t1 else 'after'} the push of {force:.3g} N on the "
+        f"end-effector over [{t0:g}, {t1:g}] s (disturbance.push), which the controller is "
+        "not told of"
+    )
+
+
 def _on_the_axle(result: Result, slowed: np.ndarray) -> str:
     """Why a diff-drive base does not carry the tool on: over the stretch at the end where the
     output waits, the base's columns of β are all but one direction (σ_min, median), the tool
@@ -414,6 +432,9 @@ def diagnosis(result: Result) -> list[str]:
     out = []
     if result.termination != "completed":
         out.append(f"stopped early: {result.termination}")
+        pushed = _pushed(result)
+        if pushed:
+            out.append(pushed)
     out.extend(result.notes)
     if not len(result.t):
         return out
