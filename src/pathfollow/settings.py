@@ -175,10 +175,3 @@ def check_settings(config: Any, skip: tuple[str, ...] = ()) -> None:
             continue
         if not SCALAR[s.kind](value):
             raise ConfigError(f.name, value, f"expected {expected(EXPECTED[s.kind], value)}")
-
-
-#: the slowest control rate taken [Hz] (exclusive): a period of a second or more is no
-#: sampled-data loop for an arm (the dynamic extension's ρ is −10/s, the barriers' rate
-#: 10/s; example1 at 10 Hz is 79 mm off its path already), and a step's dt of 1 or 10 is
-#: most often milliseconds given for seconds
-MIN_CONTROL_RATE = 1.0

@@ -28,7 +28,7 @@ from ..path import Path
 from ..path.path import MAX_COORDINATE
 from ..robot.arm import joints_view
 from ..robot.model import MobileManipulator, RobotState, world_from_base
-from ..settings import MAX_MAGNITUDE, MIN_CONTROL_RATE, expected, is_number, setting
+from ..settings import MAX_MAGNITUDE, expected, is_number, setting
 from .constrained import check_work, constrained_work
 from .limits import LimitsConfig, hard_limits, limit_names, needs_holding
 from .loops import (
@@ -904,6 +904,14 @@ def _base_bounds(base, bounds: tuple[float, float]) -> list[float] | None:
     if base.delta_b == 0:
         return None
     return [bounds[1] if "rad" in name else bounds[0] for name in base.spec.gamma_names]
+
+
+#: the slowest control rate taken [Hz] (exclusive; :func:`_check_dt`, and
+#: :func:`pathfollow.sim.simulate.check_control_rate` for a run): a period of a second or more
+#: is no sampled-data loop for an arm (the dynamic extension's ρ is −10/s, the barriers' rate
+#: 10/s; example1 at 10 Hz is 79 mm off its path already), and a dt of 1 or 10 is most often
+#: milliseconds given for seconds
+MIN_CONTROL_RATE = 1.0
 
 
 def _check_dt(dt: float) -> None:

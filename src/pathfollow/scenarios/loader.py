@@ -31,7 +31,6 @@ from ..robot import Base, MobileManipulator, Mount, RobotState, make_robot
 from ..robot.model import world_from_base
 from ..settings import (
     EXPECTED,
-    MIN_CONTROL_RATE,
     SCALAR,
     expected,
     from_scenario,
@@ -42,7 +41,7 @@ from ..settings import (
 from ..sim.disturbance import DisturbanceConfig
 from ..sim.mujoco_plant import PlantConfig, check_base_mass, check_timestep
 from ..sim.sensing import SensingConfig
-from ..sim.simulate import MAX_CONTROL_STEPS
+from ..sim.simulate import MAX_CONTROL_STEPS, check_control_rate
 
 # key -> (kind, default, meaning), kinds as in pathfollow.settings.EXPECTED: the keys that no
 # configuration dataclass declares (those follow, from CONFIGS)
@@ -588,9 +587,10 @@ def _check_together(values: dict[str, dict[str, Any]]) -> None:
     """What no key can say alone: rates, durations and times that fit each other."""
     top, se = values[""], values["sensing"]
     rate, duration = top["control_rate"], top["duration"]
-    if not rate > MIN_CONTROL_RATE:
-        raise ScenarioError(f"control_rate: got {shown(rate)}; expected more than "
-                            f"{MIN_CONTROL_RATE:g} Hz (a period under a second)")  # fmt: skip
+    try:
+        check_control_rate(rate)
+    except ConfigError as exc:
+        raise scenario_error(exc, "") from None
     period = 1.0 / rate
     if duration < period * (1 - 1e-9):
         raise ScenarioError(f"duration: got {shown(duration)}; expected at least one control "

@@ -23,10 +23,15 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ..compiled import bind
-from ..control.controller import Controller, ControllerState, Measurement, MeasurementError
+from ..control.controller import (
+    MIN_CONTROL_RATE,
+    Controller,
+    ControllerState,
+    Measurement,
+    MeasurementError,
+)
 from ..errors import ConfigError
 from ..robot.model import RobotState
-from ..settings import MIN_CONTROL_RATE
 from .disturbance import DisturbanceConfig, Disturbances
 from .interface import ContinuousPlant, Plant
 from .plant import NominalPlant
@@ -121,6 +126,13 @@ MAX_CONTROL_STEPS = 100_000_000
 or more of computing; a larger product of duration and control_rate is a typo, not a run."""
 
 
+def check_control_rate(rate: float) -> None:
+    """Refuse a control rate of :data:`MIN_CONTROL_RATE` or less (a :class:`ConfigError`)."""
+    if not rate > MIN_CONTROL_RATE:
+        raise ConfigError("control_rate", rate, f"expected more than {MIN_CONTROL_RATE:g} Hz "
+                          "(a period under a second)", repr(rate))  # fmt: skip
+
+
 def simulate(
     controller: Controller,
     initial: RobotState,
@@ -150,9 +162,7 @@ def simulate(
             raise ConfigError(arg, value, "expected a positive number", repr(value))
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(arg, value, "expected a positive number", repr(value))
-    if not control_rate > MIN_CONTROL_RATE:
-        raise ConfigError("control_rate", control_rate, f"expected more than {MIN_CONTROL_RATE:g} "
-                          "Hz (a period under a second)", repr(control_rate))  # fmt: skip
+    check_control_rate(control_rate)
     if log_rate > control_rate * (1 + 1e-9):
         raise ConfigError(
             "log_rate",
