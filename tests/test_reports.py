@@ -121,3 +121,20 @@ def test_a_diff_drive_base_that_waits_with_its_tool_on_the_axle_says_so():
     assert "mount the arm ahead of the axle" in line()
     result.data[-50:-20, col["sigma_min_base"]] = 0.2  # most of the wait away from the axle
     assert "axle" not in line()
+
+
+def test_a_run_that_breaks_before_reaching_its_path_names_the_approach_speed():
+    # the paper robot, its base unbounded, 4.5 m off: the transversal law asks for 4.5 m at
+    # once, the arm stretches into rank loss and the output runs away within 0.2 s
+    far = ["initial.ee_xy=[6.0, 0.0]", "duration=2.0"]
+    summary = run_scenario(load_scenario("example1", far)).summary()
+    assert summary["termination"].startswith("diverged at t = ")
+    line = summary["diagnosis"][1]  # right after how it stopped
+    assert line.startswith("it stopped before its output came near its path: it started 4.5 m ")
+    assert "controller.approach_speed = 0 (off)" in line
+    # with an approach speed the same start closes in at that speed, and says nothing of it
+    summary = run_scenario(
+        load_scenario("example1", [*far, "controller.approach_speed=0.2"])
+    ).summary()
+    assert summary["termination"] == "completed"
+    assert not any("came near its path" in line for line in summary["diagnosis"])

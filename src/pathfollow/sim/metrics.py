@@ -330,6 +330,28 @@ def _pushed(result: Result) -> str | None:
     )
 
 
+def _far_start(result: Result) -> str | None:
+    """For a run that stopped early before its output ever came near its path (within
+    :data:`CROSS_TRACK_LARGE`): how far off it started, and, with no approach speed, that
+    the transversal law asked for that whole distance at once (eq. 26's poles on ξ1: the
+    paper robot, its base unbounded, stretched its arm into rank loss from 4.5 m off)."""
+    if result.termination == "completed" or not len(result.t):
+        return None
+    cross = true_cross_track(result)
+    cross = cross[np.isfinite(cross)]
+    if not cross.size or cross.min() <= CROSS_TRACK_LARGE:
+        return None
+    line = (f"it stopped before its output came near its path: it started {cross[0]:.3g} m "
+            f"off it and came no closer than {cross.min():.3g} m")  # fmt: skip
+    speed = result.config.approach_speed
+    if speed > 0.0:
+        return line + f", closing in at controller.approach_speed = {speed:g} m/s"
+    return line + (
+        "; with controller.approach_speed = 0 (off) the transversal law asks for that whole "
+        "distance at once: set it (e.g. 0.1 m/s) to close in at that speed, or start nearer"
+    )
+
+
 def _on_the_axle(result: Result, slowed: np.ndarray) -> str:
     """Why a diff-drive base does not carry the tool on: over the stretch at the end where the
     output waits, the base's columns of β are all but one direction (σ_min, median), the tool
@@ -435,6 +457,9 @@ def diagnosis(result: Result) -> list[str]:
         pushed = _pushed(result)
         if pushed:
             out.append(pushed)
+        far = _far_start(result)
+        if far:
+            out.append(far)
     out.extend(result.notes)
     if not len(result.t):
         return out
