@@ -1,6 +1,7 @@
 """What a run reports: a failing run says when and why; the animation of a run."""
 
 import json
+import math
 
 import pytest
 
@@ -132,9 +133,29 @@ def test_a_run_that_breaks_before_reaching_its_path_names_the_approach_speed():
     line = summary["diagnosis"][1]  # right after how it stopped
     assert line.startswith("it stopped before its output came near its path: it started 4.5 m ")
     assert "controller.approach_speed = 0 (off)" in line
-    # with an approach speed the same start closes in at that speed, and says nothing of it
+    # with an approach speed the same start closes in at that speed, and says so
     summary = run_scenario(
         load_scenario("example1", [*far, "controller.approach_speed=0.2"])
     ).summary()
     assert summary["termination"] == "completed"
-    assert not any("came near its path" in line for line in summary["diagnosis"])
+    line = next(d for d in summary["diagnosis"] if "came near its path" in d)
+    assert line.startswith("its output never came near its path: it started 4.5 m off it")
+    assert line.endswith(
+        "still closing in at controller.approach_speed = 0.2 m/s when the run ended"
+    )
+
+
+def test_a_run_whose_path_is_below_the_reach_says_it_never_came_near_and_waits_off_it():
+    # TIAGo's loop 0.3 m under the floor: the chain's length reaches it, the limits do not
+    # (its tool goes no lower than 0.044 m), so the run starts, and its output waits off it
+    angle = [2 * math.pi * k / 12 for k in range(13)]
+    low = [[round(1.5 * math.cos(a), 6), round(math.sin(a), 6), -0.3] for a in angle]
+    result = run_scenario(load_scenario("tiago", [
+        f"path.waypoints={low}", "duration=12.0", "limits.wait_out_of_reach=true",
+    ]))  # fmt: skip
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    near = next(d for d in summary["diagnosis"] if "never came near its path" in d)
+    assert near.startswith("its output never came near its path: it started 0.925 m off it")
+    slowed = next(d for d in summary["diagnosis"] if "slowed the output" in d)
+    assert " m off its path at η1 = " in slowed and "waits on the path" not in slowed

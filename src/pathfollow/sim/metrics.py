@@ -306,8 +306,10 @@ def _slowdown(result: Result) -> str | None:
             f"logged instants, first at η1 = {eta[first]:.3f} m (t = {t[first]:.2f} s); the "
             f"binding limit most of that time: {name}")  # fmt: skip
     if slowed[-1] and abs(result["eta2"][-1]) < 1e-3 <= abs(result["eta2_ref"][-1]):
-        line += (f"; at the end the output waits on the path at η1 = {eta[-1]:.3f} m, held "
-                 "by that limit")  # fmt: skip
+        off = float(true_cross_track(result)[-1])
+        where = "on the path" if off <= CROSS_TRACK_LARGE else f"{off:.3g} m off its path"
+        line += (f"; at the end the output waits {where} at η1 = {eta[-1]:.3f} m, held by "
+                 "that limit")  # fmt: skip
         line += _on_the_axle(result, slowed)
     return line
 
@@ -331,25 +333,36 @@ def _pushed(result: Result) -> str | None:
 
 
 def _far_start(result: Result) -> str | None:
-    """For a run that stopped early before its output ever came near its path (within
-    :data:`CROSS_TRACK_LARGE`): how far off it started, and, with no approach speed, that
-    the transversal law asked for that whole distance at once (eq. 26's poles on ξ1: the
-    paper robot, its base unbounded, stretched its arm into rank loss from 4.5 m off)."""
-    if result.termination == "completed" or not len(result.t):
+    """For a run whose output never came near its path (within :data:`CROSS_TRACK_LARGE`):
+    how far off it started and how close it came. A run that stopped early so, with no
+    approach speed, also hears that the transversal law asked for that whole distance at
+    once (eq. 26's poles on ξ1: the paper robot, its base unbounded, stretched its arm into
+    rank loss from 4.5 m off); a run still closing in at its approach speed hears that."""
+    if not len(result.t):
         return None
     cross = true_cross_track(result)
-    cross = cross[np.isfinite(cross)]
-    if not cross.size or cross.min() <= CROSS_TRACK_LARGE:
+    finite = np.isfinite(cross)
+    if not finite.any() or cross[finite].min() <= CROSS_TRACK_LARGE:
         return None
-    line = (f"it stopped before its output came near its path: it started {cross[0]:.3g} m "
-            f"off it and came no closer than {cross.min():.3g} m")  # fmt: skip
+    k = int(np.argmin(np.where(finite, cross, np.inf)))
+    came = (f"it started {cross[finite][0]:.3g} m off it and came no closer than "
+            f"{cross[k]:.3g} m")  # fmt: skip
     speed = result.config.approach_speed
-    if speed > 0.0:
-        return line + f", closing in at controller.approach_speed = {speed:g} m/s"
-    return line + (
-        "; with controller.approach_speed = 0 (off) the transversal law asks for that whole "
-        "distance at once: set it (e.g. 0.1 m/s) to close in at that speed, or start nearer"
-    )
+    if result.termination != "completed":
+        line = "it stopped before its output came near its path: " + came
+        if speed > 0.0:
+            return line + f", closing in at controller.approach_speed = {speed:g} m/s"
+        return line + (
+            "; with controller.approach_speed = 0 (off) the transversal law asks for that "
+            "whole distance at once: set it (e.g. 0.1 m/s) to close in at that speed, or "
+            "start nearer"
+        )
+    line = (f"its output never came near its path: {came} (at t = {result.t[k]:.2f} s, "
+            f"η1 = {result['eta1'][k]:.3f} m)")  # fmt: skip
+    if speed > 0.0 and k >= len(cross) - max(2, len(cross) // 100):
+        line += (f", still closing in at controller.approach_speed = {speed:g} m/s when the "
+                 "run ended")  # fmt: skip
+    return line
 
 
 def _on_the_axle(result: Result, slowed: np.ndarray) -> str:
@@ -457,9 +470,9 @@ def diagnosis(result: Result) -> list[str]:
         pushed = _pushed(result)
         if pushed:
             out.append(pushed)
-        far = _far_start(result)
-        if far:
-            out.append(far)
+    far = _far_start(result)
+    if far:
+        out.append(far)
     out.extend(result.notes)
     if not len(result.t):
         return out
