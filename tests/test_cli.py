@@ -246,3 +246,16 @@ def test_a_run_that_stays_put_reports_no_negative_zero_laps(tmp_path):
     laps = json.loads((out / "summary.json").read_text())["laps"]
     assert -0.005 < laps < 0.0  # (what the line rounds)
     assert " 0.00 laps;" in text and "-0.00" not in text, text
+
+
+def test_a_run_on_an_open_path_reports_metres_along_it_not_laps(tmp_path):
+    out = tmp_path / "run"
+    line = "path.waypoints=[[1.5, 0.0, 0.65], [1.5, 1.0, 0.65], [1.5, 2.0, 0.65]]"
+    code, text, err = cli("simulate", "example1", "--out", str(out), "--set", line,
+                          "--set", "path.closed=false", "--set", "path.frame='rotation-minimizing'",
+                          "--set", "duration=5.0")  # fmt: skip
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    along = summary["eta1_final"] - summary["eta1_initial"]
+    assert 0.45 < along < 0.55  # 5 s at 0.1 m/s
+    assert f" {along:.2f} m of the path's 2.00 m;" in text and "laps" not in text, text

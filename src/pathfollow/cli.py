@@ -293,6 +293,17 @@ def _sweep_progress(total: int, quiet: bool) -> Callable[[int, int, int], None] 
     return show
 
 
+def _travelled(result, s: dict) -> str:
+    """How far the output went: laps of a closed path, metres along an open one (which has
+    no laps: summary.json's ``laps`` is 0 there), of its length."""
+    if result.path.closed:
+        return f"{round(s['laps'], 2) + 0.0:.2f} laps"
+    if s["eta1_final"] is None or s["eta1_initial"] is None:
+        return f"0.00 m of the path's {s['path_length']:.2f} m"
+    along = round(s["eta1_final"] - s["eta1_initial"], 2) + 0.0
+    return f"{along:.2f} m of the path's {s['path_length']:.2f} m"
+
+
 def _report(result, out) -> None:
     s = result.summary()
 
@@ -302,7 +313,7 @@ def _report(result, out) -> None:
     print(
         f"{s['scenario']}: {s['termination']}; after {s['settle_s']:g} s cross-track max "
         f"{mm(s['cross_track_max_ss'])} mm, speed error rms {mm(s['speed_error_rms_ss'])} mm/s;"
-        f" {round(s['laps'], 2) + 0.0:.2f} laps; {s['simulated_s']:g} of {s['duration_s']:g} s"
+        f" {_travelled(result, s)}; {s['simulated_s']:g} of {s['duration_s']:g} s"
         " simulated;"
         f" wrote {out}/"
     )
