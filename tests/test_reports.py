@@ -141,7 +141,7 @@ def test_a_run_that_breaks_before_reaching_its_path_names_the_approach_speed():
     line = next(d for d in summary["diagnosis"] if "came near its path" in d)
     assert line.startswith("its output never came near its path: it started 4.5 m off it")
     assert line.endswith(
-        "still closing in at controller.approach_speed = 0.2 m/s when the run ended"
+        "still closing in when the run ended (at controller.approach_speed = 0.2 m/s)"
     )
 
 

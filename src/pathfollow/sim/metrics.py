@@ -359,9 +359,10 @@ def _far_start(result: Result) -> str | None:
         )
     line = (f"its output never came near its path: {came} (at t = {result.t[k]:.2f} s, "
             f"η1 = {result['eta1'][k]:.3f} m)")  # fmt: skip
-    if speed > 0.0 and k >= len(cross) - max(2, len(cross) // 100):
-        line += (f", still closing in at controller.approach_speed = {speed:g} m/s when the "
-                 "run ended")  # fmt: skip
+    if k >= len(cross) - max(2, len(cross) // 100):  # its closest at the end
+        line += ", still closing in when the run ended"
+        if speed > 0.0:
+            line += f" (at controller.approach_speed = {speed:g} m/s)"
     return line
 
 
