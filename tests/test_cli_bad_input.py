@@ -249,6 +249,34 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "m from the arm's first joint, and the tool is never more than 1.09 m from that joint",
     ),
+    # within the chain's length but not the joint limits' (control/reach.py): TIAGo's loop
+    # 0.3 m under the floor, its tool no lower than 0.044 m (the output wandered 0.34-0.96 m
+    # off it), and a circle 0.5 m under the fixed Panda's base
+    (
+        "refused",
+        [
+            "tiago",
+            "--set",
+            "path.waypoints=[[1.5, 0, -0.3], [0, 1, -0.3], [-1.5, 0, -0.3], [0, -1, -0.3], "
+            "[1.5, 0, -0.3]]",
+        ],
+        {},
+        "path.waypoints: no point of the path is in the arm's reach: the path runs everywhere "
+        "below the heights the tool takes inside the joint limits (less their margins): its "
+        "highest point, at λ = ",
+    ),
+    (
+        "refused",
+        [
+            "panda-fixed",
+            "--set",
+            "path.waypoints=[[0.05, 0, -0.5], [0, 0.05, -0.5], [-0.05, 0, -0.5], "
+            "[0, -0.05, -0.5], [0.05, 0, -0.5]]",
+        ],
+        {},
+        "path.waypoints: no point of the path is in the arm's reach: no posture inside the joint "
+        "limits (less their margins) found brings the tool closer than 0.1",
+    ),
     # values that were accepted and led to nonsense
     (
         "refused",

@@ -148,13 +148,22 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
     assert s["base_limit_violation_max"] == 0.0
 
 
-def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp_path):
+def test_barriers_that_cannot_be_held_are_held_as_nearly_as_the_inputs_allow(tmp_path, monkeypatch):
     """A fixed arm on a path it cannot reach: within 3 s the barriers and the input bounds
     cannot all be met (27 periods of the UR3's ellipse). On SO-100's S, stage 4 dropped the
     barriers, and the path's penalties drove the wrist to 26 rad/s past its limit within a
     step; the barriers softened (slack rows) brake as hard as the inputs allow, and no limit
     is passed. (SO-100's S is now refused at the start: none of its points is within the
-    arm's reach.)"""
+    arm's reach; the UR3's ellipse is too, no posture inside its limits coming within 113 mm
+    of it, so the start's reach check is told here that it is in reach, to drive the QP
+    there.)"""
+    from pathfollow.control import controller as module
+    from pathfollow.control.reach import Reach
+
+    def in_reach(robot, path, base, q, lower, upper):
+        return Reach(0.0, 0.0, np.zeros(3), q, np.nan, np.nan)
+
+    monkeypatch.setattr(module, "nearest_reach", in_reach)
     result, s = _first_seconds(tmp_path, "ur3", "fixed", "out-of-reach", 3.0)
     assert s["termination"] == "completed"
     assert (result["limit_stage"] == 4).any()  # the case: barriers infeasible

@@ -47,6 +47,7 @@ from .obstacles import (
     path_blocked,
     robot_distances,
 )
+from .reach import nearest_reach
 from .redundancy import CARRY_SPEED_RATIO, Limits
 from .robust import robust_parameters
 from .step import (
@@ -715,7 +716,7 @@ class Controller:
                     "against gravity (each joint's |G_i(q)| over its bound's effort): the hard "
                     "input limits cannot keep it from falling past its velocity limits",
                 )  # fmt: skip
-        self._check_reach(np.asarray(state.base, dtype=float))
+        self._check_reach(np.asarray(state.base, dtype=float), q)
         far = np.abs(np.asarray(state.base, dtype=float)[:2]) > MAX_COORDINATE
         if far.any():
             raise ConfigError("initial.base", list(state.base[:2]), "expected a position within "
@@ -734,7 +735,7 @@ class Controller:
                     "prism or an arm capsule): move it or the start",
                 )  # fmt: skip
 
-    def _check_reach(self, base: np.ndarray) -> None:
+    def _check_reach(self, base: np.ndarray, q: np.ndarray) -> None:
         """Refuse a path no point of which the tool can reach (ConfigError "path"): on a
         wheeled base, one everywhere higher or lower than the arm's reach from its first
         joint (the base moves in the plane: only height can be out of reach); on a fixed
@@ -758,6 +759,7 @@ class Controller:
         distance = np.linalg.norm(offset, axis=1) if fixed else np.abs(offset[:, 2])
         k = int(np.argmin(distance))
         if distance[k] <= bound + spacing + REACH_TOLERANCE:
+            self._check_reach_in_limits(base, q)
             return
         where = (f"{distance[k]:.3g} m from the arm's first joint" if fixed else
                  f"{distance[k]:.3g} m {'above' if offset[k, 2] > 0 else 'below'} the arm's "
@@ -770,6 +772,37 @@ class Controller:
             f"added up){'' if fixed else ' whatever the base does'}: move the path, or the "
             "arm's mount (robot.mount), or set limits.wait_out_of_reach = true to have the arm "
             "wait at the nearest point it can hold",
+        )  # fmt: skip
+
+    def _check_reach_in_limits(self, base: np.ndarray, q: np.ndarray) -> None:
+        """Refuse a path that the chain's length reaches but the joints' hard position
+        limits (less their margins) do not (:func:`~pathfollow.control.reach.nearest_reach`:
+        a search of the postures inside them; on a wheeled base, of the tool's height)."""
+        hard = self.hard_limits
+        if not hard.enabled:
+            return
+        found = nearest_reach(self.robot, self.path, base, q, hard.q_lower, hard.q_upper)
+        if found.distance <= 0.0:
+            return
+        point = np.array2string(found.point, precision=3)
+        if self.robot.base.kind == "fixed":
+            where = (f"no posture inside the joint limits (less their margins) found brings "
+                     f"the tool closer than {found.distance:.3g} m to the path (at λ = "
+                     f"{found.lam:.3g} m, {point})")  # fmt: skip
+        else:
+            above = found.point[2] > found.highest
+            side, its, tool = ("above", "lowest", found.highest) if above else (
+                "below", "highest", found.lowest)  # fmt: skip
+            where = (f"the path runs everywhere {side} the heights the tool takes inside the "
+                     f"joint limits (less their margins): its {its} point, at λ = "
+                     f"{found.lam:.3g} m ({point}), is {found.distance:.3g} m {side} the "
+                     f"{'highest' if above else 'lowest'} the tool was found to come to "
+                     f"({tool:.3g} m over the ground)")  # fmt: skip
+        raise ConfigError(
+            "path", shown_value="",
+            detail=f"no point of the path is in the arm's reach: {where}: move the path, or "
+            "the arm's mount (robot.mount), or set limits.wait_out_of_reach = true to have the "
+            "arm wait at the nearest point it can hold",
         )  # fmt: skip
 
     def _run_law(self, evaluation: bool, m: Measurement | RobotState,

@@ -1,0 +1,185 @@
+"""How close the tool can come to a path inside the joints' hard position limits.
+
+The controller refuses a path no point of which the tool can reach (:meth:`Controller.
+_check_reach`). A first test, :meth:`~pathfollow.robot.arm.Arm.reach`, bounds the tool's
+distance from the first joint by the chain's length at every posture: it never refuses a
+path the arm might reach, but it passes paths the joint limits keep out of reach (TIAGo's
+loop 0.3 m under the floor: within the chain's 1.37 m of its torso, but its tool goes no lower
+than 0.044 m with the torso at its lower bound; the output wandered 0.34-0.96 m off that
+path for the whole run). This module searches the postures inside the limits (less their
+margins, where the barriers keep the joints):
+
+* on a wheeled base, the tool's height: the base moves in the plane and turns, so a path is
+  in reach wherever its height is one the tool takes at some posture (the range of z(q)
+  over the box of limits, from local searches);
+* on a fixed base, the distance itself: min over (q, λ) of |y(q) − σ(λ)|.
+
+The search is local (L-BFGS-B from several starts: the start posture first, then the middle
+of the limits and seeded random postures), so what it finds is a distance some posture
+attains: the path is refused only when no start found one within :data:`TOLERANCE`. A start
+already at a height of the path (wheeled), or near it (fixed), needs no search. Gravity and
+the input bounds are not counted (an arm that cannot hold itself where it reaches waits at
+the nearest point it can hold: ``limits.wait_out_of_reach``)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+#: a path's nearest point must be farther than this [m] from every posture found to be
+#: refused
+TOLERANCE = 2e-3
+#: random starts besides the start posture and the middle of the limits (seeded)
+RANDOM_STARTS = 12
+#: path samples the distance is measured on before each local search refines λ
+SAMPLES = 400
+
+
+class Reach(NamedTuple):
+    """The nearest the tool was found to come to the path: the distance [m], the path's
+    parameter λ [m] there and that point, the posture q, and the tool's height range [m]
+    (wheeled bases; NaN on a fixed one)."""
+
+    distance: float
+    lam: float
+    point: np.ndarray
+    q: np.ndarray
+    lowest: float
+    highest: float
+
+
+def nearest_reach(robot, path, base: np.ndarray, q_start: np.ndarray, lower: np.ndarray,
+                  upper: np.ndarray) -> Reach:  # fmt: skip
+    """The nearest the tool of ``robot`` (its base at ``base``, (x, y, θ), on a fixed base)
+    was found to come to ``path`` with every joint in [lower, upper] [rad or m]: stops
+    searching once within :data:`TOLERANCE`."""
+    lo_lam, hi_lam = path.lam_range
+    lam = np.linspace(lo_lam, hi_lam, SAMPLES)
+    points = np.asarray(path.point(lam))[:, :3]
+    bounds, starts = _starts(q_start, lower, upper)
+    if robot.base.kind == "fixed":
+        return _nearest_fixed(robot, path, base, lam, points, bounds, starts)
+    return _nearest_height(robot, lam, points, bounds, starts)
+
+
+def _starts(q_start, lower, upper):
+    """L-BFGS-B's bounds (None where a joint has none) and the start postures: the start,
+    the middle of the limits, and :data:`RANDOM_STARTS` seeded draws (±π about the start
+    where a joint is unbounded)."""
+    q_start = np.clip(np.asarray(q_start, float), lower, upper)
+    lo = np.where(np.isfinite(lower), lower, q_start - np.pi)
+    hi = np.where(np.isfinite(upper), upper, q_start + np.pi)
+    bounds = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None)
+              for a, b in zip(lower, upper, strict=True)]  # fmt: skip
+    rng = np.random.default_rng(0)
+    starts = [q_start, 0.5 * (lo + hi), *(rng.uniform(lo, hi) for _ in range(RANDOM_STARTS))]
+    return bounds, starts
+
+
+def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
+    """A wheeled base: the tool's height, searched downward when the start's tool is above
+    every point of the path, upward when below, until it reaches the path's heights."""
+
+    tool = _ToolInBase(robot)
+
+    def height(q: np.ndarray) -> float:
+        return float(tool.position(q)[2])
+
+    z = points[:, 2]
+    bottom, top = float(z.min()), float(z.max())
+    z0 = height(starts[0])
+    if bottom - TOLERANCE <= z0 <= top + TOLERANCE:  # some point of the path is at its height
+        k = int(np.argmin(np.abs(z - z0)))
+        return Reach(0.0, float(lam[k]), points[k], starts[0], z0, z0)
+    from scipy.optimize import minimize
+
+    down = z0 > top  # the tool must come down to the path's top, or up to its bottom
+    sign = 1.0 if down else -1.0
+    extreme, q_best = z0, starts[0]
+    for q0 in starts:
+
+        def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
+            position, jacobian = tool.position_and_jacobian(q)
+            return sign * float(position[2]), sign * jacobian[2]
+
+        found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
+        value = height(found.x)
+        if sign * value < sign * extreme:
+            extreme, q_best = value, found.x
+        if (extreme <= top + TOLERANCE) if down else (extreme >= bottom - TOLERANCE):
+            break
+    gap = max(0.0, extreme - top if down else bottom - extreme)
+    k = int(np.argmax(z)) if down else int(np.argmin(z))
+    lowest, highest = (extreme, z0) if down else (z0, extreme)
+    return Reach(gap if gap > TOLERANCE else 0.0, float(lam[k]), points[k], q_best, lowest,
+                 highest)  # fmt: skip
+
+
+def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
+    """A fixed base: min over (q, λ) of |y(q) − σ(λ)|, each search from the path sample
+    nearest its start posture's tool."""
+    from scipy.optimize import minimize
+
+    from ..robot.model import world_from_base
+
+    lo_lam, hi_lam = path.lam_range
+
+    in_base = _ToolInBase(robot)
+    c, s = np.cos(base[2]), np.sin(base[2])
+    yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def tool(q: np.ndarray) -> np.ndarray:
+        return world_from_base(base, in_base.position(q))
+
+    def squared(x: np.ndarray) -> float:
+        return float(np.sum((tool(x[:-1]) - np.asarray(path.point(x[-1]))[:3]) ** 2))
+
+    def squared_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
+        position, jacobian = in_base.position_and_jacobian(x[:-1])
+        error = world_from_base(base, position) - np.asarray(path.point(x[-1]))[:3]
+        tangent = np.asarray(path.point(x[-1], order=1))[:3]
+        gradient = np.r_[2.0 * error @ (yaw @ jacobian), -2.0 * error @ tangent]
+        return float(error @ error), gradient
+
+    best = Reach(np.inf, float(lam[0]), points[0], starts[0], np.nan, np.nan)
+    for q0 in starts:
+        y0 = tool(q0)
+        k = int(np.argmin(np.linalg.norm(points - y0, axis=1)))
+        found = minimize(squared_and_gradient, np.r_[q0, lam[k]], jac=True, method="L-BFGS-B",
+                         bounds=[*bounds, (lo_lam, hi_lam)])  # fmt: skip
+        x = found.x
+        distance = float(np.sqrt(squared(x)))
+        if distance < best.distance:
+            best = Reach(distance, float(x[-1]), np.asarray(path.point(x[-1]))[:3], x[:-1],
+                         np.nan, np.nan)  # fmt: skip
+        if best.distance <= TOLERANCE:
+            return best._replace(distance=0.0)
+    return best
+
+
+class _ToolInBase:
+    """The tool's position h(q) in the base frame [m] and its Jacobian ∂h/∂q (3 × n), from
+    Pinocchio's frame kinematics on a data of its own."""
+
+    def __init__(self, robot) -> None:
+        import pinocchio as pin
+
+        self._pin, self._model = pin, robot.arm.model
+        self._data = self._model.createData()
+        self._frame = robot.arm.frame_id
+        self._mount = robot.mount
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        pin, model, data = self._pin, self._model, self._data
+        pin.framesForwardKinematics(model, data, q)
+        return self._mount.to_base(np.array(data.oMf[self._frame].translation))
+
+    def position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pin, model, data = self._pin, self._model, self._data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jacobian = pin.getFrameJacobian(model, data, self._frame,
+                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
+        position = self._mount.to_base(np.array(data.oMf[self._frame].translation))
+        return position, self._mount.rotation() @ jacobian
