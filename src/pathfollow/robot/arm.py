@@ -19,6 +19,7 @@ import itertools
 import math
 import os
 import sys
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -146,11 +147,16 @@ class Arm:
         if not FilePath(urdf).is_file():
             raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
         mimics = _check_urdf_xml(FilePath(urdf))
+        printed: list[str] = []
         try:
-            with _c_stderr_silenced():  # urdfdom prints its own parse errors to fd 2
+            with _c_stderr_captured(printed):  # urdfdom prints its own parse errors to fd 2
                 model = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError, OSError) as exc:
-            raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({exc})") from None
+            # the parser's first reason ("Joint [j1] is of type REVOLUTE but it does not
+            # specify limits") says more than the binding's "does not contain a valid URDF"
+            reasons = [line.split("Error:", 1)[1].strip() for line in printed if "Error:" in line]
+            reason = reasons[0] if reasons and reasons[0] else str(exc)
+            raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({reason})") from None
         where = FilePath(urdf).name
         chain = _chain_model(model, ee_frame, where, locked)
         for j in range(1, chain.njoints):  # Pinocchio reads a <mimic> joint as a free one
@@ -487,17 +493,20 @@ def _check_urdf_xml(file: FilePath) -> dict[str, str]:
 
 
 @contextlib.contextmanager
-def _c_stderr_silenced() -> Iterator[None]:
-    """Send what C++ libraries write to file descriptor 2 to /dev/null meanwhile."""
+def _c_stderr_captured(lines: list[str]) -> Iterator[None]:
+    """Keep what C++ libraries write to file descriptor 2 meanwhile off the terminal, and
+    append it to ``lines``, one string a line."""
     sys.stderr.flush()
     saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        try:
+            os.dup2(sink.fileno(), 2)
             yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
 
 
 def _check_frame(model, ee_frame: str, where: str) -> None:
