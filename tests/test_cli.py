@@ -259,3 +259,23 @@ def test_a_run_on_an_open_path_reports_metres_along_it_not_laps(tmp_path):
     along = summary["eta1_final"] - summary["eta1_initial"]
     assert 0.45 < along < 0.55  # 5 s at 0.1 m/s
     assert f" {along:.2f} m of the path's 2.00 m;" in text and "laps" not in text, text
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (("simulate", "example1"),
+         "pathfollow simulate: error: the following arguments are required: --out"),
+        (("frobnicate",), "pathfollow: error: argument command: invalid choice: 'frobnicate'"),
+        (("sweep", "example1", "--out", "{tmp}", "--preset", "nosuch"),
+         "pathfollow sweep: error: argument --preset: invalid choice: 'nosuch'"),
+    ],
+    ids=["missing", "command", "choice"],
+)  # fmt: skip
+def test_a_command_line_the_parser_refuses_is_one_line(tmp_path, args, needle):
+    # argparse printed its usage block first
+    args = [a.replace("{tmp}", str(tmp_path / "sweep")) for a in args]
+    code, out, err = cli(*args)
+    assert code == 2 and out == "", (out, err)
+    assert len(err.strip().splitlines()) == 1 and err.startswith(needle), err
+    assert err.rstrip().endswith("--help` lists the options)"), err

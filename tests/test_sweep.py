@@ -118,6 +118,23 @@ def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
     assert not (tmp_path / "s").exists()
 
 
+def test_an_address_that_accepts_but_is_not_a_ray_head_is_refused(tmp_path):
+    """A listener that accepts connections and says nothing (a port of another service):
+    Ray's init waited on it for as long as it was left (5 minutes, then killed)."""
+    import socket
+
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen(8)  # the kernel accepts; nothing reads or writes
+        port = listener.getsockname()[1]
+        proc = sweep("example1", "--out", str(tmp_path / "s"), "--grid", "controller.rho=-1",
+                     "--address", f"127.0.0.1:{port}", "--quiet")  # fmt: skip
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    refused = f"pathfollow: error: --address: '127.0.0.1:{port}' accepts a connection but "
+    assert proc.stderr.startswith(refused + "does not answer as a Ray head's GCS"), proc.stderr
+    assert not (tmp_path / "s").exists()
+
+
 def test_a_sweep_joins_a_running_cluster_at_its_address(tmp_path):
     """``--address HOST:PORT``: the rows run on the cluster that `ray start --head` began."""
     import socket

@@ -13,6 +13,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
+from typing import NoReturn
 
 from .errors import PathfollowError
 
@@ -328,8 +329,16 @@ def _report(result, out) -> None:
         print(f"  {s['scenario']}: {line}")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (exit 2): what was wrong, and where the
+    options are listed, instead of the usage block before it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (`{self.prog} --help` lists the options)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pathfollow", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="pathfollow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(run=_scenarios)
     sim = sub.add_parser("simulate", help="run one scenario and write its run directory")

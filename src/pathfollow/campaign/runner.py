@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
 
+from .. import native_stderr
 from ..errors import PathfollowError, ScenarioError
 from .plan import RunSpec
 
@@ -179,9 +180,12 @@ def _start_ray(ray: Any, workers: int, address: str | None) -> None:
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR,
                               "include_dashboard": False}  # fmt: skip
+    printed: list[str] = []
     try:
-        if address:
-            ray.init(address=address, **kwargs)
+        if address:  # Ray's core prints its retries to fd 2: kept for a cluster that answers
+            with native_stderr.captured(printed):
+                ray.init(address=address, **kwargs)
+            sys.stderr.write("".join(line + "\n" for line in printed))
         else:  # a cluster of this machine alone: on the loopback interface only
             ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **kwargs)
     except (ConnectionError, RuntimeError, ValueError) as exc:
@@ -206,13 +210,36 @@ def _check_reachable(address: str) -> None:
         raise ScenarioError(f"--address: got {address!r}; expected HOST:PORT (the head node's "
                             "GCS port, 6379 by default) or auto")  # fmt: skip
     try:
-        with socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S):
-            pass
+        connection = socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S)
     except OSError as exc:
         raise ScenarioError(
             f"--address: nothing answers at {address!r} within {REACH_TIMEOUT_S:g} s "
             f"({exc.strerror or exc}); is `ray start --head` running there?"
         ) from None
+    with connection:
+        if os.environ.get("RAY_USE_TLS", "0").lower() in ("0", "", "false"):
+            _check_speaks_grpc(connection, address)
+
+
+#: an HTTP/2 client's connection preface and an empty SETTINGS frame (RFC 9113, 3.4 and 6.5)
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def _check_speaks_grpc(connection: socket.socket, address: str) -> None:
+    """Refuse an address that accepts a connection but is not a Ray head's GCS, a gRPC server
+    (plain HTTP/2, which opens with a SETTINGS frame of its own): Ray's ``init`` waited on a
+    listener that said nothing for as long as it was left (5 minutes, then killed)."""
+    try:
+        connection.sendall(_HTTP2_PREFACE)
+        reply = connection.recv(9)  # a frame's header: length (3), type (1), flags, stream
+    except OSError:
+        reply = b""
+    if len(reply) < 4 or reply[3] != 4:
+        raise ScenarioError(
+            f"--address: {address!r} accepts a connection but does not answer as a Ray head's "
+            f"GCS (a gRPC server) within {REACH_TIMEOUT_S:g} s; is it the head's GCS port "
+            "(6379 by default, `ray start --head` prints it)?"
+        )
 
 
 def _finished(results: FilePath, header: list[str]) -> dict[str, dict[str, Any]]:

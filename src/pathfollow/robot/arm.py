@@ -14,19 +14,15 @@ diag(n² k_t k_b / R) q̇ to Cq̇ + G.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import math
-import os
-import sys
-import tempfile
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import NamedTuple
 
 import numpy as np
 
+from .. import native_stderr
 from ..errors import RobotError
 from ..linalg import along, second_difference
 
@@ -149,7 +145,7 @@ class Arm:
         mimics = _check_urdf_xml(FilePath(urdf))
         printed: list[str] = []
         try:
-            with _c_stderr_captured(printed):  # urdfdom prints its own parse errors to fd 2
+            with native_stderr.captured(printed):  # urdfdom prints its own parse errors to fd 2
                 model = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError, OSError) as exc:
             # the parser's first reason ("Joint [j1] is of type REVOLUTE but it does not
@@ -490,23 +486,6 @@ def _check_urdf_xml(file: FilePath) -> dict[str, str]:
         if mimic is not None:
             mimics[str(joint.get("name"))] = str(mimic.get("joint"))
     return mimics
-
-
-@contextlib.contextmanager
-def _c_stderr_captured(lines: list[str]) -> Iterator[None]:
-    """Keep what C++ libraries write to file descriptor 2 meanwhile off the terminal, and
-    append it to ``lines``, one string a line."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        try:
-            os.dup2(sink.fileno(), 2)
-            yield
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
 
 
 def _check_frame(model, ee_frame: str, where: str) -> None:
