@@ -6,7 +6,7 @@ import pytest
 
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig
-from pathfollow.control.reach import _ToolInBase, nearest_reach
+from pathfollow.control.reach import _ToolInBase, nearest_reach, squared_distance
 from pathfollow.robot import Mount, make_robot
 
 ARMS = {
@@ -48,6 +48,21 @@ def test_the_tools_jacobian_is_the_derivative_of_its_position(arm):
         steps = np.eye(len(q)) * 1e-6
         numeric = np.array([(tool.position(q + e) - tool.position(q - e)) / 2e-6 for e in steps]).T
         np.testing.assert_allclose(jacobian, numeric, atol=1e-7)
+
+
+def test_the_fixed_searchs_gradient_is_the_derivative_of_its_distance():
+    robot, _, middle = _robot_and_limits("panda", "fixed")
+    tool, path = _ToolInBase(robot), _circle(np.array([0.5, 0.1, 0.4]))
+    base = np.array([0.3, -0.2, 0.7])  # a base turned and moved
+    step = 1e-6
+    for lam in (0.05, 0.11):
+        x = np.r_[middle + 0.2, lam]
+        value, gradient = squared_distance(tool, path, base, x)
+        numeric = [(squared_distance(tool, path, base, x + e)[0]
+                    - squared_distance(tool, path, base, x - e)[0]) / (2 * step)
+                   for e in np.eye(len(x)) * step]  # fmt: skip
+        assert value > 0.01
+        np.testing.assert_allclose(gradient, numeric, atol=1e-7)
 
 
 @pytest.mark.parametrize("base", ["fixed", "diff-drive"])

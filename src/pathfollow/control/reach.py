@@ -16,8 +16,9 @@ margins, where the barriers keep the joints):
 
 The search is local (L-BFGS-B from several starts: the start posture first, then the middle
 of the limits and seeded random postures), so what it finds is a distance some posture
-attains: the path is refused only when no start found one within :data:`TOLERANCE`. A start
-already at a height of the path (wheeled), or near it (fixed), needs no search. Gravity and
+attains: the path is refused only when no start found one within :data:`TOLERANCE`. On a
+wheeled base a start already at a height of the path needs no search; on a fixed one the
+search from the start posture, the first, ends there when the start is near the path. Gravity and
 the input bounds are not counted (an arm that cannot hold itself where it reaches waits at
 the nearest point it can hold: ``limits.wait_out_of_reach``)."""
 
@@ -124,23 +125,13 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
     from ..robot.model import world_from_base
 
     lo_lam, hi_lam = path.lam_range
-
     in_base = _ToolInBase(robot)
-    c, s = np.cos(base[2]), np.sin(base[2])
-    yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
     def tool(q: np.ndarray) -> np.ndarray:
         return world_from_base(base, in_base.position(q))
 
-    def squared(x: np.ndarray) -> float:
-        return float(np.sum((tool(x[:-1]) - np.asarray(path.point(x[-1]))[:3]) ** 2))
-
     def squared_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
-        position, jacobian = in_base.position_and_jacobian(x[:-1])
-        error = world_from_base(base, position) - np.asarray(path.point(x[-1]))[:3]
-        tangent = np.asarray(path.point(x[-1], order=1))[:3]
-        gradient = np.r_[2.0 * error @ (yaw @ jacobian), -2.0 * error @ tangent]
-        return float(error @ error), gradient
+        return squared_distance(in_base, path, base, x)
 
     best = Reach(np.inf, float(lam[0]), points[0], starts[0], np.nan, np.nan)
     for q0 in starts:
@@ -149,13 +140,28 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
         found = minimize(squared_and_gradient, np.r_[q0, lam[k]], jac=True, method="L-BFGS-B",
                          bounds=[*bounds, (lo_lam, hi_lam)])  # fmt: skip
         x = found.x
-        distance = float(np.sqrt(squared(x)))
+        distance = float(np.sqrt(squared_distance(in_base, path, base, x)[0]))
         if distance < best.distance:
             best = Reach(distance, float(x[-1]), np.asarray(path.point(x[-1]))[:3], x[:-1],
                          np.nan, np.nan)  # fmt: skip
         if best.distance <= TOLERANCE:
             return best._replace(distance=0.0)
     return best
+
+
+def squared_distance(tool: _ToolInBase, path, base: np.ndarray,
+                     x: np.ndarray) -> tuple[float, np.ndarray]:  # fmt: skip
+    """|y(q) − σ(λ)|² [m²] for x = (q, λ) on a fixed base at ``base``, and its gradient:
+    2 eᵀ R(θ) ∂h/∂q for q, −2 eᵀ σ'(λ) for λ (e = y − σ)."""
+    from ..robot.model import world_from_base
+
+    position, jacobian = tool.position_and_jacobian(x[:-1])
+    error = world_from_base(base, position) - np.asarray(path.point(x[-1]))[:3]
+    tangent = np.asarray(path.point(x[-1], order=1))[:3]
+    c, s = np.cos(base[2]), np.sin(base[2])
+    yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    gradient = np.r_[2.0 * error @ (yaw @ jacobian), -2.0 * error @ tangent]
+    return float(error @ error), gradient
 
 
 class _ToolInBase:
