@@ -338,3 +338,28 @@ def test_other_bases_keep_clear_of_a_pillar_in_their_way(name):
     assert s["obstacle_clearance_min"] >= 0.05
     assert s["cross_track_max_ss"] <= 1e-3
     assert s["joint_limit_violation_max"] == 0.0 and s["input_violation_max"] == 0.0
+
+
+def test_an_obstacle_that_drives_into_the_robot_is_reported_as_an_overlap_and_the_path_regained(
+    tmp_path,
+):
+    """A cylinder crossing TIAGo's route at 0.1 m/s, head on to where its output goes: the
+    one-period QP backs the output off along its path, then gives way on it and on the
+    barriers (stage 4), and the cylinder comes into the robot (docs/limits.md, what the
+    reactive design cannot do). The diagnosis said "came within -33.7 mm"; it says they
+    overlapped, and by how much. Once the cylinder has passed, the output is back on the path."""
+    scenario = tmp_path / "crossing.toml"
+    scenario.write_text(
+        'extends = "tiago"\nduration = 30.0\n[[obstacles]]\nshape = "cylinder"\n'
+        "center = [1.3, 2.5, 0.5]\nradius = 0.1\nheight = 1.6\nvelocity = [0.0, -0.1]\n"
+    )
+    result = run_scenario(load_scenario(str(scenario)))
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    overlap = -summary["obstacle_clearance_min"]
+    line = next(d for d in summary["diagnosis"] if "obstacle" in d and "clearance" in d)
+    assert overlap > 0.0  # the reactive design's limit, measured (33.7 mm): the case here
+    assert f"and an obstacle overlapped by {1e3 * overlap:.1f} mm at t = " in line, line
+    assert "within -" not in line, line
+    cross = np.linalg.norm(result.block("xi1"), axis=1)
+    assert cross[result.t > 28.0].max() < 1e-3  # back on its path

@@ -496,9 +496,12 @@ def diagnosis(result: Result) -> list[str]:
         kept = result.config.clearance
         if clearance.min() < kept - 1e-4:
             k = int(np.argmin(clearance))
-            out.append(f"the robot came within {1e3 * clearance[k]:.1f} mm of an obstacle at "
-                       f"t = {result.t[k]:.2f} s (η1 = {result['eta1'][k]:.3f} m); the "
-                       f"clearance to keep is {1e3 * kept:.0f} mm")  # fmt: skip
+            came = (f"came within {1e3 * clearance[k]:.1f} mm of an obstacle"
+                    if clearance[k] >= 0.0 else f"(its base's prism or an arm capsule) and an "
+                    f"obstacle overlapped by {-1e3 * clearance[k]:.1f} mm")  # fmt: skip
+            out.append(f"the robot {came} at t = {result.t[k]:.2f} s (η1 = "
+                       f"{result['eta1'][k]:.3f} m); the clearance to keep is "
+                       f"{1e3 * kept:.0f} mm")  # fmt: skip
     cross = true_cross_track(result)
     ss = result.t >= result.steady_start()
     if ss.any() and cross[ss].max() > CROSS_TRACK_LARGE:
