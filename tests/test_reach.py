@@ -6,7 +6,7 @@ import pytest
 
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig
-from pathfollow.control.reach import _ToolInBase, nearest_reach, squared_distance
+from pathfollow.control.reach import nearest_reach, squared_distance, tool_in_base
 from pathfollow.robot import Mount, make_robot
 
 ARMS = {
@@ -39,27 +39,27 @@ def _circle(center: np.ndarray, through: bool = True) -> Path:
 @pytest.mark.parametrize("arm", ["panda", "tiago_no_hand"])
 def test_the_tools_jacobian_is_the_derivative_of_its_position(arm):
     robot, _, middle = _robot_and_limits(arm, "diff-drive")  # a mount turned by 0.3 rad
-    tool = _ToolInBase(robot)
     rng = np.random.default_rng(7)
     for _ in range(3):
         q = middle + rng.uniform(-0.5, 0.5, middle.shape)
-        position, jacobian = tool.position_and_jacobian(q)
+        position, jacobian = tool_in_base(robot, q)
         np.testing.assert_allclose(position, robot.ee_in_base(q), atol=1e-12)
         steps = np.eye(len(q)) * 1e-6
-        numeric = np.array([(tool.position(q + e) - tool.position(q - e)) / 2e-6 for e in steps]).T
+        numeric = np.array([(robot.ee_in_base(q + e) - robot.ee_in_base(q - e)) / 2e-6
+                            for e in steps]).T  # fmt: skip
         np.testing.assert_allclose(jacobian, numeric, atol=1e-7)
 
 
 def test_the_fixed_searchs_gradient_is_the_derivative_of_its_distance():
     robot, _, middle = _robot_and_limits("panda", "fixed")
-    tool, path = _ToolInBase(robot), _circle(np.array([0.5, 0.1, 0.4]))
+    path = _circle(np.array([0.5, 0.1, 0.4]))
     base = np.array([0.3, -0.2, 0.7])  # a base turned and moved
     step = 1e-6
     for lam in (0.05, 0.11):
         x = np.r_[middle + 0.2, lam]
-        value, gradient = squared_distance(tool, path, base, x)
-        numeric = [(squared_distance(tool, path, base, x + e)[0]
-                    - squared_distance(tool, path, base, x - e)[0]) / (2 * step)
+        value, gradient = squared_distance(robot, path, base, x)
+        numeric = [(squared_distance(robot, path, base, x + e)[0]
+                    - squared_distance(robot, path, base, x - e)[0]) / (2 * step)
                    for e in np.eye(len(x)) * step]  # fmt: skip
         assert value > 0.01
         np.testing.assert_allclose(gradient, numeric, atol=1e-7)

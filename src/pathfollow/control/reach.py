@@ -82,10 +82,8 @@ def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
     """A wheeled base: the tool's height, searched downward when the start's tool is above
     every point of the path, upward when below, until it reaches the path's heights."""
 
-    tool = _ToolInBase(robot)
-
     def height(q: np.ndarray) -> float:
-        return float(tool.position(q)[2])
+        return float(robot.ee_in_base(q)[2])
 
     z = points[:, 2]
     bottom, top = float(z.min()), float(z.max())
@@ -98,12 +96,12 @@ def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
     down = z0 > top  # the tool must come down to the path's top, or up to its bottom
     sign = 1.0 if down else -1.0
     extreme, q_best = z0, starts[0]
+
+    def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
+        position, jacobian = tool_in_base(robot, q)
+        return sign * float(position[2]), sign * jacobian[2]
+
     for q0 in starts:
-
-        def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
-            position, jacobian = tool.position_and_jacobian(q)
-            return sign * float(position[2]), sign * jacobian[2]
-
         found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
         value = height(found.x)
         if sign * value < sign * extreme:
@@ -125,22 +123,18 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
     from ..robot.model import world_from_base
 
     lo_lam, hi_lam = path.lam_range
-    in_base = _ToolInBase(robot)
-
-    def tool(q: np.ndarray) -> np.ndarray:
-        return world_from_base(base, in_base.position(q))
 
     def squared_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
-        return squared_distance(in_base, path, base, x)
+        return squared_distance(robot, path, base, x)
 
     best = Reach(np.inf, float(lam[0]), points[0], starts[0], np.nan, np.nan)
     for q0 in starts:
-        y0 = tool(q0)
+        y0 = world_from_base(base, robot.ee_in_base(q0))
         k = int(np.argmin(np.linalg.norm(points - y0, axis=1)))
         found = minimize(squared_and_gradient, np.r_[q0, lam[k]], jac=True, method="L-BFGS-B",
                          bounds=[*bounds, (lo_lam, hi_lam)])  # fmt: skip
         x = found.x
-        distance = float(np.sqrt(squared_distance(in_base, path, base, x)[0]))
+        distance = float(np.sqrt(squared_distance(robot, path, base, x)[0]))
         if distance < best.distance:
             best = Reach(distance, float(x[-1]), np.asarray(path.point(x[-1]))[:3], x[:-1],
                          np.nan, np.nan)  # fmt: skip
@@ -149,13 +143,12 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
     return best
 
 
-def squared_distance(tool: _ToolInBase, path, base: np.ndarray,
-                     x: np.ndarray) -> tuple[float, np.ndarray]:  # fmt: skip
+def squared_distance(robot, path, base: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
     """|y(q) − σ(λ)|² [m²] for x = (q, λ) on a fixed base at ``base``, and its gradient:
     2 eᵀ R(θ) ∂h/∂q for q, −2 eᵀ σ'(λ) for λ (e = y − σ)."""
     from ..robot.model import world_from_base
 
-    position, jacobian = tool.position_and_jacobian(x[:-1])
+    position, jacobian = tool_in_base(robot, x[:-1])
     error = world_from_base(base, position) - np.asarray(path.point(x[-1]))[:3]
     tangent = np.asarray(path.point(x[-1], order=1))[:3]
     c, s = np.cos(base[2]), np.sin(base[2])
@@ -164,28 +157,8 @@ def squared_distance(tool: _ToolInBase, path, base: np.ndarray,
     return float(error @ error), gradient
 
 
-class _ToolInBase:
-    """The tool's position h(q) in the base frame [m] and its Jacobian ∂h/∂q (3 × n), from
-    Pinocchio's frame kinematics on a data of its own."""
-
-    def __init__(self, robot) -> None:
-        import pinocchio as pin
-
-        self._pin, self._model = pin, robot.arm.model
-        self._data = self._model.createData()
-        self._frame = robot.arm.frame_id
-        self._mount = robot.mount
-
-    def position(self, q: np.ndarray) -> np.ndarray:
-        pin, model, data = self._pin, self._model, self._data
-        pin.framesForwardKinematics(model, data, q)
-        return self._mount.to_base(np.array(data.oMf[self._frame].translation))
-
-    def position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pin, model, data = self._pin, self._model, self._data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        jacobian = pin.getFrameJacobian(model, data, self._frame,
-                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]  # fmt: skip
-        position = self._mount.to_base(np.array(data.oMf[self._frame].translation))
-        return position, self._mount.rotation() @ jacobian
+def tool_in_base(robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """h(q), the tool's position in the base frame [m], and ∂h/∂q (3 × n): the arm's own
+    kinematics (:meth:`~pathfollow.robot.arm.Arm.kinematics`) turned by the mount."""
+    terms = robot.arm.kinematics(q, np.zeros_like(q), rotation=False)
+    return robot.mount.to_base(terms.position), robot.mount.rotation() @ terms.jacobian[:3]
