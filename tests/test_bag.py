@@ -74,7 +74,7 @@ def test_the_bag_has_every_topic_with_its_standard_type_and_one_message_a_row(mu
         "/arm_controller/commands": "std_msgs/msg/Float64MultiArray",
     }  # fmt: skip
     for name in ("eta1", "eta2", "xi1_1", "xi1_2", "xi2_1", "xi2_2", "v_eta", "v_xi_1", "v_xi_2",
-                 "sigma_min_beta", "eta2_ref", "speed_error"):  # fmt: skip
+                 "sigma_min_beta", "eta2_ref", "eta2_governed", "speed_error"):  # fmt: skip
         expected[f"/pathfollow/{name}"] = "std_msgs/msg/Float64"
     assert types == expected
     for topic in types:

@@ -119,6 +119,41 @@ def test_a_speed_above_what_the_base_carries_is_held_to_it_on_the_path():
     assert any("controller.speed asks up to 5 m/s" in line for line in summary["diagnosis"])
 
 
+def test_a_speed_the_arm_cannot_give_slows_it_on_the_path_instead_of_off_it():
+    """The fixed Panda asked 2 m/s on its loop, which its velocity limits hold to about 1.3:
+    the speed loop, asking for the acceleration its whole error gives, kept the output at the
+    edge of what the limits allowed each period, and the next period's curve then could not
+    be met: 36.5 mm off its path. The speed governor (docs/limits.md) bounds the reference
+    at the speed the limits held the output to: it stays on the path, still fast."""
+    result = _run("panda-fixed", "duration=8", "controller.speed=2.0")
+    summary = result.summary()
+    assert summary["cross_track_max_ss"] <= 1e-3
+    assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
+    assert summary["speed_limited_fraction"] > 0.9
+    steady = result.t > summary["settle_s"]
+    assert np.mean(result["eta2"][steady]) > 1.0  # of the 2 asked
+    governed, asked = result["eta2_governed"], result["eta2_ref"]
+    assert np.all(asked == 2.0)  # the log keeps what was asked, and the error from it
+    np.testing.assert_array_equal(result["speed_error"], result["eta2"] - asked)
+    assert np.all(governed <= asked) and governed[steady].max() < 1.6
+    named = result["binding_limit"][steady & (result["limit_stage"] == 0)]
+    assert np.all(named >= 0)  # a governed instant names the limit that set its bound
+
+
+def test_the_speed_governor_lets_go_once_the_speed_asked_is_one_the_limits_give():
+    """Asked 2 m/s for 3 s, then 0.3: once the bound has grown past 0.3 m/s the reference is
+    the one asked again, exactly, and no limit slows the output."""
+    result = _run("panda-fixed", "duration=8", "controller.speed=[[0, 2.0], [3, 2.0], [3.5, 0.3]]")
+    late = result.t > 6.0
+    held = result.t < 3.0
+    assert np.any(result["eta2_governed"][held] < result["eta2_ref"][held])
+    np.testing.assert_array_equal(result["eta2_governed"][late], result["eta2_ref"][late])
+    assert np.all(result["speed_limited"][late] == 0.0)
+    cross = np.linalg.norm(result.block("xi1"), axis=1)
+    assert cross[late].max() <= 1e-3
+    assert np.abs(result["eta2"][late] - 0.3).max() <= 1e-3
+
+
 @pytest.mark.parametrize(
     "kind,gamma_max,expected",
     [

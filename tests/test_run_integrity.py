@@ -135,23 +135,26 @@ def test_a_divergence_before_the_second_row_still_leaves_its_folder(tmp_path):
     assert "stopped early" in proc.stdout
 
 
-def test_a_speed_the_robot_cannot_make_ends_as_diverged_not_completed(tmp_path):
-    """η2ref = 1e9 m/s on the paper robot (its ideal base unbounded): the state runs away
-    while staying finite; the run must not say "completed" with figures of 1e40 mm."""
+def test_a_speed_the_robot_cannot_make_is_slowed_to_on_the_path_not_run_away(tmp_path):
+    """η2ref = 1e9 m/s on the paper robot (its ideal base unbounded). Before the speed governor
+    (docs/limits.md) the state ran away while staying finite and the run ended "diverged" at
+    0.01 s; now the limits slow the output on its path, and the run says by how much.
+    (A run that does run away still ends as diverged: the test below.)"""
     out = tmp_path / "run"
     proc = cli("simulate", "example1", "--out", str(out), "--quiet", "--set", "duration=2",
                "--set", "controller.speed=1e9")  # fmt: skip
-    assert proc.returncode == 3, proc.stderr
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["termination"].startswith("diverged at t = ")
-    assert "farther than 100 m + 10 × its start's 0.25 m" in summary["termination"]
-    assert summary["simulated_s"] < 0.1
+    assert proc.returncode == 0, proc.stderr
+    text = (out / "summary.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    summary = json.loads(text)
+    assert summary["termination"] == "completed"
+    assert summary["cross_track_max_ss"] <= 1e-3
+    assert all(summary[k] == 0.0 for k in ("joint_limit_violation_max",
+                                           "joint_velocity_violation_max",
+                                           "input_violation_max"))  # fmt: skip
+    assert summary["speed_limited_fraction"] == 1.0
     slowed = [line for line in summary["diagnosis"] if line.startswith("a limit slowed")]
-    # which limit binds most in a run that runs away is chaotic (it differs between CPUs:
-    # "elbow input upper" on one, "none by name" on another); that one is named is not
-    assert slowed and ("the binding limit most of that time: " in slowed[0]
-                       or slowed[0].endswith("none by name: the barriers themselves gave way "
-                                             "(limit_stage 4 or 5)"))  # fmt: skip
+    assert slowed and "m/s on average, of the 1e+09 m/s asked" in slowed[0]
 
 
 def _example1_on_a_plant_where(event, at: int):

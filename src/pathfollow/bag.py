@@ -46,7 +46,7 @@ ROS_DISTRIBUTION = "ros2_jazzy"  # the message definitions written into the bag
 BAG_VERSION: Literal[9] = 9  # rosbag2 metadata version (Jazzy)
 #: the named signals on /pathfollow/<name>, by their column prefix in trajectory.csv
 SIGNALS = ("eta1", "eta2", "xi1", "xi2", "v_eta", "v_xi", "sigma_min_beta", "eta2_ref",
-           "speed_error")  # fmt: skip
+           "eta2_governed", "speed_error")  # fmt: skip
 PATH_SAMPLES_PER_M = 100  # poses of /path per metre of path
 LATCHED = ("/tf_static", "/robot_description", "/path", "/path_marker")
 
@@ -89,7 +89,12 @@ def topics(result: Result) -> dict[str, str]:
 
 def signal_columns(result: Result) -> list[str]:
     """The trajectory.csv columns published on /pathfollow/<column>."""
-    return [c for c in result.columns if c in SIGNALS or c.rsplit("_", 1)[0] in SIGNALS]
+
+    def numbered(column: str) -> bool:  # xi1_1, v_xi_2: an entry of a vector signal
+        stem, _, index = column.rpartition("_")
+        return stem in SIGNALS and index.isdigit()
+
+    return [c for c in result.columns if c in SIGNALS or numbered(c)]
 
 
 def write_bag(

@@ -246,7 +246,7 @@ class ControllerState:
             np.array(gamma_b, dtype=float).ravel(), np.array(xi_integral, dtype=float).ravel(),
             np.array([speed_integral], dtype=float), np.array([t], dtype=float),
             np.array([np.nan if lam is None else lam], dtype=float), np.zeros(1),
-            np.full(1, np.nan), np.zeros(1),
+            np.full(1, np.nan), np.zeros(1), np.full(1, np.nan), np.full(1, -1.0),
         )  # fmt: skip
 
     @property
@@ -612,6 +612,8 @@ class Controller:
         st.speed_integral, st.t, st.lam = 0.0, float(t), None
         st.arrays.mu_ref[0] = np.nan  # the tracked point: the closest one at the first step
         st.arrays.base_held[0] = 0.0
+        st.arrays.speed_bound[0] = np.nan
+        st.arrays.speed_bound_row[0] = -1.0
         self._last_period[:] = np.nan  # no period before
 
     @property

@@ -96,6 +96,8 @@ class StateArrays(NamedTuple):
     s_ref: np.ndarray  # (1,) [m]: the tracked point's arc length (reference = "trajectory")
     mu_ref: np.ndarray  # (1,) [m]: its spline parameter; NaN before the first step
     base_held: np.ndarray  # (1,): 1 while the base reports it cannot move (the arm alone)
+    speed_bound: np.ndarray  # (1,) [m/s]: the speed governor's bound on |η2ref|; NaN: none
+    speed_bound_row: np.ndarray  # (1,): the limit row that set it (−1: none by name)
 
 
 #: The step's diagnostics, in order: the flat record the step writes, the log's columns.
@@ -116,7 +118,7 @@ DIAGNOSTICS = (
     Field("y", "p", "m", "the output y (eq. 6), as the controller sees it"),
     Field("ydot", "p", "m/s", "ẏ"),
     Field("alpha", "p", "m/s²", "α of eq. (23)"),
-    Field("speed_integral", "1", "m", "∫(η2 − η2ref) after the step"),
+    Field("speed_integral", "1", "m", "∫(η2 − η2ref) after the step (η2ref as governed)"),
     Field("sigma_min_base", "1", "", "σ_min of β's base and steering columns"),
     Field("xi_integral", "m", "m·s", "∫ξ1 after the step (three transversal poles)"),
     Field(
@@ -126,11 +128,30 @@ DIAGNOSTICS = (
         "0 eq. (33); 1 limits held, path exact; 2 speed relaxed; "
         "3 cross-track relaxed; 4 barriers soft (held as nearly as the inputs allow); 5 unsolved",
     ),
-    Field("binding_limit", "1", "", "the limit row with the largest multiplier (−1: none)"),
+    Field(
+        "binding_limit",
+        "1",
+        "",
+        "the limit row with the largest multiplier (−1: none; "
+        "while the speed governor bounds η2ref, the row that set the bound)",
+    ),
     Field("active_limits", "1", "", "how many limit rows are active"),
     Field("eta_shortfall", "1", "m/s²", "v_η − η̈1: the tangential acceleration a limit took"),
-    Field("speed_limited", "1", "", "1 when a limit slowed the output (η's row relaxed)", True),
+    Field(
+        "speed_limited",
+        "1",
+        "",
+        "1 when a limit slowed the output (η's row relaxed, or the speed governor bounds η2ref)",
+        True,
+    ),
     Field("s_ref", "1", "m", "reference = 'trajectory': the tracked point's arc length s(t)"),
+    Field(
+        "eta2_governed",
+        "1",
+        "m/s",
+        "the reference the speed loop tracks: η2ref, or less "
+        "while the speed governor bounds it (a limit slowed the output)",
+    ),
 )
 
 
@@ -302,9 +323,15 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
         )  # fmt: skip
         d[lay.s_ref] = state.s_ref[0] + dt * ref
         state.mu_ref[0] = mu  # (a warm start only: the next step's Newton begins there)
+        asked = ref
         hold = False
     else:
         ref, ref_dot = tangential_reference(t, eta1, eta2, plan.reference, g.k_stop)
+        asked = ref
+        bound = state.speed_bound[0]
+        if abs(ref) > bound:  # (NaN: no bound)
+            ref = bound if ref > 0.0 else -bound
+            ref_dot = SPEED_RECOVERY if ref > 0.0 else -SPEED_RECOVERY
         v[0] = ref_dot - g.kp * (eta2 - ref) - g.ki * speed_integral
         hold = transversal_loop(xi_integral, xi1, xi2, g.k0, g.k1, g.k2, g.approach_speed, v_xi)
         if g.robust.bound > 0.0:
@@ -333,8 +360,9 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
     d[lay.sigma_min_beta] = sigma_min
     d[lay.in_tube] = ch[cl.in_tube]
     d[lay.tube_margin] = ch[cl.tube_margin]
-    d[lay.eta2_ref] = ref
-    d[lay.speed_error] = err
+    d[lay.eta2_ref] = asked
+    d[lay.eta2_governed] = ref
+    d[lay.speed_error] = eta2 - asked
     d[lay.mu2] = mu2
     for j in range(p):
         d[lay.y + j] = w.y[j]
@@ -399,6 +427,10 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     return _close(plan, state, dt, stage, binding, active, shortfall, not evaluation)
 
 
+#: the speed governor: a step whose η row gave way (a limit slowed the output) bounds |η2ref|
+#: at SPEED_MARGIN |η2|; the bound then grows at SPEED_RECOVERY [m/s²] until it no longer binds
+SPEED_MARGIN = 0.95
+SPEED_RECOVERY = 0.2
 #: an output slower along its path than this [m/s] is waiting: where a limit stops it there
 #: (stage 2, constrained.py) on a fixed base, the joints are damped so that the arm rests
 #: (at the edge of their reach the UR5, UR10, Z1 and Kinova held their tools still while
@@ -439,6 +471,7 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
     slowed = stage >= SPEED_RELAXED
     if slowed:
         d[lay.speed_integral] = state.speed_integral[0]
+
     if stage >= PATH_RELAXED:
         for j in range(m):
             d[lay.xi_integral + j] = xi_integral[j]
@@ -446,7 +479,19 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
     d[lay.binding_limit] = binding
     d[lay.active_limits] = active
     d[lay.eta_shortfall] = shortfall
-    d[lay.speed_limited] = 1.0 if slowed else 0.0
+    # the speed governor's bound after the step: set where the limit held the output back
+    # from the speed asked (an output it holds still too: a start from rest asked 1e9 m/s ran
+    # away unless bounded from its first step), grown where it bounds the reference, gone
+    # once it does not
+    asked, governed = d[lay.eta2_ref], d[lay.eta2_governed]
+    bound, bound_row = np.nan, -1.0
+    if slowed and plan.reference.kind != TRACK_TRAJECTORY and shortfall * asked > 0.0:
+        bound, bound_row = SPEED_MARGIN * abs(d[lay.eta2]), float(binding)
+    elif governed != asked:
+        bound, bound_row = state.speed_bound[0] + dt * SPEED_RECOVERY, state.speed_bound_row[0]
+        if binding < 0:
+            d[lay.binding_limit] = bound_row
+    d[lay.speed_limited] = 1.0 if slowed or governed != asked else 0.0
 
     if state.base_held[0] != 0.0:  # (γ_b was set to 0 when the hold began: it stays there)
         for j in range(n, u.shape[0]):
@@ -475,6 +520,8 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
                 xi_integral[j] = d[lay.xi_integral + j]
         state.speed_integral[0] = d[lay.speed_integral]
         state.s_ref[0] = d[lay.s_ref]
+        state.speed_bound[0] = bound
+        state.speed_bound_row[0] = bound_row
         state.t[0] = state.t[0] + dt
         state.lam[0] = d[lay.lam]
     return FINITE if finite else NOT_FINITE

@@ -305,6 +305,7 @@ def _slowdown(result: Result) -> str | None:
     line = (f"a limit slowed the output along the path in {shown} of the "
             f"logged instants, first at η1 = {eta[first]:.3f} m (t = {t[first]:.2f} s); the "
             f"binding limit most of that time: {name}")  # fmt: skip
+    line += _speed_held(result, slowed)
     if slowed[-1] and abs(result["eta2"][-1]) < 1e-3 <= abs(result["eta2_ref"][-1]):
         off = float(true_cross_track(result)[-1])
         where = "on the path" if off <= CROSS_TRACK_LARGE else f"{off:.3g} m off its path"
@@ -312,6 +313,17 @@ def _slowdown(result: Result) -> str | None:
                  "that limit")  # fmt: skip
         line += _on_the_axle(result, slowed)
     return line
+
+
+def _speed_held(result: Result, slowed: np.ndarray) -> str:
+    """How fast the output went where a limit slowed it, against the speed asked there, when
+    that is under nine tenths of it (a speed the limits cannot give: the speed governor,
+    docs/limits.md); else nothing."""
+    went = float(np.mean(np.abs(result["eta2"][slowed])))
+    asked = float(np.mean(np.abs(result["eta2_ref"][slowed])))
+    if not asked > 0.0 or went >= 0.9 * asked or went < 1e-3:
+        return ""
+    return f"; where slowed it went at {went:.3g} m/s on average, of the {asked:.3g} m/s asked"
 
 
 def _pushed(result: Result) -> str | None:
