@@ -103,7 +103,7 @@ def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
 
     for q0 in starts:
         found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
-        value = height(found.x)
+        value = sign * float(found.fun)  # the height at found.x (signed back)
         if sign * value < sign * extreme:
             extreme, q_best = value, found.x
         if (extreme <= top + TOLERANCE) if down else (extreme >= bottom - TOLERANCE):
@@ -124,7 +124,7 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
 
     lo_lam, hi_lam = path.lam_range
 
-    def squared_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
+    def squared_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:  # minimize's order
         return squared_distance(robot, path, base, x)
 
     best = Reach(np.inf, float(lam[0]), points[0], starts[0], np.nan, np.nan)
@@ -134,7 +134,7 @@ def _nearest_fixed(robot, path, base, lam, points, bounds, starts) -> Reach:
         found = minimize(squared_and_gradient, np.r_[q0, lam[k]], jac=True, method="L-BFGS-B",
                          bounds=[*bounds, (lo_lam, hi_lam)])  # fmt: skip
         x = found.x
-        distance = float(np.sqrt(squared_distance(robot, path, base, x)[0]))
+        distance = float(np.sqrt(max(float(found.fun), 0.0)))  # |y − σ| at found.x
         if distance < best.distance:
             best = Reach(distance, float(x[-1]), np.asarray(path.point(x[-1]))[:3], x[:-1],
                          np.nan, np.nan)  # fmt: skip

@@ -471,7 +471,6 @@ def _close(plan, state, dt, stage, binding, active, shortfall, commit):
     slowed = stage >= SPEED_RELAXED
     if slowed:
         d[lay.speed_integral] = state.speed_integral[0]
-
     if stage >= PATH_RELAXED:
         for j in range(m):
             d[lay.xi_integral + j] = xi_integral[j]
