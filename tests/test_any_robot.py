@@ -123,6 +123,46 @@ def test_wrong_ee_frame_lists_the_frames(tmp_path):
     assert "panda_link0" not in nearest and "panda_link0" in every
 
 
+@pytest.mark.parametrize(
+    "arm,first",
+    [("panda", ["panda_hand_tcp"]), ("ur5", ["tool0", "ee_link"]),
+     ("pr2", ["l_gripper_tool_frame", "r_gripper_tool_frame"]), ("xarm7", ["link_eef"])],
+)  # fmt: skip
+def test_a_missing_ee_frame_names_the_candidates(arm, first):
+    """No ee_frame: the error names the frames that could be the tool, those named like one
+    (tcp, tool, eef, ...) first, then the tips of the model's chains, the arm's before its
+    head's or wheels'; none is chosen for the user."""
+    from pathfollow.robot import make_robot
+
+    with pytest.raises(RobotError) as raised:
+        make_robot(arm=arm, base="omni")
+    message = str(raised.value)
+    assert message.startswith("ee_frame: missing; name the end-effector frame")
+    named = message.split(f"candidates in {arm}: ")[1].split(" and ")[0].split(", ")
+    assert named[: len(first)] == first
+    assert len(named) <= 8
+
+
+def test_a_missing_ee_frame_in_a_urdf_names_its_tip(tmp_path):
+    """From a scenario with a URDF arm: one line, exit 2, the file's tip frame named."""
+    urdf = tmp_path / "two.urdf"
+    urdf.write_text(
+        '<robot name="two"><link name="root"/><link name="l1"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+        '</link><link name="pen"/>'
+        '<joint name="j1" type="revolute"><parent link="root"/><child link="l1"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>'
+        '<joint name="fix" type="fixed"><parent link="l1"/><child link="pen"/>'
+        '<origin xyz="0.3 0 0"/></joint></robot>'
+    )
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'name = "s"\n[robot]\nurdf = "{urdf}"\nbase = "omni"\noutput_dim = 2\n'
+                        '[path]\nwaypoints = [[0, 0], [1, 0]]\n')  # fmt: skip
+    code, _, err = cli("simulate", str(scenario), "--out", str(tmp_path / "x"))
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "robot.ee_frame: missing" in err and "candidates in two.urdf: pen" in err
+
+
 def test_a_misspelt_ee_frame_is_suggested():
     """Baxter has 146 frames; a name near one (a typo, a different suffix) is named first."""
     from pathfollow.robot import make_robot

@@ -118,6 +118,89 @@ def _example_loader(name: str):
     return erd.ROBOTS[name]
 
 
+def urdf_model(urdf: str | FilePath):
+    """The whole Pinocchio model of a URDF file and its ``<mimic>`` joints (joint → the joint
+    it mimics); a :class:`RobotError` naming ``urdf`` when the file is missing or the parser
+    refuses it (with the parser's own first reason)."""
+    import pinocchio as pin
+
+    if not FilePath(urdf).is_file():
+        raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
+    mimics = _check_urdf_xml(FilePath(urdf))
+    printed: list[str] = []
+    try:
+        with native_stderr.captured(printed):  # urdfdom prints its own parse errors to fd 2
+            model = pin.buildModelFromUrdf(str(urdf))
+    except (ValueError, RuntimeError, OSError) as exc:
+        # the parser's first reason ("Joint [j1] is of type REVOLUTE but it does not
+        # specify limits") says more than the binding's "does not contain a valid URDF"
+        reasons = [line.split("Error:", 1)[1].strip() for line in printed if "Error:" in line]
+        reason = reasons[0] if reasons and reasons[0] else str(exc)
+        raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({reason})") from None
+    return model, mimics
+
+
+def example_robot(name: str):
+    """example-robot-data's robot ``name`` (its wrapper: ``.model``, ``.q0``), loaded from the
+    installed package (no download); a :class:`RobotError` naming ``arm`` when it is not
+    there."""
+    names = example_robot_names()
+    if not names:
+        raise RobotError(
+            "arm",
+            detail="example-robot-data is not installed; pip install example-robot-data-loaders",
+        )
+    if name not in names:
+        nearest = _nearest_names(str(name), names)
+        raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; {nearest}"
+                         "robots are " + ", ".join(names))  # fmt: skip
+    return _example_loader(name)(verbose=False).robot
+
+
+#: words in a frame's name that mark a tool: :func:`tip_frames` lists such frames first, in
+#: this order, wherever they sit on the chain (UR's ``tool0`` and Talos'
+#: ``wrist_left_ft_tool_link`` have frames hanging from them)
+TOOL_WORDS = ("tcp", "tool", "eef", "end_effector", "grasp")
+
+
+def tip_frames(model) -> list[str]:
+    """The candidates for the model's end-effector: its link and operational frames that a
+    joint moves and whose name has a word of :data:`TOOL_WORDS`, then the frames at the tips
+    of its chains (no other frame hangs from them), those behind the most joints first (an
+    arm's before a head's or a wheel's)."""
+    import pinocchio as pin
+
+    def depth(joint: int) -> int:
+        count = 0
+        while joint > 0:
+            joint, count = model.parents[joint], count + 1
+        return count
+
+    parents = {frame.parentFrame for frame in model.frames}
+    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    moved = [(i, frame.name, depth(frame.parentJoint)) for i, frame in enumerate(model.frames)
+             if frame.parentJoint > 0 and frame.type in kinds]  # fmt: skip
+    named = [name for word in TOOL_WORDS for _, name, _ in moved if word in name.lower()]
+    tips = [name for i, name, _ in sorted(moved, key=lambda f: -f[2]) if i not in parents]
+    return list(dict.fromkeys([*named, *tips]))
+
+
+#: how many of :func:`tip_frames` a missing ``ee_frame``'s error names
+TIP_FRAMES_SHOWN = 8
+
+
+def missing_tool_frame(model, where: str) -> RobotError:
+    """The error for an arm given without ``ee_frame``: it names the candidates
+    (:func:`tip_frames`), the likely tools first. No frame is chosen for the user: a chain's
+    tip is as often a finger, a camera or a wheel as the tool."""
+    tips = tip_frames(model)
+    shown = ", ".join(tips[:TIP_FRAMES_SHOWN])
+    more = f" and {len(tips) - TIP_FRAMES_SHOWN} more" if len(tips) > TIP_FRAMES_SHOWN else ""
+    tail = f"; candidates in {where}: {shown}{more}" if tips else ""
+    return RobotError("ee_frame", detail="missing; name the end-effector frame of the arm "
+                      f"(the point that follows the path){tail}")  # fmt: skip
+
+
 class Arm:
     """A fully actuated serial arm, seen from its root (the mount on the base).
 
@@ -138,21 +221,7 @@ class Arm:
     ) -> Arm:  # fmt: skip
         """The arm of a URDF file, reduced to the chain from its root to ``ee_frame``; the
         joints named in ``locked`` are held at their neutral position too."""
-        import pinocchio as pin
-
-        if not FilePath(urdf).is_file():
-            raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
-        mimics = _check_urdf_xml(FilePath(urdf))
-        printed: list[str] = []
-        try:
-            with native_stderr.captured(printed):  # urdfdom prints its own parse errors to fd 2
-                model = pin.buildModelFromUrdf(str(urdf))
-        except (ValueError, RuntimeError, OSError) as exc:
-            # the parser's first reason ("Joint [j1] is of type REVOLUTE but it does not
-            # specify limits") says more than the binding's "does not contain a valid URDF"
-            reasons = [line.split("Error:", 1)[1].strip() for line in printed if "Error:" in line]
-            reason = reasons[0] if reasons and reasons[0] else str(exc)
-            raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({reason})") from None
+        model, mimics = urdf_model(urdf)
         where = FilePath(urdf).name
         chain = _chain_model(model, ee_frame, where, locked)
         for j in range(1, chain.njoints):  # Pinocchio reads a <mimic> joint as a free one
@@ -171,18 +240,7 @@ class Arm:
         locked: list[str] | tuple[str, ...] = (),
     ) -> Arm:  # fmt: skip
         """A robot shipped by example-robot-data (no download), reduced to its arm."""
-        names = example_robot_names()
-        if not names:
-            raise RobotError(
-                "arm",
-                detail="example-robot-data is not installed; "
-                "pip install example-robot-data-loaders",
-            )
-        if name not in names:
-            nearest = _nearest_names(str(name), names)
-            raise RobotError("arm", detail=f"no robot {name!r} in example-robot-data; {nearest}"
-                             "robots are " + ", ".join(names))  # fmt: skip
-        wrapper = _example_loader(name)(verbose=False).robot
+        wrapper = example_robot(name)
         model = wrapper.model
         arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
         arm.reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)

@@ -9,7 +9,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from ..errors import RobotError
-from .arm import Actuator, Arm
+from .arm import Actuator, Arm, example_robot, missing_tool_frame, urdf_model
 from .base import KINDS, Base
 from .model import MobileManipulator, Mount
 from .paper import MOUNT, paper_arm
@@ -79,7 +79,9 @@ def make_robot(
         chain, name, default_mount = paper_arm(), "paper", MOUNT
     else:
         if not ee_frame:
-            raise RobotError("ee_frame", detail="missing; name the end-effector frame of the arm")
+            if arm is not None:
+                raise missing_tool_frame(example_robot(arm).model, arm)
+            raise missing_tool_frame(urdf_model(str(urdf))[0], FilePath(str(urdf)).name)
         if arm is not None:
             chain, name = Arm.from_example_robot_data(arm, ee_frame, locked=locked_joints), arm
         else:
