@@ -46,7 +46,7 @@ def test_frenet_on_an_unframed_curve_says_where_and_what_to_use():
 
 def test_frenet_on_a_straight_line_in_3d():
     with pytest.raises(PathError, match="rotation-minimizing"):
-        Path.from_waypoints([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+        Path.from_waypoints([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], frame="frenet")
 
 
 def test_wrong_output_shape_and_order():

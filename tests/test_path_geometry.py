@@ -101,6 +101,27 @@ def test_frames_are_oriented_orthonormal_and_continuous(points, closed, frame):
         np.testing.assert_allclose(path.frame(lo + 1e-7), path.frame(hi - 1e-7), atol=1e-5)
 
 
+@pytest.mark.parametrize(
+    "points,closed,chosen",
+    [(loop3d(), True, "frenet"), (loop2d(), True, "frenet"), (s_curve_2d(), False, "frenet"),
+     (s_curve_3d(), False, "rotation-minimizing"), ([[0, 0, 0], [1, 0, 0]], False,
+     "rotation-minimizing"), (np.c_[helix_open(4), np.linspace(0.0, 1.0, 12)], False,
+     "rotation-minimizing")],
+)  # fmt: skip
+def test_the_default_frame_is_frenet_where_the_curve_is_framed(points, closed, chosen):
+    """frame="auto" (the default): the paper's Frenet frame on a framed curve, the very same
+    frame as asking for it; the rotation-minimizing one where Frenet's does not exist (an
+    inflection in 3-D, a straight line) or cannot (p = 5)."""
+    path = Path.from_waypoints(points, closed=closed)
+    assert path.frame_name == chosen
+    named = Path.from_waypoints(points, closed=closed, frame=chosen)
+    for lam in np.linspace(*path.lam_range, 7):
+        np.testing.assert_array_equal(path.frame_jet(lam), named.frame_jet(lam))
+    if chosen == "rotation-minimizing" and len(points[0]) <= 4:  # Frenet's was refused
+        with pytest.raises(ValueError, match=r"Assumption 3\.1"):
+            Path.from_waypoints(points, closed=closed, frame="frenet")
+
+
 def test_frenet_frame_does_not_flip_where_torsion_changes_sign():
     path = Path.from_waypoints(loop3d(), closed=True)
     lam = np.linspace(*path.lam_range, 4001)

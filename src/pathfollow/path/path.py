@@ -17,6 +17,16 @@ from .frames import FRAMES, FRENET, ROTATION_MINIMIZING, transported_normals
 from .projection import closest_point, coarse_samples
 from .spline import DEGREE, Spline, evaluate, fit_quintic
 
+#: ``Path.from_waypoints``'s frame that picks one: Frenet where the curve is framed, else
+#: rotation-minimizing
+AUTO = "auto"
+CHOICES = (*FRAMES, AUTO)
+
+
+class UnframedCurveError(PathError):
+    """A curve the Frenet frame cannot describe (Assumption 3.1 fails somewhere on it)."""
+
+
 FRAMING_TOLERANCE = 1e-4  # smallest allowed dimensionless curvature ‖ē_j‖ L^{j−1} / ‖σ'‖^j
 _FRAMING_SAMPLES_PER_SEGMENT = 8
 
@@ -57,6 +67,7 @@ class Path:
 
     def __init__(self, spline: Spline, frame: str, waypoints: np.ndarray):
         self.spline = spline
+        #: the frame the chart uses, ``"frenet"`` or ``"rotation-minimizing"``
         self.frame_name = frame
         self.waypoints = waypoints
         self._mode = FRENET if frame == "frenet" else ROTATION_MINIMIZING
@@ -79,34 +90,44 @@ class Path:
     # ----------------------------------------------------------------- construction
 
     @classmethod
-    def from_waypoints(
-        cls, points: npt.ArrayLike, closed: bool = False, frame: str = "frenet"
-    ) -> Path:
+    def from_waypoints(cls, points: npt.ArrayLike, closed: bool = False, frame: str = AUTO) -> Path:
         """Fit the path through ``points`` (M, p), p >= 2, in metres.
 
         Args:
             points: waypoints, one per row. A closed path repeats the first one at the end.
             closed: periodic spline (λ wraps, laps are counted).
-            frame: ``"frenet"`` (eq. 16, last vector by orientation) or
-                ``"rotation-minimizing"`` (needs only σ' ≠ 0: straight strokes are fine).
+            frame: ``"frenet"`` (eq. 16, last vector by orientation: the paper's, which needs
+                a framed curve, Assumption 3.1), ``"rotation-minimizing"`` (needs only
+                σ' ≠ 0: straight strokes and inflections are fine) or ``"auto"`` (the
+                default): the Frenet frame where the curve is framed, else the
+                rotation-minimizing one. :attr:`frame_name` is the frame chosen.
 
         Raises:
             PathError: wrong shape, too few or non-finite waypoints, repeated consecutive
                 waypoints, a closed path whose ends differ, an unknown frame, or a curve the
-                Frenet frame cannot describe.
+                Frenet frame cannot describe (``frame="frenet"``).
         """
         if not isinstance(closed, bool | np.bool_):
             raise PathError("closed", detail=f"got {closed!r}; expected True or False")
         pts = _check_waypoints(points, bool(closed))
-        if frame not in FRAMES:
-            raise PathError("frame", detail=f"got {frame!r}; valid frames are {', '.join(FRAMES)}")
+        if frame not in CHOICES:
+            raise PathError("frame", detail=f"got {frame!r}; valid frames are "
+                            f"{', '.join(CHOICES)}")  # fmt: skip
         if frame == "frenet" and pts.shape[1] > 4:
             raise PathError(
                 "frame",
                 detail=f"'frenet' needs p <= 4 (the quintic has 5 derivatives), got p = "
                 f"{pts.shape[1]}; use frame='rotation-minimizing'",
             )
-        return cls(fit_quintic(pts, closed), frame, pts)
+        spline = fit_quintic(pts, closed)
+        if frame != AUTO:
+            return cls(spline, frame, pts)
+        if pts.shape[1] <= 4:
+            try:
+                return cls(spline, "frenet", pts)
+            except UnframedCurveError:
+                pass
+        return cls(spline, "rotation-minimizing", pts)
 
     def _check_framed(self) -> None:
         """Assumption 3.1, as far as the frame uses it: σ', …, σ^(p−1) independent."""
@@ -138,7 +159,7 @@ class Path:
         if worst < FRAMING_TOLERANCE:
             at = float(lam[where])
             near = int(np.argmin(np.abs(x - at)))
-            raise PathError(
+            raise UnframedCurveError(
                 "frame",
                 detail=f"'frenet' needs a framed curve (Assumption 3.1), but σ', …, σ^({p - 1})"
                 f" are dependent at λ = {at:.4g} m, near waypoint {near} "

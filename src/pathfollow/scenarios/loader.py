@@ -76,7 +76,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     "path": {
         "waypoints": ("rows", None, "(M, p) waypoints [m]; closed paths repeat the first"),
         "closed": ("bool", False, "periodic path, laps counted"),
-        "frame": ("string", "frenet", "'frenet' or 'rotation-minimizing'"),
+        "frame": ("string", "auto", "'auto', 'frenet' or 'rotation-minimizing'"),
     },
     "controller": {},
     "limits": {},

@@ -89,6 +89,7 @@ def summary(result: Result) -> dict[str, Any]:
         "eta1_initial": eta_start,
         "eta1_final": eta_end,
         "path_length": path.length,
+        "path_frame": path.frame_name,
         "wall_s": float(result.wall_s),
         "controller_step_us_median": float(np.median(result.step_seconds) * 1e6)
         if len(result.step_seconds)
