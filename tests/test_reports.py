@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from pathfollow.run import run_scenario
@@ -159,3 +160,42 @@ def test_a_run_whose_path_is_below_the_reach_says_it_never_came_near_and_waits_o
     assert near.startswith("its output never came near its path: it started 0.925 m off it")
     slowed = next(d for d in summary["diagnosis"] if "slowed the output" in d)
     assert " m off its path at η1 = " in slowed and "waits on the path" not in slowed
+
+
+def test_the_distance_from_an_open_path_counts_the_way_past_its_ends():
+    """ξ1 is taken across the end's tangent, so an output on the tangent's extension behind
+    an open path's start has ξ1 = 0 yet is off the path: the distance to the end point."""
+    from pathfollow import Path
+    from pathfollow.sim.metrics import off_path
+
+    path = Path.from_waypoints([[0.0, 0.0, 0.5], [1.0, 0.0, 0.5]])
+    y = np.array([[-0.3, 0.0, 0.5], [-0.3, 0.04, 0.5], [0.5, 0.02, 0.5], [1.2, 0.0, 0.5]])
+    charts = [path.chart(v, np.zeros(3)) for v in y]
+    lam = np.array([c.lam for c in charts])
+    cross = np.array([np.linalg.norm(c.xi1) for c in charts])
+    np.testing.assert_allclose(cross, [0.0, 0.04, 0.02, 0.0], atol=1e-9)  # ξ1 alone
+    np.testing.assert_allclose(off_path(path, y, lam, cross), [0.3, 0.3 * np.hypot(1.0, 0.04 / 0.3),
+                               0.02, 0.2], atol=1e-9)  # fmt: skip
+    loop = Path.from_waypoints([[1, 0, 0.5], [0, 1, 0.5], [-1, 0, 0.5], [0, -1, 0.5], [1, 0, 0.5]],
+                               closed=True)  # fmt: skip
+    assert off_path(loop, y, lam, cross) is cross  # a loop has no end
+
+
+def test_an_output_sliding_onto_an_open_path_from_behind_its_start_is_reported_off_it(tmp_path):
+    """A fixed finger whose tool starts behind a short open path's start: the controller
+    brings it onto the start's tangent (ξ1 -> 0) and slides it along at the braking speed
+    of a 14 mm path; the summary's cross-track is its distance from the path, not ξ1's 0."""
+    scenario = tmp_path / "finger.toml"
+    scenario.write_text('name = "finger"\nduration = 8.0\n[robot]\narm = "finger_edu"\n'
+                        'ee_frame = "finger_tip_link"\nbase = "fixed"\n[path]\n'
+                        "waypoints = [[0, 0, 0], [0.01, 0.01, 0]]\n")  # fmt: skip
+    result = run_scenario(load_scenario(str(scenario)))
+    s = result.summary()
+    ss = result.t >= s["settle_s"]
+    xi = np.linalg.norm(result.block("xi1"), axis=1)
+    assert xi[ss].max() < 1e-4  # on the tangent
+    end = result.path.point(0.0)
+    behind = np.linalg.norm(result.block("y_true")[ss] - end, axis=1)
+    assert behind.min() > 0.05  # yet 5 cm or more from the path's start
+    assert s["cross_track_max_ss"] == pytest.approx(behind.max(), rel=1e-9)
+    assert any("cross-track error stays large" in line for line in s["diagnosis"])

@@ -63,7 +63,7 @@ def summary(result: Result) -> dict[str, Any]:
         "settle_s": settle,
         "cross_track_max_ss": float(cross[ss].max()) if ss.any() else None,
         "cross_track_rms_ss": float(np.sqrt(np.mean(cross[ss] ** 2))) if ss.any() else None,
-        "cross_track_max_ss_measured": float(np.linalg.norm(result.block("xi1"), axis=1)[ss].max())
+        "cross_track_max_ss_measured": float(measured_cross_track(result)[ss].max())
         if ss.any()
         else None,
         "estimate_error_max_ss": float(estimate_error(result)[ss].max()) if ss.any() else None,
@@ -130,12 +130,39 @@ def obstacle_clearance(result: Result) -> np.ndarray:
 
 
 def true_cross_track(result: Result) -> np.ndarray:
-    """‖ξ1‖ of the true end-effector [m], from the plant's logged state. The logged
+    """The true end-effector's distance from the path [m], from the plant's logged state:
+    ‖ξ1‖, or past an open path's end the distance to that end (:func:`off_path`). The logged
     ``xi1_*`` are what the controller computed from its measurements; without [sensing]
     the two agree."""
     if result.truth_is_logged:
-        return np.linalg.norm(result.block("xi1"), axis=1)
+        return measured_cross_track(result)
     return _truth(result).cross
+
+
+def measured_cross_track(result: Result) -> np.ndarray:
+    """The distance from the path [m] of the end-effector the controller measured (``y_*``,
+    ``xi1_*``, ``lam``), as :func:`true_cross_track` takes the true one's."""
+    cross = np.linalg.norm(result.block("xi1"), axis=1)
+    return off_path(result.path, result.block("y"), result["lam"], cross)
+
+
+def off_path(path, y: np.ndarray, lam: np.ndarray, cross: np.ndarray) -> np.ndarray:
+    """The distance of the outputs ``y`` (N, p) from the path [m], from their charts' λ* and
+    ‖ξ1‖ (``cross``): ‖ξ1‖ where λ* is inside the path (there ξ1 is y − σ(λ*)); where an
+    open path's projection stopped at an end (the output before its start or past its
+    end), the distance to that end point, ‖y − σ(λ*)‖, which also counts the distance along
+    the end's tangent that ξ1 leaves out. (An output the controller brings onto an open
+    path from behind its start slides along that tangent: its ξ1 is 0 long before it is
+    on the path.)"""
+    if path.closed or not len(lam):
+        return cross
+    lo, hi = path.lam_range
+    beyond = (lam <= lo) | (lam >= hi)
+    if not beyond.any():
+        return cross
+    out = cross.copy()
+    out[beyond] = np.linalg.norm(y[beyond] - path.point(lam[beyond]), axis=1)
+    return out
 
 
 def true_speed_error(result: Result) -> np.ndarray:
@@ -203,9 +230,11 @@ def _truth(result: Result) -> _Truth:
     path, y_true, lam = result.path, result.block("y_true"), result["lam"]
     zero = np.zeros(result.robot.p)
     cross, eta = np.empty(len(y_true)), np.empty(len(y_true))
+    at = np.empty(len(y_true))  # each true output's λ*
     for k in range(len(y_true)):
         chart = path.chart(y_true[k], zero, guess=float(lam[k]))
-        cross[k], eta[k] = np.linalg.norm(chart.xi1), chart.eta1
+        cross[k], eta[k], at[k] = np.linalg.norm(chart.xi1), chart.eta1, chart.lam
+    cross = off_path(path, y_true, at, cross)
     estimate = np.linalg.norm((y_true - result.block("y"))[:, :3], axis=1)
     truth = _Truth(cross, eta, estimate, y_true)
     result.__dict__["_truth_values"] = truth
@@ -520,7 +549,7 @@ def diagnosis(result: Result) -> list[str]:
     if ss.any() and cross[ss].max() > CROSS_TRACK_LARGE:
         line = (f"the cross-track error stays large: {1e3 * cross[ss].max():.1f} mm at "
                 f"most after {result.steady_start():g} s")  # fmt: skip
-        measured = np.linalg.norm(result.block("xi1"), axis=1)[ss].max()
+        measured = measured_cross_track(result)[ss].max()
         if not result.sensing_exact and measured <= CROSS_TRACK_LARGE:
             off = 1e3 * estimate_error(result)[ss].max()
             line += (f"; as measured, {1e3 * measured:.1f} mm: the rest is the estimate of "

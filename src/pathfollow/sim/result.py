@@ -167,7 +167,8 @@ class Result:
         return metrics.diagnosis(self)
 
     def true_cross_track(self) -> np.ndarray:
-        """‖ξ1‖ of the true end-effector [m] (:func:`pathfollow.sim.metrics.true_cross_track`)."""
+        """The true end-effector's distance from the path [m]
+        (:func:`pathfollow.sim.metrics.true_cross_track`)."""
         from . import metrics
 
         return metrics.true_cross_track(self)
