@@ -111,7 +111,7 @@ def test_the_steps_tool_terms_are_pinocchios():
     joint, and a frame with a joint off its support (a branch), which moves nothing."""
     import pinocchio as pin
 
-    from pathfollow.robot.arm import Arm
+    from pathfollow.robot.arm import Arm, joints_view
     from pathfollow.robot.model import tool_jacobian, tool_terms
 
     arms = [robot_on(kind).arm for kind in ("diff-drive", "fixed")] + [_branched_arm()]
@@ -121,18 +121,26 @@ def test_the_steps_tool_terms_are_pinocchios():
     for arm in arms:
         jacobian, jdq = np.zeros((6, arm.n)), np.zeros(6)
         position, rotation = np.zeros(3), np.zeros((3, 3))
+        full = arm.model.createData()  # Pinocchio's reference: computeAllTerms' pass
         for _ in range(5):
             q, dq = rng.uniform(-2.0, 2.0, arm.n), rng.normal(size=arm.n)
-            arm.law_terms(q, dq)
+            arm.law_terms(q, dq)  # (crba and nonLinearEffects)
             tool_terms(arm.tool_frame, position, rotation, jdq)
             tool_jacobian(arm.joint_jacobians, arm.support, position, jacobian)
-            pose = pin.updateFramePlacement(arm.model, arm.data, arm.frame_id)
+            pin.computeAllTerms(arm.model, full, q, dq)
+            np.testing.assert_array_equal(np.triu(arm.mass), np.triu(full.M))
+            np.testing.assert_allclose(arm.nle, full.nle, rtol=0.0, atol=1e-12)
+            pose = pin.updateFramePlacement(arm.model, full, arm.frame_id)
             np.testing.assert_allclose(position, pose.translation, rtol=0.0, atol=1e-14)
             np.testing.assert_allclose(rotation, pose.rotation, rtol=0.0, atol=1e-14)
-            expected = pin.getFrameJacobian(arm.model, arm.data, arm.frame_id, lwa)
+            expected = pin.getFrameJacobian(arm.model, full, arm.frame_id, lwa)
             np.testing.assert_allclose(jacobian, expected, rtol=0.0, atol=1e-14)
-            expected = pin.getFrameClassicalAcceleration(arm.model, arm.data, arm.frame_id, lwa)
+            expected = pin.getFrameClassicalAcceleration(arm.model, full, arm.frame_id, lwa)
             np.testing.assert_allclose(jdq, expected.vector, rtol=0.0, atol=1e-12)
+            arm.all_terms(q, dq)  # (computeAllTerms, as with obstacles): the same terms
+            tool_terms(arm.tool_frame, position, rotation, jdq)
+            np.testing.assert_allclose(jdq, expected.vector, rtol=0.0, atol=1e-12)
+            np.testing.assert_array_equal(joints_view(arm.data.dJ), joints_view(full.dJ))
     branched = arms[2]
     assert branched.support.tolist() == [1.0, 1.0, 0.0]
     branched.law_terms(np.array([0.3, -0.4, 0.9]), np.zeros(3))

@@ -581,11 +581,13 @@ class Controller:
                                self._output[lay.gamma_s])  # fmt: skip
         #: u = (u_m, u_b, γ_s) of the last step, eq. (33)'s input: a view each step overwrites
         self.last_u = self._output[lay.u]
-        self._law_terms = robot.arm.law_terms
+        # Pinocchio's pass the law reads; with obstacles, J̇ too (their rows read data.dJ)
+        terms = arm.all_terms if self.obstacles else arm.law_terms
+        self._law_terms = terms
         if holding:  # the holding rows' terms too, after the law's own pass
 
             def law_and_holding_terms(q: np.ndarray, dq: np.ndarray) -> None:
-                arm.law_terms(q, dq)
+                terms(q, dq)
                 arm.holding_terms(q, dq, *holding_buffers)
 
             self._law_terms = law_and_holding_terms

@@ -239,7 +239,8 @@ def make_plan(
     obstacles: ObstacleData, obstacle_work: ObstacleWork,
 ) -> StepPlan:  # fmt: skip
     """The plan of one controller. ``mass``, ``nle`` and ``joint_jacobians`` are the views
-    of Pinocchio's M, Cq̇ + G and data.J that its ``computeAllTerms`` writes in place
+    of Pinocchio's M, Cq̇ + G and data.J that :meth:`~pathfollow.robot.arm.Arm.law_terms`
+    writes in place
     (``support`` and ``tool``: the arm's :attr:`~pathfollow.robot.arm.Arm.support` and
     :attr:`~pathfollow.robot.arm.Arm.tool_frame`); ``state`` the
     controller's own, ``trial`` the one an evaluation reads (:func:`control_law`).

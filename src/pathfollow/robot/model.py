@@ -250,21 +250,26 @@ def tool_terms(tool, position, rotation, jdq):
     :class:`~pathfollow.robot.arm.ToolFrame` ``tool`` (Pinocchio's updateFramePlacement and
     getFrameClassicalAcceleration, without calls from Python; a test checks they agree). In
     the joint's frame, with the frame's offset p and the joint's (v, ω), (a, α): the point's
-    velocity is v + ω × p, its acceleration a + α × p + ω × (v + ω × p)."""
+    velocity is v + ω × p, its acceleration a + α × p + ω × (v + ω × p); a is Pinocchio's
+    bias acceleration less gravity (data.a_gf) plus gravity turned into the joint's frame."""
     R, t = tool.joint_rotation, tool.joint_translation
-    v, a, Rf, pf = tool.joint_velocity, tool.joint_acceleration, tool.rotation, tool.translation
+    v, agf, g = tool.joint_velocity, tool.joint_acceleration_gf, tool.gravity
+    Rf, pf = tool.rotation, tool.translation
     for r in range(3):
         position[r] = t[r] + R[r, 0] * pf[0] + R[r, 1] * pf[1] + R[r, 2] * pf[2]
         for c in range(3):
             rotation[r, c] = R[r, 0] * Rf[0, c] + R[r, 1] * Rf[1, c] + R[r, 2] * Rf[2, c]
     w0, w1, w2 = v[3], v[4], v[5]
-    b0, b1, b2 = a[3], a[4], a[5]
+    b0, b1, b2 = agf[3], agf[4], agf[5]
+    c0 = agf[0] + R[0, 0] * g[0] + R[1, 0] * g[1] + R[2, 0] * g[2]  # the bias: a_gf + Rᵀ g
+    c1 = agf[1] + R[0, 1] * g[0] + R[1, 1] * g[1] + R[2, 1] * g[2]
+    c2 = agf[2] + R[0, 2] * g[0] + R[1, 2] * g[1] + R[2, 2] * g[2]
     v0 = v[0] + w1 * pf[2] - w2 * pf[1]
     v1 = v[1] + w2 * pf[0] - w0 * pf[2]
     v2 = v[2] + w0 * pf[1] - w1 * pf[0]
-    a0 = a[0] + b1 * pf[2] - b2 * pf[1] + w1 * v2 - w2 * v1
-    a1 = a[1] + b2 * pf[0] - b0 * pf[2] + w2 * v0 - w0 * v2
-    a2 = a[2] + b0 * pf[1] - b1 * pf[0] + w0 * v1 - w1 * v0
+    a0 = c0 + b1 * pf[2] - b2 * pf[1] + w1 * v2 - w2 * v1
+    a1 = c1 + b2 * pf[0] - b0 * pf[2] + w2 * v0 - w0 * v2
+    a2 = c2 + b0 * pf[1] - b1 * pf[0] + w0 * v1 - w1 * v0
     for r in range(3):
         jdq[r] = R[r, 0] * a0 + R[r, 1] * a1 + R[r, 2] * a2
         jdq[3 + r] = R[r, 0] * b0 + R[r, 1] * b1 + R[r, 2] * b2
