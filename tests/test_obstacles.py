@@ -343,22 +343,25 @@ def test_other_bases_keep_clear_of_a_pillar_in_their_way(name):
 def test_an_obstacle_that_drives_into_the_robot_is_reported_as_an_overlap_and_the_path_regained(
     tmp_path,
 ):
-    """A cylinder crossing TIAGo's route at 0.1 m/s, head on to where its output goes: the
+    """A cylinder crossing TIAGo's route at 0.2 m/s, head on to where its output goes: the
     one-period QP backs the output off along its path, then gives way on it and on the
     barriers (stage 4), and the cylinder comes into the robot (docs/limits.md, what the
-    reactive design cannot do). The diagnosis said "came within -33.7 mm"; it says they
-    overlapped, and by how much. Once the cylinder has passed, the output is back on the path."""
+    reactive design cannot do; 73.7 mm). The diagnosis said "came within -33.7 mm"; it says
+    they overlapped, and by how much. Once the cylinder has passed, the output is back on
+    the path. (At 0.1 m/s whether it comes in hangs on the last bits of the state: the start's
+    heading changed by 1e-9 to 1e-7° gave 33 mm in three of four runs and 51.6 mm kept in
+    one; at 0.2 m/s 73.7 mm in each.)"""
     scenario = tmp_path / "crossing.toml"
     scenario.write_text(
         'extends = "tiago"\nduration = 30.0\n[[obstacles]]\nshape = "cylinder"\n'
-        "center = [1.3, 2.5, 0.5]\nradius = 0.1\nheight = 1.6\nvelocity = [0.0, -0.1]\n"
+        "center = [1.3, 2.5, 0.5]\nradius = 0.1\nheight = 1.6\nvelocity = [0.0, -0.2]\n"
     )
     result = run_scenario(load_scenario(str(scenario)))
     summary = result.summary()
     assert summary["termination"] == "completed"
     overlap = -summary["obstacle_clearance_min"]
     line = next(d for d in summary["diagnosis"] if "obstacle" in d and "clearance" in d)
-    assert overlap > 0.0  # the reactive design's limit, measured (33.7 mm): the case here
+    assert overlap > 0.0  # the reactive design's limit, measured (73.7 mm): the case here
     assert f"and an obstacle overlapped by {1e3 * overlap:.1f} mm at t = " in line, line
     assert "within -" not in line, line
     cross = np.linalg.norm(result.block("xi1"), axis=1)
