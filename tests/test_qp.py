@@ -99,3 +99,42 @@ def test_a_warm_start_from_another_problem_changes_nothing():
             compared += 1
             with_active += bool(np.any(work.multipliers[me:] > 0))
     assert compared > 50 and with_active > 20  # warm starts with rows to offer were met
+
+
+def test_a_warm_start_on_a_drifting_problem_agrees_and_takes_one_factorization():
+    """The step's problems drift from one period to the next and keep their active rows: the
+    last solve's inequalities start active together (one factorization); the answer is the
+    cold solve's, and a problem met again unchanged needs nothing more than that start."""
+    rng = np.random.default_rng(5)
+    nv, me, mc = 10, 3, 56
+    warm_starts, dropped = 0, 0
+    for _ in range(40):
+        Q = rng.normal(size=(nv, nv))
+        H, g = Q @ Q.T + 0.1 * np.eye(nv), 3.0 * rng.normal(size=nv)
+        E, f = rng.normal(size=(me, nv)), rng.normal(size=me)
+        C, d = rng.normal(size=(mc, nv)), rng.uniform(0.2, 2.0, size=mc)
+        work = qp_work(nv, me, mc)
+        for _period in range(30):
+            g += 0.05 * rng.normal(size=nv)
+            d += 0.02 * rng.normal(size=mc)
+            held = int(work.previous_count[0])
+            outcome, iterations = solve_qp(H, g, E, f, me, C, d, mc, 1e-10, 400, work)
+            cold = qp_work(nv, me, mc)
+            cold_outcome, cold_iterations = solve_qp(H, g, E, f, me, C, d, mc, 1e-10, 400, cold)
+            assert outcome == cold_outcome
+            if outcome != SOLVED:
+                break
+            np.testing.assert_allclose(work.x, cold.x, rtol=1e-8, atol=1e-9)
+            np.testing.assert_allclose(work.multipliers, cold.multipliers, rtol=1e-6, atol=1e-8)
+            x, exitflag = _daqp(H, g, E, f, me, C, d)
+            assert exitflag == 1 and np.abs(work.x - x).max() <= 1e-6 * (1 + np.abs(x).max())
+            if held and held + me <= nv:
+                warm_starts += 1
+                dropped += iterations > 1
+                assert iterations <= cold_iterations
+            again = solve_qp(H, g, E, f, me, C, d, mc, 1e-10, 400, work)
+            active = int(np.count_nonzero(work.multipliers[me:]))
+            np.testing.assert_allclose(work.x, cold.x, rtol=1e-8, atol=1e-9)
+            if active and active + me <= nv:
+                assert again == (SOLVED, 1)  # the same problem: its active set, at once
+    assert warm_starts > 200 and dropped > 0  # warm starts met, some that dropped a row
