@@ -14,16 +14,6 @@ Why not a field solver: daqp (also a dual active-set method) solves these proble
 step; here a solve of the step's size (10-12 unknowns, 2-6 active rows) costs 1-4 µs and
 allocates nothing. The tests check it against daqp on random problems.
 
-A warm start: the inequalities active at the last solve (a limit that binds tends to bind at
-the next step too) start active together with the equalities, in one factorization of their
-Gram matrix, when every one's multiplier comes out non-negative (a row whose multiplier is
-negative is dropped and the rest refactored): that is an iterate of the method, and the
-iterations go on from it. Otherwise the solve starts from the unconstrained minimum, row by
-row. On TIAGo's step with seven rows binding, one factorization instead of ten iterations;
-on random problems of the step's size, drifting from one solve to the next, 8.6 against
-10.1 µs a solve (median, called from Python) for the earlier warm start, which offered the
-last active rows first but entered them one iteration each.
-
 Each iteration refactors the active set's Gram matrix N_Aᵀ H⁻¹ N_A (at most the number of
 unknowns rows, so at most 12 × 12): simpler than the paper's QR updates, and at this size as
 fast.
@@ -138,10 +128,6 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
     _chol_solve(L, nv, x)
     k, iters, entered = 0, 0, 0
     offered = 0  # of the previous solve's active rows
-    if work.previous_count[0] > 0 and me + work.previous_count[0] <= nv:
-        k, iters = _warm_start(L, g, E, f, me, C, d, mc, work)
-        if k > 0:  # the equalities and last time's rows active at once, all dual feasible
-            entered, offered = me, work.previous_count[0]
     worst = 0.0
     while True:
         # the row to enter: the equalities first, each once (none leaves); then the most
@@ -276,94 +262,6 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
                         acc += N[j, a] * Y[j, b]
                     G[a, b] = acc
                     G[b, a] = acc
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _warm_start(L, g, E, f, me, C, d, mc, work):
-    """Goldfarb-Idnani's iterate for the active set {the equalities, the inequalities active
-    at the last solve}, in one factorization instead of one iteration a row: the minimum of
-    ½xᵀHx + gᵀx with those rows met exactly, x = x₀ + H⁻¹N λ, (NᵀH⁻¹N) λ = b − Nᵀx₀ (x₀ =
-    −H⁻¹g, in ``work.x``). It is one (optimal for its rows, dual feasible) where every
-    inequality's λ >= 0; a row whose λ is negative is dropped and the rest refactored. Writes
-    the active set, its multipliers, N, H⁻¹N and the Gram matrix as the iterations keep them,
-    and x; returns (rows active, factorizations), (0, …) with ``work`` as it was but those
-    buffers when the set is not dual feasible or its rows are dependent (then the caller
-    starts from x₀, row by row)."""
-    nv = g.shape[0]
-    x, active, alam, N, Y = work.x, work.active, work.active_lam, work.normals, work.hinv_n
-    G, GL, lam, b, hp = work.gram, work.gram_chol, work.r, work.z, work.hp
-    k = 0
-    for p in range(me):  # an equality enters as Eᵀ x >= f: its multiplier may take any sign
-        active[k] = p
-        for j in range(nv):
-            N[j, k] = E[p, j]
-        b[k] = f[p]
-        k += 1
-    for o in range(work.previous_count[0]):
-        i = work.previous[o]
-        if i >= mc or d[i] == np.inf:
-            continue
-        active[k] = me + i
-        for j in range(nv):
-            N[j, k] = -C[i, j]
-        b[k] = -d[i]
-        k += 1
-    if k == me:
-        return 0, 0
-    for a in range(k):  # H⁻¹N and the Gram matrix NᵀH⁻¹N
-        for j in range(nv):
-            hp[j] = N[j, a]
-        _chol_solve(L, nv, hp)
-        for j in range(nv):
-            Y[j, a] = hp[j]
-    for a in range(k):
-        for c in range(a + 1):
-            acc = 0.0
-            for j in range(nv):
-                acc += N[j, a] * Y[j, c]
-            G[a, c] = acc
-            G[c, a] = acc
-    factorizations = 0
-    while k > me:
-        factorizations += 1
-        if not _cholesky(G, k, GL):
-            return 0, factorizations
-        for a in range(k):  # rows all but dependent: left to the row-by-row start's test
-            if GL[a, a] * GL[a, a] <= 1e-12 * G[a, a]:
-                return 0, factorizations
-        for a in range(k):
-            acc = b[a]
-            for j in range(nv):
-                acc -= N[j, a] * x[j]
-            lam[a] = acc
-        _chol_solve(GL, k, lam)
-        drop = -1
-        for a in range(me, k):
-            if lam[a] < 0.0 and (drop < 0 or lam[a] < lam[drop]):
-                drop = a
-        if drop < 0:
-            for j in range(nv):
-                acc = x[j]
-                for a in range(k):
-                    acc += Y[j, a] * lam[a]
-                x[j] = acc
-            for a in range(k):
-                alam[a] = lam[a]
-            return k, factorizations
-        for a in range(drop, k - 1):  # the row with the most negative multiplier leaves
-            active[a] = active[a + 1]
-            b[a] = b[a + 1]
-            for j in range(nv):
-                N[j, a] = N[j, a + 1]
-                Y[j, a] = Y[j, a + 1]
-        for a in range(drop, k - 1):
-            for c in range(k):
-                G[a, c] = G[a + 1, c]
-        for c in range(drop, k - 1):
-            for a in range(k - 1):
-                G[a, c] = G[a, c + 1]
-        k -= 1
-    return 0, factorizations
 
 
 @nb.njit(cache=True, error_model="numpy")
