@@ -119,6 +119,22 @@ def test_a_speed_above_what_the_base_carries_is_held_to_it_on_the_path():
     assert any("controller.speed asks up to 5 m/s" in line for line in summary["diagnosis"])
 
 
+def test_a_car_like_base_reversing_at_its_speed_cap_stays_on_its_path():
+    """ur5-car asked −0.9 m/s along its loop: its speed bound, lowered by the steering as it
+    swings toward lock, falls faster than the base may decelerate, and at t = 13.96 s the
+    barriers cannot all be held (stage 4) every 8-9 ms. The step that let them go let the
+    path go too (the posture's input alone: the shoulder at its torque bound), and each such
+    period kicked the output off the path by 0.03 m/s: 8 mm off at 14.2 s. Stage 4's second
+    pass, the path within the barriers as nearly held, keeps it within 1 mm."""
+    result = _run("ur5-car", "duration=16", "controller.speed=-0.9", "log_rate=1000")
+    summary = result.summary()
+    assert summary["termination"] == "completed"
+    late = result.t > 13.0
+    assert np.any(result["limit_stage"][late] == LIMITS_SOFT)  # the barriers gave way there
+    assert summary["cross_track_max_ss"] <= 1e-3, summary["cross_track_max_ss"]
+    assert all(summary[k] == 0.0 for k in VIOLATIONS), {k: summary[k] for k in VIOLATIONS}
+
+
 def test_a_speed_the_arm_cannot_give_slows_it_on_the_path_instead_of_off_it():
     """The fixed Panda asked 2 m/s on its loop, which its velocity limits hold to about 1.3:
     the speed loop, asking for the acceleration its whole error gives, kept the output at the

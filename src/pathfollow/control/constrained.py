@@ -23,13 +23,21 @@ priority, never the limits (each stage runs only if the one before is infeasible
       cannot always be held by the inputs there are, a joint moving fast toward its
       bound with too little torque to brake, say): each is held as nearly as the input
       bounds allow, by a slack s_i >= 0 in C_i u − s_i <= d_i with a penalty linear in
-      s_i (and a little squared), so that no barrier is passed to help another, and
-      the path is let go for that step; the input bounds stay exact
+      s_i (and a little squared), so that no barrier is passed to help another; the
+      input bounds stay exact. Then stages 1-3 run again, each barrier's bound moved by
+      the slack it needed: the path as nearly as the barriers, held as nearly as the
+      inputs allow, leave room for (a lexicographic order: the barriers, then the path)
 ====  ============================================================================
 
 Stage 4 brakes as hard as the inputs allow where stages 1-3 find the barriers infeasible;
 dropping the barriers there instead (as an earlier version did) let the path's penalties drive
-a light wrist to 40 rad/s within a step.
+a light wrist to 40 rad/s within a step. Its second pass (the path within the barriers as
+moved) is new: before it, the step that let the barriers go let the path go too, and its
+input was the posture's alone. A car-like ur5-car reversing at its speed cap, its speed
+bound lowered by the steering (``limits.steering_speed_share``) faster than its
+deceleration bound lets it follow, met stage 4 every 8-9 ms; each such period put the
+shoulder at its torque bound and kicked the output off the path by 0.03 m/s, and the
+kicks added up to 8 mm.
 
 With eq. (33)'s damping active (μ² > 0, near rank loss of β), the path's rows are penalties of
 weight 1/μ² from stage 1 on, which is eq. (33)'s damped inverse (push-through identity).
@@ -86,6 +94,11 @@ SLACK_CURVATURE = 1e-4
 VELOCITY_PRIORITY = 10.0
 #: a row counts as passed beyond this share of (1 + |d|)
 TOLERANCE = 1e-9
+#: stage 4's second pass moves each barrier that gave way by its slack and this share more
+#: (and TOLERANCE): moved by the slack alone, a speed row and the acceleration bound that
+#: kept it from being held left the base's input a range of width 0, which the solver,
+#: within its tolerance, found infeasible (ur5-car reversing: every second pass)
+SLACK_MARGIN = 0.01
 #: stage 3's cross-track rows count as met while their residual is within this share of
 #: |v_ξ − α_ξ| (+ 1e-9 m/s²); a step that did not meet them starts the next one at stage 3
 MET_SHARE = 1e-3
@@ -347,17 +360,9 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         scale = max(scale, W[j, j])
     for i in range(p):
         cw.nu[i] = v[i] - alpha[i]
-    stage = PATH_RELAXED if relaxed else PATH_EXACT
-    outcome = -1
-    while stage <= PATH_RELAXED:
-        me = _objective(cw, W, beta, r, mu2, scale, stage, tracking, lim.wait, relaxed)
-        if (waiting and stage == SPEED_RELAXED) or (relaxed and stage == PATH_RELAXED):
-            _damp_joints(cw, gain, dq, DAMPING_RATE, scale)
-        outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
-                              cw.qp)  # fmt: skip
-        if outcome == SOLVED:
-            break
-        stage += 2 if tracking and stage == PATH_EXACT else 1
+    first_stage = PATH_RELAXED if relaxed else PATH_EXACT
+    outcome, stage = _path_stages(cw, W, beta, r, mu2, scale, C, d, mc, p, first_stage,
+                                  tracking, lim.wait, relaxed, waiting, gain, dq)  # fmt: skip
     x, lam, me_used = cw.qp.x, cw.qp.multipliers, _equalities(stage, p, mu2)
     if outcome != SOLVED:  # the barriers cannot all be held: as nearly as the inputs allow
         extra = obstacle_work.h.shape[0] if has_obstacles else 0
@@ -365,6 +370,24 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
             _objective(cw, W, beta, r, mu2, scale, PATH_RELAXED, tracking, lim.wait, relaxed)
         outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p, extra, tracking)
         x, lam, me_used = cw.soft.qp.x, cw.soft.qp.multipliers, 0
+        if outcome == SOLVED and extra == 0:
+            # then the path, as nearly as the barriers held that nearly leave room for: the
+            # stages again, each barrier's bound moved by the slack it needed
+            relaxed_d = cw.soft.d  # (its first mc entries: stage 4 has read them)
+            for i in range(mc):
+                relaxed_d[i] = d[i]
+            for k in range(cw.soft.barriers.shape[0]):
+                slack = x[W.shape[0] + k]
+                if slack > 0.0:
+                    row = cw.soft.barriers[k]
+                    relaxed_d[row] += (1.0 + SLACK_MARGIN) * slack + TOLERANCE * (
+                        1.0 + abs(d[row]))  # fmt: skip
+            again, path_stage = _path_stages(cw, W, beta, r, mu2, scale, C, relaxed_d, mc, p,
+                                             first_stage, tracking, lim.wait, relaxed,
+                                             waiting, gain, dq)  # fmt: skip
+            if again == SOLVED:
+                x, lam = cw.qp.x, cw.qp.multipliers
+                me_used = _equalities(path_stage, p, mu2)
     if outcome != SOLVED:  # (numerically lost): eq. (33)'s u inside the input bounds
         for i in range(n):
             u[i] = min(max(u[i], lim.u_lower[i]), lim.u_upper[i])
@@ -398,6 +421,26 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     unmet = lim.wait and stage >= PATH_RELAXED and not _cross_track_met(cw, beta, u)
     check.unmet[0] = 1.0 if unmet else 0.0  # (only waiting at a path out of reach reads it)
     return stage, binding, active, v[0] - achieved
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _path_stages(cw, W, beta, r, mu2, scale, C, d, mc, p, first_stage, tracking, uniform,
+                 relaxed, waiting, gain, dq):  # fmt: skip
+    """Stages 1-3 (module docstring) from ``first_stage`` on, the rows C u <= d hard, until
+    one is feasible: returns (the solver's outcome, the stage), ``cw.qp`` the solution; the
+    stage after 3 (LIMITS_SOFT) when none is."""
+    stage = first_stage
+    outcome = -1
+    while stage <= PATH_RELAXED:
+        me = _objective(cw, W, beta, r, mu2, scale, stage, tracking, uniform, relaxed)
+        if (waiting and stage == SPEED_RELAXED) or (relaxed and stage == PATH_RELAXED):
+            _damp_joints(cw, gain, dq, DAMPING_RATE, scale)
+        outcome, _ = solve_qp(cw.H, cw.g, cw.E, cw.f, me, C, d, mc, TOLERANCE, 8 * (mc + p),
+                              cw.qp)  # fmt: skip
+        if outcome == SOLVED:
+            break
+        stage += 2 if tracking and stage == PATH_EXACT else 1
+    return outcome, stage
 
 
 @nb.njit(cache=True, error_model="numpy")
