@@ -24,9 +24,11 @@ priority, never the limits (each stage runs only if the one before is infeasible
       bound with too little torque to brake, say): each is held as nearly as the input
       bounds allow, by a slack s_i >= 0 in C_i u − s_i <= d_i with a penalty linear in
       s_i (and a little squared), so that no barrier is passed to help another; the
-      input bounds stay exact. Then stages 1-3 run again, each barrier's bound moved by
-      the slack it needed: the path as nearly as the barriers, held as nearly as the
-      inputs allow, leave room for (a lexicographic order: the barriers, then the path)
+      input bounds stay exact. Where only the base's barriers gave way (its speeds, its
+      steering angle), stages 1-3 then run again, each barrier's bound moved by the
+      slack it needed: the path as nearly as the barriers, held as nearly as the inputs
+      allow, leave room for (a lexicographic order: the barriers, then the path); where a
+      joint's did, u is stage 4's, the posture's input with the barriers held
 ====  ============================================================================
 
 Stage 4 brakes as hard as the inputs allow where stages 1-3 find the barriers infeasible;
@@ -37,7 +39,11 @@ input was the posture's alone. A car-like ur5-car reversing at its speed cap, it
 bound lowered by the steering (``limits.steering_speed_share``) faster than its
 deceleration bound lets it follow, met stage 4 every 8-9 ms; each such period put the
 shoulder at its torque bound and kicked the output off the path by 0.03 m/s, and the
-kicks added up to 8 mm.
+kicks added up to 8 mm (0.21 mm with the second pass). Not where a joint's barrier gives
+way: the arm, already past what its inputs can brake, then follows the posture's input
+for the period, as before; with the path kept there too, PR2's torso on MuJoCo (jolted
+past its velocity limit by the chassis' rocking in its first 0.25 s) passed that limit
+by 1160 % instead of 502 %.
 
 With eq. (33)'s damping active (μ² > 0, near rank loss of β), the path's rows are penalties of
 weight 1/μ² from stage 1 on, which is eq. (33)'s damped inverse (push-through identity).
@@ -370,7 +376,7 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
             _objective(cw, W, beta, r, mu2, scale, PATH_RELAXED, tracking, lim.wait, relaxed)
         outcome = _soften(cw, W, beta, r, mu2, scale, C, d, p, extra, tracking)
         x, lam, me_used = cw.soft.qp.x, cw.soft.qp.multipliers, 0
-        if outcome == SOLVED and extra == 0:
+        if outcome == SOLVED and extra == 0 and _only_the_base_gave_way(cw, d, n, x):
             # then the path, as nearly as the barriers held that nearly leave room for: the
             # stages again, each barrier's bound moved by the slack it needed
             relaxed_d = cw.soft.d  # (its first mc entries: stage 4 has read them)
@@ -421,6 +427,24 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     unmet = lim.wait and stage >= PATH_RELAXED and not _cross_track_met(cw, beta, u)
     check.unmet[0] = 1.0 if unmet else 0.0  # (only waiting at a path out of reach reads it)
     return stage, binding, active, v[0] - achieved
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _only_the_base_gave_way(cw, d, n, x):
+    """Whether stage 4's solution ``x`` let only the base's barriers go (its speeds, its
+    steering angle: rows 6n on, before the holding rows), no joint's (a slack beyond
+    TOLERANCE · (1 + |d|) counts)."""
+    sw = cw.soft
+    ni = cw.W.shape[0]
+    base_rows = 6 * n + 4 * (ni - n)  # (4 rows an input past the arm's: δb + δs of them)
+    gave_way = False
+    for k in range(sw.barriers.shape[0]):
+        row = sw.barriers[k]
+        if x[ni + k] > TOLERANCE * (1.0 + abs(d[row])):
+            if row < 6 * n or row >= base_rows:
+                return False
+            gave_way = True
+    return gave_way
 
 
 @nb.njit(cache=True, error_model="numpy")
