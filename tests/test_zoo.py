@@ -22,7 +22,8 @@ CELLS = [
     # Kinova's base, its steering at full lock, sped up to 0.9 m/s while the tool waited and
     # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock it stays on it
     ("kinova", "car-like", "s-curve", ("follows", "slowed")),
-    # Kinova (continuous joints) from its reference posture; a singular start before
+    # Kinova (continuous joints) from its reference posture (a singular start before; then
+    # a posture drawn near its home clipped to a stop; now its SRDF home)
     ("kinova", "omni", "loop", "follows"),
     # SO-100's tool frame shares its name with a joint (a traceback before)
     ("so100", "diff-drive", "loop", "follows"),
@@ -134,10 +135,13 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
         return float(gamma[lock].max())
 
     paper = "controller.carry_rate=0"  # (the default; the base's carry avoids the case)
+    # from the middle of its limits: from its SRDF home (the default) the S it is given there
+    # is taken without reaching full lock
+    middle = "controller.posture=middle"
     free, _ = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
-                             [paper, "limits.steering_speed_share=1"])  # fmt: skip
+                             [paper, middle, "limits.steering_speed_share=1"])  # fmt: skip
     held, s = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
-                             [paper, "settle_s=15"])  # fmt: skip
+                             [paper, middle, "settle_s=15"])  # fmt: skip
     bound = float(held.hard_limits.gamma_max[0])
     assert at_lock(free) > 0.8 * bound  # the base raced at lock
     # the steering swings into lock faster than the base (2 m/s²) sheds its speed, which
@@ -187,6 +191,60 @@ def test_a_posture_the_arm_cannot_hold_against_gravity_is_not_preferred(tmp_path
     for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
                 "input_violation_max"):  # fmt: skip
         assert s[key] == 0.0, (key, s[key])
+
+
+def _preferred_posture(arm, ee_frame, **settings):
+    from pathfollow import Path as Curve
+    from pathfollow.control import Controller, ControllerConfig
+    from pathfollow.robot import make_robot
+
+    robot = make_robot(arm=arm, ee_frame=ee_frame, base="fixed")
+    square = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0]]
+    controller = Controller(robot, Curve.from_waypoints(square, closed=True),
+                            ControllerConfig(**settings))  # fmt: skip
+    return robot.arm, 0.5 * (controller.limits.q_min + controller.limits.q_max)
+
+
+def test_a_reference_angle_a_turn_outside_the_limits_is_the_same_angle_inside():
+    """Kinova's SRDF home gives j2s6s200_joint_3 −90°, a joint whose range is [19°, 341°]:
+    the same posture as 270°, where it is preferred. It was clipped to 19°, its stop, and as
+    that start was nearly singular a posture near it drawn at random was preferred instead."""
+    arm, posture = _preferred_posture("kinova", "j2s6s200_end_effector")
+    i = arm.joint_names.index("j2s6s200_joint_3")
+    assert arm.reference[i] == pytest.approx(1.5 * np.pi, abs=1e-3)
+    assert arm.lower[i] < arm.reference[i] < arm.upper[i]
+    np.testing.assert_allclose(posture, arm.reference, atol=1e-12)  # the home, as it is
+
+
+@pytest.mark.parametrize("margin_deg", [0.5, 0.0])
+def test_a_reference_posture_against_the_stops_is_not_preferred_there(margin_deg):
+    """b1_z1's arm home (example-robot-data's SRDF state "standing_with_arm_home") folds the
+    Z1 with joint2 and joint3 on their limits: the barriers keep the arm off them, and a
+    preferred interval centred there pulls it into them. Those joints prefer the middle of
+    their limits (with no margin too: on the limit is at it); the others keep the home."""
+    from pathfollow.control.limits import LimitsConfig
+
+    limits = LimitsConfig(position_margin=np.radians(margin_deg))
+    arm, posture = _preferred_posture("b1_z1", "gripperStator", limits=limits)
+    stops = [arm.joint_names.index(j) for j in ("joint2", "joint3")]
+    assert all(arm.reference[i] in (arm.lower[i], arm.upper[i]) for i in stops)  # the case
+    middle = 0.5 * (arm.lower + arm.upper)
+    np.testing.assert_allclose(posture[stops], middle[stops])
+    others = [i for i in range(len(posture)) if i not in stops]
+    np.testing.assert_allclose(posture[others], arm.reference[others])
+    room = np.minimum(posture - arm.lower, arm.upper - posture)
+    assert room.min() > np.radians(10.0), np.degrees(room)
+
+
+def test_a_z1_from_its_folded_home_follows_a_loop_in_its_reach(tmp_path, monkeypatch):
+    """The zoo's fixed loop about b1_z1's tool: about its home against the stops (nearly
+    singular there, so a posture drawn near it was preferred, joint2 0.4° off its stop) it
+    stopped on the path at joint4's upper limit; from the middle of those joints' limits it
+    follows."""
+    monkeypatch.setitem(robot_zoo.ARMS, "b1_z1", "gripperStator")
+    cell = robot_zoo.run_cell("b1_z1", "fixed", "loop", tmp_path)
+    assert cell is not None and cell.outcome == "follows", cell
+    assert cell.violation == 0.0, cell
 
 
 def test_an_arm_too_weak_for_its_weight_keeps_to_the_postures_it_holds(tmp_path):

@@ -471,7 +471,9 @@ class Controller:
         effort = np.abs(robot.arm.actuator.gain) * u_max  # [N·m or N] at rest
         #: the input bounds the user gave, as efforts at rest (None: the actuators' own)
         self._given_effort = None if config.input_limits is None else effort
-        q_min, q_max = _intervals(config.joint_intervals, robot, config.posture, effort)
+        q_min, q_max = _intervals(
+            config.joint_intervals, robot, config.posture, effort, config.limits.position_margin
+        )
         if config.posture_damping is None:
             kd = _default_posture_damping(robot, q_min, q_max, u_max)
         else:
@@ -1140,9 +1142,24 @@ REACH_SAMPLES, REACH_TOLERANCE = 4001, 1e-3
 MIN_INTERVAL = math.radians(1e-3)
 
 
+def _off_the_stops(reference: np.ndarray, arm, margin: float) -> np.ndarray:
+    """The reference posture with each joint that sits at a stop (within ``margin`` of a
+    finite limit, or beyond it) moved to the middle of its limits: a rest posture against the
+    stops, as example-robot-data's b1_z1 arm home (the Z1 folded, two joints on their limits)
+    and PR2's reference (its torso down, elbow and wrist straight: nearly singular, so that
+    :func:`_intervals` searches about it instead), is not one to work about, and the barriers
+    keep the arm ``margin`` off it anyway."""
+    lo, hi = arm.lower, arm.upper
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    at_stop = finite & ((reference <= lo + margin) | (reference >= hi - margin))
+    moved = reference.copy()
+    moved[at_stop] = 0.5 * (lo[at_stop] + hi[at_stop])
+    return moved
+
+
 def _intervals(
     intervals, robot: MobileManipulator, posture: str = "reference",
-    effort: np.ndarray | None = None,
+    effort: np.ndarray | None = None, margin: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Eq. (31)'s preferred intervals: given; else, where the model has a reference posture
     (:attr:`~pathfollow.robot.arm.Arm.reference`), centred on it (inside the limits) and as
@@ -1153,17 +1170,23 @@ def _intervals(
     than :data:`HOLDING_SHARE` of a joint's ``effort`` bound, is replaced by the
     best-conditioned one near it that it holds: a UR's middle is a stretched arm, PR2's SRDF
     reference a singular one, and PR2's best-conditioned posture one its shoulder cannot hold
-    (its counterbalance springs are not in the model)."""
+    (its counterbalance springs are not in the model). A joint whose reference angle is at a
+    stop (within ``margin``, the band the position barriers keep free [rad; m on a prismatic
+    joint], of a limit, or beyond it) prefers the middle of its limits instead
+    (:func:`_off_the_stops`); where that posture is replaced, the search is about the model's
+    reference itself."""
     lo, hi = robot.arm.lower.copy(), robot.arm.upper.copy()
     unbounded = ~(np.isfinite(lo) & np.isfinite(hi))
     lo[unbounded], hi[unbounded] = UNBOUNDED_INTERVAL
-    reference = getattr(robot.arm, "reference", None) if posture == "reference" else None
+    given = getattr(robot.arm, "reference", None) if posture == "reference" else None
+    reference = None if given is None else _off_the_stops(given, robot.arm, margin)
     if posture == "reference" and intervals is None:
         start = 0.5 * (lo + hi) if reference is None else np.clip(reference, lo, hi)
         arm = robot.arm
         held = effort is None or arm.holding_share(start, effort) <= HOLDING_SHARE
         if not held or arm.conditioning(start) < SINGULAR_POSTURE:
-            reference = arm.well_conditioned_posture(start, effort=effort, holding=HOLDING_SHARE)
+            near = start if given is None else np.clip(given, lo, hi)  # the model's own
+            reference = arm.well_conditioned_posture(near, effort=effort, holding=HOLDING_SHARE)
     if reference is not None:
         inside = np.clip(reference, robot.arm.lower, robot.arm.upper)
         half = 0.5 * (hi - lo)

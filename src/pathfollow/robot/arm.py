@@ -246,7 +246,8 @@ class Arm:
         wrapper = example_robot(name)
         model = wrapper.model
         arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
-        arm.reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)
+        reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)
+        arm.reference = None if reference is None else _into_limits(reference, arm)
         return arm
 
     def __init__(self, model, ee_frame: str, actuator: Actuator | None = None):
@@ -700,6 +701,21 @@ def _reference_angles(model, q0, joint_names: list[str]) -> np.ndarray | None:
         else:
             angles.append(float(q0[i]))
     return np.array(angles)
+
+
+def _into_limits(angles: np.ndarray, arm: Arm) -> np.ndarray:
+    """``angles`` with each revolute joint's angle that lies outside its limits by whole
+    turns taken the turns back inside (the same posture: Kinova's SRDF home gives
+    j2s6s200_joint_3 −90°, a joint whose range is [19°, 341°], where it is at 270°)."""
+    turn = 2.0 * np.pi
+    inside = angles.copy()
+    for i, (a, lo, hi) in enumerate(zip(angles, arm.lower, arm.upper, strict=True)):
+        if arm.prismatic[i] or lo <= a <= hi or not (np.isfinite(lo) and np.isfinite(hi)):
+            continue
+        wrapped = lo + (a - lo) % turn
+        if wrapped <= hi:
+            inside[i] = wrapped
+    return inside
 
 
 #: root joints that are a floating base, locked at neutral: the arm's root is then the mount
