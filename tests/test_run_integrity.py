@@ -227,23 +227,86 @@ def test_an_error_inside_the_loop_ends_the_run_with_its_log_and_reason():
      (signal.SIGINT, 130, "interrupted", 3)],
     ids=["SIGTERM", "SIGINT", "SIGINT-thrice"],
 )  # fmt: skip
-def test_a_signal_mid_run_leaves_nothing_behind(tmp_path, sig, code, word, times):
+def test_a_signal_mid_run_leaves_the_log_so_far(tmp_path, sig, code, word, times):
+    """A run stopped from outside keeps what it logged: its summary says when it stopped,
+    trajectory.csv holds every row up to there; the figures, which take long, are left out.
+    Further signals while the log is written are only kept (they cut it short before: a
+    Ctrl-C left nothing of a run of any length)."""
+    run = tmp_path / "run"
     proc = subprocess.Popen(
-        [PATHFOLLOW, "simulate", "example1", "--out", str(tmp_path / "run"), "--quiet",
-         "--set", "duration=600"],
+        [PATHFOLLOW, "simulate", "example1", "--out", str(run), "--quiet",
+         "--set", "duration=600", "--set", "log_rate=10"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
     )  # fmt: skip
     deadline = time.monotonic() + 120
     while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the run has started
         time.sleep(0.05)
-    time.sleep(1.0)
+    time.sleep(3.0)
     for _ in range(times):  # an impatient user presses Ctrl-C again
         proc.send_signal(sig)
         time.sleep(0.002)
-    _, err = proc.communicate(timeout=120)
+    out, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err
-    assert err.strip() == f"pathfollow: {word}; nothing written", err
-    assert list(tmp_path.iterdir()) == []  # no hidden staging folder either
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"pathfollow: {word} at t = ") and f"wrote {run}/" in last, err
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no hidden staging folder
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["termination"].startswith(f"{word} at t = "), summary["termination"]
+    stopped_at = float(summary["termination"].split("t = ")[1].split(" s")[0])
+    assert 0.0 < stopped_at < 600.0
+    t = np.loadtxt(run / "trajectory.csv", delimiter=",", skiprows=1, usecols=0, ndmin=1)
+    assert len(t) > 1 and t[-1] <= stopped_at < t[-1] + 0.1 + 1e-9, (t[-1], stopped_at)
+    assert np.allclose(np.diff(t), 0.1)  # every row up to there, none torn
+    assert (run / "scenario.json").is_file() and not list(run.glob("*.png"))
+    assert f"{word} at t = " in out  # the run's report, as for a run that stopped early
+
+
+def test_a_demo_stopped_mid_run_keeps_the_scenarios_so_far(tmp_path):
+    """`pathfollow demo` stopped by Ctrl-C: each scenario it finished, as written, and the
+    one it was running, its log so far; none after it, no comparison figure."""
+    from pathfollow.cli import DEMO_SCENARIOS
+
+    demo = tmp_path / "demo"
+    proc = subprocess.Popen([PATHFOLLOW, "demo", "--out", str(demo), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the runs started
+        time.sleep(0.05)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert f"wrote {demo}/" in err.strip().splitlines()[-1], err
+    written = [name for name in DEMO_SCENARIOS if (demo / name).is_dir()]
+    assert written == list(DEMO_SCENARIOS[: len(written)]) and written, written
+    terminations = [json.loads((demo / n / "summary.json").read_text())["termination"]
+                    for n in written]  # fmt: skip
+    assert terminations[-1].startswith("interrupted at t = "), terminations
+    assert all(not t.startswith("interrupted") for t in terminations[:-1]), terminations
+    assert (demo / written[0] / "trajectory.csv").is_file()
+    assert not (demo / "path-vs-trajectory.png").exists()
+
+
+def test_a_run_stopped_from_outside_raises_again_with_the_run_so_far():
+    """The library's side: simulate (and run_scenario) re-raise Ctrl-C with the run so far
+    as the exception's ``result``; a signal before the run starts carries none."""
+    from pathfollow.errors import Terminated, run_so_far
+
+    scenario = load_scenario("example1", ["duration=2", "log_rate=100"])
+
+    def stop_halfway(fraction: float) -> None:
+        if fraction >= 0.5:
+            raise Terminated
+
+    with pytest.raises(Terminated) as stopped:
+        run_scenario(scenario, stop_halfway)
+    result = run_so_far(stopped.value)
+    assert result.termination.startswith("terminated at t = 1.0")
+    assert 0.99 <= result.t[-1] <= 1.01 and len(result.t) == round(100 * result.t[-1]) + 1
+    assert result.summary()["simulated_s"] == pytest.approx(result.t[-1])
+    assert result.wall_s > 0.0 and result.settle_s == scenario.top("settle_s")
+    assert run_so_far(KeyboardInterrupt()) is None
 
 
 def test_force_replaces_a_previous_run_and_an_old_one_without_marker(tmp_path):

@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
 from typing import NoReturn
 
-from .errors import PathfollowError
+from .errors import STOPS, PathfollowError, Terminated, run_so_far
 
 DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped",
                   "experiment-90-mujoco", "experiment-160-mujoco", "experiment-90-held",
@@ -89,8 +89,13 @@ def _simulate(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.set)
     progress = _progress(scenario.name, args.quiet, scenario.top("duration"), "s")
-    result = write_run(scenario, args.out, args.force, progress, animation=args.animate,
-                       bag=args.bag)  # fmt: skip
+    try:
+        result = write_run(scenario, args.out, args.force, progress, animation=args.animate,
+                           bag=args.bag)  # fmt: skip
+    except STOPS as exc:  # stopped mid-run: what it wrote, if it did
+        if getattr(exc, "written", None) is not None:
+            _report(run_so_far(exc), args.out)
+        raise
     _done(progress)
     _report(result, args.out)
     return EXIT_COMPLETED if result.termination == "completed" else EXIT_STOPPED_EARLY
@@ -174,24 +179,39 @@ def _demo(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(name) for name in DEMO_SCENARIOS]
     stopped = 0
     compared = {}
+    signal_: BaseException | None = None  # Ctrl-C or SIGTERM: the scenarios so far are kept
     with run_directory(args.out, args.force) as stage:
         for scenario in scenarios:
             progress = _progress(scenario.name, args.quiet, scenario.top("duration"), "s")
-            result = run_scenario(scenario, progress)
-            _done(progress)
+            try:
+                result = run_scenario(scenario, progress)
+            except STOPS as exc:
+                signal_ = exc
+                if run_so_far(exc) is None:  # between two scenarios
+                    if not any(stage.iterdir()):
+                        raise
+                    break
+                result = run_so_far(exc)
+            else:
+                _done(progress)
             if scenario.name in DEMO_COMPARED:
                 compared[scenario.name] = result
             folder = stage / scenario.name
             folder.mkdir()
-            write_result(result, scenario, folder,
-                         animation=scenario.name in DEMO_ANIMATED)  # fmt: skip
+            write_result(result, scenario, folder, figures=signal_ is None,
+                         animation=signal_ is None and scenario.name in DEMO_ANIMATED)  # fmt: skip
             _report(result, FilePath(args.out) / scenario.name)
             stopped += result.termination != "completed"
-        if len(compared) == len(DEMO_COMPARED):
+            if signal_ is not None:
+                break
+        if signal_ is None and len(compared) == len(DEMO_COMPARED):
             from .plots.comparison import comparison_figure
 
             comparison_figure([compared[name] for name in DEMO_COMPARED],
                               stage / "path-vs-trajectory.png")  # fmt: skip
+    if signal_ is not None:
+        signal_.written = args.out  # type: ignore[attr-defined]
+        raise signal_
     print(f"figures: {args.out}/<scenario>/top_view.png, view_3d.png, joints.png, "
           f"virtual_outputs.png; {args.out}/{DEMO_ANIMATED[0]}/animation.gif; "
           f"{args.out}/path-vs-trajectory.png")  # fmt: skip
@@ -441,20 +461,18 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a reader that left
 
 
-class Terminated(BaseException):
-    """SIGTERM (e.g. from ``timeout``), raised like KeyboardInterrupt so that every
-    half-written run directory is removed on the way out."""
-
-
 _PENDING: list[int] = []  # signals received
 
 
 def _on_signal(signum: int, frame: object) -> None:
-    """Raise the signal's exception where Python is. A signal that lands in native code which
-    swallows exceptions (numba compiling through a ctypes callback, on a first run) is kept,
-    and raised again at the next progress report or seen by :func:`main`."""
+    """Raise the signal's exception where Python is (KeyboardInterrupt, or
+    :class:`~pathfollow.errors.Terminated` for SIGTERM), once: a second signal, while the run
+    stopped by the first writes its log, is only kept. A signal that lands in native code
+    which swallows exceptions (numba compiling through a ctypes callback, on a first run) is
+    kept, and raised again at the next progress report or seen by :func:`main`."""
     _PENDING.append(signum)
-    _raise_pending()
+    if len(_PENDING) == 1:
+        _raise_pending()
 
 
 def _raise_pending() -> None:
@@ -482,14 +500,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PathfollowError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
+    except STOPS as exc:
         _ignore_signals()
-        print("pathfollow: interrupted; nothing written", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Terminated:
-        _ignore_signals()
-        print("pathfollow: terminated; nothing written", file=sys.stderr)
-        return EXIT_TERMINATED
+        word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        written = getattr(exc, "written", None)
+        if written is None:
+            print(f"pathfollow: {word}; nothing written", file=sys.stderr)
+        else:
+            result = run_so_far(exc)
+            when = "" if result is None else result.termination.removeprefix(word)
+            print(f"pathfollow: {word}{when}; wrote {written}/: the run's log so far "
+                  "(summary.json, trajectory.csv), no figures", file=sys.stderr)  # fmt: skip
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader left (`pathfollow scenarios | head -3`): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (the exit's flush)
         return EXIT_BROKEN_PIPE

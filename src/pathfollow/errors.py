@@ -37,6 +37,22 @@ def is_duration(dt: Any) -> bool:
     return number and math.isfinite(dt) and dt > 0.0
 
 
+class Terminated(BaseException):
+    """SIGTERM (e.g. from ``timeout``), raised by the command line's handler as Ctrl-C raises
+    KeyboardInterrupt. :func:`pathfollow.sim.simulate` stopped by either keeps the run so far
+    as the exception's ``result`` (its termination says when), and re-raises it."""
+
+
+#: what stops a run from outside: Ctrl-C, a termination signal
+STOPS = (KeyboardInterrupt, Terminated)
+
+
+def run_so_far(stop: BaseException) -> Any:
+    """The run (a :class:`~pathfollow.sim.Result`) that a stop (:data:`STOPS`) carries as its
+    ``result``, or None when it came before the run started."""
+    return getattr(stop, "result", None)
+
+
 class PathfollowError(ValueError):
     """Root of every error pathfollow raises on bad input."""
 

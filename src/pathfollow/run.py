@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import STOPS, ConfigError, run_so_far
 from .rundir import BAG, RunDirError, run_directory
 from .scenarios import Scenario, scenario_from_record
 from .scenarios.loader import scenario_error
@@ -31,6 +31,12 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         result = _simulate(scenario, controller, initial, plant, sensing, progress)
     except ConfigError as exc:  # a combination the loader let through: the user's key
         raise scenario_error(exc, "") from None
+    except STOPS as exc:  # stopped from outside: the run so far, as ``exc.result``
+        partial = run_so_far(exc)
+        if partial is not None:
+            partial.wall_s = time.perf_counter() - start
+            partial.settle_s = scenario.top("settle_s")
+        raise
     result.wall_s = time.perf_counter() - start
     result.settle_s = scenario.top("settle_s")
     return result
@@ -65,14 +71,30 @@ def write_run(
     animation: bool = False,
     bag: bool = False,
 ) -> Result:
-    """Run ``scenario`` and write its directory ``out`` (all or nothing)."""
+    """Run ``scenario`` and write its directory ``out``: all of it, or nothing when the run
+    never started (bad input; a signal before the first step). A run stopped by Ctrl-C or a
+    termination signal leaves its log (trajectory.csv, summary.json with the termination,
+    scenario.json; no figures, animation or bag, which take long, see docs/scenarios.md) and
+    the signal's exception is raised again, ``written`` set to ``out``."""
     if bag:
         from .bag import require_bag_support
 
         require_bag_support()  # before the run, not after it
+    stopped: BaseException | None = None
     with run_directory(out, force) as stage:
-        result = run_scenario(scenario, progress)
-        write_result(result, scenario, stage, figures, animation, bag)
+        try:
+            result = run_scenario(scenario, progress)
+        except STOPS as exc:
+            if run_so_far(exc) is None:  # stopped before the run started: nothing to keep
+                raise
+            stopped, result = exc, run_so_far(exc)
+        if stopped is None:
+            write_result(result, scenario, stage, figures, animation, bag)
+        else:
+            write_result(result, scenario, stage, figures=False)
+    if stopped is not None:
+        stopped.written = out  # type: ignore[attr-defined]
+        raise stopped
     return result
 
 

@@ -30,7 +30,7 @@ from ..control.controller import (
     Measurement,
     MeasurementError,
 )
-from ..errors import ConfigError
+from ..errors import STOPS, ConfigError, Terminated
 from ..robot.model import RobotState
 from .disturbance import DisturbanceConfig, Disturbances
 from .interface import ContinuousPlant, Plant
@@ -155,6 +155,10 @@ def simulate(
     ``estimation`` (:mod:`pathfollow.estimation`) turns into its state estimate.
     ``disturbance`` (hold mode only; :mod:`pathfollow.sim.disturbance`) holds the wheels or
     pushes the end-effector for a while, unknown to the controller.
+
+    Ctrl-C (KeyboardInterrupt) or a termination signal (:class:`~pathfollow.errors.Terminated`)
+    during the run is raised again with the run so far as its ``result`` (its termination
+    "interrupted at t = … s" or "terminated at t = … s").
     """
     for arg, value in (("duration", duration), ("control_rate", control_rate),
                        ("log_rate", log_rate)):  # fmt: skip
@@ -232,6 +236,7 @@ def simulate(
             return diag[y]
 
     log = _Log(controller, max(1, round(control_rate / log_rate)), steps, progress, true_output)
+    stopped: BaseException | None = None
     try:
         if continuous:
             assert isinstance(plant, ContinuousPlant)
@@ -242,9 +247,13 @@ def simulate(
         first = (str(exc).strip().splitlines() or [""])[0]  # (numba's errors run to 90 lines)
         first = first if len(first) <= 300 else first[:300] + " …"
         log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {first})"
+    except STOPS as exc:  # Ctrl-C, a termination signal: the run so far goes with it
+        stopped = exc
+        word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        log.reason = f"{word} at t = {log.t:.3f} s"
     columns = column_names(robot)
     data = np.array(log.rows) if log.rows else np.empty((0, len(columns)))
-    return Result(
+    result = Result(
         name=name,
         columns=columns,
         data=data,
@@ -270,6 +279,10 @@ def simulate(
         obstacle_data=controller.obstacle_data,
         period_excess=None if log.excess is None else log.excess.largest.copy(),
     )
+    if stopped is not None:
+        stopped.result = result  # type: ignore[attr-defined]
+        raise stopped
+    return result
 
 
 def _check_configs(progress, sensing, estimation, disturbance) -> None:
