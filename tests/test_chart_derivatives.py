@@ -89,6 +89,49 @@ def test_jacobian_drift_and_rates_match_finite_differences(name):
     assert worst_drift < 1e-5
 
 
+OPEN = [name for name, (_, closed, _) in CASES.items() if not closed]
+
+
+@pytest.mark.parametrize("name", OPEN)
+def test_past_an_open_paths_ends_the_chart_is_its_tangent_lines(name):
+    """Past an open path's end (or before its start) λ* stays at the end; the chart is then
+    the tangent line's there: η1 = the end's arc length + the signed distance along the
+    tangent, ξ1 the offsets across it, Dφ the frame, no drift; each checked against finite
+    differences. Before, η1 stayed at the end, so that a tool that started past the end of
+    an open path never came back to it (0.45 m off, a Panda on its omni base)."""
+    points, closed, frame = CASES[name]
+    path = Path.from_waypoints(points, closed=closed, frame=frame)
+    rng = np.random.default_rng(zlib.crc32(name.encode()) + 1)
+    p = path.dim
+    lo, hi = path.lam_range
+    for lam_end, outward, eta_end in ((lo, -1.0, 0.0), (hi, 1.0, path.length)):
+        E = path.frame(lam_end)
+        for _ in range(50):
+            along = rng.uniform(0.01, 0.5)
+            across = rng.normal(scale=0.1, size=p - 1)
+            y = path.point(lam_end) + outward * along * E[0] + E[1:].T @ across
+            ydot = rng.normal(size=p)
+            c = path.chart(y, ydot, guess=lam_end)
+            assert c.lam == lam_end and c.in_tube
+            assert c.eta1 == pytest.approx(eta_end + outward * along, abs=1e-12)
+            np.testing.assert_allclose(c.xi1, across, atol=1e-12)
+            fd_jac = np.empty((p, p))
+            for k in range(p):
+                dy = np.zeros(p)
+                dy[k] = 1.0
+                fd_jac[:, k] = first(lambda s, dy=dy, y=y, at=lam_end: phi(path, y + s * dy, at))
+            np.testing.assert_allclose(c.jacobian, fd_jac, atol=1e-9)
+            np.testing.assert_allclose(np.concatenate(([c.eta2], c.xi2)), fd_jac @ ydot,
+                                       atol=1e-9)  # fmt: skip
+            h = H / np.linalg.norm(ydot)
+            line = [phi(path, y + s * h * ydot, lam_end) for s in (-2, -1, 0, 1, 2)]
+            fd_drift = (-line[0] + 16 * line[1] - 30 * line[2] + 16 * line[3] - line[4]) / (
+                12 * h**2
+            )
+            np.testing.assert_allclose(c.drift, fd_drift, atol=1e-6)
+            np.testing.assert_allclose(c.drift, 0.0, atol=0.0)
+
+
 def test_second_derivative_along_an_accelerating_curve():
     """(η̈1, ξ̈1) = Dφ ÿ + D²φ[ẏ, ẏ] along y(t) = y0 + ẏ t + ÿ t²/2."""
     path = Path.from_waypoints(loop3d(), closed=True)

@@ -177,3 +177,28 @@ def test_open_path_end_is_reached_gracefully():
     assert result["eta1"][-1] == pytest.approx(length, abs=2e-3)
     assert result["eta1"].max() < length + 1e-3
     assert abs(result["eta2"][-1]) < 2e-3
+
+
+@pytest.mark.parametrize(
+    "waypoints,end",
+    [("[[0.5, 0.0, 0.5], [1.0, 0.0, 0.5]]", [1.0, 0.0, 0.5]),
+     ("[[1.0, 0.0, 0.5], [2.0, 0.0, 0.5]]", [2.0, 0.0, 0.5]),
+     ("[[2.0, 0.0, 0.5], [1.0, 0.0, 0.5]]", [1.0, 0.0, 0.5])],
+    ids=["past-the-end", "before-the-start", "before-a-reversed-start"],
+)  # fmt: skip
+def test_a_tool_off_an_open_paths_ends_comes_back_to_its_end(waypoints, end):
+    """A Panda's tool starts at x = 1.45 m on the line of an open path: 0.45 m past its end,
+    0.45 m before its start, 0.55 m before it with the line the other way round. It closes
+    in along the line's continuation and stops at the end point. Before, past the end the
+    chart held η1 at the end, and the tool stayed where it started, 0.45 m off (a run ends
+    2 mm from the end point at worst: an omnidirectional base still moving under a tool at
+    rest, 0.4 m over 30 s, disturbs it by about a millimetre)."""
+    result = run("panda-omni", f"path.waypoints={waypoints}", "path.closed=false",
+                 "path.frame='rotation-minimizing'", "duration=30.0")  # fmt: skip
+    assert result.termination == "completed"
+    length = result.path.length
+    y_true = result.block("y_true")
+    off_end = np.linalg.norm(y_true[-1] - np.array(end))
+    assert off_end < 2e-3, off_end
+    assert result["eta1"][-1] == pytest.approx(length, abs=2e-3)
+    assert abs(result["eta2"][-1]) < 5e-3

@@ -315,7 +315,9 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
     integrand = xi1
     if tracking is not None:  # the timed point σ(s(t)) instead of the path (control/tracking.py)
         if state.mu_ref[0] != state.mu_ref[0]:  # the first step: the point is the closest one
-            state.s_ref[0], state.mu_ref[0] = eta1, ch[cl.lam]
+            arc = plan.chart.arc  # (an open path's η1 runs past its ends: the end point)
+            start = eta1 if plan.chart.period > 0.0 else min(max(eta1, arc[0]), arc[-1])
+            state.s_ref[0], state.mu_ref[0] = start, ch[cl.lam]
         integrand = w.r[:m]  # (a scratch for the normal errors: r is written below)
         ref, ref_dot, mu = tracking_loop(
             plan.chart, plan.reference, g, t, state.s_ref[0], state.mu_ref[0], w.y, w.ydot,

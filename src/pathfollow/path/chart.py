@@ -14,6 +14,13 @@ D = ‖σ1‖² − ⟨σ2, ε⟩ (= ‖σ1‖²(1 − κξ¹) for the Frenet fr
 Dφ is the coefficient of ÿ, the drift D²φ[ẏ, ẏ] everything else. The 1/D in dλ*/dy is the
 factor 1/(1 − κξ¹) that the paper's eq. (25) drops: on the path they agree, off it only this
 form is exact. The chart is singular where D = 0 (|κξ| = 1); ``in_tube`` reports D > 0.
+
+Past an open path's end (λ* held there, ⟨σ1, ε⟩ pointing out of the path), the chart is its
+tangent line's at that end, the path's straight continuation: η1 = η1(end) + ⟨e_1, ε⟩ (below
+0 before the start, beyond the length past the end), ξ1^j = ⟨e_{j+1}, ε⟩, Dφ the frame's
+rows, no drift; exact there, and continuous with the chart inside across the end's normal
+plane (its derivative is not, off the path: the curvature stops there). So a brake onto
+the end sees how far past it the output is, and brings it back.
 """
 
 from __future__ import annotations
@@ -84,6 +91,7 @@ def chart_kernel(path, lay, y, ydot, guess, out):
 
     s11 = 0.0
     s12 = 0.0
+    s1e = 0.0
     s2e = 0.0
     s1v = 0.0
     s2v = 0.0
@@ -92,11 +100,17 @@ def chart_kernel(path, lay, y, ydot, guess, out):
         e = y[k] - sig[0, k]
         s11 += sig[1, k] * sig[1, k]
         s12 += sig[1, k] * sig[2, k]
+        s1e += sig[1, k] * e
         s2e += sig[2, k] * e
         s3e += sig[3, k] * e
         s1v += sig[1, k] * ydot[k]
         s2v += sig[2, k] * ydot[k]
     n1 = np.sqrt(s11)
+    if period == 0.0 and (
+        (lam <= x[0] and s1e < 0.0) or (lam >= x[x.shape[0] - 1] and s1e > 0.0)
+    ):  # past an open path's end: its tangent line's chart
+        _tangent_line_chart(path, lay, y, ydot, lam, sig, E, n1, s1e, s1v, out)
+        return
     d = s11 - s2e
     margin = d / s11
     dsafe = d if margin > TUBE_MARGIN else TUBE_MARGIN * s11
@@ -137,6 +151,31 @@ def chart_kernel(path, lay, y, ydot, guess, out):
         )
     out[lay.in_tube] = 1.0 if margin > TUBE_MARGIN else 0.0
     out[lay.tube_margin] = margin
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _tangent_line_chart(path, lay, y, ydot, lam, sig, E, n1, s1e, s1v, out):
+    """:func:`chart_kernel` past an open path's end λ* = ``lam``: the chart of the tangent
+    line there, σ(λ*) + s e_1 (``s1e`` = ⟨σ1, ε⟩, ``s1v`` = ⟨σ1, ẏ⟩, ``n1`` = ‖σ1‖)."""
+    p = y.shape[0]
+    out[lay.lam] = lam
+    out[lay.eta1] = arc_length(path.x, path.coeffs, path.arc, path.period, lam) + s1e / n1
+    out[lay.eta2] = s1v / n1
+    for k in range(p):
+        out[lay.jacobian + k] = sig[1, k] / n1
+    out[lay.drift] = 0.0
+    for j in range(1, p):
+        xi = 0.0
+        ev = 0.0
+        for k in range(p):
+            xi += E[j, 0, k] * (y[k] - sig[0, k])
+            ev += E[j, 0, k] * ydot[k]
+            out[lay.jacobian + j * p + k] = E[j, 0, k]
+        out[lay.xi1 + j - 1] = xi
+        out[lay.xi2 + j - 1] = ev
+        out[lay.drift + j] = 0.0
+    out[lay.in_tube] = 1.0
+    out[lay.tube_margin] = 1.0
 
 
 @nb.njit(cache=True, error_model="numpy")
