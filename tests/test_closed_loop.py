@@ -202,3 +202,17 @@ def test_a_tool_off_an_open_paths_ends_comes_back_to_its_end(waypoints, end):
     assert off_end < 2e-3, off_end
     assert result["eta1"][-1] == pytest.approx(length, abs=2e-3)
     assert abs(result["eta2"][-1]) < 5e-3
+
+
+def test_an_open_path_run_backwards_stops_at_its_start():
+    """A negative speed runs an open path backwards, and the brake is then onto its start:
+    the tool, 0.95 m along a 1 m line, stops at η1 = 0. Before, only the end braked, and the
+    tool ran on past the start along the line's continuation, 2.05 m past it at 30 s."""
+    result = run("panda-omni", "path.waypoints=[[0.5, 0.0, 0.5], [1.5, 0.0, 0.5]]",
+                 "path.closed=false", "controller.speed=-0.1", "duration=30.0")  # fmt: skip
+    assert result.termination == "completed"
+    assert result["eta1"][0] == pytest.approx(0.95, abs=1e-3)
+    off_start = np.linalg.norm(result.block("y_true")[-1] - np.array([0.5, 0.0, 0.5]))
+    assert off_start < 2e-3, off_start
+    assert result["eta1"].min() > -2e-3
+    assert result["eta2_ref"].min() >= -0.1 - 1e-12

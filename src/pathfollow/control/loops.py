@@ -15,7 +15,8 @@
   - in position mode, ``clip(k_stop (η_target − η1), ±speed)``: the output cruises, then
     brakes exponentially onto η_target and stops there (the paper's "desired position").
   On an open path the end is always a target: η2ref = min(η2ref, k_stop (η_end − η1)), so
-  the end is reached gracefully.
+  the end is reached gracefully; with a negative speed (backwards) the start is:
+  η2ref = max(η2ref, −k_stop η1).
 """
 
 from __future__ import annotations
@@ -121,7 +122,9 @@ def tangential_reference(t, eta, eta_dot, reference, k_stop):
     """η2ref and its time derivative for a :class:`Reference`, with the brake onto its target.
 
     With mode STOP_AT_TARGET (position mode) the reference is clip(k_stop(target − η1), ±v);
-    with STOP_AT_END (an open path) it is min(v, k_stop(target − η1)). On a closed path with
+    with STOP_AT_END (an open path, ``target`` its length) it is min(v, k_stop(target − η1))
+    while v >= 0 and max(v, −k_stop η1) while v < 0: the end it runs to is the one it stops
+    at, its start when it runs backwards. On a closed path with
     ``lap`` > 0 the target is a place on the loop: target − η1 is taken modulo the lap into
     [−lap/2, lap/2), the short way round.
     """
@@ -140,6 +143,11 @@ def tangential_reference(t, eta, eta_dot, reference, k_stop):
         if brake < -cruise:
             return -cruise, 0.0
         return brake, -k_stop * eta_dot
-    if brake < ref:
+    if ref >= 0.0:  # forward: the brake onto the end
+        if brake < ref:
+            return brake, -k_stop * eta_dot
+        return ref, ref_dot
+    brake = -k_stop * eta  # backward (a negative speed): the brake onto the start, η1 = 0
+    if brake > ref:
         return brake, -k_stop * eta_dot
     return ref, ref_dot
