@@ -12,6 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from pathfollow.campaign.plan import parse_grid
+from pathfollow.errors import ScenarioError
+
 PATHFOLLOW = str(Path(sys.executable).parent / "pathfollow")
 SHORT = ["--set", "duration=2.0", "--workers", "2", "--quiet"]
 
@@ -91,6 +94,8 @@ def test_the_attraction_preset_maps_which_starts_converge(tmp_path):
         (["--grid", "controller.rho"], "--grid: got 'controller.rho'; expected KEY=V1,V2"),
         (["--grid", "controller.rhoo=-1,-2"], "controller.rhoo: unknown key (did you mean 'rho'?)"),
         (["--grid", "controller.rho=1,-2"], "controller.rho: got 1; the damping of eq. (8)"),
+        # (the bad one of the values named, not the first: it said "got '0.1'", all as words)
+        (["--grid", "controller.speed=0.1,abc"], "controller.speed: got 'abc'; expected a speed"),
         (["--random", "controller.rho=-1:-5"], "--random controller.rho: got '-1:-5'; expected "
          "finite LO < HI"),
         (["--random", "controller.rho=a:b"], "expected LO:HI, two numbers"),
@@ -116,6 +121,18 @@ def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr
     assert not (tmp_path / "s").exists()
+
+
+def test_grid_values_are_toml_each_and_bare_words_strings():
+    """Each --grid value is read on its own: a number stays a number beside a word, a list
+    keeps its commas, a quoted string its comma."""
+    assert parse_grid("controller.speed=0.1,abc") == ("controller.speed", [0.1, "abc"])
+    assert parse_grid("robot.base=omni,fixed") == ("robot.base", ["omni", "fixed"])
+    assert parse_grid("k=[-2.0, -3.0],omni") == ("k", [[-2.0, -3.0], "omni"])
+    assert parse_grid('k="a,b",c') == ("k", ["a,b", "c"])
+    assert parse_grid("k=-1,-5,-10") == ("k", [-1, -5, -10])
+    with pytest.raises(ScenarioError, match="expected one or more values"):
+        parse_grid("k=x,")
 
 
 def test_an_address_that_accepts_but_is_not_a_ray_head_is_refused(tmp_path):

@@ -61,11 +61,39 @@ def parse_grid(item: str) -> tuple[str, list[Any]]:
     key, text = _split(item, "--grid", "KEY=V1,V2,..., e.g. controller.rho=-1,-5,-10")
     try:
         values = tomllib.loads(f"v = [{text}]")["v"]
-    except tomllib.TOMLDecodeError:
-        values = [v.strip() for v in text.split(",")]  # bare words: strings
+    except tomllib.TOMLDecodeError:  # bare words among them: each value on its own
+        values = [_grid_value(v.strip()) for v in _top_level_items(text)]
     if not values or any(v == "" for v in values):
         raise ScenarioError(f"--grid {key}: got {text!r}; expected one or more values")
     return key, values
+
+
+def _grid_value(text: str) -> Any:
+    """One value of ``--grid``: TOML where it reads as TOML (``0.1``, ``[-2.0, -3.0]``,
+    ``true``), else a bare word, a string (``omni``)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _top_level_items(text: str) -> list[str]:
+    """``text`` split at the commas outside brackets and quotes: ``[1, 2],omni`` is two."""
+    items, depth, quote, start = [], 0, "", 0
+    for i, c in enumerate(text):
+        if quote:
+            quote = "" if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth += 1
+        elif c in "]}":
+            depth -= 1
+        elif c == "," and depth == 0:
+            items.append(text[start:i])
+            start = i + 1
+    items.append(text[start:])
+    return items
 
 
 def parse_random(item: str) -> tuple[str, float, float]:
