@@ -428,6 +428,8 @@ def test_a_limit_passed_under_a_weight_the_input_cannot_hold_says_so(tmp_path):
     [
         ("no lower and upper", "robot.urdf: joint 'elbow' cannot move: its position limits are "
                                "[0, 0] (a URDF <limit> without lower and upper means 0 and 0)"),
+        ("lower above upper", "robot.urdf: joint 'elbow' cannot move: its position limits "
+                              "are [2.5, -2.5] (its lower limit above its upper one)"),
         ("massless", "robot.urdf: joint 'elbow' moves no inertia (M(q) is singular"),
         ("zero effort", "robot.urdf: the model gives joint 'yaw' no effort limit (0), nor any "
                         "other revolute joint one to assume from; give input limits "
@@ -443,6 +445,7 @@ def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, n
     were "state not finite at t = 0.000 s" (exit 3); the effort error named robot.arm."""
     text = {
         "no lower and upper": _three_joint_urdf(limits=""),
+        "lower above upper": _three_joint_urdf(limits='lower="2.5" upper="-2.5"'),
         "massless": _three_joint_urdf(last_mass=0.0),
         "zero effort": _three_joint_urdf(effort=0.0, elbow_effort=0.0),
         "no limit tag": _three_joint_urdf().replace(

@@ -342,11 +342,13 @@ class Arm:
                                & (self.upper <= self.lower))  # fmt: skip
         if len(stuck):
             i = int(stuck[0])
+            why = ("its lower limit above its upper one" if self.upper[i] < self.lower[i]
+                   else "a URDF <limit> without lower and upper means 0 and 0")  # fmt: skip
             raise RobotError(
                 "arm",
                 detail=f"joint {self.joint_names[i]!r} cannot move: its position limits are "
-                f"[{self.lower[i]:g}, {self.upper[i]:g}] (a URDF <limit> without lower and "
-                "upper means 0 and 0); give it limits, or lock it (robot.locked_joints)",
+                f"[{self.lower[i]:g}, {self.upper[i]:g}] ({why}); give it limits, or lock it "
+                "(robot.locked_joints)",
             )
         M = pin.crba(self.model, self.data, pin.neutral(self.model))
         M = np.triu(M) + np.triu(M, 1).T
