@@ -616,6 +616,8 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ("messages", ["--set", "robot.base='tank'"], {}, "robot.base: got 'tank'"),
     # where the run goes
     ("out", ["--out", "{tmp}/afile"], {"afile": "mine\n"}, "exists and is not a directory"),
+    # (it said "(File exists)" or "(Not a directory)": not which)
+    ("out", ["--out", "{tmp}/afile/sub/run"], {"afile": "mine\n"}, "/afile' is a file)"),
     (
         "out",
         ["--out", "{tmp}/mine", "--force"],

@@ -69,7 +69,9 @@ def run_directory(
         target.parent.mkdir(parents=True, exist_ok=True)
         holder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     except OSError as exc:
-        raise RunDirError(f"{key}: cannot create {str(target)!r} ({exc.strerror})") from None
+        blocking = next((p for p in target.parents if p.exists() and not p.is_dir()), None)
+        why = exc.strerror if blocking is None else f"{str(blocking)!r} is a file"
+        raise RunDirError(f"{key}: cannot create {str(target)!r} ({why})") from None
     staging = holder if made else holder / target.name
     try:
         yield staging
