@@ -185,3 +185,17 @@ def test_a_prismatic_joint_s_positions_are_metres_in_the_deg_keys():
     with pytest.raises(ScenarioError, match=r"overlaps the joint's range \[0, 0.35\] \[m\]"):
         bad = load_scenario("tiago", ["limits.joint_position_deg.torso_lift_joint=[0.5, 0.6]"])
         bad.build_controller(bad.build_robot(), bad.build_path())
+
+
+def test_a_file_that_names_no_scenario_is_named_after_itself(tmp_path):
+    """A file without ``name`` is its file's name, not the scenario it extends (its runs
+    were all called "example1", or "scenario" without extends); a name it gives, or one
+    set on the command line, stays."""
+    (tmp_path / "slow loop.toml").write_text('extends = "example1"\nduration = 2.0\n')
+    assert load_scenario(str(tmp_path / "slow loop.toml")).name == "slow loop"
+    (tmp_path / "own.toml").write_text('extends = "slow loop.toml"\nname = "mine"\n')
+    assert load_scenario(str(tmp_path / "own.toml")).name == "mine"
+    (tmp_path / "child.toml").write_text('extends = "own.toml"\n')
+    assert load_scenario(str(tmp_path / "child.toml")).name == "child"
+    assert load_scenario(str(tmp_path / "child.toml"), ["name='set'"]).name == "set"
+    assert load_scenario("example1").name == "example1"

@@ -48,6 +48,7 @@ from ..sim.simulate import MAX_CONTROL_STEPS, check_control_rate
 SCHEMA: dict[str, dict[str, tuple[str, Any, str]]] = {
     "": {
         "extends": ("string", None, "a built-in scenario (or file) whose keys this one overrides"),
+        # (a file that gives none is named after itself: read_raw)
         "name": ("string", "scenario", "the scenario's name, written to summary.json"),
         "description": ("string", "", "one line shown by `pathfollow scenarios`"),
         "duration": ("positive", 30.0, "simulated time [s]"),
@@ -159,6 +160,8 @@ def read_raw(source: str, _chain: tuple[str, ...] = (), _named_by: str = "") -> 
         urdf = robot.get("urdf")
         if isinstance(urdf, str) and not FilePath(urdf).is_absolute():
             robot["urdf"] = str(FilePath(source).parent.resolve() / urdf)
+    if is_file and not _named_by and "name" not in raw:  # a file's run is named after it
+        raw["name"] = FilePath(source).stem
     parent = raw.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
