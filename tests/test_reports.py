@@ -181,21 +181,32 @@ def test_the_distance_from_an_open_path_counts_the_way_past_its_ends():
     assert off_path(loop, y, lam, cross) is cross  # a loop has no end
 
 
-def test_an_output_sliding_onto_an_open_path_from_behind_its_start_is_reported_off_it(tmp_path):
-    """A fixed finger whose tool starts behind a short open path's start: the controller
-    brings it onto the start's tangent (ξ1 -> 0) and slides it along at the braking speed
-    of a 14 mm path; the summary's cross-track is its distance from the path, not ξ1's 0."""
+def test_an_output_behind_an_open_paths_start_is_reported_off_it_until_it_is_on_it(tmp_path):
+    """A fixed finger whose tool starts behind a short open path's start: the chart there is
+    the start's tangent line (η1 < 0 says how far behind), so the controller brings it onto
+    that line (ξ1 -> 0) and along it onto the path, braking onto its end. While it is on the
+    line, ξ1 is 0 and the distance from the path is not: the summary's cross-track is that
+    distance. (Before the line's chart, η1 stayed at 0 behind the start, the brake onto the
+    14 mm path's end asked 7 mm/s, and at 8 s the tool was still 5 cm and more behind it.)"""
+    from pathfollow.sim.metrics import off_path
+
     scenario = tmp_path / "finger.toml"
     scenario.write_text('name = "finger"\nduration = 8.0\n[robot]\narm = "finger_edu"\n'
                         'ee_frame = "finger_tip_link"\nbase = "fixed"\n[path]\n'
                         "waypoints = [[0, 0, 0], [0.01, 0.01, 0]]\n")  # fmt: skip
     result = run_scenario(load_scenario(str(scenario)))
     s = result.summary()
-    ss = result.t >= s["settle_s"]
+    eta1 = result["eta1"]
+    assert eta1[0] < -0.1  # behind the start, by the line's arc length
+    assert 0.005 < eta1[-1] < result.path.length  # on the path, braking onto its end
     xi = np.linalg.norm(result.block("xi1"), axis=1)
-    assert xi[ss].max() < 1e-4  # on the tangent
-    end = result.path.point(0.0)
-    behind = np.linalg.norm(result.block("y_true")[ss] - end, axis=1)
-    assert behind.min() > 0.05  # yet 5 cm or more from the path's start
-    assert s["cross_track_max_ss"] == pytest.approx(behind.max(), rel=1e-9)
-    assert any("cross-track error stays large" in line for line in s["diagnosis"])
+    start = result.path.point(result.path.lam_range[0])
+    behind = np.linalg.norm(result.block("y_true") - start, axis=1)
+    on_line = (xi < 1e-3) & (eta1 < -0.02)  # on the tangent line, 2 cm or more behind
+    assert on_line.any()
+    distance = off_path(result.path, result.block("y_true"), result["lam"], xi)
+    np.testing.assert_allclose(distance[on_line], behind[on_line], rtol=1e-9)
+    assert distance[on_line].min() > 0.02 > xi[on_line].max()
+    ss = result.t >= s["settle_s"]
+    assert s["cross_track_max_ss"] == pytest.approx(distance[ss].max(), rel=1e-6, abs=1e-9)
+    assert distance[result.t >= 5.5].max() < 1e-4  # on the path from 5.5 s on

@@ -262,30 +262,73 @@ def test_a_signal_mid_run_leaves_the_log_so_far(tmp_path, sig, code, word, times
 
 
 def test_a_demo_stopped_mid_run_keeps_the_scenarios_so_far(tmp_path):
-    """`pathfollow demo` stopped by Ctrl-C: each scenario it finished, as written, and the
-    one it was running, its log so far; none after it, no comparison figure."""
+    """`pathfollow demo` stopped by Ctrl-C as soon as its first scenario is done, whatever it
+    is doing then (drawing that scenario's figures, building the next, running it): each
+    scenario it finished, as written, and the one it was in, its log; none after it, no
+    comparison figure, no staging folder left. (It waited a fixed 4 s before, and on a busy
+    machine the signal came before the first run's loop: nothing to keep, and the test
+    failed; a signal while a finished scenario's figures were drawn lost every scenario.)"""
     from pathfollow.cli import DEMO_SCENARIOS
 
     demo = tmp_path / "demo"
     proc = subprocess.Popen([PATHFOLLOW, "demo", "--out", str(demo), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=tmp_path)  # fmt: skip
-    deadline = time.monotonic() + 120
-    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the runs started
-        time.sleep(0.05)
-    time.sleep(4.0)
+    deadline = time.monotonic() + 300
+    first = DEMO_SCENARIOS[0]
+    while not list(tmp_path.glob(f".demo.*/{first}")) and time.monotonic() < deadline:
+        time.sleep(0.02)  # until the first scenario is done (its folder made)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert f"wrote {demo}/" in err.strip().splitlines()[-1], err
+    assert [p.name for p in tmp_path.iterdir()] == ["demo"]  # no hidden staging folder
     written = [name for name in DEMO_SCENARIOS if (demo / name).is_dir()]
     assert written == list(DEMO_SCENARIOS[: len(written)]) and written, written
-    terminations = [json.loads((demo / n / "summary.json").read_text())["termination"]
-                    for n in written]  # fmt: skip
-    assert terminations[-1].startswith("interrupted at t = "), terminations
-    assert all(not t.startswith("interrupted") for t in terminations[:-1]), terminations
-    assert (demo / written[0] / "trajectory.csv").is_file()
+    summaries = [json.loads((demo / n / "summary.json").read_text()) for n in written]
+    for name, summary in zip(written[:-1], summaries[:-1], strict=True):
+        assert summary["termination"] == "completed", summary["termination"]
+        assert (demo / name / "top_view.png").is_file()
+    last = summaries[-1]
+    notes = "\n".join(last["diagnosis"])
+    assert (last["termination"].startswith("interrupted at t = ")
+            or "interrupted while the figures" in notes
+            or (last["termination"] == "completed" and len(written) > 1)), last  # fmt: skip
+    for name in written:
+        assert (demo / name / "trajectory.csv").is_file()
     assert not (demo / "path-vs-trajectory.png").exists()
+
+
+def test_a_signal_while_the_figures_are_drawn_keeps_the_whole_log(tmp_path, monkeypatch):
+    """Ctrl-C after the run, while its figures are drawn: the log (summary.json,
+    trajectory.csv, scenario.json) is all there and says so; the signal is raised again with
+    the run and where it was written, and the command line says what it kept. Before, the
+    staging folder went with the signal: a run that had finished left nothing."""
+    import pathfollow.plots.run_figures as run_figures
+    from pathfollow import cli
+    from pathfollow.errors import run_so_far
+    from pathfollow.run import write_run
+
+    def drawing(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_figures, "write_figures", drawing)
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt) as stopped:
+        write_run(load_scenario("example1", ["duration=1.0"]), out)
+    assert stopped.value.written == out and stopped.value.drawing
+    assert run_so_far(stopped.value).termination == "completed"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"] == "completed" and summary["simulated_s"] == 1.0
+    assert any("interrupted while the figures" in line for line in summary["diagnosis"])
+    rows = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, usecols=0)
+    assert rows[-1] == pytest.approx(1.0)
+    assert (out / "scenario.json").is_file() and not list(out.glob("*.png"))
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+    again = tmp_path / "again"
+    code = cli.main(["simulate", "example1", "--set", "duration=1.0", "--out", str(again),
+                     "--quiet"])  # fmt: skip
+    assert code == 130 and (again / "summary.json").is_file()
 
 
 def test_a_run_stopped_from_outside_raises_again_with_the_run_so_far():

@@ -198,8 +198,12 @@ def _demo(args: argparse.Namespace) -> int:
                 compared[scenario.name] = result
             folder = stage / scenario.name
             folder.mkdir()
-            write_result(result, scenario, folder, figures=signal_ is None,
-                         animation=signal_ is None and scenario.name in DEMO_ANIMATED)  # fmt: skip
+            try:
+                drawn = signal_ is None  # (a run stopped mid-way: its log alone)
+                write_result(result, scenario, folder, figures=drawn,
+                             animation=drawn and scenario.name in DEMO_ANIMATED)  # fmt: skip
+            except STOPS as exc:  # while drawing: its log is written, and kept
+                signal_ = exc
             _report(result, FilePath(args.out) / scenario.name)
             stopped += result.termination != "completed"
             if signal_ is not None:
@@ -207,8 +211,13 @@ def _demo(args: argparse.Namespace) -> int:
         if signal_ is None and len(compared) == len(DEMO_COMPARED):
             from .plots.comparison import comparison_figure
 
-            comparison_figure([compared[name] for name in DEMO_COMPARED],
-                              stage / "path-vs-trajectory.png")  # fmt: skip
+            try:
+                comparison_figure([compared[name] for name in DEMO_COMPARED],
+                                  stage / "path-vs-trajectory.png")  # fmt: skip
+            except STOPS as exc:  # the scenarios are written: keep them
+                signal_ = exc
+                exc.drawing = True  # type: ignore[union-attr]
+                (stage / "path-vs-trajectory.png").unlink(missing_ok=True)
     if signal_ is not None:
         signal_.written = args.out  # type: ignore[attr-defined]
         raise signal_
@@ -508,9 +517,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"pathfollow: {word}; nothing written", file=sys.stderr)
         else:
             result = run_so_far(exc)
-            when = "" if result is None else result.termination.removeprefix(word)
-            print(f"pathfollow: {word}{when}; wrote {written}/: the run's log so far "
-                  "(summary.json, trajectory.csv), no figures", file=sys.stderr)  # fmt: skip
+            if getattr(exc, "drawing", False):
+                print(f"pathfollow: {word} while the figures were drawn; wrote {written}/: the "
+                      "run's whole log (summary.json, trajectory.csv), not every figure",
+                      file=sys.stderr)  # fmt: skip
+            else:
+                stopped_here = result is not None and result.termination.startswith(word)
+                when = result.termination.removeprefix(word) if stopped_here else ""
+                print(f"pathfollow: {word}{when}; wrote {written}/: the run's log so far "
+                      "(summary.json, trajectory.csv), no figures", file=sys.stderr)  # fmt: skip
         return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader left (`pathfollow scenarios | head -3`): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (the exit's flush)

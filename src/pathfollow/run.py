@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path as FilePath
@@ -11,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import STOPS, ConfigError, run_so_far
-from .rundir import BAG, RunDirError, run_directory
+from .errors import STOPS, ConfigError, Terminated, run_so_far
+from .rundir import BAG, RunDirError, run_directory, signals_held
 from .scenarios import Scenario, scenario_from_record
 from .scenarios.loader import scenario_error
 from .sim import Result, simulate
@@ -88,10 +89,13 @@ def write_run(
             if run_so_far(exc) is None:  # stopped before the run started: nothing to keep
                 raise
             stopped, result = exc, run_so_far(exc)
-        if stopped is None:
-            write_result(result, scenario, stage, figures, animation, bag)
-        else:
-            write_result(result, scenario, stage, figures=False)
+        try:
+            if stopped is None:
+                write_result(result, scenario, stage, figures, animation, bag)
+            else:
+                write_result(result, scenario, stage, figures=False)
+        except STOPS as exc:  # while drawing: the log is written, and kept
+            stopped = exc
     if stopped is not None:
         stopped.written = out  # type: ignore[attr-defined]
         raise stopped
@@ -104,23 +108,47 @@ def write_result(
 ) -> None:  # fmt: skip
     """summary.json, trajectory.csv, scenario.json, the figures, optionally animation.gif
     and the bag, into ``folder``. A figure that cannot be drawn does not lose the run: the
-    diagnosis says so and the rest is written."""
-    result.to_csv(folder / "trajectory.csv")
-    (folder / "scenario.json").write_text(json.dumps(scenario.record(), indent=2) + "\n")
-    if bag:
-        from .bag import write_bag
+    diagnosis says so and the rest is written. The log comes first: a Ctrl-C or termination
+    signal while the figures, the animation or the bag are made stops them, says so in the
+    diagnosis, and is raised again (``drawing`` true, ``result`` the run) with the log kept."""
+    to_draw = bag or (len(result.t) > 0 and (figures or animation))
+    bag_done = not bag
+    try:
+        with signals_held():  # the log whole, before anything is drawn
+            result.to_csv(folder / "trajectory.csv")
+            (folder / "scenario.json").write_text(json.dumps(scenario.record(), indent=2) + "\n")
+            result.write_summary(folder / "summary.json")
+        if not to_draw:
+            return
+        if bag:
+            from .bag import write_bag
 
-        write_bag(result, folder / BAG)
-    if len(result.t):  # (a run stopped before its first row has nothing to draw)
-        if figures:
-            from .plots.run_figures import write_figures
+            write_bag(result, folder / BAG)
+            bag_done = True
+        if len(result.t):  # (a run stopped before its first row has nothing to draw)
+            if figures:
+                from .plots.run_figures import write_figures
 
-            _drawn(result, "the figures", write_figures, result, folder,
-                   scenario.top("snapshot_interval"))  # fmt: skip
-        if animation:
-            from .plots.animation import animate_top_view
+                _drawn(result, "the figures", write_figures, result, folder,
+                       scenario.top("snapshot_interval"))  # fmt: skip
+            if animation:
+                from .plots.animation import animate_top_view
 
-            _drawn(result, "the animation", animate_top_view, result, folder / "animation.gif")
+                _drawn(result, "the animation", animate_top_view, result,
+                       folder / "animation.gif")  # fmt: skip
+    except STOPS as exc:
+        if not bag_done:  # a bag half written is none: `pathfollow export` makes it later
+            shutil.rmtree(folder / BAG, ignore_errors=True)
+        if to_draw:
+            word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+            note = f"{word} while the figures, the animation or the bag were made"
+            result.notes.append(f"{note}: the run's log is whole, those may not all be there")
+            with signals_held():
+                result.write_summary(folder / "summary.json")
+            exc.drawing = True  # type: ignore[union-attr]
+        if run_so_far(exc) is None:
+            exc.result = result  # type: ignore[union-attr]
+        raise
     result.write_summary(folder / "summary.json")
 
 

@@ -54,6 +54,17 @@ def is_bag_directory(folder: Path) -> bool:
 
 
 @contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait until the block is done (they are taken, and raised, as it
+    ends): for writing a run's log whole."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+@contextlib.contextmanager
 def run_directory(
     out: str | Path, force: bool = False, made: bool = True, key: str = "--out"
 ) -> Iterator[Path]:
@@ -80,10 +91,10 @@ def run_directory(
     except BaseException as exc:
         interrupted = not isinstance(exc, Exception)  # Ctrl-C, a termination signal, exit
         if interrupted:  # a second signal waits until the staging folder is gone
-            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        shutil.rmtree(holder, ignore_errors=True)
-        if interrupted:
-            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+            with signals_held():
+                shutil.rmtree(holder, ignore_errors=True)
+        else:
+            shutil.rmtree(holder, ignore_errors=True)
         raise
     if target.exists():
         old = target.with_name(f".{target.name}.old")
