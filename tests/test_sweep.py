@@ -6,8 +6,10 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -121,6 +123,43 @@ def test_bad_sweep_input_is_one_line_exit_2(tmp_path, args, needle):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGTERM, 143, "terminated"),
+                                           (signal.SIGINT, 130, "interrupted")],
+                         ids=["SIGTERM", "SIGINT"])  # fmt: skip
+def test_a_sweep_stopped_from_outside_keeps_its_rows_and_resumes(tmp_path, sig, code, word):
+    """A sweep stopped by SIGTERM or Ctrl-C once two runs are in: those rows stay in
+    results.csv and results.parquet, the command line says so in one line, and the same
+    command runs the rest. Before, Ray's core had put its own handler over the command
+    line's: SIGTERM printed a native stack dump and killed the process (no parquet)."""
+    out = tmp_path / "sweep"
+    args = [PATHFOLLOW, "sweep", "example1", "--out", str(out),
+            "--grid", "controller.speed=0.05,0.06,0.07,0.08,0.09,0.1",
+            "--grid", "controller.rho=-5,-10", "--set", "duration=30.0", "--workers", "2",
+            "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    results = out / "results.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.exists() and len(results.read_text().splitlines()) >= 3:
+            break  # the header and two rows
+        time.sleep(0.02)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"pathfollow: {word}; wrote {out}/: "), err
+    kept = len(rows(out))
+    assert 2 <= kept < 12 and f"{kept} of the 12 runs in results.csv" in lines[0], (kept, err)
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(out / "results.parquet").num_rows == kept
+    if sig == signal.SIGTERM:
+        again = subprocess.run(args, capture_output=True, text=True, timeout=600)
+        assert again.returncode == 0, again.stderr
+        assert f"12 runs ({kept} kept from before, {12 - kept} run now" in again.stdout
+        assert len(rows(out)) == 12
 
 
 def test_grid_values_are_toml_each_and_bare_words_strings():

@@ -515,6 +515,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         written = getattr(exc, "written", None)
         if written is None:
             print(f"pathfollow: {word}; nothing written", file=sys.stderr)
+        elif hasattr(exc, "kept"):  # a sweep: the rows so far
+            print(f"pathfollow: {word}; wrote {written}/: {exc.kept}", file=sys.stderr)
         else:
             result = run_so_far(exc)
             if getattr(exc, "drawing", False):

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import csv
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,7 +23,8 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from .. import native_stderr
-from ..errors import PathfollowError, ScenarioError
+from ..errors import STOPS, PathfollowError, ScenarioError
+from ..rundir import signals_held
 from .plan import RunSpec
 
 #: a run converged when it completed and, after settling, PF1 and PF2 hold to these
@@ -143,35 +146,63 @@ def run_sweep(
     rows = list(done.values())
     ray_start = 0.0
     if todo:
+        handlers = _signal_handlers()
         _start_ray(ray, workers, address)
+        _restore(handlers)  # (Ray's core puts its own over them: a stack dump, then death)
         ray_start = time.perf_counter() - start
         remote = ray.remote(num_cpus=1, max_retries=1)(run_one)
         keep = str(out / "runs") if keep_runs else None
-        with open(results, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=header, extrasaction="ignore")
-            if new_file:
-                writer.writeheader()
-            pending = {remote.remote(source, sets, spec, keep): spec for spec in todo}
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1)
-                for ref in ready:
-                    spec = pending.pop(ref)
-                    try:
-                        row = ray.get(ref)
-                    except Exception as exc:  # the worker was lost twice
-                        row = {"id": spec.id, **spec.values, "exit_class": "error",
-                               "converged": False, "termination": "error",
-                               "reason": f"worker lost: {type(exc).__name__}"}  # fmt: skip
-                    failed += row["exit_class"] != "completed"
-                    writer.writerow(row)
-                    f.flush()
-                    rows.append(row)
-                    if progress is not None:
-                        progress(len(rows) - len(done), failed, len(pending))
+        try:
+            with open(results, "a", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=header, extrasaction="ignore")
+                if new_file:
+                    writer.writeheader()
+                pending = {remote.remote(source, sets, spec, keep): spec for spec in todo}
+                while pending:
+                    ready, _ = ray.wait(list(pending), num_returns=1)
+                    for ref in ready:
+                        spec = pending.pop(ref)
+                        try:
+                            row = ray.get(ref)
+                        except Exception as exc:  # the worker was lost twice
+                            row = {"id": spec.id, **spec.values, "exit_class": "error",
+                                   "converged": False, "termination": "error",
+                                   "reason": f"worker lost: {type(exc).__name__}"}  # fmt: skip
+                        failed += row["exit_class"] != "completed"
+                        with signals_held():  # a row whole, or none
+                            writer.writerow(row)
+                            f.flush()
+                        rows.append(row)
+                        if progress is not None:
+                            progress(len(rows) - len(done), failed, len(pending))
+        except STOPS as stop:  # Ctrl-C, SIGTERM: the rows so far kept, the sweep resumable
+            with signals_held():
+                ray.shutdown()
+                _write_parquet(rows, header, out / "results.parquet")
+            stop.written = out  # type: ignore[union-attr]
+            stop.kept = (  # type: ignore[union-attr]
+                f"{len(rows)} of the {len(specs)} runs in results.csv and results.parquet, "
+                "no figures; the same command runs the rest"
+            )
+            raise
         ray.shutdown()
     _write_parquet(rows, header, out / "results.parquet")
     return SweepOutcome(len(specs), len(todo), failed, len(done), time.perf_counter() - start,
                         rows, ray_start)  # fmt: skip
+
+
+def _signal_handlers() -> dict[int, Any]:
+    """Python's handlers of SIGINT and SIGTERM (none off the main thread, which cannot set
+    them)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    return {sig: h for sig, h in handlers.items() if h is not None}
+
+
+def _restore(handlers: dict[int, Any]) -> None:
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)
 
 
 def _start_ray(ray: Any, workers: int, address: str | None) -> None:
