@@ -463,6 +463,32 @@ def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, n
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
 
+def test_input_limits_bound_the_joints_the_model_gives_no_effort(tmp_path):
+    """A model whose revolute joints give no effort limit at all (refused, "give input
+    limits") runs once the scenario gives them: each such joint takes its entry of
+    controller.input_limits, a joint the model bounds keeps the model's. Before, the robot
+    was refused with that same message even when the limits were given."""
+    (tmp_path / "three.urdf").write_text(_three_joint_urdf(effort=0.0, elbow_effort=0.0))
+    (tmp_path / "three.toml").write_text(
+        'duration = 2.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\nbase = "omni"\n'
+        "[path]\nwaypoints = [[1.2, 0.0, 0.6], [0.0, 0.8, 0.7], [-1.2, 0.0, 0.6], "
+        "[1.2, 0.0, 0.6]]\nclosed = true\n"
+    )
+    given = "controller.input_limits=[400.0, 40.0, 20.0]"
+    robot = load_scenario(str(tmp_path / "three.toml"), [given]).build_robot()
+    np.testing.assert_array_equal(robot.arm.actuator.limit, [500.0, 40.0, 20.0])
+    assert robot.arm.assumed_effort == {}
+    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--set", given,
+                       "--out", str(tmp_path / "run"), "--quiet")  # fmt: skip
+    assert code == 0, err
+    bad = "controller.input_limits=[40.0]"
+    code, _, err = cli("simulate", str(tmp_path / "three.toml"), "--set", bad,
+                       "--out", str(tmp_path / "bad"))  # fmt: skip
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert ("controller.input_limits: got [40.0]; expected 3 positive numbers [N·m or N], one "
+            "per joint: lift, yaw, elbow") in err, err  # fmt: skip
+
+
 def test_a_mimic_joint_on_the_chain_is_refused_unless_locked(tmp_path):
     """Pinocchio reads a <mimic> joint as a free one: the controller would have driven the
     elbow on its own, against the robot's coupling, and said nothing."""

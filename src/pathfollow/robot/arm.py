@@ -220,10 +220,11 @@ class Arm:
     @classmethod
     def from_urdf(
         cls, urdf: str | FilePath, ee_frame: str, actuator: Actuator | None = None,
-        locked: list[str] | tuple[str, ...] = (),
+        locked: list[str] | tuple[str, ...] = (), effort_limits=None,
     ) -> Arm:  # fmt: skip
         """The arm of a URDF file, reduced to the chain from its root to ``ee_frame``; the
-        joints named in ``locked`` are held at their neutral position too."""
+        joints named in ``locked`` are held at their neutral position too. ``effort_limits``
+        (one per joint [N·m or N]) bound the inputs where the model gives no effort limit."""
         model, mimics = urdf_model(urdf)
         where = FilePath(urdf).name
         chain = _chain_model(model, ee_frame, where, locked)
@@ -235,22 +236,25 @@ class Arm:
                     " on the chain to the end-effector; the controller would drive it as a joint "
                     "of its own: lock it (robot.locked_joints) or remove the tag",
                 )  # fmt: skip
-        return cls(chain, ee_frame, actuator)
+        return cls(chain, ee_frame, actuator, effort_limits)
 
     @classmethod
     def from_example_robot_data(
         cls, name: str, ee_frame: str, actuator: Actuator | None = None,
-        locked: list[str] | tuple[str, ...] = (),
+        locked: list[str] | tuple[str, ...] = (), effort_limits=None,
     ) -> Arm:  # fmt: skip
-        """A robot shipped by example-robot-data (no download), reduced to its arm."""
+        """A robot shipped by example-robot-data (no download), reduced to its arm
+        (``effort_limits`` as for :meth:`from_urdf`)."""
         wrapper = example_robot(name)
         model = wrapper.model
-        arm = cls(_chain_model(model, ee_frame, name, locked), ee_frame, actuator)
+        chain = _chain_model(model, ee_frame, name, locked)
+        arm = cls(chain, ee_frame, actuator, effort_limits)
         reference = _reference_angles(model, getattr(wrapper, "q0", None), arm.joint_names)
         arm.reference = None if reference is None else _into_limits(reference, arm)
         return arm
 
-    def __init__(self, model, ee_frame: str, actuator: Actuator | None = None):
+    def __init__(self, model, ee_frame: str, actuator: Actuator | None = None,
+                 effort_limits=None):  # fmt: skip
         import pinocchio as pin
 
         self._pin = pin
@@ -287,8 +291,15 @@ class Arm:
         #: largest the model gives a joint of its kind (:func:`assumed_limits`)
         self.assumed_effort: dict[str, float] = {}
         if actuator is None:
-            limit, self.assumed_effort = assumed_limits(self.model.effortLimit, names,
-                                                        self.prismatic, "effort")  # fmt: skip
+            instead = _bounds_or_none(effort_limits, len(names))
+            model_effort = np.asarray(self.model.effortLimit, float)
+            if effort_limits is not None and instead is None and not np.all(model_effort > 0.0):
+                joints = ", ".join(names)
+                raise RobotError("input_limits", effort_limits, f"expected {len(names)} positive "
+                                 f"numbers [N·m or N], one per joint: {joints}")  # fmt: skip
+            limit, self.assumed_effort = assumed_limits(
+                model_effort, names, self.prismatic, "effort", instead
+            )
             actuator = Actuator.torque(limit)
         #: the same for velocity limits [rad/s or m/s], written into the model's
         #: ``velocityLimit``; a model that gives no joint of a kind one keeps none (unbounded)
@@ -771,8 +782,24 @@ def _plain_angles(model):
     return out
 
 
-def assumed_limits(limit, names: list[str], prismatic: list[bool],
-                   kind: str) -> tuple[np.ndarray, dict[str, float]]:  # fmt: skip
+def _bounds_or_none(values, n: int) -> np.ndarray | None:
+    """``values`` as n positive finite bounds, or None where they are not (the controller's
+    own check of its input limits names what is wrong with them)."""
+    if values is None:
+        return None
+    try:
+        arr = np.array(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr) & (arr > 0.0)):
+        return None
+    return arr
+
+
+def assumed_limits(
+    limit, names: list[str], prismatic: list[bool], kind: str,
+    given_instead: np.ndarray | None = None,
+) -> tuple[np.ndarray, dict[str, float]]:  # fmt: skip
     """The arm's ``kind`` ("effort" or "velocity") limits from the model's, one per joint
     named in ``names``: a joint given none (inf, 0 or NaN: a URDF's continuous joint has no
     ``<limit>``, Bravo 7's three rolls) is bounded at the largest the model gives another
@@ -781,10 +808,15 @@ def assumed_limits(limit, names: list[str], prismatic: list[bool],
     a light wrist without a velocity bound spun up to 500 rad/s while the QP leant on it.
     Returns the limits and the assumed ones by joint name. A joint that no joint of its
     kind gives a figure to assume from is refused for its effort and left without a
-    velocity limit (as a model without any)."""
+    velocity limit (as a model without any). ``given_instead``, one bound per joint (the
+    scenario's ``controller.input_limits``), is taken where the model gives none, before
+    anything is assumed."""
     limit = np.array(limit, float)
     linear = np.array(prismatic, bool)
     given = np.isfinite(limit) & (limit > 0.0)
+    if given_instead is not None:
+        limit[~given] = given_instead[~given]
+        given = np.ones_like(given)
     assumed = {}
     for i in (int(k) for k in np.flatnonzero(~given)):
         same = given & (linear == linear[i])
@@ -796,7 +828,8 @@ def assumed_limits(limit, names: list[str], prismatic: list[bool],
                 "arm",
                 detail=f"the model gives joint {names[i]!r} no {kind} limit "
                 f"({limit[i]:g}), nor any other {what} joint one to assume from; "
-                "give input limits (controller.input_limits in a scenario)",
+                "give input limits (controller.input_limits in a scenario; make_robot's "
+                "effort_limits in the library)",
             )
         limit[i] = assumed[names[i]] = float(np.max(limit[same]))  # (same: given ones only)
     return limit, assumed

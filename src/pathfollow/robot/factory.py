@@ -33,6 +33,7 @@ def make_robot(
     footprint: tuple[float, float] | None = None,
     locked_joints: list[str] | tuple[str, ...] = (),
     armature: float | list[float] | None = None,
+    effort_limits: list[float] | None = None,
 ) -> MobileManipulator:
     """A robot from an example-robot-data name (``arm``) or a URDF file (``urdf``), or the
     paper's voltage-driven 4-DOF arm when neither is given; torque inputs for the others.
@@ -41,6 +42,9 @@ def make_robot(
     ``armature`` adds reflected rotor inertia [kg·m²] per joint (one number: the same for
     each) to a torque-driven arm (URDFs rarely carry it; a link with almost no inertia
     otherwise makes the dynamics stiff, and one with none makes M singular, which is refused).
+    ``effort_limits`` [N·m or N], one per joint of the arm, bound the inputs of the joints
+    the model gives no effort limit (the controller's ``input_limits`` in a scenario); where
+    none is given, such a joint takes the largest bound of its kind, or is refused.
     """
     if isinstance(output_dim, bool) or not isinstance(output_dim, int | np.integer):
         raise RobotError("output_dim", output_dim, "valid values are 2, 3, 4 (an integer)")
@@ -83,9 +87,12 @@ def make_robot(
                 raise missing_tool_frame(example_robot(arm).model, arm)
             raise missing_tool_frame(urdf_model(str(urdf))[0], FilePath(str(urdf)).name)
         if arm is not None:
-            chain, name = Arm.from_example_robot_data(arm, ee_frame, locked=locked_joints), arm
+            chain = Arm.from_example_robot_data(arm, ee_frame, locked=locked_joints,
+                                                effort_limits=effort_limits)  # fmt: skip
+            name = arm
         else:
-            chain = Arm.from_urdf(str(urdf), ee_frame, locked=locked_joints)
+            chain = Arm.from_urdf(str(urdf), ee_frame, locked=locked_joints,
+                                  effort_limits=effort_limits)  # fmt: skip
             name = FilePath(str(urdf)).stem
         default_mount = Mount()
         if armature is not None:

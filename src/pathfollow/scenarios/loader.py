@@ -296,6 +296,7 @@ class Scenario:
                 pitch_axis=rob["pitch_axis"], footprint=footprint,
                 locked_joints=tuple(str(j) for j in rob["locked_joints"] or ()),
                 armature=rob["armature"],
+                effort_limits=self.values["controller"]["input_limits"],
             )  # fmt: skip
         except ConfigError as exc:  # (RobotError is one)
             if exc.key == "arm" and rob["urdf"] is not None:  # the user's arm is a file
