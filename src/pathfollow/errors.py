@@ -47,6 +47,12 @@ class Terminated(BaseException):
 STOPS = (KeyboardInterrupt, Terminated)
 
 
+def stopped_how(stop: BaseException) -> str:
+    """The word a run's termination and the command line's last line use: "terminated" for
+    SIGTERM (:class:`Terminated`), "interrupted" for Ctrl-C."""
+    return "terminated" if isinstance(stop, Terminated) else "interrupted"
+
+
 def run_so_far(stop: BaseException) -> Any:
     """The run (a :class:`~pathfollow.sim.Result`) that a stop (:data:`STOPS`) carries as its
     ``result``, or None when it came before the run started."""

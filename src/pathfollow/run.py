@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import STOPS, ConfigError, Terminated, run_so_far
+from .errors import STOPS, ConfigError, run_so_far, stopped_how
 from .rundir import BAG, RunDirError, run_directory, signals_held
 from .scenarios import Scenario, scenario_from_record
 from .scenarios.loader import scenario_error
@@ -140,7 +140,7 @@ def write_result(
         if not bag_done:  # a bag half written is none: `pathfollow export` makes it later
             shutil.rmtree(folder / BAG, ignore_errors=True)
         if to_draw:
-            word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+            word = stopped_how(exc)
             note = f"{word} while the figures, the animation or the bag were made"
             result.notes.append(f"{note}: the run's log is whole, those may not all be there")
             with signals_held():

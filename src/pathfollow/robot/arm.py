@@ -293,7 +293,8 @@ class Arm:
         if actuator is None:
             instead = _bounds_or_none(effort_limits, len(names))
             model_effort = np.asarray(self.model.effortLimit, float)
-            if effort_limits is not None and instead is None and not np.all(model_effort > 0.0):
+            unbounded = ~(np.isfinite(model_effort) & (model_effort > 0.0))
+            if effort_limits is not None and instead is None and unbounded.any():
                 joints = ", ".join(names)
                 raise RobotError("input_limits", effort_limits, f"expected {len(names)} positive "
                                  f"numbers [N·m or N], one per joint: {joints}")  # fmt: skip

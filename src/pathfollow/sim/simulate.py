@@ -30,7 +30,7 @@ from ..control.controller import (
     Measurement,
     MeasurementError,
 )
-from ..errors import STOPS, ConfigError, Terminated
+from ..errors import STOPS, ConfigError, stopped_how
 from ..robot.model import RobotState
 from .disturbance import DisturbanceConfig, Disturbances
 from .interface import ContinuousPlant, Plant
@@ -249,7 +249,7 @@ def simulate(
         log.reason = f"stopped by an error at t = {log.t:.3f} s ({type(exc).__name__}: {first})"
     except STOPS as exc:  # Ctrl-C, a termination signal: the run so far goes with it
         stopped = exc
-        word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        word = stopped_how(exc)
         log.reason = f"{word} at t = {log.t:.3f} s"
     columns = column_names(robot)
     data = np.array(log.rows) if log.rows else np.empty((0, len(columns)))
