@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
 from typing import NoReturn
 
-from .errors import STOPS, PathfollowError, Terminated, run_so_far
+from .errors import STOPS, PathfollowError, Terminated, run_so_far, stopped_how
 
 DEMO_SCENARIOS = ("experiment-90", "experiment-160", "example1", "example1-undamped",
                   "experiment-90-mujoco", "experiment-160-mujoco", "experiment-90-held",
@@ -277,16 +277,21 @@ def _sweep(args: argparse.Namespace) -> int:
     bar = _sweep_progress(len(specs), args.quiet)
     outcome = run_sweep(args.scenario, args.set, specs, out, workers, args.address,
                         args.keep_runs, bar)  # fmt: skip
-    if bar is not None:
-        bar(-1, 0, 0)
     figures = []
-    if outcome.rows:
-        if args.preset == "attraction":
-            path = load_scenario(args.scenario, args.set).build_path()
-            figures.append(attraction_map(outcome.rows, path, out))
-        else:
-            figures = write_sweep_figures(outcome.rows, [k for k, _ in grid],
-                                          [k for k, _, _ in random], args.color, out)  # fmt: skip
+    try:
+        bar(-1, 0, 0)
+        if outcome.rows:
+            if args.preset == "attraction":
+                path = load_scenario(args.scenario, args.set).build_path()
+                figures.append(attraction_map(outcome.rows, path, out))
+            else:
+                swept = [k for k, _ in grid], [k for k, _, _ in random]
+                figures = write_sweep_figures(outcome.rows, *swept, args.color, out)
+    except STOPS as exc:  # every run is in: only the figures are cut short
+        exc.written = out  # type: ignore[union-attr]
+        kept = f"all {outcome.total} runs in results.csv and results.parquet, not every figure"
+        exc.kept = kept  # type: ignore[union-attr]
+        raise
     converged = sum(bool(r.get("converged")) for r in outcome.rows)
     failed = sum(r.get("exit_class") != "completed" for r in outcome.rows)
     print(f"sweep: {outcome.total} runs ({outcome.resumed} kept from before, {outcome.ran} run "
@@ -296,9 +301,22 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_COMPLETED
 
 
-def _sweep_progress(total: int, quiet: bool) -> Callable[[int, int, int], None] | None:
+def _sweep_progress(total: int, quiet: bool) -> Callable[[int, int, int], None]:
     """runs done / failed / left with the time left (tqdm) on a terminal; one line a run in
-    a log; nothing with --quiet. Called with done = -1 at the end."""
+    a log; nothing with --quiet. Called with done = -1 at the end. Each call first raises a
+    signal that arrived where it could not be raised (Ray's native wait swallowed it, and a
+    quiet sweep ran every run before seeing it: see :func:`_on_signal`)."""
+    shown = _shown_sweep_progress(total, quiet)
+
+    def report(done: int, failed: int, left: int) -> None:
+        _raise_pending()
+        if shown is not None:
+            shown(done, failed, left)
+
+    return report
+
+
+def _shown_sweep_progress(total: int, quiet: bool) -> Callable[[int, int, int], None] | None:
     if quiet:
         return None
     if not sys.stderr.isatty():
@@ -503,15 +521,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             return int(args.run(args))
-        except Exception:
-            _raise_pending()  # an error that a swallowed signal left behind is the signal
+        except Exception as error:
+            try:
+                _raise_pending()  # an error that a swallowed signal left behind is the signal
+            except STOPS as stop:  # ... and what the error says was kept, the signal keeps
+                for name in ("written", "kept"):
+                    if hasattr(error, name):
+                        setattr(stop, name, getattr(error, name))
+                raise stop from None
             raise
     except PathfollowError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except STOPS as exc:
         _ignore_signals()
-        word = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        word = stopped_how(exc)
         written = getattr(exc, "written", None)
         if written is None:
             print(f"pathfollow: {word}; nothing written", file=sys.stderr)

@@ -23,7 +23,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from .. import native_stderr
-from ..errors import STOPS, PathfollowError, ScenarioError
+from ..errors import PathfollowError, ScenarioError
 from ..rundir import signals_held
 from .plan import RunSpec
 
@@ -175,12 +175,15 @@ def run_sweep(
                         rows.append(row)
                         if progress is not None:
                             progress(len(rows) - len(done), failed, len(pending))
-        except STOPS as stop:  # Ctrl-C, SIGTERM: the rows so far kept, the sweep resumable
+        except BaseException as stop:  # Ctrl-C, SIGTERM (or what Ray made of one it caught in
+            # its native wait, which the command line then raises as the signal): the rows so
+            # far kept, the sweep resumable
             with signals_held():
-                ray.shutdown()
+                with native_stderr.captured([]):  # (Ray's core on the tasks it drops: noise)
+                    ray.shutdown()
                 _write_parquet(rows, header, out / "results.parquet")
-            stop.written = out  # type: ignore[union-attr]
-            stop.kept = (  # type: ignore[union-attr]
+            stop.written = out  # type: ignore[attr-defined]
+            stop.kept = (  # type: ignore[attr-defined]
                 f"{len(rows)} of the {len(specs)} runs in results.csv and results.parquet, "
                 "no figures; the same command runs the rest"
             )
