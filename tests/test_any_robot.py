@@ -567,3 +567,85 @@ def test_the_ur3_of_example_robot_data_is_a_ur3():
         assert arm.model.name == name
     # the UR3's links: 0.244 + 0.213 m along the arm at zero angles, the UR5's 0.425 + 0.392
     assert reach["ur3"] < 0.7 * reach["ur5"]
+
+
+def test_an_armature_given_keeps_what_the_arm_was_given_beside_its_model():
+    """An armature rebuilds the arm; Kinova's SRDF reference posture was lost with it (the
+    preferred posture moved to the middle of the limits), and Bravo 7's note on the velocity
+    limits it assumed went silent."""
+    from pathfollow.robot import make_robot
+
+    for arm, frame in (("kinova", "j2s6s200_end_effector"), ("bravo7_no_ee", "contact_point")):
+        plain = make_robot(arm=arm, ee_frame=frame, base="fixed").arm
+        given = make_robot(arm=arm, ee_frame=frame, base="fixed", armature=0.01).arm
+        assert plain.reference is not None
+        np.testing.assert_array_equal(given.reference, plain.reference)
+        assert given.assumed_effort == plain.assumed_effort
+        assert given.assumed_velocity == plain.assumed_velocity
+        np.testing.assert_allclose(given.actuator.armature, 0.01)
+
+
+#: the robot zoo's out-of-reach ellipse for example-robot-data's ``human`` on a fixed base
+#: (scripts/robot_zoo.py): its left hand stops on it where the clavicle's range ends, its
+#: shoulder's middle angle passing 90° on the way
+HUMAN_SCENARIO = """
+name = "human-gimbal"
+duration = 8.0
+settle_s = 6.0
+
+[robot]
+arm = "human"
+ee_frame = "left_hand"
+base = "fixed"
+
+[path]
+waypoints = [
+  [0.3986, 1.4882, -0.1233], [0.3279, 1.4525, -0.1233], [0.2488, 1.3244, -0.1233],
+  [0.1825, 1.1382, -0.1233], [0.1468, 0.9439, -0.1233], [0.1513, 0.7934, -0.1233],
+  [0.1948, 0.7271, -0.1233], [0.2655, 0.7628, -0.1233], [0.3446, 0.8909, -0.1233],
+  [0.4109, 1.0771, -0.1233], [0.4465, 1.2715, -0.1233], [0.4420, 1.4219, -0.1233],
+  [0.3986, 1.4882, -0.1233],
+]
+closed = true
+"""
+
+
+def test_a_spherical_joint_split_through_massless_links_gets_an_armature(tmp_path):
+    """example-robot-data's ``human`` splits its shoulder (and lumbar, thoracic) into Z-X-Y
+    revolute joints through massless links: M(q) is singular where the shoulder's middle
+    angle is 90°, and there the arm's state became non-finite (its shoulder's Z and Y
+    joints at ±1470 rad/s within 3 ms, t = 3.98 s). Each such joint gets an armature of 1 %
+    of the inertia it moves; M is regular at the lock, the run completes, passes no limit,
+    stops on its path where the clavicle's range ends, and its notes name the joints."""
+    import pinocchio as pin
+
+    from pathfollow.robot import make_robot
+    from pathfollow.robot.arm import Arm
+    from pathfollow.robot.factory import GIMBAL_ARMATURE_SHARE
+
+    arm = make_robot(arm="human", ee_frame="left_hand", base="fixed").arm
+    bare = Arm.from_example_robot_data("human", "left_hand")
+    assert {"left_shoulder_Z", "left_shoulder_X"} <= set(arm.assumed_armature)
+    assert "left_shoulder_Y" not in arm.assumed_armature  # (it carries the upper arm)
+    neutral = pin.crba(bare.model, bare.model.createData(), pin.neutral(bare.model))
+    for name, value in arm.assumed_armature.items():
+        i = arm.joint_names.index(name)
+        assert value == pytest.approx(GIMBAL_ARMATURE_SHARE * neutral[i, i])
+    lock = pin.neutral(bare.model)
+    lock[arm.joint_names.index("left_shoulder_X")] = np.pi / 2  # Z and Y aligned
+
+    def least(model) -> float:
+        M = pin.crba(model, model.createData(), lock)
+        M = np.triu(M) + np.triu(M, 1).T
+        return float(np.linalg.eigvalsh(M)[0] / np.max(np.diag(M)))
+
+    assert least(bare.model) < 1e-12  # singular there without the armature
+    assert least(arm.model) > 1e-5
+    (tmp_path / "human.toml").write_text(HUMAN_SCENARIO)
+    s = run_scenario(load_scenario(str(tmp_path / "human.toml"))).summary()
+    assert s["termination"] == "completed", s["termination"]
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+    assert s["cross_track_max_ss"] < 1e-3
+    assert any("left_shoulder_Z" in d and "armature assumed" in d for d in s["diagnosis"])

@@ -1033,14 +1033,27 @@ def _assumed_limits_notes(arm, given_inputs: bool, given_speeds) -> list[str]:
     ):  # fmt: skip
         if not assumed:
             continue
-        linear = dict(zip(arm.joint_names, arm.prismatic, strict=True))
-        shown = ", ".join(f"{name} {value:g} {units[1] if linear[name] else units[0]}"
-                          for name, value in assumed.items())  # fmt: skip
         notes.append(
-            f"the model gives {', '.join(assumed)} no {kind} limit; assumed: {shown} (the "
-            f"largest the model gives a joint of its kind; {key})"
+            f"the model gives {', '.join(assumed)} no {kind} limit; assumed: "
+            f"{_per_joint(arm, assumed, units)} (the largest the model gives a joint of its "
+            f"kind; {key})"
+        )
+    if arm.assumed_armature:
+        notes.append(
+            f"the model gives {', '.join(arm.assumed_armature)} no inertia of their own "
+            "(massless links between them, as where a spherical joint is split into revolute "
+            "ones: M(q) would be singular where their axes align); an armature assumed: "
+            f"{_per_joint(arm, arm.assumed_armature, ('kg·m²', 'kg'), '.3g')}, 1 % of the "
+            "inertia each moves at the neutral posture (robot.armature sets them)"
         )
     return notes
+
+
+def _per_joint(arm, values: dict[str, float], units: tuple[str, str], spec: str = "g") -> str:
+    """``values`` per joint name, each with its unit (revolute, prismatic)."""
+    linear = dict(zip(arm.joint_names, arm.prismatic, strict=True))
+    return ", ".join(f"{name} {value:{spec}} {units[1] if linear[name] else units[0]}"
+                     for name, value in values.items())  # fmt: skip
 
 
 def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:

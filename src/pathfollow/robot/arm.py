@@ -290,6 +290,9 @@ class Arm:
         #: joint without ``<limit>``), each with the bound assumed for it [N·m or N]: the
         #: largest the model gives a joint of its kind (:func:`assumed_limits`)
         self.assumed_effort: dict[str, float] = {}
+        #: the joints given an armature [kg·m² or kg] because their own bodies have no
+        #: inertia (robot.factory's gimbal armature); empty when the scenario gives one
+        self.assumed_armature: dict[str, float] = {}
         if actuator is None:
             instead = _bounds_or_none(effort_limits, len(names))
             model_effort = np.asarray(self.model.effortLimit, float)

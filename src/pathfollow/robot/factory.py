@@ -97,6 +97,8 @@ def make_robot(
         default_mount = Mount()
         if armature is not None:
             chain = _with_armature(chain, armature)
+        else:
+            chain = _with_gimbal_armature(chain)
         chain.check_joints_move()
     if base not in KINDS:
         raise RobotError("base", detail=f"got {base!r}; valid bases are {', '.join(KINDS)}")
@@ -121,6 +123,46 @@ def _check_footprint(footprint) -> None:
         raise RobotError("footprint", footprint, expected)
 
 
+#: the armature a joint without inertia of its own is given where the scenario gives none,
+#: as a share of the inertia it moves at the neutral posture, M_jj (:func:`_with_gimbal_armature`)
+GIMBAL_ARMATURE_SHARE = 0.01
+
+
+def _with_gimbal_armature(arm: Arm) -> Arm:
+    """``arm`` with an armature of GIMBAL_ARMATURE_SHARE M_jj(neutral) on each joint whose
+    own body has no mass, no inertia and no armature: a URDF's spherical joint split into
+    three revolute ones through massless links (example-robot-data's ``human``: shoulder,
+    lumbar and thoracic Z-X-Y chains). M(q) of such a chain is singular where its first and
+    last axes align (the middle angle at ±90°, inside the shoulder's range): the combination
+    that turns the two aligned joints against each other moves nothing, so the smallest
+    torque difference spins them apart (the human's shoulder went to 1470 rad/s in 3 ms and
+    the state became non-finite). A real joint's rotor has inertia; the share keeps M
+    regular there and changes the arm's dynamics by at most 1 % of a joint's own. A joint
+    that moves no inertia at all (M_jj = 0: a chain's massless last links) gets none and is
+    refused by :meth:`~pathfollow.robot.arm.Arm.check_joints_move` as before. The run's notes
+    name the joints (``robot.armature`` sets them)."""
+    import pinocchio as pin
+
+    model = arm.model
+    bare = [j for j in range(1, model.njoints)
+            if model.inertias[j].mass == 0.0 and not np.any(model.inertias[j].inertia)
+            and model.armature[model.joints[j].idx_v] == 0.0]  # fmt: skip
+    if not bare:
+        return arm
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    values = np.array(arm.actuator.armature, float)
+    for j in bare:
+        i = model.joints[j].idx_v
+        values[i] += GIMBAL_ARMATURE_SHARE * float(M[i, i])
+    assumed = {arm.joint_names[model.joints[j].idx_v]: float(values[model.joints[j].idx_v])
+               for j in bare if values[model.joints[j].idx_v] > 0.0}  # fmt: skip
+    if not assumed:
+        return arm
+    chain = _with_armature(arm, values.tolist())
+    chain.assumed_armature = assumed
+    return chain
+
+
 def _with_armature(arm: Arm, armature: float | list[float]) -> Arm:
     values = np.asarray(armature, dtype=float)
     if values.ndim == 0:  # one value for every joint
@@ -134,4 +176,10 @@ def _with_armature(arm: Arm, armature: float | list[float]) -> Arm:
     actuator = Actuator.torque(arm.actuator.limit, values)
     model = arm.model.copy()
     model.armature = np.array(model.armature) - arm.actuator.armature
-    return Arm(model, arm.ee_frame, actuator)
+    chain = Arm(model, arm.ee_frame, actuator)
+    # what the arm was given beside its model: its reference posture (example-robot-data's
+    # SRDF) and the words for the limits it assumed (the actuator carries the bounds)
+    chain.reference = arm.reference
+    chain.assumed_effort = dict(arm.assumed_effort)
+    chain.assumed_velocity = dict(arm.assumed_velocity)
+    return chain

@@ -57,6 +57,11 @@ MIN_TIMESTEP = 1e-6
 #: mass). Far below any real link's (the zoo's least is TIAGo's 4e-6), so the plant's
 #: dynamics are the model's but for such a link, and every other link is as the model has it
 MIN_LINK_INERTIA = 1e-9
+#: [kg] the least mass the MuJoCo plant gives an arm's link: MuJoCo refuses a moving body
+#: without mass too, and a URDF's spherical joint split into revolute ones has massless
+#: links between them (example-robot-data's ``human``; the controller's model gives their
+#: joints an armature, robot/factory.py's gimbal armature, which MuJoCo has as well)
+MIN_LINK_MASS = 1e-9
 #: [kg] the lightest and heaviest chassis ``plant.base_mass`` takes: below 1 kg the tyres'
 #: springs (tuned to 2.5 kg wheels) outweigh it; above 10 t nothing the arm does moves it
 MIN_BASE_MASS, MAX_BASE_MASS = 1.0, 1e4
@@ -374,7 +379,8 @@ def mjcf(robot: MobileManipulator, config: PlantConfig, base: MujocoBase,
             f'quat="{quat.w:.9f} {quat.x:.9f} {quat.y:.9f} {quat.z:.9f}">'
             f'<joint name="{model.names[i]}" type="{joint}" axis="{_v(axis)}" '
             f'{limits} armature="{model.armature[i - 1]:.6g}"/>'
-            f'<inertial pos="{_v(inertia.lever)}" mass="{inertia.mass * config.mass_scale:.6g}" '
+            f'<inertial pos="{_v(inertia.lever)}" '
+            f'mass="{max(inertia.mass * config.mass_scale, MIN_LINK_MASS):.6g}" '
             f'fullinertia="{rot[0, 0]:.6g} {rot[1, 1]:.6g} {rot[2, 2]:.6g} {rot[0, 1]:.6g} '
             f'{rot[0, 2]:.6g} {rot[1, 2]:.6g}"/>'
         )
