@@ -211,7 +211,19 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         "refused",
         ["--set", "limits.joint_position_deg.elbow=[-80.2, -80]"],
         {},
-        "limits.joint_position_deg.elbow: got [-80.2, -80.0]; a range wider than twice",
+        "limits.joint_position_deg.elbow: got [-80.2, -80.0]; expected a range wider than twice",
+    ),
+    (  # the model's ranges: the margin is what was set too wide
+        "refused",
+        ["--set", "limits.position_margin_deg=100"],
+        {},
+        "limits.position_margin_deg: got 100.0; expected less than half of each joint's range",
+    ),
+    (  # an empty list is not "the default"
+        "refused",
+        ["--set", "limits.base_acceleration=[]"],
+        {},
+        "limits.base_acceleration: got []; expected 2 bounds, one per base velocity input",
     ),
     (  # a joint can never enter an interval outside its range: the start cannot recover
         "refused",

@@ -491,16 +491,19 @@ class Controller:
         if obstacles:  # a barrier asks the base for what it can give: bound it by default
             limits_config = dataclasses.replace(
                 limits_config,
-                base_speed=limits_config.base_speed or _base_bounds(base, OBSTACLE_BASE_SPEED),
-                base_acceleration=limits_config.base_acceleration
-                or _base_bounds(base, OBSTACLE_BASE_ACCELERATION),
+                base_speed=_given_or(limits_config.base_speed,
+                                     _base_bounds(base, OBSTACLE_BASE_SPEED)),
+                base_acceleration=_given_or(limits_config.base_acceleration,
+                                            _base_bounds(base, OBSTACLE_BASE_ACCELERATION)),
             )  # fmt: skip
         elif base.delta_b and not base.ideal:
             # a real base's speeds and accelerations are bounded (robot.base.BaseKind)
             limits_config = dataclasses.replace(
                 limits_config,
-                base_speed=limits_config.base_speed or list(base.spec.speed),
-                base_acceleration=limits_config.base_acceleration or list(base.spec.acceleration),
+                base_speed=_given_or(limits_config.base_speed, list(base.spec.speed)),
+                base_acceleration=_given_or(
+                    limits_config.base_acceleration, list(base.spec.acceleration)
+                ),
             )
         # an arm too weak for its own weight somewhere keeps the holding rows (limits.py)
         holding = config.limits.enabled and needs_holding(arm, effort)
@@ -1018,6 +1021,12 @@ def capped_profile(
         t_out.append(float(t1))
         v_out.append(float(np.clip(v1, -cap, cap)))
     return np.array(t_out), np.array(v_out)
+
+
+def _given_or(value, default):
+    """``value`` where the scenario gave one (an empty list too, which the limits then refuse
+    as the wrong number of bounds), else ``default``."""
+    return default if value is None else value
 
 
 def _assumed_limits_notes(arm, given_inputs: bool, given_speeds) -> list[str]:
