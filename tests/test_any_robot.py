@@ -649,3 +649,21 @@ def test_a_spherical_joint_split_through_massless_links_gets_an_armature(tmp_pat
         assert s[key] == 0.0, (key, s[key])
     assert s["cross_track_max_ss"] < 1e-3
     assert any("left_shoulder_Z" in d and "armature assumed" in d for d in s["diagnosis"])
+
+
+def test_a_run_on_a_raster_starts_on_its_first_pass(tmp_path):
+    """The fixed Panda starts 0.2 m from a three-pass raster on its wall, 5 mm between the
+    passes; its tool is nearer the last pass, where the nearest point put the start (a
+    seventh of the path drawn); a run on an open path starts on its first pass."""
+    ys = np.linspace(0.1, -0.1, 9)
+    passes = [[[0.45, y, z] for y in (ys if k % 2 == 0 else ys[::-1])]
+              for k, z in enumerate((0.300, 0.305, 0.310))]  # fmt: skip
+    rows = ", ".join(f"[{x:.4f}, {y:.4f}, {z:.4f}]" for leg in passes for x, y, z in leg)
+    (tmp_path / "raster.toml").write_text(
+        f'extends = "panda-fixed"\nname = "raster"\nduration = 0.05\nsettle_s = 0.0\n\n'
+        f"[path]\nwaypoints = [{rows}]\nclosed = false\n"
+    )
+    scenario = load_scenario(str(tmp_path / "raster.toml"))
+    path = scenario.build_path()
+    s = run_scenario(scenario).summary()
+    assert s["eta1_initial"] < path.length / 3, (s["eta1_initial"], path.length)

@@ -21,6 +21,14 @@ from pathfollow import Path, PathError
         ([["a", "b"], ["c", "d"]], False, "cannot be read"),
         ([[0, 0, 0], [1e308, 0, 0], [2, 1, 0], [0, 0, 0]], True, "waypoints[1][0]: got 1e+308"),
         ([[0.0, 0.0], [0.0, -2e6], [2.0, 0.0]], False, "within ±1e+06 [m]"),
+        # out and back: the tangent reverses at the turn (a cusp), on open and closed paths
+        (
+            [[0.45, 0.1, 0.3], [0.45, -0.1, 0.3], [0.45, 0.1, 0.3]],
+            False,
+            "turns back on itself at [0.45, -0.1, 0.3] (waypoints[1]",
+        ),
+        ([[0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 0, 0], [0, 0, 0]], True, "a cusp"),
+        ([[0.0, 0.0], [1.0, 0.0], [0.0, 1e-4]], False, "make the turn between two waypoints"),
     ],
 )
 def test_bad_waypoints(points, closed, needle):
@@ -55,3 +63,14 @@ def test_wrong_output_shape_and_order():
         path.chart([0.0, 0.0], [0.0, 0.0, 0.0])
     with pytest.raises(PathError, match=r"valid orders are 0\.\.5"):
         path.point(0.0, order=6)
+
+
+def test_turns_that_do_not_reverse_are_paths():
+    """A hairpin (the turn between two waypoints 2 mm apart) and a zigzag with 2 mm between
+    its passes stay paths; the cusp check refuses only a tangent that reverses."""
+    xs = np.linspace(0.0, 1.0, 11)
+    hairpin = [[x, 0.0, 0.0] for x in xs] + [[x, 0.002, 0.0] for x in xs[::-1]]
+    zigzag = [[0, 0, 0], [1, 0.002, 0], [0, 0.004, 0], [1, 0.006, 0], [0, 0.008, 0]]
+    for points in (hairpin, zigzag):
+        path = Path.from_waypoints(points)
+        assert path.length > 2.0

@@ -257,3 +257,28 @@ def test_path_figure_draws_the_path_and_its_frames(tmp_path):
         lines = fig.axes[0].get_lines()
         assert len(lines) >= 2 + 10 * min(path.dim, 3)  # path, waypoints, a line per frame axis
         assert (tmp_path / "path.png").stat().st_size > 5_000
+
+
+def test_a_run_on_an_open_path_starts_on_its_first_pass():
+    """An open path that runs out and back beside itself (a hairpin 2 mm wide): a start
+    0.5 m away is 2 mm nearer the way back, where the closest point is; a run starts on the
+    first pass, the earliest closest point within START_SLACK of the nearest distance.
+    project() stays the nearest, and a closed path's start too."""
+    from pathfollow.path.path import START_SLACK
+
+    xs = np.linspace(0.0, 1.0, 11)
+    path = Path.from_waypoints([[x, 0.0, 0.0] for x in xs] + [[x, 0.002, 0.0] for x in xs[::-1]])
+    y = np.array([0.5, 0.5, 0.0])
+    back = path.project(y)
+    assert back > path.length / 2  # the nearest: the way back
+    first = path.start_parameter(y)
+    assert first < path.length / 2 and abs(path.point(first)[1]) < 1e-3  # the first pass
+    assert np.linalg.norm(path.point(first) - y) <= (1 + START_SLACK) * np.linalg.norm(
+        path.point(back) - y
+    )
+    # a start clearly nearer the way back still starts there
+    near = np.array([0.5, 0.0025, 0.001])
+    assert path.start_parameter(near) > path.length / 2
+    loop = Path.from_waypoints(loop3d(), closed=True)
+    y = loop.point(1.0) + np.array([0.0, 0.0, 0.3])
+    assert loop.start_parameter(y) == pytest.approx(loop.project(y), abs=1e-9)

@@ -679,7 +679,7 @@ class Controller:
             raise MeasurementError(f"disturbance: got {shown(disturbance)}; expected "
                                    f"{self.robot.n} joint accelerations (float64)")  # fmt: skip
         if not known:
-            lam[0] = self.path.project(self.robot.output(m))
+            lam[0] = self.path.start_parameter(self.robot.output(m))
         self._law_terms(m.q, m.dq)  # Pinocchio's pass, which the law reads
         if disturbance is not None:
             arm = self.robot.arm
@@ -873,7 +873,7 @@ class Controller:
             raise MeasurementError(f"controller_state: got {controller_state!r}; the integral "
                                    "and the time must be finite")  # fmt: skip
         if cs.lam[0] != cs.lam[0]:  # unknown: a global projection on a copy
-            cs = cs._replace(lam=np.array([self.path.project(self.robot.output(state))]))
+            cs = cs._replace(lam=np.array([self.path.start_parameter(self.robot.output(state))]))
         trial = self._trial  # what the compiled law reads in an evaluation
         for name in StateArrays._fields:
             getattr(trial, name)[:] = getattr(cs, name)

@@ -312,20 +312,19 @@ def hard_limits(
     narrow = finite & (hi - lo <= 2.0 * margin)
     if np.any(narrow):
         i = int(np.flatnonzero(narrow)[0])
-        prismatic = f" (read as {margin:.4g} m on this prismatic joint)" if slide[i] else ""
+        in_metres = f" (read as {margin:.4g} m on this prismatic joint)" if slide[i] else ""
         given = config.joint_position is not None and config.joint_position[i] is not None
         if not given:  # the model's range: the margin is what the scenario made too wide
             raise ConfigError(
                 "limits.position_margin_deg", float(f"{math.degrees(margin):.6g}"),
                 f"expected less than half of each joint's range; {joint_names[i]}'s is "
-                "[{:.6g}, {:.6g}] [{}]".format(*shown(i, lo[i], hi[i]), unit(i)) + prismatic,
+                "[{:.6g}, {:.6g}] [{}]".format(*shown(i, lo[i], hi[i]), unit(i)) + in_metres,
             )  # fmt: skip
         raise ConfigError(
             f"limits.joint_position_deg.{joint_names[i]}",
             shown(i, lo[i], hi[i]),
             f"expected a range wider than twice limits.position_margin_deg = "
-            f"{math.degrees(margin):g}°"
-            + prismatic,
+            f"{math.degrees(margin):g}°" + in_metres,
         )  # fmt: skip
     gamma = _per_input(config.base_speed, db, "limits.base_speed")
     gamma_dot = _per_input(config.base_acceleration, db, "limits.base_acceleration")

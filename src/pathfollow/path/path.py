@@ -120,6 +120,7 @@ class Path:
                 f"{pts.shape[1]}; use frame='rotation-minimizing'",
             )
         spline = fit_quintic(pts, closed)
+        _check_regular(spline, pts)
         if frame != AUTO:
             return cls(spline, frame, pts)
         if pts.shape[1] <= 4:
@@ -259,15 +260,54 @@ class Path:
 
     # ------------------------------------------------------------------- helpers
 
-    def _global_guess(self, y: np.ndarray) -> float:
-        """The nearest coarse sample's λ; on a closed path taken into [x0 − L/2, x0 + L/2),
-        so that a start just before the seam has a slightly negative η1, not one lap."""
+    def start_parameter(self, y: npt.ArrayLike) -> float:
+        """λ where a run whose output starts at ``y`` [m] begins: :meth:`project`'s, but on
+        an open path the earliest closest point within :data:`START_SLACK` of the nearest
+        distance (see :meth:`_global_guess`)."""
+        yv = self._vector(y, "y")
+        slack = 0.0 if self.spline.period > 0.0 else START_SLACK
+        lam = self._global_guess(yv, slack)
+        if not math.isfinite(lam):
+            self._refuse_non_finite(y=yv)
+        return lam
+
+    def _global_guess(self, y: np.ndarray, slack: float = 0.0) -> float:
+        """λ from no guess: each local minimum of the distance to the coarse samples refined to
+        its closest point, and of those about as near as the nearest the one earliest along
+        the path: within :data:`TIE_DISTANCE`, or within ``slack`` of the nearest distance
+        (a share of it) where that is more; on a closed path taken into [x0 − L/2,
+        x0 + L/2), so that a start just before the seam has a slightly negative η1, not one
+        lap. A run's start on an open path takes :data:`START_SLACK` (:meth:`start_parameter`):
+        an open path is a stroke with a beginning, and one that runs out and back beside
+        itself, or a raster whose passes lie millimetres apart, is drawn from its first pass,
+        not from whichever a start 0.2 m away happens to be nearer (the nearest coarse sample
+        alone started a four-pass zigzag on its last pass: a seventh of it drawn)."""
         lam, pts = self._samples
-        best = float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
-        period = self.spline.period
-        if period > 0.0 and best >= self.spline.x[0] + 0.5 * period:
-            best -= period
-        return best
+        d2 = np.sum((pts - y) ** 2, axis=1)
+        closed = self.spline.period > 0.0
+        before = np.roll(d2, 1) if closed else np.concatenate(([np.inf], d2[:-1]))
+        after = np.roll(d2, -1) if closed else np.concatenate((d2[1:], [np.inf]))
+        minima = np.flatnonzero((d2 <= before) & (d2 <= after))
+        sp, scratch = self.spline, np.empty((6, self.dim))
+        found = []
+        for i in minima:
+            at = closest_point(sp.x, sp.coeffs, sp.period, y, float(lam[i]), scratch)
+            if math.isfinite(at):
+                point = evaluate(sp, np.array([at]), 0)[0]
+                found.append((float(np.linalg.norm(point - y)), float(lam[i]), at))
+        if not found:
+            best = float(lam[int(np.argmin(d2))])
+        else:
+            nearest = min(f[0] for f in found)
+            within = max(TIE_DISTANCE, slack * nearest)
+            best = min((f for f in found if f[0] <= nearest + within), key=lambda f: f[1])[2]
+        period = sp.period
+        if period > 0.0:
+            while best >= sp.x[0] + 0.5 * period:
+                best -= period
+            while best < sp.x[0] - 0.5 * period:
+                best += period
+        return float(best)
 
     def _vector(self, v: npt.ArrayLike, name: str) -> np.ndarray:
         if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (self.dim,):
@@ -295,6 +335,38 @@ class Path:
             f"Path({kind}, p={self.dim}, {len(self.waypoints)} waypoints, "
             f"length={self.length:.4g} m, frame={self.frame_name!r})"
         )
+
+
+def _check_regular(spline: Spline, pts: np.ndarray, per_segment: int = 16) -> None:
+    """Refuse a curve whose tangent reverses (a cusp: σ' = 0, where the spline through
+    waypoints that double back on themselves, a → b → a, turns; no frame is defined there
+    and no output passes it at speed: a Panda driven into one left the path by 86 mm). The
+    parameter is arc length, so ‖σ'‖ ≈ 1 elsewhere; each local minimum of the sampled
+    ‖σ'‖ is refined, and one below :data:`CUSP_SPEED` is refused."""
+    from scipy.optimize import minimize_scalar
+
+    sub = np.linspace(0.0, 1.0, per_segment + 1)
+    lam = np.unique((spline.x[:-1, None] + np.diff(spline.x)[:, None] * sub[None, :]).ravel())
+
+    def speed(at: float) -> float:
+        return float(np.linalg.norm(evaluate(spline, np.array([at]), 1)[0]))
+
+    v = np.linalg.norm(evaluate(spline, lam, 1), axis=1)
+    for i in np.flatnonzero((v <= np.roll(v, 1)) & (v <= np.roll(v, -1))):
+        lo, hi = float(lam[max(int(i) - 1, 0)]), float(lam[min(int(i) + 1, len(lam) - 1)])
+        found = minimize_scalar(speed, bounds=(lo, hi), method="bounded",
+                                options={"xatol": 1e-10 * max(1.0, spline.length)})  # fmt: skip
+        at, least = (float(found.x), float(found.fun)) if found.fun < v[i] else (lam[i], v[i])
+        if least < CUSP_SPEED:
+            k = int(np.argmin(np.linalg.norm(pts - evaluate(spline, np.array([at]), 0)[0],
+                                             axis=1)))  # fmt: skip
+            raise PathError(
+                "waypoints",
+                detail=f"the path turns back on itself at {shown(pts[k])} (waypoints[{k}], "
+                f"λ = {at:.4g} m): its tangent reverses there, a cusp, which no output passes "
+                "at speed and where no frame is defined; make the turn between two waypoints "
+                "a little apart (a hairpin), or end the path there",
+            )
 
 
 def _real_array(value: npt.ArrayLike, name: str) -> np.ndarray:
@@ -327,6 +399,15 @@ MAX_COORDINATE = 1e6
 #: the closest two consecutive waypoints may be [m]: a path scaled down to 1e-9 of a loop ran
 #: into a non-finite state (its curvature was 1e9 /m)
 MIN_SPACING = 1e-6
+#: the least ‖σ'‖ a path may have (λ is arc length: 1 almost everywhere); below it the
+#: tangent reverses, a cusp (:func:`_check_regular`; a 2 mm zigzag's turns dip to 0.006)
+CUSP_SPEED = 1e-3
+#: [m] closest points nearer the start than this to each other are a tie, which the earliest
+#: along the path wins (:meth:`Path._global_guess`)
+TIE_DISTANCE = 1e-6
+#: at a run's start on an open path, a closest point this share of the nearest distance
+#: farther than it still ties with it (:meth:`Path.start_parameter`)
+START_SLACK = 0.1
 
 
 def _check_waypoints(points: npt.ArrayLike, closed: bool) -> np.ndarray:
