@@ -261,53 +261,43 @@ class Path:
     # ------------------------------------------------------------------- helpers
 
     def start_parameter(self, y: npt.ArrayLike) -> float:
-        """λ where a run whose output starts at ``y`` [m] begins: :meth:`project`'s, but on
-        an open path the earliest closest point within :data:`START_SLACK` of the nearest
-        distance (see :meth:`_global_guess`)."""
+        """λ where a run whose output starts at ``y`` [m] begins. On a closed path
+        :meth:`project`'s. On an open path the earliest of the closest points (each local
+        minimum of the distance to the coarse samples, refined) within :data:`START_SLACK`
+        of the nearest distance, or :data:`TIE_DISTANCE`: an open path is a stroke with a
+        beginning, and one that runs out and back beside itself, or a raster whose passes lie
+        millimetres apart, is drawn from its first pass, not from whichever a start 0.2 m away
+        happens to be a little nearer (the nearest sample started a three-pass raster 5 mm
+        apart on its last pass: a seventh of it drawn)."""
         yv = self._vector(y, "y")
-        slack = 0.0 if self.spline.period > 0.0 else START_SLACK
-        lam = self._global_guess(yv, slack)
-        if not math.isfinite(lam):
-            self._refuse_non_finite(y=yv)
-        return lam
-
-    def _global_guess(self, y: np.ndarray, slack: float = 0.0) -> float:
-        """λ from no guess: each local minimum of the distance to the coarse samples refined to
-        its closest point, and of those about as near as the nearest the one earliest along
-        the path: within :data:`TIE_DISTANCE`, or within ``slack`` of the nearest distance
-        (a share of it) where that is more; on a closed path taken into [x0 − L/2,
-        x0 + L/2), so that a start just before the seam has a slightly negative η1, not one
-        lap. A run's start on an open path takes :data:`START_SLACK` (:meth:`start_parameter`):
-        an open path is a stroke with a beginning, and one that runs out and back beside
-        itself, or a raster whose passes lie millimetres apart, is drawn from its first pass,
-        not from whichever a start 0.2 m away happens to be nearer (the nearest coarse sample
-        alone started a four-pass zigzag on its last pass: a seventh of it drawn)."""
+        sp = self.spline
+        if sp.period > 0.0:
+            return self.project(yv)
         lam, pts = self._samples
-        d2 = np.sum((pts - y) ** 2, axis=1)
-        closed = self.spline.period > 0.0
-        before = np.roll(d2, 1) if closed else np.concatenate(([np.inf], d2[:-1]))
-        after = np.roll(d2, -1) if closed else np.concatenate((d2[1:], [np.inf]))
-        minima = np.flatnonzero((d2 <= before) & (d2 <= after))
-        sp, scratch = self.spline, np.empty((6, self.dim))
-        found = []
-        for i in minima:
-            at = closest_point(sp.x, sp.coeffs, sp.period, y, float(lam[i]), scratch)
+        d2 = np.sum((pts - yv) ** 2, axis=1)
+        before = np.concatenate(([np.inf], d2[:-1]))
+        after = np.concatenate((d2[1:], [np.inf]))
+        scratch, found = np.empty((6, self.dim)), []
+        for i in np.flatnonzero((d2 <= before) & (d2 <= after)):
+            at = closest_point(sp.x, sp.coeffs, sp.period, yv, float(lam[i]), scratch)
             if math.isfinite(at):
-                point = evaluate(sp, np.array([at]), 0)[0]
-                found.append((float(np.linalg.norm(point - y)), float(lam[i]), at))
+                gap = float(np.linalg.norm(evaluate(sp, np.array([at]), 0)[0] - yv))
+                found.append((gap, at))
         if not found:
-            best = float(lam[int(np.argmin(d2))])
-        else:
-            nearest = min(f[0] for f in found)
-            within = max(TIE_DISTANCE, slack * nearest)
-            best = min((f for f in found if f[0] <= nearest + within), key=lambda f: f[1])[2]
-        period = sp.period
-        if period > 0.0:
-            while best >= sp.x[0] + 0.5 * period:
-                best -= period
-            while best < sp.x[0] - 0.5 * period:
-                best += period
-        return float(best)
+            return self.project(yv)  # (it says which input is not finite)
+        nearest = min(gap for gap, _ in found)
+        within = nearest + max(TIE_DISTANCE, START_SLACK * nearest)
+        return float(min(at for gap, at in found if gap <= within))
+
+    def _global_guess(self, y: np.ndarray) -> float:
+        """The nearest coarse sample's λ; on a closed path taken into [x0 − L/2, x0 + L/2),
+        so that a start just before the seam has a slightly negative η1, not one lap."""
+        lam, pts = self._samples
+        best = float(lam[int(np.argmin(np.sum((pts - y) ** 2, axis=1)))])
+        period = self.spline.period
+        if period > 0.0 and best >= self.spline.x[0] + 0.5 * period:
+            best -= period
+        return best
 
     def _vector(self, v: npt.ArrayLike, name: str) -> np.ndarray:
         if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (self.dim,):
@@ -402,8 +392,8 @@ MIN_SPACING = 1e-6
 #: the least ‖σ'‖ a path may have (λ is arc length: 1 almost everywhere); below it the
 #: tangent reverses, a cusp (:func:`_check_regular`; a 2 mm zigzag's turns dip to 0.006)
 CUSP_SPEED = 1e-3
-#: [m] closest points nearer the start than this to each other are a tie, which the earliest
-#: along the path wins (:meth:`Path._global_guess`)
+#: [m] at a run's start on an open path, closest points nearer the start than this to each
+#: other are a tie, which the earliest along the path wins (:meth:`Path.start_parameter`)
 TIE_DISTANCE = 1e-6
 #: at a run's start on an open path, a closest point this share of the nearest distance
 #: farther than it still ties with it (:meth:`Path.start_parameter`)
