@@ -667,3 +667,12 @@ def test_a_run_on_a_raster_starts_on_its_first_pass(tmp_path):
     path = scenario.build_path()
     s = run_scenario(scenario).summary()
     assert s["eta1_initial"] < path.length / 3, (s["eta1_initial"], path.length)
+    # the same raster through its corners alone: the spline strays (0.38 m), the run says so
+    corners = [passes[k][j] for k in range(3) for j in (0, -1)]
+    rows = ", ".join(f"[{x:.4f}, {y:.4f}, {z:.4f}]" for x, y, z in corners)
+    (tmp_path / "sparse.toml").write_text(
+        f'extends = "panda-fixed"\nname = "sparse"\nduration = 0.05\nsettle_s = 0.0\n\n'
+        f"[path]\nwaypoints = [{rows}]\nclosed = false\n"
+    )
+    s = run_scenario(load_scenario(str(tmp_path / "sparse.toml"))).summary()
+    assert any("strays" in d and "add waypoints" in d for d in s["diagnosis"]), s["diagnosis"]

@@ -282,3 +282,24 @@ def test_a_run_on_an_open_path_starts_on_its_first_pass():
     loop = Path.from_waypoints(loop3d(), closed=True)
     y = loop.point(1.0) + np.array([0.0, 0.0, 0.3])
     assert loop.start_parameter(y) == pytest.approx(loop.project(y), abs=1e-9)
+
+
+def test_overshoot_names_a_spline_that_strays_from_its_waypoints():
+    """A quintic through few waypoints overshoots at sharp turns: six waypoints of a raster
+    (1 m passes, 5 cm apart) make a curve far off its straight passes; a loop through a
+    dozen waypoints strays by a tenth of a segment, a square through its four corners by a
+    fifth."""
+    raster = Path.from_waypoints([[0, 0, 0], [1, 0, 0], [1, 0.05, 0], [0, 0.05, 0],
+                                  [0, 0.1, 0], [1, 0.1, 0]])  # fmt: skip
+    share, away, i = raster.overshoot()
+    assert share > 1.0 and away > 0.5
+    lam = np.linspace(*raster.spline.x[i : i + 2], 2001)
+    a, b = raster.waypoints[i], raster.waypoints[i + 1]
+    chord = (b - a) / np.linalg.norm(b - a)
+    rel = raster.point(lam) - a
+    off = np.linalg.norm(rel - np.outer(np.clip(rel @ chord, 0, np.linalg.norm(b - a)), chord),
+                         axis=1)  # fmt: skip
+    assert away == pytest.approx(off.max(), rel=0.02)  # the sampled figure is the curve's
+    assert Path.from_waypoints(loop3d(), closed=True).overshoot()[0] < 0.15
+    square = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0]]
+    assert Path.from_waypoints(square, closed=True).overshoot()[0] < 0.25

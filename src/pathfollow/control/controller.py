@@ -209,6 +209,12 @@ HOLDING_SHARE = 0.8
 #: barrier ask it for any acceleration, which the QP, the base being cheap in W, grants
 OBSTACLE_BASE_SPEED = (1.0, 1.5)
 OBSTACLE_BASE_ACCELERATION = (1.0, 2.0)
+#: a path whose spline strays from the straight line between two waypoints by more than this
+#: share of their distance (and :data:`OVERSHOOT_DISTANCE`) is named in the run's notes
+#: (:meth:`~pathfollow.path.path.Path.overshoot`: the built-in and zoo paths stray by at most
+#: 0.12 of a segment, a square through its four corners by 0.21, a six-waypoint raster by 1.9)
+OVERSHOOT_SHARE = 0.25
+OVERSHOOT_DISTANCE = 1e-3  # [m]
 #: the velocity rows' correction for what the last period's prediction missed is at most
 #: this share of the joint's velocity limit (a measurement that jumps is not a drift)
 DRIFT_SHARE = 0.1
@@ -543,6 +549,14 @@ class Controller:
         self.limit_names += pair_names(self.obstacles, n)
         #: what the controller changed of what it was asked, in words (the run's diagnosis)
         self.notes: list[str] = []
+        share, away, i = path.overshoot()
+        if share > OVERSHOOT_SHARE and away > OVERSHOOT_DISTANCE:
+            self.notes.append(
+                f"the path strays {away:.3g} m from the straight line between waypoints[{i}] "
+                f"and waypoints[{i + 1}] ({share:.2g} times their distance): the quintic "
+                "through few waypoints overshoots where the path turns sharply; add waypoints "
+                "along its straight stretches, or round its corners with more (path.waypoints)"
+            )
         self.notes += _assumed_limits_notes(arm, given_inputs=config.input_limits is not None,
                                             given_speeds=config.limits.joint_velocity)  # fmt: skip
         #: the most η2ref may ask [m/s]: what the base can carry (:func:`base_capacity`)

@@ -184,6 +184,24 @@ class Path:
     def closed(self) -> bool:
         return self.spline.period > 0.0
 
+    def overshoot(self) -> tuple[float, float, int]:
+        """How far the spline strays from the straight segments between the waypoints:
+        (the largest share of a segment's length, that distance [m], the segment's first
+        waypoint). An interpolating quintic overshoots where waypoints are few and the path
+        turns sharply (six waypoints of a raster, 1 m passes 5 cm apart, made a curve 1.9 m
+        off them); a loop through a dozen waypoints strays by a tenth of a segment."""
+        sp, pts = self.spline, self.waypoints
+        worst = (0.0, 0.0, 0)
+        for i in range(len(sp.x) - 1):
+            curve = evaluate(sp, np.linspace(sp.x[i], sp.x[i + 1], 33), 0)
+            a, chord = pts[i], pts[i + 1] - pts[i]
+            length = float(np.linalg.norm(chord))
+            along = np.clip((curve - a) @ chord / length**2, 0.0, 1.0)
+            away = float(np.max(np.linalg.norm(curve - a - along[:, None] * chord, axis=1)))
+            if away / length > worst[0]:
+                worst = (away / length, away, i)
+        return worst
+
     @property
     def lam_range(self) -> tuple[float, float]:
         """The parameter interval [λ_min, λ_max] of one pass (one lap) [m]."""
