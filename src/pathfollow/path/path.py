@@ -191,16 +191,15 @@ class Path:
         turns sharply (six waypoints of a raster, 1 m passes 5 cm apart, made a curve 1.9 m
         off them); a loop through a dozen waypoints strays by a tenth of a segment."""
         sp, pts = self.spline, self.waypoints
-        worst = (0.0, 0.0, 0)
-        for i in range(len(sp.x) - 1):
-            curve = evaluate(sp, np.linspace(sp.x[i], sp.x[i + 1], 33), 0)
-            a, chord = pts[i], pts[i + 1] - pts[i]
-            length = float(np.linalg.norm(chord))
-            along = np.clip((curve - a) @ chord / length**2, 0.0, 1.0)
-            away = float(np.max(np.linalg.norm(curve - a - along[:, None] * chord, axis=1)))
-            if away / length > worst[0]:
-                worst = (away / length, away, i)
-        return worst
+        sub = np.linspace(0.0, 1.0, 17)
+        lam = sp.x[:-1, None] + np.diff(sp.x)[:, None] * sub[None, :]  # (segments, 17)
+        curve = evaluate(sp, lam.ravel(), 0).reshape(*lam.shape, self.dim)
+        start, chord = pts[:-1, None, :], np.diff(pts, axis=0)[:, None, :]
+        length = np.linalg.norm(chord[:, 0, :], axis=1)
+        along = np.clip(np.sum((curve - start) * chord, axis=2) / length[:, None] ** 2, 0.0, 1.0)
+        away = np.max(np.linalg.norm(curve - start - along[..., None] * chord, axis=2), axis=1)
+        i = int(np.argmax(away / length))
+        return float(away[i] / length[i]), float(away[i]), i
 
     @property
     def lam_range(self) -> tuple[float, float]:
@@ -350,17 +349,19 @@ def _check_regular(spline: Spline, pts: np.ndarray, per_segment: int = 16) -> No
     waypoints that double back on themselves, a → b → a, turns; no frame is defined there
     and no output passes it at speed: a Panda driven into one left the path by 86 mm). The
     parameter is arc length, so ‖σ'‖ ≈ 1 elsewhere; each local minimum of the sampled
-    ‖σ'‖ is refined, and one below :data:`CUSP_SPEED` is refused."""
-    from scipy.optimize import minimize_scalar
-
+    ‖σ'‖ below a half is refined, and one below :data:`CUSP_SPEED` is refused."""
     sub = np.linspace(0.0, 1.0, per_segment + 1)
     lam = np.unique((spline.x[:-1, None] + np.diff(spline.x)[:, None] * sub[None, :]).ravel())
+    v = np.linalg.norm(evaluate(spline, lam, 1), axis=1)
+    low = np.flatnonzero((v <= np.roll(v, 1)) & (v <= np.roll(v, -1)) & (v < 0.5))
+    if not len(low):
+        return
+    from scipy.optimize import minimize_scalar
 
     def speed(at: float) -> float:
         return float(np.linalg.norm(evaluate(spline, np.array([at]), 1)[0]))
 
-    v = np.linalg.norm(evaluate(spline, lam, 1), axis=1)
-    for i in np.flatnonzero((v <= np.roll(v, 1)) & (v <= np.roll(v, -1))):
+    for i in low:
         lo, hi = float(lam[max(int(i) - 1, 0)]), float(lam[min(int(i) + 1, len(lam) - 1)])
         found = minimize_scalar(speed, bounds=(lo, hi), method="bounded",
                                 options={"xatol": 1e-10 * max(1.0, spline.length)})  # fmt: skip
