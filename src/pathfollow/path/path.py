@@ -298,7 +298,7 @@ class Path:
         for i in np.flatnonzero((d2 <= before) & (d2 <= after)):
             at = closest_point(sp.x, sp.coeffs, sp.period, yv, float(lam[i]), scratch)
             if math.isfinite(at):
-                gap = float(np.linalg.norm(evaluate(sp, np.array([at]), 0)[0] - yv))
+                gap = float(np.linalg.norm(self.point(at) - yv))
                 found.append((gap, at))
         if not found:
             return self.project(yv)  # (it says which input is not finite)

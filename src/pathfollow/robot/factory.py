@@ -144,20 +144,19 @@ def _with_gimbal_armature(arm: Arm) -> Arm:
     import pinocchio as pin
 
     model = arm.model
-    bare = [j for j in range(1, model.njoints)
+    bare = [model.joints[j].idx_v for j in range(1, model.njoints)
             if model.inertias[j].mass == 0.0 and not np.any(model.inertias[j].inertia)
             and model.armature[model.joints[j].idx_v] == 0.0]  # fmt: skip
     if not bare:
         return arm
     M = pin.crba(model, model.createData(), pin.neutral(model))
-    values = np.array(arm.actuator.armature, float)
-    for j in bare:
-        i = model.joints[j].idx_v
-        values[i] += GIMBAL_ARMATURE_SHARE * float(M[i, i])
-    assumed = {arm.joint_names[model.joints[j].idx_v]: float(values[model.joints[j].idx_v])
-               for j in bare if values[model.joints[j].idx_v] > 0.0}  # fmt: skip
+    assumed = {arm.joint_names[i]: GIMBAL_ARMATURE_SHARE * float(M[i, i])
+               for i in bare if M[i, i] > 0.0}  # fmt: skip
     if not assumed:
         return arm
+    values = np.array(arm.actuator.armature, float)
+    for name, value in assumed.items():
+        values[arm.joint_names.index(name)] += value
     chain = _with_armature(arm, values.tolist())
     chain.assumed_armature = assumed
     return chain
