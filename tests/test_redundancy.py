@@ -151,6 +151,28 @@ def test_the_carry_moves_the_base_toward_a_tool_that_left_its_place():
     assert _carry(lim, base, [0.0], [0.1], left, still)[3] == pytest.approx(-2.0 * 0.1)
 
 
+def test_the_carry_asks_no_base_to_outrun_its_tool_by_more_than_the_cap():
+    """A tool 1 m ahead of h* asks the base forward at c e_x = 0.5 m/s; the forward target is
+    capped at CARRY_SPEED_SHARE ‖ẏ‖ + CARRY_SPEED_FLOOR (a car-like base at its steering lock
+    otherwise shuttled at 0.5 m/s under a tool at 0.1 m/s), on every base kind, and backward
+    as forward; a target inside the cap is left as it is."""
+    from pathfollow.control.redundancy import CARRY_SPEED_FLOOR, CARRY_SPEED_SHARE
+
+    lim = _carry_limits([0.5, 0.0], 0.5)
+    kv = 2.0 * 0.5
+    base = [0.0, 0.0, 0.0]
+    for ydot in ([0.0, 0.0, 0.0], [0.0, 0.1, 0.0], [0.06, -0.08, 0.3]):  # ‖ẏ‖ 0, 0.1, 0.1
+        cap = CARRY_SPEED_SHARE * np.hypot(ydot[0], ydot[1]) + CARRY_SPEED_FLOOR
+        assert cap < 0.5  # the case: the uncapped target is beyond the cap
+        for gamma_b, psi in (([0.0], [0.0]), ([0.0, 0.0], []), ([0.0, 0.0, 0.0], [])):
+            ahead = _carry(lim, base, gamma_b, psi, [1.5, 0.0, 0.8], ydot)
+            behind = _carry(lim, base, gamma_b, psi, [-0.5, 0.0, 0.8], ydot)
+            assert ahead[2] == pytest.approx(kv * cap, abs=1e-12)
+            assert behind[2] == pytest.approx(-kv * cap, abs=1e-12)
+    inside = _carry(lim, base, [0.0, 0.0], [], [0.55, 0.0, 0.8], [0.0, 0.0, 0.0])
+    assert inside[2] == pytest.approx(kv * 0.5 * 0.05, abs=1e-12)  # c e_x = 0.025 m/s
+
+
 def test_steering_weight_rises_toward_the_limit():
     from pathfollow.control.redundancy import steering_weights
 

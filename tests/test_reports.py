@@ -15,10 +15,16 @@ from test_cli import cli
     "name,overrides,cause",
     [
         # the car-like Panda reaches its workspace edge on a tight loop (without hard limits:
-        # with them it is held at the edge instead)
+        # with them it is held at the edge instead; without the base's carry, a car-like
+        # base's default, which keeps the arm from stretching there and the run completed)
         (
             "panda-omni",
-            ["robot.base='car-like'", "duration=20.0", "limits.enabled=false"],
+            [
+                "robot.base='car-like'",
+                "duration=20.0",
+                "limits.enabled=false",
+                "controller.carry_rate=0",
+            ],
             "stopped early",
         ),
         # without the approach speed, from 0.25 m the real base's transient lays the chassis

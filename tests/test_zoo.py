@@ -16,12 +16,16 @@ CELLS = [
     # the steering rate, stopping and creeping, while its base was free to race (up to
     # 20 m/s², any speed); with a real car-like base's bounds (1 m/s, 2 m/s²) it followed,
     # and with the base's speed lowered toward full steering lock it slows on the path where
-    # its base turns at lock (limits.steering_speed_share; docs/robots.md gives the trade;
-    # with controller.carry_rate = 0.5 it follows)
-    ("xarm7", "car-like", "loop", ("follows", "slowed")),
+    # its base turns at lock (limits.steering_speed_share; docs/robots.md gives the trade);
+    # with the base's carry, a car-like base's default, it follows
+    ("xarm7", "car-like", "loop", "follows"),
     # Kinova's base, its steering at full lock, sped up to 0.9 m/s while the tool waited and
     # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock it stays on it
     ("kinova", "car-like", "s-curve", ("follows", "slowed")),
+    # SO-101 on a car-like S tighter than its base can turn: with eq. (32)'s r_b = 0 it
+    # stopped on the path at its shoulder's limit; the carry uncapped shuttled its base at
+    # 0.5 m/s under the tool, which left its path by 2.8 mm; capped it follows
+    ("so101", "car-like", "s-curve", "follows"),
     # Kinova (continuous joints) from its reference posture (a singular start before; then
     # a posture drawn near its home clipped to a stop; now its SRDF home)
     ("kinova", "omni", "loop", "follows"),
@@ -94,11 +98,11 @@ def _first_seconds(tmp_path, arm, base, kind, seconds, extra=()):
 
 
 def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_path):
-    """The xArm7 on its car-like loop: with eq. (32)'s r_b = 0 (carry_rate = 0, the default)
-    the base moves only as far as eq. (31)'s pull on the arm drags it, and falls behind: the
-    tool drifts 0.73 m from h*, its place in the base frame at the preferred posture, the arm
-    at the edge of its reach. The carry (carry_rate = 0.5) brings it back within 0.06 m in
-    about 11 s and keeps it there."""
+    """The xArm7 on its car-like loop: with eq. (32)'s r_b = 0 (carry_rate = 0) the base
+    moves only as far as eq. (31)'s pull on the arm drags it, and falls behind: the tool
+    drifts 0.73 m from h*, its place in the base frame at the preferred posture, the arm at
+    the edge of its reach. The carry (a car-like base's default, carry_rate = 0.5) brings it
+    back within 0.06 m in about 11 s and keeps it there."""
 
     def drift(result):  # |h − h*|: the tool's distance from its place in the base frame
         x, y, th = result["base_x"], result["base_y"], result["base_theta"]
@@ -108,10 +112,10 @@ def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_pa
         ey = -np.sin(th) * dx + np.cos(th) * dy - h[1]
         return np.hypot(ex, ey)
 
-    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
-                                ["controller.carry_rate=0.5"])  # fmt: skip
-    left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
-    assert carried.limits.carry_rate > 0.0 and left.limits.carry_rate == 0.0
+    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
+    left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
+                             ["controller.carry_rate=0"])  # fmt: skip
+    assert carried.limits.carry_rate == 0.5 and left.limits.carry_rate == 0.0
     late = carried.t >= 12.0
     assert drift(left)[late].min() > 0.5  # the arm stretched, its base behind
     assert drift(carried)[late].max() < 0.06, drift(carried)[late].max()
@@ -124,8 +128,9 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
     v tan ψ / L), and the step sped the base up to 0.9 m/s, 0.9 of its bound, while the
     tool waited, until the arm could no longer cancel it. The speed's bound, lowered toward
     full lock to limits.steering_speed_share of it, keeps the base slow there and the tool
-    on its path (the same run with the share at 1 is the case). Both with eq. (32)'s r_b = 0:
-    the base's carry (controller.carry_rate) keeps this base from reaching the case."""
+    on its path (the same run with the share at 1 is the case). Both with eq. (32)'s r_b = 0
+    (controller.carry_rate = 0): the base's carry, a car-like base's default, keeps this base
+    from reaching the case."""
     from pathfollow.control.limits import STEERING_SPEED_SHARE
 
     def at_lock(result):  # the base's fastest speed with its steering at 95 % of its bound
@@ -134,7 +139,7 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
         assert lock.any()  # the case: the steering reaches its bound
         return float(gamma[lock].max())
 
-    paper = "controller.carry_rate=0"  # (the default; the base's carry avoids the case)
+    paper = "controller.carry_rate=0"  # (the base's carry, the default, avoids the case)
     # from the middle of its limits: from its SRDF home (the default) the S it is given there
     # is taken without reaching full lock
     middle = "controller.posture=middle"

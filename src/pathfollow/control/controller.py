@@ -48,7 +48,7 @@ from .obstacles import (
     robot_distances,
 )
 from .reach import nearest_reach
-from .redundancy import CARRY_SPEED_RATIO, Limits
+from .redundancy import CARRY_SPEED_RATIO, Limits, default_carry_rate
 from .robust import robust_parameters
 from .step import (
     DIAGNOSTICS,
@@ -88,8 +88,8 @@ class ControllerConfig:
         posture_damping: optional −k_d q̇ added to r(x) per joint (0 = the paper's eq. 31).
         carry_rate: c [1/s] of the base's entries of r(x), which keep the tool near its place
             in the base frame at the preferred posture
-            (:func:`~pathfollow.control.redundancy.carry`); 0 (the default): eq. (32)'s zero
-            (``redundancy.CARRY_RATE`` says what 0.5 did in the robot zoo).
+            (:func:`~pathfollow.control.redundancy.carry`); 0: eq. (32)'s zero. None (the
+            default): ``redundancy.CARRY_RATE`` (0.5) on a car-like base, 0 on the others.
         damping_threshold: ε, the damped inverse acts when λ_min(βW⁻¹βᵀ) < ε².
         robust_bound: ϱ of the Lyapunov-redesign term on the transversal loop [m/s²]
             (0 = off; :mod:`pathfollow.control.robust`).
@@ -136,10 +136,10 @@ class ControllerConfig:
     posture_damping: npt.ArrayLike | None = setting(
         None, "nonnegs", "extra −k_d q̇ in r(x) per joint (default 0)"
     )
-    carry_rate: float = setting(
-        0.0, "nonneg", "c [1/s] at which the base brings the tool back to its place in the "
-        "base frame at the preferred posture (r(x)'s base entries; 0: eq. 32's zero; the "
-        "robot zoo's car-like cells: 0.5)",
+    carry_rate: float | None = setting(
+        None, "nonneg", "c [1/s] at which the base brings the tool back to its place in the "
+        "base frame at the preferred posture (r(x)'s base entries; 0: eq. 32's zero; default "
+        "0.5 on a car-like base, 0 on the others)",
     )  # fmt: skip
     damping_threshold: float = setting(1e-3, "positive", "ε of the damped inverse of βW⁻¹βᵀ")
     robust_bound: float = setting(0.0, "nonneg", "ϱ of the Lyapunov-redesign term [m/s²] (0 = off)")
@@ -485,7 +485,7 @@ class Controller:
         else:
             kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
         base = robot.base
-        carry_rate = config.carry_rate
+        carry_rate = default_carry_rate(base) if config.carry_rate is None else config.carry_rate
         # h*: where the tool sits in the base frame at the preferred posture
         target = robot.mount.to_base(robot.arm.position(0.5 * (q_min + q_max)))[:2]
         self.limits = Limits(q_min, q_max, -u_max, u_max, kd, float(base.steering_limit),

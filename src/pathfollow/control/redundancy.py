@@ -71,8 +71,9 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
     c (h − h*), with h the tool's position relative to the base and ḣ the tool's velocity,
     both in the base frame (x forward), c = ``limits.carry_rate`` [1/s]:
 
-    * forward speed v* = ḣ_x + c e_x + ω h*_y (e = h − h*, ω the base's yaw rate); an omni
-      base's lateral speed v_y* = ḣ_y + c e_y − ω h*_x;
+    * forward speed v* = ḣ_x + c e_x + ω h*_y (e = h − h*, ω the base's yaw rate), within
+      ±(:data:`CARRY_SPEED_SHARE` ‖ẏ‖ + :data:`CARRY_SPEED_FLOOR`); an omni base's lateral
+      speed v_y* = ḣ_y + c e_y − ω h*_x;
     * a base that cannot move sideways turns h* toward the tool instead:
       ω* = (ḣ_y + c e_y) h*_x / (h*_x² + ℓ²), ℓ = :data:`CARRY_LEVER` (→ (ḣ_y + c e_y) / h*_x
       for a long lever, damped for a short one): diff-drive's yaw rate directly; a car-like
@@ -101,7 +102,12 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
         omega = gamma_b[1]
     else:  # omni: v_x, v_y, yaw rate
         omega = gamma_b[2]
-    r[n] = kv * (vx + c * ex + omega * hy - gamma_b[0]) - rho * gamma_b[0]
+    # the forward target no faster than CARRY_SPEED_SHARE times the tool's speed, plus
+    # CARRY_SPEED_FLOOR: a car-like base at its steering lock, turning only as fast as it
+    # drives, was otherwise asked to shuttle at 0.5 m/s under a tool going at 0.1 m/s
+    cap = CARRY_SPEED_SHARE * np.sqrt(ydot[0] * ydot[0] + ydot[1] * ydot[1]) + CARRY_SPEED_FLOOR
+    v_star = min(max(vx + c * ex + omega * hy, -cap), cap)
+    r[n] = kv * (v_star - gamma_b[0]) - rho * gamma_b[0]
     if db == 3:
         r[n + 1] = kv * (vy + c * ey - omega * hx - gamma_b[1]) - rho * gamma_b[1]
         return
@@ -117,13 +123,13 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
         r[n + 1] = (limits.steering_rate_limit / limits.steering_limit) * (psi_star - psi[0])
 
 
-#: the carry's rate c [1/s] the robot zoo measured (``controller.carry_rate``, 0 by default:
-#: eq. (32)'s zero; with 0.5 a Panda on a tight car-like loop left its path by 133 mm, and on
-#: MuJoCo PR2's diff-drive base tipped over, docs/robots.md). Of the robot zoo's 28 car-like cells
-#: (docs/robots.md), with the car-like speed's share at steering lock (before the yaw
-#: target's lever, CARRY_LEVER): at 0.5 1/s none left its path and 15 followed, at 1 1/s one
-#: left it by 1.1 mm, at 2 1/s by 1.2 mm; without the carry 14 followed (and three left
-#: their paths without the share). With the lever, 17 follow and none leaves its path
+#: the carry's rate c [1/s] on a car-like base when the scenario gives none
+#: (``controller.carry_rate``; the other bases keep eq. (32)'s zero). Of the robot zoo's 28
+#: car-like cells (docs/robots.md) 13 followed with eq. (32)'s zero, the base dragged through
+#: the null space of β while the arm stretched to its reach; with the carry at 0.5 1/s and its
+#: forward target capped (CARRY_SPEED_SHARE) 18 follow and none leaves its path (uncapped, 17
+#: followed and two S-curves left their paths by 1.2 and 2.8 mm). On a diff-drive or omni base
+#: every zoo cell follows either way, and on MuJoCo PR2's diff-drive chassis tipped over with it
 CARRY_RATE = 0.5
 #: k_v = CARRY_SPEED_RATIO · c: the base's speeds follow their targets at twice the carry's
 #: rate, which damps e's second-order response at ζ = √(k_v / 4c) ≈ 0.71
@@ -135,6 +141,19 @@ CARRY_SPEED_RATIO = 2.0
 CARRY_LEVER = 0.2
 #: v₀ [m/s] that regularizes the car-like steering's target at low speed
 CARRY_CRAWL = 0.01
+#: the carry's forward speed target is at most CARRY_SPEED_SHARE ‖ẏ‖ + CARRY_SPEED_FLOOR [m/s]
+#: (ẏ the tool's velocity): a car-like base at its steering lock turns only as fast as it
+#: drives, and the carry asked SO-101's to shuttle at 0.5 m/s under a tool at 0.1 m/s until
+#: the arm, cancelling the base's motion at the tool, could not, and the path gave way by
+#: 2.8 mm (the zoo's car-like S-curve). At a share of 1 or 2 the same 18 car-like cells follow
+CARRY_SPEED_SHARE = 2.0
+CARRY_SPEED_FLOOR = 0.05
+
+
+def default_carry_rate(base) -> float:
+    """c [1/s] for a scenario that gives no ``controller.carry_rate``: :data:`CARRY_RATE` on a
+    car-like base (``base.kind``), 0 (eq. 32) on the others."""
+    return CARRY_RATE if base.kind == "car-like" else 0.0
 
 
 class RedundancyWork(NamedTuple):
