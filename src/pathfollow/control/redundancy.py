@@ -128,8 +128,9 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
 #: car-like cells (docs/robots.md) 13 followed with eq. (32)'s zero, the base dragged through
 #: the null space of β while the arm stretched to its reach; with the carry at 0.5 1/s and its
 #: forward target capped (CARRY_SPEED_SHARE) 18 follow and none leaves its path (uncapped, 17
-#: followed and two S-curves left their paths by 1.2 and 2.8 mm). On a diff-drive or omni base
-#: every zoo cell follows either way, and on MuJoCo PR2's diff-drive chassis tipped over with it
+#: followed and two S-curves left their paths by 1.2 and 2.8 mm; capped, at 0.25 1/s 18 follow
+#: too, at 1 1/s 16). On a diff-drive or omni base every zoo cell follows either way, and on
+#: MuJoCo PR2's diff-drive chassis tipped over with it
 CARRY_RATE = 0.5
 #: k_v = CARRY_SPEED_RATIO · c: the base's speeds follow their targets at twice the carry's
 #: rate, which damps e's second-order response at ζ = √(k_v / 4c) ≈ 0.71
