@@ -22,10 +22,9 @@ CELLS = [
     # Kinova's base, its steering at full lock, sped up to 0.9 m/s while the tool waited and
     # the arm left its path by 3.6-5.7 mm; with its speed lowered at lock it stays on it
     ("kinova", "car-like", "s-curve", ("follows", "slowed")),
-    # SO-101 on a car-like S tighter than its base can turn: with eq. (32)'s r_b = 0 it
-    # stopped on the path at its shoulder's limit; the carry uncapped shuttled its base at
-    # 0.5 m/s under the tool, which left its path by 2.8 mm; capped it follows
-    ("so101", "car-like", "s-curve", "follows"),
+    # SO-101 on a car-like S tighter than its base can turn: the base's carry, uncapped,
+    # shuttled its base at 0.5 m/s under the tool, which left its path by 2.8 mm
+    ("so101", "car-like", "s-curve", ("follows", "slowed", "stops on the path")),
     # Kinova (continuous joints) from its reference posture (a singular start before; then
     # a posture drawn near its home clipped to a stop; now its SRDF home)
     ("kinova", "omni", "loop", "follows"),
@@ -58,6 +57,19 @@ def test_a_zoo_cell(tmp_path, arm, base, path, outcome):
         assert "closer than" in cell.detail and "binding: " in cell.detail, cell
         return
     assert cell.cross_mm is not None and cell.cross_mm <= 1.0, cell
+
+
+def test_a_short_chain_on_a_car_like_base_stays_on_its_path(tmp_path, monkeypatch):
+    """TriFinger's finger (example-robot-data's finger_edu, 0.34 m of reach, not a zoo arm)
+    on the zoo's car-like loop: with the base's carry, a car-like base's default, its base
+    shuttled under a finger held at its limits and the path gave way by 43 mm. The carry
+    yields while a limit holds the output back, and the finger waits or slows on its path."""
+    monkeypatch.setitem(robot_zoo.ARMS, "finger_edu", "finger_tip_link")
+    cell = robot_zoo.run_cell("finger_edu", "car-like", "loop", tmp_path)
+    assert cell is not None
+    assert cell.outcome in ("follows", "slowed", "stops on the path"), cell
+    assert cell.cross_mm is not None and cell.cross_mm <= 1.0, cell
+    assert cell.violation == 0.0, cell
 
 
 def _cell_scenario(tmp_path, arm, kind):

@@ -83,8 +83,11 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
 
     Each velocity input follows its target at the rate k_v = ``limits.carry_speed_rate``:
     r_b = k_v (γ* − γ_b) − ρ γ_b, the input of eq. (8) (γ̇_b = ρ γ_b + u_b) under which γ_b
-    approaches γ* at that rate. Writes nothing when c is 0 or the base is fixed. Lengths in m,
-    speeds in m/s and rad/s; ``base`` (x, y, θ), ``y``/``ydot`` the output and its rate."""
+    approaches γ* at that rate. Writes nothing when c is 0 or the base is fixed; the step
+    (:mod:`~pathfollow.control.step`) does not call it while the speed governor holds the
+    output back (a limit bound it: the arm has no room left for the base's motion). Lengths
+    in m, speeds in m/s and rad/s; ``base`` (x, y, θ), ``y``/``ydot`` the output and its
+    rate."""
     db = gamma_b.shape[0]
     c, kv = limits.carry_rate, limits.carry_speed_rate
     if c <= 0.0 or db == 0:
@@ -126,11 +129,13 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
 #: the carry's rate c [1/s] on a car-like base when the scenario gives none
 #: (``controller.carry_rate``; the other bases keep eq. (32)'s zero). Of the robot zoo's 28
 #: car-like cells (docs/robots.md) 13 followed with eq. (32)'s zero, the base dragged through
-#: the null space of β while the arm stretched to its reach; with the carry at 0.5 1/s and its
-#: forward target capped (CARRY_SPEED_SHARE) 18 follow and none leaves its path (uncapped, 17
-#: followed and two S-curves left their paths by 1.2 and 2.8 mm; capped, at 0.25 1/s 18 follow
-#: too, at 1 1/s 16). On a diff-drive or omni base every zoo cell follows either way, and on
-#: MuJoCo PR2's diff-drive chassis tipped over with it
+#: the null space of β while the arm stretched to its reach; with the carry at 0.5 1/s, its
+#: forward target capped (CARRY_SPEED_SHARE) and yielding while a limit holds the output back
+#: (control/step.py), 17 follow and none leaves its path (uncapped, 17 followed and two
+#: S-curves left their paths by 1.2 and 2.8 mm; capped without the yield 18, but TriFinger's
+#: finger left its car-like loop by 43 mm; capped without the yield, at 0.25 1/s 18 followed,
+#: at 1 1/s 16). On a diff-drive or omni base every zoo cell follows either way, and on MuJoCo
+#: PR2's diff-drive chassis tipped over with it
 CARRY_RATE = 0.5
 #: k_v = CARRY_SPEED_RATIO · c: the base's speeds follow their targets at twice the carry's
 #: rate, which damps e's second-order response at ζ = √(k_v / 4c) ≈ 0.71
@@ -146,7 +151,8 @@ CARRY_CRAWL = 0.01
 #: (ẏ the tool's velocity): a car-like base at its steering lock turns only as fast as it
 #: drives, and the carry asked SO-101's to shuttle at 0.5 m/s under a tool at 0.1 m/s until
 #: the arm, cancelling the base's motion at the tool, could not, and the path gave way by
-#: 2.8 mm (the zoo's car-like S-curve). At a share of 1 or 2 the same 18 car-like cells follow
+#: 2.8 mm (the zoo's car-like S-curve). At a share of 1 or 2 the same 18 car-like cells
+#: followed (before the carry yielded to a limit, control/step.py)
 CARRY_SPEED_SHARE = 2.0
 CARRY_SPEED_FLOOR = 0.05
 

@@ -346,7 +346,11 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
 
     limits = plan.limits
     preferred_input(q, dq, psi, limits, w.r)
-    carry(limits, base, gamma_b, psi, plan.robot.wheelbase, g.rho, w.y, w.ydot, q.shape[0], w.r)
+    # the base's carry yields (eq. 32's zero) while the speed governor holds the output back:
+    # a limit bound it, and the arm has no room left to cancel a base that the carry moves
+    # (TriFinger's finger on a car-like base left its path by 43 mm, its base shuttling)
+    if not np.isfinite(state.speed_bound[0]):
+        carry(limits, base, gamma_b, psi, plan.robot.wheelbase, g.rho, w.y, w.ydot, q.shape[0], w.r)
     w_inv = plan.w_inv
     if psi.shape[0] > 0:
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
