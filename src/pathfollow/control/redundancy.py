@@ -105,9 +105,7 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
         omega = gamma_b[1]
     else:  # omni: v_x, v_y, yaw rate
         omega = gamma_b[2]
-    # the forward target no faster than CARRY_SPEED_SHARE times the tool's speed, plus
-    # CARRY_SPEED_FLOOR: a car-like base at its steering lock, turning only as fast as it
-    # drives, was otherwise asked to shuttle at 0.5 m/s under a tool going at 0.1 m/s
+    # (the forward target capped: CARRY_SPEED_SHARE says why)
     cap = CARRY_SPEED_SHARE * np.sqrt(ydot[0] * ydot[0] + ydot[1] * ydot[1]) + CARRY_SPEED_FLOOR
     v_star = min(max(vx + c * ex + omega * hy, -cap), cap)
     r[n] = kv * (v_star - gamma_b[0]) - rho * gamma_b[0]
@@ -129,13 +127,10 @@ def carry(limits, base, gamma_b, psi, wheelbase, rho, y, ydot, n, r):
 #: the carry's rate c [1/s] on a car-like base when the scenario gives none
 #: (``controller.carry_rate``; the other bases keep eq. (32)'s zero). Of the robot zoo's 28
 #: car-like cells (docs/robots.md) 13 followed with eq. (32)'s zero, the base dragged through
-#: the null space of β while the arm stretched to its reach; with the carry at 0.5 1/s, its
-#: forward target capped (CARRY_SPEED_SHARE) and yielding while a limit holds the output back
-#: (control/step.py), 17 follow and none leaves its path (uncapped, 17 followed and two
-#: S-curves left their paths by 1.2 and 2.8 mm; capped without the yield 18, but TriFinger's
-#: finger left its car-like loop by 43 mm; capped without the yield, at 0.25 1/s 18 followed,
-#: at 1 1/s 16). On a diff-drive or omni base every zoo cell follows either way, and on MuJoCo
-#: PR2's diff-drive chassis tipped over with it
+#: the null space of β while the arm stretched to its reach; with the carry (capped, yielding
+#: while a limit holds the output back, control/step.py) 17 follow and none leaves its path.
+#: On a diff-drive or omni base every zoo cell follows either way, and on MuJoCo PR2's
+#: diff-drive chassis tipped over with it (docs/controller.md has the measurements)
 CARRY_RATE = 0.5
 #: k_v = CARRY_SPEED_RATIO · c: the base's speeds follow their targets at twice the carry's
 #: rate, which damps e's second-order response at ζ = √(k_v / 4c) ≈ 0.71
