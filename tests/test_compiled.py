@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numba as nb
 import numpy as np
+import pytest
 
 from pathfollow import compiled
 
@@ -157,3 +158,38 @@ def test_the_stamp_follows_every_kernel_module_and_not_where_it_lies(tmp_path):
     assert package_stamp(tmp_path / "one") == first  # no kernel there: caches stay
     (tmp_path / "one" / "sub" / "b.py").write_text("import numba as nb  # edited\n")
     assert package_stamp(tmp_path / "one") != first  # a callee edited: every kernel again
+
+
+@nb.njit  # no cache: a test's kernel
+def _write_through(tool, hard, state):
+    tool.gravity[2] = -1.5
+    hard.dq_max[0] = 0.25
+    state.t[0] = 3.0
+    return hard.rate + hard.psi_max
+
+
+def test_the_plans_records_are_the_controllers_own_arrays():
+    """The plan holds each record as a structref (control/records.py): the same arrays, so
+    what the step writes is what the controller's records read, and their numbers as given."""
+    from pathfollow.control import records, step
+    from pathfollow.scenarios import load_scenario
+
+    scenario = load_scenario("ur5-car")
+    robot, path = scenario.build_robot(), scenario.build_path()
+    controller = scenario.build_controller(robot, path)
+    tool, hard, state = robot.arm.tool_frame, controller.hard_limits, controller.state.arrays
+    both = _write_through(records.structref_of(tool), records.structref_of(hard),
+                          step._state_ref(*state))  # fmt: skip
+    assert both == hard.rate + hard.psi_max
+    assert tool.gravity[2] == -1.5 and hard.dq_max[0] == 0.25 and state.t[0] == 3.0
+
+
+def test_buffers_read_from_python_by_name_and_name_what_they_lack():
+    from pathfollow.control.qp import qp_work
+
+    work = qp_work(4, 1, 6)
+    assert work.x.shape == (4,) and work.first.shape == (6,)
+    work.last[:] = 2  # the same memory the compiled solver reads
+    assert (work.last == 2).all()
+    with pytest.raises(AttributeError, match="QPWork has no field 'nothing'"):
+        _ = work.nothing

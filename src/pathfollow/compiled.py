@@ -13,6 +13,7 @@ from typing import Any
 
 import numba as nb
 from numba.core import types
+from numba.experimental import structref
 
 
 def bind(dispatcher: Any, *args: Any, loose: tuple[int, ...] = ()) -> Any:
@@ -29,6 +30,38 @@ def bind(dispatcher: Any, *args: Any, loose: tuple[int, ...] = ()) -> Any:
             notice(dispatcher.__name__)
     dispatcher.compile(signature)
     return dispatcher.overloads[signature].entry_point
+
+
+class StructType(types.StructRef):
+    """A numba structref type whose fields have their values' types (literals widened): the
+    base of this package's structrefs (register each subclass with
+    :func:`numba.experimental.structref.register`)."""
+
+    def preprocess_fields(self, fields: Any) -> Any:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class Buffers(structref.StructRefProxy):
+    """A numba structref whose fields Python reads too (the solver's buffers, say): the
+    compiled code gets one pointer, passed at the cost of one reference count where a record
+    of arrays costs one an array on each side of every call; Python reads the fields by name
+    (:func:`buffers`: the values it was built from, so the same memory the compiled code
+    writes). Subclasses are registered with :func:`numba.experimental.structref.define_proxy`
+    as any structref proxy."""
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self.__dict__["_fields"][name]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}") from None
+
+
+def buffers(constructor: Any, names: list[str], *values: Any) -> Any:
+    """``constructor(*values)`` (a compiled function that builds a :class:`Buffers`
+    structref from its fields, in the order of ``names``), its fields readable from Python."""
+    built = constructor(*values)
+    built.__dict__["_fields"] = dict(zip(names, values, strict=True))
+    return built
 
 
 #: called with a kernel's name just before numba compiles it (not found in its cache)

@@ -27,17 +27,26 @@ def cholesky_solve(upper, rhs, chol):
             for k in range(j):
                 v -= chol[i, k] * chol[j, k]
             chol[i, j] = v / d
-    for c in range(rhs.shape[1]):
-        for i in range(n):  # L z = b
-            v = rhs[i, c]
-            for k in range(i):
-                v -= chol[i, k] * rhs[k, c]
-            rhs[i, c] = v / chol[i, i]
-        for i in range(n - 1, -1, -1):  # Lᵀ x = z
-            v = rhs[i, c]
-            for k in range(i + 1, n):
-                v -= chol[k, i] * rhs[k, c]
-            rhs[i, c] = v / chol[i, i]
+    # every column at once, row by row: independent chains, where column by column each row
+    # waited on the one before (a sixth of TIAGo's step on its path, 12 % after; perf).
+    # Each column's arithmetic is the same, in the same order. (Multiplied by the pivots'
+    # reciprocals it was faster still, but the last bit of the answer changed, and with it
+    # where the UR5 waits at the edge of its reach, tests/test_zoo.py: swinging at 2.9 rad/s)
+    m = rhs.shape[1]
+    for i in range(n):  # L z = b
+        for k in range(i):
+            lik = chol[i, k]
+            for c in range(m):
+                rhs[i, c] -= lik * rhs[k, c]
+        for c in range(m):
+            rhs[i, c] /= chol[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = z
+        for k in range(i + 1, n):
+            lki = chol[k, i]
+            for c in range(m):
+                rhs[i, c] -= lki * rhs[k, c]
+        for c in range(m):
+            rhs[i, c] /= chol[i, i]
 
 
 @nb.njit(cache=True, error_model="numpy")

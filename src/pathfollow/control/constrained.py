@@ -58,6 +58,7 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
+from ..compiled import Buffers, StructType, buffers
 from .limits import (
     HOLDING_ROWS,
     JOINT_ROWS,
@@ -72,7 +73,7 @@ from .limits import (
     velocity_rate,
 )
 from .obstacles import obstacle_rows
-from .qp import INACCURATE, SOLVED, QPWork, _chol_solve, _cholesky, qp_work, solve_qp
+from .qp import INACCURATE, SOLVED, _chol_solve, _cholesky, qp_work, solve_qp
 
 #: what :func:`constrain` did (the diagnostics' ``limit_stage``)
 UNCONSTRAINED, PATH_EXACT, SPEED_RELAXED, PATH_RELAXED, LIMITS_SOFT, UNSOLVED = 0, 1, 2, 3, 4, 5
@@ -177,40 +178,57 @@ def check_work(n: int, drift_bound: np.ndarray) -> tuple[CheckWork, np.ndarray, 
     return check, last_period, holding
 
 
-class ConstrainedWork(NamedTuple):
-    """Buffers of :func:`constrain`, allocated once per controller."""
-
-    C: np.ndarray  # (mc, ni) the limit rows
-    d: np.ndarray  # (mc,)
-    minv: np.ndarray  # (n, n) M⁻¹
-    fq: np.ndarray  # (n,) the joints' drift acceleration −M⁻¹(Cq̇ + G + Dq̇)
-    column: np.ndarray  # (max(n, ni),)
-    W: np.ndarray  # (ni, ni) W, the inverse of the W⁻¹ in use
-    W_chol: np.ndarray  # (ni, ni)
-    H: np.ndarray  # (ni, ni)
-    g: np.ndarray  # (ni,)
-    E: np.ndarray  # (p, ni) the path's rows kept exact
-    f: np.ndarray  # (p,)
-    nu: np.ndarray  # (p,) v − α
-    qp: QPWork
-    soft: SoftWork
+@structref.register
+class ConstrainedWorkType(StructType):
+    pass
 
 
-class SoftWork(NamedTuple):
-    """Stage 4's problem (:func:`_soften`): the unknowns (u, s), one slack s_k a barrier row;
-    the rows are the limits' (each barrier's through its slack) and then s_k >= 0."""
+class ConstrainedWork(Buffers):
+    """Buffers of :func:`constrain`, allocated once per controller (:func:`constrained_work`):
+    a structref, passed at the cost of one reference count (a record of its arrays, its QP's
+    and stage 4's cost one an array on each side of every call: 55 of them).
 
-    barriers: np.ndarray  # (mb,) int: the barrier rows of :func:`limit_rows`
-    #: (mb,) each barrier's linear penalty (by W's scale and its row's norm): SLACK_PENALTY,
-    #: VELOCITY_PRIORITY times it for a joint's velocity row, 0 for an obstacle's
-    linear: np.ndarray
-    H: np.ndarray  # (ni + mb, ni + mb)
-    g: np.ndarray  # (ni + mb,)
-    C: np.ndarray  # (mc + mb, ni + mb)
-    d: np.ndarray  # (mc + mb,)
-    E: np.ndarray  # (1, ni + mb) (no equality: a placeholder)
-    f: np.ndarray  # (1,)
-    qp: QPWork
+    Fields: C (mc, ni) the limit rows and d (mc,); minv (n, n) M⁻¹; fq (n,) the joints' drift
+    acceleration −M⁻¹(Cq̇ + G + Dq̇); column (max(n, ni),) scratch; W (ni, ni), the inverse of
+    the W⁻¹ in use, and W_chol; H (ni, ni) and g (ni,), the objective; E (p, ni) and f (p,),
+    the path's rows kept exact; nu (p,) v − α; qp, the solver's :class:`QPWork`; soft,
+    stage 4's :class:`SoftWork`."""
+
+
+_CONSTRAINED_FIELDS = ["C", "d", "minv", "fq", "column", "W", "W_chol", "H", "g", "E", "f", "nu",
+                       "qp", "soft"]  # fmt: skip
+structref.define_proxy(ConstrainedWork, ConstrainedWorkType, _CONSTRAINED_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_constrained(C, d, minv, fq, column, W, W_chol, H, g, E, f, nu, qp, soft):
+    return ConstrainedWork(C, d, minv, fq, column, W, W_chol, H, g, E, f, nu, qp, soft)
+
+
+@structref.register
+class SoftWorkType(StructType):
+    pass
+
+
+class SoftWork(Buffers):
+    """Stage 4's problem (:func:`_soften`), a structref as :class:`ConstrainedWork` is: the
+    unknowns (u, s), one slack s_k a barrier row; the rows are the limits' (each barrier's
+    through its slack) and then s_k >= 0.
+
+    Fields: barriers (mb,) int, the barrier rows of :func:`limit_rows`; linear (mb,), each
+    barrier's linear penalty (by W's scale and its row's norm): SLACK_PENALTY,
+    VELOCITY_PRIORITY times it for a joint's velocity row, 0 for an obstacle's; H (ni + mb,
+    ni + mb) and g (ni + mb,); C (mc + mb, ni + mb) and d (mc + mb,); E (1, ni + mb) and f
+    (1,) (no equality: a placeholder); qp, its :class:`QPWork`."""
+
+
+_SOFT_FIELDS = ["barriers", "linear", "H", "g", "C", "d", "E", "f", "qp"]
+structref.define_proxy(SoftWork, SoftWorkType, _SOFT_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_soft(barriers, linear, H, g, C, d, E, f, qp):
+    return SoftWork(barriers, linear, H, g, C, d, E, f, qp)
 
 
 def barrier_rows(n: int, db: int, ds: int, holding: bool = False) -> np.ndarray:
@@ -242,8 +260,8 @@ def soft_work(n: int, db: int, ds: int, extra: int = 0, holding: bool = False) -
     for k, row in enumerate(barriers[: mb - extra]):
         velocity = row < 6 * n and JOINT_ROWS[row % 6].startswith("velocity")
         linear[k] = SLACK_PENALTY * (VELOCITY_PRIORITY if velocity else 1.0)
-    return SoftWork(barriers, linear, np.zeros((nv, nv)), np.zeros(nv), C, np.zeros(mc + mb),
-                    np.zeros((1, nv)), np.zeros(1), qp)  # fmt: skip
+    return buffers(_new_soft, _SOFT_FIELDS, barriers, linear, np.zeros((nv, nv)), np.zeros(nv), C,
+                   np.zeros(mc + mb), np.zeros((1, nv)), np.zeros(1), qp)  # fmt: skip
 
 
 def _columns(n: int, db: int, ds: int, extra: int,
@@ -264,10 +282,10 @@ def constrained_work(n: int, db: int, ds: int, p: int, w_inv: np.ndarray,
     mc = row_count(n, db, ds, holding) + extra
     qp = qp_work(ni, p, mc)
     qp.first[:], qp.last[:] = _columns(n, db, ds, extra, holding)
-    return ConstrainedWork(np.zeros((mc, ni)), np.zeros(mc), np.zeros((n, n)), np.zeros(n),
-                           np.zeros(max(n, ni)), np.linalg.inv(w_inv), np.zeros((ni, ni)),
-                           np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)), np.zeros(p),
-                           np.zeros(p), qp, soft_work(n, db, ds, extra, holding))  # fmt: skip
+    return buffers(_new_constrained, _CONSTRAINED_FIELDS, np.zeros((mc, ni)), np.zeros(mc),
+                   np.zeros((n, n)), np.zeros(n), np.zeros(max(n, ni)), np.linalg.inv(w_inv),
+                   np.zeros((ni, ni)), np.zeros((ni, ni)), np.zeros(ni), np.zeros((p, ni)),
+                   np.zeros(p), np.zeros(p), qp, soft_work(n, db, ds, extra, holding))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -322,18 +340,17 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     v_η − η̈1 [m/s²])."""
     n = q.shape[0]
     p, ni = beta.shape
-    col = cw.column
+    col, minv, fq, nu = cw.column, cw.minv, cw.fq, cw.nu
     for c in range(n):  # M⁻¹ by columns, from the factor the kinematics made
         for j in range(n):
             col[j] = 0.0
         col[c] = 1.0
         _chol_solve(m_chol, n, col)
         for j in range(n):
-            cw.minv[j, c] = col[j]
-        cw.fq[c] = -m_solved[c, 0]
+            minv[j, c] = col[j]
+        fq[c] = -m_solved[c, 0]
     C, d = cw.C, cw.d
-    limit_rows(lim, q, dq, check.drift, gamma_b, psi, cw.minv, cw.fq, gain, damping, rho, dt,
-               C, d)  # fmt: skip
+    limit_rows(lim, q, dq, check.drift, gamma_b, psi, minv, fq, gain, damping, rho, dt, C, d)
     if lim.holding:  # after limit_rows' (6 a joint, 4 a base input or steering angle)
         first = 6 * n + 4 * (gamma_b.shape[0] + psi.shape[0])
         holding_rows(lim, check.gravity, check.gravity_jacobian, check.gravity_curvature, dq,
@@ -365,7 +382,7 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
     for j in range(ni):
         scale = max(scale, W[j, j])
     for i in range(p):
-        cw.nu[i] = v[i] - alpha[i]
+        nu[i] = v[i] - alpha[i]
     first_stage = PATH_RELAXED if relaxed else PATH_EXACT
     outcome, stage = _path_stages(cw, W, beta, r, mu2, scale, C, d, mc, p, first_stage,
                                   tracking, lim.wait, relaxed, waiting, gain, dq)  # fmt: skip
@@ -403,10 +420,10 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         u[j] = x[j]
     clip_to_boxes(lim, n, gamma_b, rho, u)
     for i in range(n):  # the velocities the rows predict for the next period
-        qdd = cw.fq[i]
+        qdd = fq[i]
         for j in range(n):
-            qdd += cw.minv[i, j] * gain[j] * u[j]
-        rate = velocity_rate(lim.rate, cw.minv[i, i], damping[i], dt)
+            qdd += minv[i, j] * gain[j] * u[j]
+        rate = velocity_rate(lim.rate, minv[i, i], damping[i], dt)
         check.next_velocity[i] = dq[i] + qdd / rate
     # the binding row: the largest multiplier, by the row's norm (the inequalities'
     # multipliers follow the exact rows')
@@ -434,12 +451,12 @@ def _only_the_base_gave_way(cw, d, n, x):
     """Whether stage 4's solution ``x`` let only the base's barriers go (its speeds, its
     steering angle: rows 6n on, before the holding rows), no joint's (a slack beyond
     TOLERANCE · (1 + |d|) counts)."""
-    sw = cw.soft
+    barriers = cw.soft.barriers
     ni = cw.W.shape[0]
     base_rows = 6 * n + 4 * (ni - n)  # (4 rows an input past the arm's: δb + δs of them)
     gave_way = False
-    for k in range(sw.barriers.shape[0]):
-        row = sw.barriers[k]
+    for k in range(barriers.shape[0]):
+        row = barriers[k]
         if x[ni + k] > TOLERANCE * (1.0 + abs(d[row])):
             if row < 6 * n or row >= base_rows:
                 return False
@@ -483,13 +500,13 @@ def _damp_joints(cw, gain, dq, rate, scale):
     by it; η's row, a penalty 100 times lighter, is held back by it while the joints move,
     which is what stage 2 is for."""
     n = dq.shape[0]
-    H, g, minv = cw.H, cw.g, cw.minv
+    H, g, minv, fq = cw.H, cw.g, cw.minv, cw.fq
     for i in range(n):
         norm = 0.0
         for j in range(n):
             norm += (minv[i, j] * gain[j]) ** 2
         weight = DAMPING_SHARE * CROSS_TRACK_PENALTY * scale / max(norm, 1e-300)
-        target = -rate * dq[i] - cw.fq[i]
+        target = -rate * dq[i] - fq[i]
         for a in range(n):
             ra = minv[i, a] * gain[a]
             g[a] -= weight * ra * target
@@ -501,13 +518,14 @@ def _damp_joints(cw, gain, dq, rate, scale):
 def _cross_track_met(cw, beta, u):
     """Whether u meets the cross-track rows β_ξ u = v_ξ − α_ξ (rows 1 …) to ``MET_SHARE``."""
     p, ni = beta.shape
+    nu = cw.nu
     residual, wanted = 0.0, 0.0
     for i in range(1, p):
-        r = -cw.nu[i]
+        r = -nu[i]
         for j in range(ni):
             r += beta[i, j] * u[j]
         residual += r * r
-        wanted += cw.nu[i] * cw.nu[i]
+        wanted += nu[i] * nu[i]
     return np.sqrt(residual) <= MET_SHARE * np.sqrt(wanted) + 1e-9
 
 
@@ -538,30 +556,32 @@ def _soften(cw, W, beta, r, mu2, scale, C, d, p, obstacle_rows, tracking):
         g[a] = 0.0
     _posture_objective(W, r, H, g)
     mc = C.shape[0]
+    soft_C, soft_d, barriers, linear = sw.C, sw.d, sw.barriers, sw.linear
     for i in range(mc):
         for j in range(ni):
-            sw.C[i, j] = C[i, j]
-        sw.d[i] = d[i]
-    for k in range(sw.barriers.shape[0]):
-        row = sw.barriers[k]
-        sw.d[mc + k] = 0.0  # s_k >= 0
+            soft_C[i, j] = C[i, j]
+        soft_d[i] = d[i]
+    for k in range(barriers.shape[0]):
+        row = barriers[k]
+        soft_d[mc + k] = 0.0  # s_k >= 0
         norm = 0.0
         for j in range(ni):
             norm += C[row, j] * C[row, j]
         # (a row without a bound, d = +inf, or without inputs, C_k = 0: the slack stays 0)
         norm = norm if norm > 1e-12 else 1.0
         if row < mc - obstacle_rows:  # a limit: the row's excess (by its norm) in the first
-            g[ni + k] = sw.linear[k] * scale / np.sqrt(norm)  # power, and a little squared
+            g[ni + k] = linear[k] * scale / np.sqrt(norm)  # power, and a little squared
             H[ni + k, ni + k] = SLACK_PENALTY * SLACK_CURVATURE * scale / norm
         else:
             H[ni + k, ni + k] = OBSTACLE_SLACK_PENALTY * scale / norm
     if obstacle_rows > 0:  # the path's rows as stage 3's penalties
-        for a in range(ni):  # (_objective wrote them into cw.H and cw.g: the same numbers)
-            g[a] = cw.g[a]
+        path_H, path_g = cw.H, cw.g  # (_objective wrote them there: the same numbers)
+        for a in range(ni):
+            g[a] = path_g[a]
             for b in range(ni):
-                H[a, b] = cw.H[a, b]
-    rows = mc + sw.barriers.shape[0]
-    outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, sw.C, sw.d, rows, TOLERANCE, 8 * (rows + p),
+                H[a, b] = path_H[a, b]
+    rows = mc + barriers.shape[0]
+    outcome, _ = solve_qp(H, g, sw.E, sw.f, 0, soft_C, soft_d, rows, TOLERANCE, 8 * (rows + p),
                           sw.qp)  # fmt: skip
     return SOLVED if outcome == INACCURATE else outcome
 

@@ -21,10 +21,11 @@ fast.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numba as nb
 import numpy as np
+from numba.experimental import structref
+
+from ..compiled import Buffers, StructType, buffers
 
 #: :func:`solve_qp`'s outcomes: INACCURATE when the answer fails the final check (rows so
 #: nearly dependent that the active set's Gram matrix lost the solution's accuracy)
@@ -33,38 +34,53 @@ SOLVED, INFEASIBLE, ITERATION_LIMIT, INACCURATE = 0, 1, 2, 3
 CHECK_TOLERANCE = 1e-6
 
 
-class QPWork(NamedTuple):
-    """Buffers of :func:`solve_qp` for nv unknowns, me equalities and mc inequalities."""
+@structref.register
+class QPWorkType(StructType):
+    pass
 
-    chol: np.ndarray  # (nv, nv): H's lower Cholesky factor
-    x: np.ndarray  # (nv,): the solution
-    multipliers: np.ndarray  # (me + mc,): of each row (0 when inactive)
-    active: np.ndarray  # (nv,) int: the active rows (equalities first)
-    active_lam: np.ndarray  # (nv + 1,): their multipliers
-    normals: np.ndarray  # (nv, nv + 1): the active rows' normals nᵀ x >= b, as columns
-    hinv_n: np.ndarray  # (nv, nv + 1): H⁻¹ N
-    gram: np.ndarray  # (nv + 1, nv + 1): Nᵀ H⁻¹ N
-    gram_chol: np.ndarray  # (nv + 1, nv + 1)
-    r: np.ndarray  # (nv + 1,): the dual step direction
-    z: np.ndarray  # (nv,): the primal step direction
-    hp: np.ndarray  # (nv,): H⁻¹ n_p
-    # the columns each inequality row can be non-zero in, [first, last): every column by
-    # default; a caller whose rows are sparse by construction narrows them (fewer flops)
-    first: np.ndarray  # (mc,) int
-    last: np.ndarray  # (mc,) int
-    # the inequalities active at the last solve, offered first next time (a warm start: a
-    # limit that binds tends to bind at the next step too); previous_count[0] of them
-    previous: np.ndarray  # (nv,) int
-    previous_count: np.ndarray  # (1,) int
+
+class QPWork(Buffers):
+    """Buffers of :func:`solve_qp` for nv unknowns, me equalities and mc inequalities
+    (:func:`qp_work`). A numba structref, not a record of arrays: a call passes it at the
+    cost of one reference count, where a record of its 16 arrays costs 16 on each side of
+    every call that hands it on (TIAGo's step with limits binding made about 770 atomic
+    counts, a third of its time, before this record and those that hold it were structrefs;
+    217 after: docs/architecture.md).
+
+    Fields: chol (nv, nv), H's lower Cholesky factor; x (nv,), the solution; multipliers
+    (me + mc,), each row's (0 when inactive); active (nv,) int, the active rows (equalities
+    first); active_lam (nv + 1,), their multipliers; normals (nv, nv + 1), the active rows'
+    normals nᵀ x >= b as columns; hinv_n (nv, nv + 1), H⁻¹ N; gram and gram_chol (nv + 1,
+    nv + 1), Nᵀ H⁻¹ N and its factor; r (nv + 1,), the dual step direction; z (nv,), the
+    primal one; hp (nv,), H⁻¹ n_p; first and last (mc,) int, the columns each inequality row
+    can be non-zero in, [first, last) (every column by default; a caller whose rows are
+    sparse by construction narrows them: fewer flops); previous (nv,) int and
+    previous_count (1,) int, the inequalities active at the last solve, offered first next
+    time (a warm start: a limit that binds tends to bind at the next step too)."""
+
+
+_QP_FIELDS = ["chol", "x", "multipliers", "active", "active_lam", "normals", "hinv_n", "gram",
+              "gram_chol", "r", "z", "hp", "first", "last", "previous",
+              "previous_count"]  # fmt: skip
+structref.define_proxy(QPWork, QPWorkType, _QP_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_qp_work(chol, x, multipliers, active, active_lam, normals, hinv_n, gram, gram_chol, r,
+                 z, hp, first, last, previous, previous_count):  # fmt: skip
+    return QPWork(chol, x, multipliers, active, active_lam, normals, hinv_n, gram, gram_chol, r,
+                  z, hp, first, last, previous, previous_count)  # fmt: skip
 
 
 def qp_work(nv: int, me_max: int, mc: int) -> QPWork:
+    """:func:`solve_qp`'s buffers for nv unknowns, up to me_max equalities and mc
+    inequalities."""
     k = nv + 1
-    return QPWork(np.zeros((nv, nv)), np.zeros(nv), np.zeros(me_max + mc),
-                  np.zeros(nv, np.int64), np.zeros(k), np.zeros((nv, k)), np.zeros((nv, k)),
-                  np.zeros((k, k)), np.zeros((k, k)), np.zeros(k), np.zeros(nv), np.zeros(nv),
-                  np.zeros(mc, np.int64), np.full(mc, nv, np.int64),
-                  np.zeros(nv, np.int64), np.zeros(1, np.int64))  # fmt: skip
+    return buffers(_new_qp_work, _QP_FIELDS, np.zeros((nv, nv)), np.zeros(nv),
+                   np.zeros(me_max + mc), np.zeros(nv, np.int64), np.zeros(k), np.zeros((nv, k)),
+                   np.zeros((nv, k)), np.zeros((k, k)), np.zeros((k, k)), np.zeros(k),
+                   np.zeros(nv), np.zeros(nv), np.zeros(mc, np.int64), np.full(mc, nv, np.int64),
+                   np.zeros(nv, np.int64), np.zeros(1, np.int64))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -117,6 +133,7 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
     active, alam, N, Y = work.active, work.active_lam, work.normals, work.hinv_n
     G, GL, r, z, hp = work.gram, work.gram_chol, work.r, work.z, work.hp
     first, last = work.first, work.last
+    previous, previous_count = work.previous, work.previous_count
     for i in range(lam.shape[0]):
         lam[i] = 0.0
     if not _cholesky(H, nv, L):
@@ -141,8 +158,8 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
             sign = -1.0 if s > 0.0 else 1.0  # E x − f > 0: enter as −E x >= −f
         else:
             p, worst, sign = -1, 0.0, 1.0
-            while offered < work.previous_count[0] and p < 0:  # last time's active rows
-                i = work.previous[offered]
+            while offered < previous_count[0] and p < 0:  # last time's active rows
+                i = previous[offered]
                 offered += 1
                 if i >= mc or d[i] == np.inf:
                     continue
@@ -170,13 +187,13 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
                     if not member:
                         p, worst = me + i, s
             if p < 0:
-                _scatter(work, k, me)
+                _scatter(lam, active, alam, k, me)
                 count = 0
                 for a in range(k):
                     if active[a] >= me:
-                        work.previous[count] = active[a] - me  # (an inequality's index)
+                        previous[count] = active[a] - me  # (an inequality's index)
                         count += 1
-                work.previous_count[0] = count
+                previous_count[0] = count
                 return _checked(E, f, me, C, d, mc, x, first, last), iters
         # Goldfarb-Idnani's step 2: make row p active, dropping active inequalities whose
         # multipliers reach zero on the way
@@ -184,7 +201,7 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
         while True:
             iters += 1
             if iters > max_iter:
-                _scatter(work, k, me)
+                _scatter(lam, active, alam, k, me)
                 return ITERATION_LIMIT, iters
             s = 0.0  # nᵀx − b of row p as it enters (< 0), and its normal into N[:, k]
             for j in range(nv):
@@ -201,7 +218,7 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
                 r[a] = acc
             if k > 0:
                 if not _cholesky(G, k, GL):
-                    _scatter(work, k, me)
+                    _scatter(lam, active, alam, k, me)
                     return INFEASIBLE, iters
                 _chol_solve(GL, k, r)
             zn, hn = 0.0, 0.0  # z = H⁻¹n_p − H⁻¹N r, the primal direction
@@ -222,12 +239,12 @@ def solve_qp(H, g, E, f, me, C, d, mc, tol, max_iter, work):
             if p < me and not independent:  # an equality that depends on the ones before
                 if abs(s) <= tol * (1.0 + abs(f[p])):
                     break  # consistent: nothing to add
-                _scatter(work, k, me)
+                _scatter(lam, active, alam, k, me)
                 return INFEASIBLE, iters
             t2 = -s / zn if independent else np.inf
             t = min(t1, t2)
             if t == np.inf:  # n_p depends on the active rows and none can leave
-                _scatter(work, k, me)
+                _scatter(lam, active, alam, k, me)
                 return INFEASIBLE, iters
             if t2 < np.inf:
                 for j in range(nv):
@@ -286,10 +303,10 @@ def _checked(E, f, me, C, d, mc, x, first, last):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _scatter(work, k, me):
-    """The active inequalities' multipliers into ``work.multipliers`` (the rest 0)."""
-    for i in range(me, work.multipliers.shape[0]):
-        work.multipliers[i] = 0.0
+def _scatter(lam, active, alam, k, me):
+    """The active inequalities' multipliers ``alam`` into ``lam`` (the rest 0)."""
+    for i in range(me, lam.shape[0]):
+        lam[i] = 0.0
     for a in range(k):
-        if work.active[a] >= me:
-            work.multipliers[work.active[a]] = work.active_lam[a]
+        if active[a] >= me:
+            lam[active[a]] = alam[a]

@@ -22,7 +22,9 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.experimental import structref
 
+from ..compiled import Buffers, StructType, buffers
 from ..linalg import cholesky_solve
 from .qp import _cholesky
 
@@ -158,21 +160,33 @@ def default_carry_rate(base) -> float:
     return CARRY_RATE if base.kind == "car-like" else 0.0
 
 
-class RedundancyWork(NamedTuple):
-    """Scratch space of :func:`resolve`, allocated once per controller."""
+@structref.register
+class RedundancyWorkType(StructType):
+    pass
 
-    bw: np.ndarray  # βW⁻¹ (p, ni)
-    gram: np.ndarray  # βW⁻¹βᵀ (p, p), then its Cholesky factor's workspace
-    chol: np.ndarray  # (p, p)
-    rhs: np.ndarray  # (p, 1)
-    eig: np.ndarray  # (p, p), Jacobi's working copy
-    w_inv: np.ndarray  # (ni, ni): W⁻¹ with the steering barrier of :func:`steering_weights`
-    base_gram: np.ndarray  # (3, 3): Gram matrix of β's base and steering columns
+
+class RedundancyWork(Buffers):
+    """Scratch space of :func:`resolve`, allocated once per controller (a structref).
+
+    Fields: bw (p, ni), βW⁻¹; gram (p, p), βW⁻¹βᵀ, then its Cholesky factor's workspace;
+    chol (p, p); rhs (p, 1); eig (p, p), Jacobi's working copy; w_inv (ni, ni), W⁻¹ with the
+    steering barrier of :func:`steering_weights`; base_gram (3, 3), the Gram matrix of β's
+    base and steering columns."""
+
+
+_REDUNDANCY_FIELDS = ["bw", "gram", "chol", "rhs", "eig", "w_inv", "base_gram"]
+structref.define_proxy(RedundancyWork, RedundancyWorkType, _REDUNDANCY_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_redundancy(*fields):
+    return RedundancyWork(*fields)
 
 
 def redundancy_work(p: int, ni: int) -> RedundancyWork:
-    return RedundancyWork(np.zeros((p, ni)), np.zeros((p, p)), np.zeros((p, p)), np.zeros((p, 1)),
-                          np.zeros((p, p)), np.zeros((ni, ni)), np.zeros((3, 3)))  # fmt: skip
+    return buffers(_new_redundancy, _REDUNDANCY_FIELDS, np.zeros((p, ni)), np.zeros((p, p)),
+                   np.zeros((p, p)), np.zeros((p, 1)), np.zeros((p, p)), np.zeros((ni, ni)),
+                   np.zeros((3, 3)))  # fmt: skip
 
 
 @nb.njit(cache=True, error_model="numpy")

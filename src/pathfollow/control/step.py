@@ -24,6 +24,7 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
+from ..compiled import StructType
 from ..layout import Field, offsets, offsets_type, size
 from ..path.chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets
 from ..robot.arm import ArmTerms, ToolFrame
@@ -55,6 +56,7 @@ from .obstacles import (
     obstacle_terms,
     passes_an_obstacle,
 )
+from .records import structref_of
 from .redundancy import (
     Limits,
     base_sigma_min,
@@ -98,6 +100,23 @@ class StateArrays(NamedTuple):
     base_held: np.ndarray  # (1,): 1 while the base reports it cannot move (the arm alone)
     speed_bound: np.ndarray  # (1,) [m/s]: the speed governor's bound on |η2ref|; NaN: none
     speed_bound_row: np.ndarray  # (1,): the limit row that set it (−1: none by name)
+
+
+@structref.register
+class StateType(StructType):
+    pass
+
+
+class StateRef(structref.StructRefProxy):
+    """:class:`StateArrays` as a structref, the plan's (:mod:`~pathfollow.control.records`)."""
+
+
+structref.define_proxy(StateRef, StateType, list(StateArrays._fields))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _state_ref(*fields):
+    return StateRef(*fields)
 
 
 #: The step's diagnostics, in order: the flat record the step writes, the log's columns.
@@ -250,9 +269,12 @@ def make_plan(
     a reference count per array, and a step that binds no limit should not pay for them."""
     p = chart.coeffs.shape[2]  # the output dimension
     lay = offsets(DiagnosticsOffsets, DIAGNOSTICS, p)
-    return _new_plan(chart, chart_offsets(p), robot, gains, reference, limits, hard,
+    # (each record as a structref of the same arrays: records.py)
+    return _new_plan(structref_of(chart), chart_offsets(p), structref_of(robot), gains,
+                     structref_of(reference), structref_of(limits), structref_of(hard),
                      bool(hard.enabled), check, constrained, w_inv, lay, work, mass, nle,
-                     joint_jacobians, support, tool, state, trial, obstacles, obstacle_work,
+                     joint_jacobians, support, structref_of(tool), _state_ref(*state),
+                     _state_ref(*trial), structref_of(obstacles), structref_of(obstacle_work),
                      bool(obstacles.kind.shape[0] > 0))  # fmt: skip
 
 

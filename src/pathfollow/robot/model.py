@@ -29,7 +29,9 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.experimental import structref
 
+from ..compiled import Buffers, StructType, buffers
 from ..errors import RobotError
 from ..linalg import cholesky_solve
 from .arm import Arm, ArmTerms
@@ -134,17 +136,29 @@ class RobotData(NamedTuple):
     wheelbase: float  # L [m], car-like only
 
 
-class KinematicsWork(NamedTuple):
-    """Scratch space of :func:`output_kinematics`, allocated once per robot."""
+@structref.register
+class KinematicsWorkType(StructType):
+    pass
 
-    cholesky: np.ndarray  # (N, N)
-    solved: np.ndarray  # (N, 7): M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ]
-    sigma: np.ndarray  # Σ(ψ) (3, δb)
-    dsigma: np.ndarray  # ∂Σ/∂ψ (δs, 3, δb)
-    jacobian: np.ndarray  # (6, N): the end-effector frame's, made by :func:`tool_jacobian`
-    position: np.ndarray  # (3,) h(q), made by :func:`tool_terms`
-    rotation: np.ndarray  # (3, 3)
-    jdq: np.ndarray  # (6,) J̇q̇
+
+class KinematicsWork(Buffers):
+    """Scratch space of :func:`output_kinematics`, allocated once per robot
+    (:meth:`MobileManipulator.work`; a structref: one reference count a call, not eight).
+
+    Fields: cholesky (N, N); solved (N, 7), M⁻¹ [Cq̇ + G + Dq̇, Jᵀ, J_ωᵀ]; sigma (3, δb),
+    Σ(ψ); dsigma (δs, 3, δb), ∂Σ/∂ψ; jacobian (6, N), the end-effector frame's, made by
+    :func:`tool_jacobian`; position (3,), h(q), and rotation (3, 3), made by
+    :func:`tool_terms`; jdq (6,), J̇q̇."""
+
+
+_KINEMATICS_FIELDS = ["cholesky", "solved", "sigma", "dsigma", "jacobian", "position",
+                      "rotation", "jdq"]  # fmt: skip
+structref.define_proxy(KinematicsWork, KinematicsWorkType, _KINEMATICS_FIELDS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _new_kinematics(*fields):
+    return KinematicsWork(*fields)
 
 
 class MobileManipulator:
@@ -179,9 +193,9 @@ class MobileManipulator:
     def work(self) -> KinematicsWork:
         """Fresh scratch space for :func:`output_kinematics`."""
         n, db, ds = self.n, self.base.delta_b, self.base.delta_s
-        return KinematicsWork(np.zeros((n, n)), np.zeros((n, 7)), np.zeros((3, db)),
-                              np.zeros((ds, 3, db)), np.zeros((6, n)), np.zeros(3),
-                              np.zeros((3, 3)), np.zeros(6))  # fmt: skip
+        return buffers(_new_kinematics, _KINEMATICS_FIELDS, np.zeros((n, n)), np.zeros((n, 7)),
+                       np.zeros((3, db)), np.zeros((ds, 3, db)), np.zeros((6, n)), np.zeros(3),
+                       np.zeros((3, 3)), np.zeros(6))  # fmt: skip
 
     def output(self, state: RobotState) -> np.ndarray:
         """y of eq. (6): position [m] (and for p = 4 the pitch φ [rad])."""
