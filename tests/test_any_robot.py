@@ -526,20 +526,25 @@ def test_an_armature_for_every_joint_at_once_makes_a_massless_link_drivable(tmp_
         make_robot(urdf=str(tmp_path / "three.urdf"), ee_frame="tool", base="omni")
 
 
-def test_a_joint_named_like_a_link_does_not_stop_the_reduction():
-    """SO-100's jaw joint and its gripper link are both "gripper": Pinocchio's reduction,
-    which finds frames by name, refused the model (a traceback); the tool must load and move
-    exactly as in the full model."""
+@pytest.mark.parametrize(("robot", "tool_name", "shared"), [
+    ("so100", "gripper", "gripper"),  # a joint and a link
+    ("b1_z1", "gripperMover", "gripperStator"),  # a fixed joint and a link, the root locked
+])  # fmt: skip
+def test_a_name_that_two_frames_share_does_not_stop_the_reduction(robot, tool_name, shared):
+    """SO-100's jaw joint and its gripper link are both "gripper"; on B1, the Z1's fixed
+    joint and the link it carries are both "gripperStator": Pinocchio's reduction, which
+    finds frames by name, refused either model (a traceback); the tool must load and move
+    exactly as in the full model, and the frames keep their names."""
     import example_robot_data as erd
     import pinocchio as pin
 
     from pathfollow.robot.arm import Arm
 
-    arm = Arm.from_example_robot_data("so100", "gripper")
-    full = erd.load("so100").model
+    arm = Arm.from_example_robot_data(robot, tool_name)
+    full = erd.load(robot).model
     data = full.createData()
     tool = next(i for i, f in enumerate(full.frames)
-                if f.name == "gripper" and f.type == pin.FrameType.BODY)  # fmt: skip
+                if f.name == tool_name and f.type == pin.FrameType.BODY)  # fmt: skip
     rng = np.random.default_rng(2)
     for _ in range(10):
         q = rng.uniform(arm.lower, arm.upper)
@@ -548,7 +553,8 @@ def test_a_joint_named_like_a_link_does_not_stop_the_reduction():
             qf[full.joints[full.getJointId(name)].idx_q] = value
         pin.framesForwardKinematics(full, data, qf)
         np.testing.assert_allclose(arm.pose(q)[0], data.oMf[tool].translation, atol=1e-12)
-    assert sum(f.name == "gripper" for f in arm.model.frames) >= 1  # its names are back
+    assert sum(f.name == shared for f in arm.model.frames) >= 1  # its names are back
+    assert not any("\x00" in f.name for f in arm.model.frames)
 
 
 def test_the_ur3_of_example_robot_data_is_a_ur3():

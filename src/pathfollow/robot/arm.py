@@ -677,23 +677,26 @@ def _chain_model(model, ee_frame: str, where: str, locked_names=()):
               if j not in chain or model.names[j] in locked_names]  # fmt: skip
     if locked:
         # Pinocchio's reduction finds frames by name alone: a joint that shares its name with
-        # a link (SO-100's "gripper") makes it refuse, so such joints and their frames carry
-        # a unique name through it, and get theirs back after
+        # a link (SO-100's "gripper"), or a fixed joint that does (Z1's "gripperStator" on
+        # B1), makes it refuse, so every frame and joint carries a unique name through it,
+        # and gets its own back after
         model = model.copy()  # (the caller's model keeps its names)
         bodies = {f.name for f in model.frames if f.type != pin.FrameType.JOINT}
         for j in range(1, model.njoints):
             if model.names[j] in bodies:
                 model.names[j] = model.names[j] + _UNIQUE
-        for frame in model.frames:
+        seen: set[str] = set()
+        for k, frame in enumerate(model.frames):
             if frame.type == pin.FrameType.JOINT and frame.name in bodies:
                 frame.name = frame.name + _UNIQUE
+            elif frame.name in seen:  # the second of two frames of one name
+                frame.name = f"{frame.name}{_UNIQUE}{k}"
+            seen.add(frame.name)
         model = pin.buildReducedModel(model, locked, pin.neutral(model))
         for j in range(1, model.njoints):
-            if model.names[j].endswith(_UNIQUE):
-                model.names[j] = model.names[j][: -len(_UNIQUE)]
+            model.names[j] = model.names[j].split(_UNIQUE)[0]
         for frame in model.frames:
-            if frame.name.endswith(_UNIQUE):
-                frame.name = frame.name[: -len(_UNIQUE)]
+            frame.name = frame.name.split(_UNIQUE)[0]
     return _plain_angles(model)
 
 
