@@ -340,6 +340,46 @@ def test_an_arm_whose_path_is_out_of_reach_waits_still_at_the_nearest_point_it_h
     assert np.ptp(result["eta1"][late]) <= 1e-3  # not running along the path
 
 
+def _rising_path(tmp_path, arm, base):
+    """A path from 0.2 m beside the tool that climbs out of the arm's reach: up by the arm's
+    reach every 1.5 m along, for 3 m (a wheeled base moves in the plane only, so the output
+    must stop where the tool can climb no higher, on the path)."""
+    from pathfollow.scenarios import load_scenario
+
+    h0, reach = robot_zoo.geometry(arm, base)
+    ahead = np.array([h0[0], h0[1], 0.0]) / np.hypot(h0[0], h0[1])
+    side = np.array([-ahead[1], ahead[0], 0.0])
+    start = h0 + 0.2 * side
+    points = [(start + s * ahead + s / 1.5 * reach * np.array([0.0, 0.0, 1.0])).tolist()
+              for s in np.linspace(0.0, 3.0, 5)]  # fmt: skip
+    file = tmp_path / f"{arm}-{base}-rising.toml"
+    file.write_text(robot_zoo.scenario_text(arm, base, "rising", points, False))
+    return load_scenario(str(file))
+
+
+@pytest.mark.parametrize(("arm", "base"), [("kinova", "omni"), ("tiago_no_hand", "omni")])
+def test_a_wheeled_arm_whose_path_climbs_out_of_its_reach_waits_on_it(tmp_path, arm, base):
+    """The path climbs past the tool's highest reach: the output stops at the edge and waits
+    there, on the path. Without damping the joints while it waits (a fixed base's rule),
+    the arm, held at its barriers, swung between them under a base that went on moving, a
+    joint's barrier gave way now and then (stage 4, the posture's input for that period)
+    and each such period kicked the output off its path: Kinova 1.1 mm, TIAGo 15.6 mm within
+    25 s. A steering base is left out (its output waits while the base turns)."""
+    from pathfollow.run import run_scenario
+
+    result = run_scenario(_rising_path(tmp_path, arm, base))
+    s = result.summary()
+    assert s["termination"] == "completed"
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+    waiting = result["t"] >= 25.0
+    assert np.ptp(result["eta1"][waiting]) <= 0.05  # it has stopped at the edge
+    assert result["eta1"][-1] < 0.8 * result.path.length  # (short of the path's end)
+    cross = np.hypot(result["xi1_1"][waiting], result["xi1_2"][waiting])
+    assert cross.max() <= 1e-3, cross.max()  # on its path
+
+
 def test_a_fixed_arm_that_waits_at_the_edge_of_its_reach_rests(tmp_path):
     """The UR5's ellipse leaves its reach: the output stops at the edge, on the path (stage
     2). Its tool stood still there while its joints swung between their barriers at up to

@@ -11,8 +11,8 @@ priority, never the limits (each stage runs only if the one before is infeasible
 1     the path exact: every row of β u = v − α an equality
 2     the speed gives way: η's row becomes a penalty w_η (β_η u − ν_η)², ξ's stay exact,
       so the output slows down (down to a stop) on the path instead of leaving it; on a
-      fixed base, once it waits there, the joints are damped (:func:`_damp_joints`), so
-      that the arm rests too
+      fixed base, or a wheeled one without steering, once it waits there, the joints are
+      damped (:func:`_damp_joints`), so that the arm rests too
 3     the cross-track rows give way too, with a larger penalty w_ξ >> w_η; with
       ``limits.wait_out_of_reach``, one for all of them (their least squares is then
       Euclidean: the nearest point the arm can hold), and where they are not met the
@@ -486,18 +486,17 @@ def _path_stages(cw, W, beta, r, mu2, scale, C, d, mc, p, first_stage, tracking,
 
 @nb.njit(cache=True, error_model="numpy")
 def _damp_joints(cw, gain, dq, rate, scale):
-    """Stage 2 on a fixed base once the output waits (the speed given way: a limit stops it
-    on its path; ``step.WAITING_SPEED``), and stage 3 at a path out of reach: a penalty
-    DAMPING_SHARE · w_ξ on each joint's (q̈_i + k q̇_i)², q̈ = M⁻¹A u + f_q, into cw.H and
-    cw.g: zero at rest, so the point where the output waits stays where it is, and it
-    takes away the bang-bang between a joint's barriers there. In stage 3 the cross-track
-    rows' residual drives it (their gradient in u flips sign with q̇ near a stretched arm's
-    singularity); in stage 2, with the cross-track rows exact, the joints' motion that
-    leaves the output where it is (the null space, the posture's pull against the
-    barriers): at the edge of their reach the UR5, UR10, Z1 and Kinova held their tools
-    still on the path while their joints swung at up to 2.9 rad/s (0.3-1.1 rad/s on
-    average), the inputs at their bounds. The cross-track rows, exact there, are not moved
-    by it; η's row, a penalty 100 times lighter, is held back by it while the joints move,
+    """Stage 2 on a fixed base, or a wheeled one without steering, once the output waits (the speed
+    given way: a limit stops it on its path; ``step.WAITING_SPEED``), and stage 3 at a path out of
+    reach: a penalty DAMPING_SHARE · w_ξ on each joint's (q̈_i + k q̇_i)², q̈ = M⁻¹A u + f_q, into
+    cw.H and cw.g: zero at rest, so the point where the output waits stays where it is, and it takes
+    away the bang-bang between a joint's barriers there. In stage 3 the cross-track rows' residual
+    drives it (their gradient in u flips sign with q̇ near a stretched arm's singularity); in stage
+    2, with the cross-track rows exact, the joints' motion that leaves the output where it is (the
+    null space, the posture's pull against the barriers): at the edge of their reach the UR5, UR10,
+    Z1 and Kinova held their tools still on the path while their joints swung at up to 2.9 rad/s
+    (0.3-1.1 rad/s on average), the inputs at their bounds. The cross-track rows, exact there, are
+    not moved by it; η's row, a penalty 100 times lighter, is held back by it while the joints move,
     which is what stage 2 is for."""
     n = dq.shape[0]
     H, g, minv, fq = cw.H, cw.g, cw.minv, cw.fq

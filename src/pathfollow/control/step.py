@@ -445,8 +445,12 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     relaxed = plan.hard.wait and not evaluation and plan.check.relaxed_at[0] == state.t[0]
     if relaxed:  # (and not while the output moves away from the path: then it is not held)
         relaxed = not _receding(w.diagnostics, plan.offsets, w.v.shape[0] - 1)
-    # an arm on a fixed base whose output waits on its path: stage 2 damps its joints
-    waiting = state.gamma_b.shape[0] == 0 and abs(w.diagnostics[plan.offsets.eta2]) < WAITING_SPEED
+    # an output that waits (on a wheeled base without steering: waits on its path): stage 2
+    # damps the arm's joints
+    waiting = abs(w.diagnostics[plan.offsets.eta2]) < WAITING_SPEED and (
+        state.gamma_b.shape[0] == 0
+        or (psi.shape[0] == 0 and _near(w.diagnostics, plan.offsets, w.v.shape[0] - 1))
+    )
     stage, binding, active, shortfall = constrain(
         plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
         state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
@@ -463,15 +467,33 @@ SPEED_RECOVERY = 0.2
 #: an output slower along its path than this [m/s] is waiting: where a limit stops it there
 #: (stage 2, constrained.py) on a fixed base, the joints are damped so that the arm rests
 #: (at the edge of their reach the UR5, UR10, Z1 and Kinova held their tools still while
-#: their joints swung at up to 2.9 rad/s). Not on a wheeled base: there an output waits
-#: while the base turns (a car-like base at its steering bounds), and damped then, Talos'
-#: car-like loop and TIAGo Pro's S-curve left their paths by 7.6 and 1.2 mm
+#: their joints swung at up to 2.9 rad/s). On a wheeled base without steering too, once the
+#: output is within WAITING_NEAR of its path: on a path that climbs out of its reach, the
+#: arm held at its barriers under a base still moving met stage 4 now and then, and each
+#: such period (the posture's input) kicked the output off its path (TIAGo on an omni base
+#: 11.2 mm, Kinova 1.3 mm while waiting; 0.07 mm damped). Not from the start (an output at rest
+#: 0.2 m off): damped through its approach, three MuJoCo cells that pass a velocity limit
+#: there passed it by more (SO-100's diff-drive loop 10 → 20 %, TIAGo Pro's 91 → 134 %).
+#: Not on a car-like base: there an output waits while the base turns (its steering at its
+#: bounds), and damped then, Talos' car-like loop and TIAGo Pro's S-curve left their paths
+#: by 7.6 and 1.2 mm
 WAITING_SPEED = 0.01
+#: [m] (:data:`WAITING_SPEED`)
+WAITING_NEAR = 5e-3
 #: an output that moves away from its path faster than this [m/s], d‖ξ1‖/dt = ξ1·ξ2 / ‖ξ1‖,
 #: is not held at stage 3 (constrained.py) by the period before: a TIAGo held there drifted
 #: from 9 to 118 mm off a path it can follow, at 13 mm/s at first; at 5 mm/s it ended 8 mm
 #: off, at 1 mm/s within 1 mm
 RECEDING_SPEED = 1e-3
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _near(d, lay, m):
+    """Whether the diagnostics ``d`` have the output within ``WAITING_NEAR`` of its path."""
+    size = 0.0
+    for j in range(m):
+        size += d[lay.xi1 + j] * d[lay.xi1 + j]
+    return size < WAITING_NEAR * WAITING_NEAR
 
 
 @nb.njit(cache=True, error_model="numpy")
