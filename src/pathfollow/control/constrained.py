@@ -55,7 +55,6 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
 from ..compiled import Buffers, StructType, buffers
@@ -118,9 +117,8 @@ DAMPING_RATE = 10.0
 
 
 @structref.register
-class CheckWorkType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class CheckWorkType(StructType):
+    pass
 
 
 class CheckWork(structref.StructRefProxy):

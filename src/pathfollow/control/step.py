@@ -21,7 +21,6 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
 from ..compiled import StructType
@@ -178,9 +177,8 @@ DiagnosticsOffsets = offsets_type("DiagnosticsOffsets", DIAGNOSTICS, __name__)
 
 
 @structref.register
-class StepWorkType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class StepWorkType(StructType):
+    pass
 
 
 class StepWork(structref.StructRefProxy):
@@ -224,9 +222,8 @@ def step_work(p: int, ni: int, kinematics: KinematicsWork, db: int) -> tuple[Ste
 
 
 @structref.register
-class StepPlanType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class StepPlanType(StructType):
+    pass
 
 
 class StepPlan(structref.StructRefProxy):

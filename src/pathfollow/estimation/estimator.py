@@ -28,10 +28,9 @@ from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
-from ..compiled import bind
+from ..compiled import StructType, bind
 from ..errors import ConfigError
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState
@@ -320,9 +319,8 @@ def estimate_step(bundle, ddq, z, dz, has_dz, odometry, gyro, fix, has_fix, exac
 
 
 @structref.register
-class _BundleType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class _BundleType(StructType):
+    pass
 
 
 class _Bundle(structref.StructRefProxy):

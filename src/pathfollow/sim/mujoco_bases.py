@@ -26,9 +26,9 @@ from typing import ClassVar
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
+from ..compiled import StructType
 from ..errors import ConfigError
 from ..robot.model import MobileManipulator, RobotState
 from .mujoco_native import call_mj_step
@@ -355,9 +355,8 @@ def ackermann(psi: float, wheelbase: float) -> tuple[float, float]:
 
 
 @structref.register
-class EngineType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class EngineType(StructType):
+    pass
 
 
 class Engine(structref.StructRefProxy):

@@ -12,10 +12,9 @@ from typing import Any
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
-from ..compiled import bind
+from ..compiled import StructType, bind
 from ..robot.arm import joints_view
 from ..robot.base import sigma_matrix
 from ..robot.model import MobileManipulator, RobotState, world_from_base
@@ -30,9 +29,8 @@ MAX_STEP = 1e-3
 
 
 @structref.register
-class IntegratorType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class IntegratorType(StructType):
+    pass
 
 
 class Integrator(structref.StructRefProxy):

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
+from ..compiled import StructType
 from ..control.limits import HardLimits
 
 #: the kinds of excess, in the order of :class:`ExcessWork`'s ``largest`` (the summary's keys)
@@ -23,9 +23,8 @@ KINDS = ("joint_limit_violation_max", "joint_velocity_violation_max", "input_vio
 
 
 @structref.register
-class _ExcessType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class _ExcessType(StructType):
+    pass
 
 
 class ExcessWork(structref.StructRefProxy):
