@@ -6,7 +6,13 @@ import pytest
 
 from pathfollow import Path
 from pathfollow.control import Controller, ControllerConfig
-from pathfollow.control.reach import nearest_reach, squared_distance, tool_in_base
+from pathfollow.control.reach import (
+    HEIGHT_MARGIN,
+    height_stops,
+    nearest_reach,
+    squared_distance,
+    tool_in_base,
+)
 from pathfollow.robot import Mount, make_robot
 
 ARMS = {
@@ -106,3 +112,73 @@ def test_a_fixed_arm_is_found_as_near_as_its_limits_let_it_come():
     tool = robot.ee_in_base(found.q)
     assert np.linalg.norm(tool - found.point) == pytest.approx(found.distance, abs=1e-9)
     assert np.linalg.norm(found.point - np.asarray(path.point(found.lam))[:3]) < 1e-12
+
+
+def _tilted_loop(center: np.ndarray, radius: float, rise: float) -> Path:
+    """A loop of ``radius`` about ``center`` whose height swings ±``rise`` round it."""
+    t = np.linspace(0.0, 2.0 * np.pi, 17)
+    pts = np.c_[center[0] + radius * np.cos(t), center[1] + radius * np.sin(t),
+                center[2] + rise * np.sin(t)]  # fmt: skip
+    pts[-1] = pts[0]
+    return Path.from_waypoints(pts, closed=True)
+
+
+@pytest.mark.parametrize("arm", ["ur5", "tiago_no_hand"])
+def test_a_loop_that_rises_past_the_tools_highest_stops_where_it_crosses_that_height(arm):
+    """A loop whose top is above every height the tool reaches (the base moves in the plane):
+    one stop ahead (where, moving forward, it climbs past the highest less the margin) and
+    one behind (where it does so moving backward), each at that height; a loop well inside
+    the heights has none."""
+    robot, hard, middle = _robot_and_limits(arm, "omni")
+    search = nearest_reach(robot, _circle(np.array([1.0, 0.0, 9.0]), through=False),
+                           np.zeros(3), middle, hard.q_lower, hard.q_upper)  # fmt: skip
+    highest = search.highest  # (the whole search: that circle is out of reach)
+    tool = robot.ee_in_base(middle)
+    path = _tilted_loop(np.array([2.0, 0.0, highest - 0.2]), 1.0, 0.3)
+    stops = height_stops(robot, path, middle, hard.q_lower, hard.q_upper)
+    assert stops is not None and len(stops.exits) == 1 and len(stops.entries) == 1
+    assert "above" in stops.edges and "below" not in stops.edges
+    for eta in (*stops.exits, *stops.entries):
+        lam = path.project(_point_at(path, eta))
+        z = float(path.point(lam)[2])
+        assert z == pytest.approx(highest - HEIGHT_MARGIN, abs=2e-3)
+    # forward from its start (in reach), the loop climbs out first and comes back later
+    assert 0.0 < stops.exits[0] < stops.entries[0] < path.length
+    inside = _tilted_loop(np.array([2.0, 0.0, tool[2]]), 1.0, 0.05)
+    assert height_stops(robot, inside, middle, hard.q_lower, hard.q_upper) is None
+
+
+def _point_at(path: Path, eta: float) -> np.ndarray:
+    """The path's point at arc length η [m] (λ is arc length to within the spline's fit)."""
+    lam = np.linspace(*path.lam_range, 20001)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path.point(lam), axis=0), axis=1))]
+    return np.asarray(path.point(np.interp(eta, arc, lam)))
+
+
+def test_the_reference_brakes_onto_the_nearest_stop_in_the_direction_it_runs():
+    """tangential_reference: a stop ahead is braked onto as an open path's end is (k_stop
+    times the gap, when that is less than the speed asked), one a little behind too (it was
+    overshot), one farther behind is not; backward, the entries; on a closed path the stops
+    come round every lap."""
+    from pathfollow.control.loops import CRUISE, STOP_SLACK, Reference, tangential_reference
+    from pathfollow.control.records import structref_of
+
+    k = 0.5
+
+    def reference(speed, exits, entries, period):
+        made = Reference(np.array([0.0]), np.array([speed]), CRUISE, 0.0, 0.0, 0,
+                         np.array(exits, float), np.array(entries, float), period)  # fmt: skip
+        return structref_of(made)
+
+    ahead = reference(0.1, [5.0], [1.0], 0.0)
+    assert tangential_reference(0.0, 2.0, 0.1, ahead, k) == (0.1, 0.0)  # 3 m off: cruise
+    assert tangential_reference(0.0, 4.9, 0.1, ahead, k) == pytest.approx((0.05, -0.05))
+    ref, _ = tangential_reference(0.0, 5.0 + 0.5 * STOP_SLACK, 0.0, ahead, k)
+    assert ref < 0.0  # overshot a little: brought back
+    assert tangential_reference(0.0, 5.0 + 2 * STOP_SLACK, 0.1, ahead, k) == (0.1, 0.0)
+    back = reference(-0.1, [5.0], [1.0], 0.0)
+    assert tangential_reference(0.0, 1.1, -0.1, back, k) == pytest.approx((-0.05, 0.05))
+    assert tangential_reference(0.0, 4.0, -0.1, back, k) == (-0.1, 0.0)  # 3 m off
+    lap = reference(0.1, [1.0], [], 10.0)  # a 10 m loop, three laps on
+    assert tangential_reference(0.0, 30.9, 0.1, lap, k) == pytest.approx((0.05, -0.05))
+    assert tangential_reference(0.0, 25.0, 0.1, lap, k) == (0.1, 0.0)

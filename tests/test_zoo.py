@@ -380,6 +380,37 @@ def test_a_wheeled_arm_whose_path_climbs_out_of_its_reach_waits_on_it(tmp_path, 
     assert cross.max() <= 1e-3, cross.max()  # on its path
 
 
+@pytest.mark.parametrize(("arm", "base"), [("ur5", "omni"), ("ur5", "diff-drive"),
+                                         ("talos_arm", "omni")])  # fmt: skip
+def test_a_wheeled_arm_whose_path_climbs_past_its_highest_stops_on_it_as_it_arrives(
+    tmp_path, arm, base
+):
+    """The same path, on arms that met the edge of their reach badly: the UR5 (limits ±2π,
+    so no barrier binds first) climbed until its arm was straight and β lost rank, 9.5 mm
+    (omni) and 18.9 mm (diff-drive) off as it arrived; Talos' arm, too weak to hold itself
+    there, fell back along the path, 55.6 mm off. The reference now stops the output where
+    the path climbs past the highest the tool reaches (less 10 mm), as at an open path's end,
+    and the run says where."""
+    from pathfollow.run import run_scenario
+
+    scenario = _rising_path(tmp_path, arm, base)
+    robot = scenario.build_robot()
+    stops = scenario.build_controller(robot, scenario.build_path()).height_stops
+    assert stops is not None and len(stops.exits) == 1 and len(stops.entries) == 0
+    result = run_scenario(scenario)
+    s = result.summary()
+    assert s["termination"] == "completed"
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+    arriving = result["t"] >= 15.0  # settled onto the path; it arrives at about 20 s
+    assert result["eta1"][arriving][0] < stops.exits[0] - 0.1  # (still short of it)
+    cross = np.hypot(result["xi1_1"][arriving], result["xi1_2"][arriving])
+    assert cross.max() <= 1e-3, cross.max()
+    assert abs(result["eta1"][-1] - stops.exits[0]) <= 5e-3  # stopped there
+    assert any("leaves the heights the tool reaches at η1 = " in d for d in s["diagnosis"])
+
+
 def test_a_fixed_arm_that_waits_at_the_edge_of_its_reach_rests(tmp_path):
     """The UR5's ellipse leaves its reach: the output stops at the edge, on the path (stage
     2). Its tool stood still there while its joints swung between their barriers at up to

@@ -47,7 +47,7 @@ from .obstacles import (
     path_blocked,
     robot_distances,
 )
-from .reach import nearest_reach
+from .reach import HEIGHT_MARGIN, HeightStops, height_stops, nearest_reach
 from .redundancy import CARRY_SPEED_RATIO, Limits, default_carry_rate
 from .robust import robust_parameters
 from .step import (
@@ -575,6 +575,8 @@ class Controller:
                     "(faster, the arm runs ahead of the base until a limit pushes the tool off "
                     "the path)"
                 )
+        #: where the path leaves the heights the tool reaches (a wheeled base; None: nowhere)
+        self.height_stops = self._stop_out_of_reach()
         self.w_inv = np.linalg.inv(_weights(config.weights, ni))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv,
@@ -757,6 +759,34 @@ class Controller:
                     requirement=f"it overlaps the robot at the start by {-d:.3f} m (the base's "
                     "prism or an arm capsule): move it or the start",
                 )  # fmt: skip
+
+    def _stop_out_of_reach(self) -> HeightStops | None:
+        """On a wheeled base with hard limits, where the path leaves the heights the tool
+        reaches inside the joints' limits (less their margins, and
+        :data:`~pathfollow.control.reach.HEIGHT_MARGIN`): the reference stops the output
+        there, on the path, as at an open path's end (:func:`~pathfollow.control.loops.
+        tangential_reference`), and the run's notes say where. Without it the output ran on
+        until the arm's barriers stopped it, and an arm whose limits let it straighten (a UR
+        arm's ±2π) lost rank at its highest and left its path by 9.5-18.9 mm there."""
+        hard, robot = self.hard_limits, self.robot
+        if (not hard.enabled or robot.base.kind == "fixed" or robot.p != 3
+                or self.reference.kind != FOLLOW_PATH):  # fmt: skip
+            return None
+        q = 0.5 * (self.limits.q_min + self.limits.q_max)
+        stops = height_stops(robot, self.path, q, hard.q_lower, hard.q_upper)
+        if stops is None:
+            return None
+        period = self.path.length if self.path.closed else 0.0
+        self.reference = self.reference._replace(exits=stops.exits, entries=stops.entries,
+                                                 period=period)  # fmt: skip
+        where = ", ".join(f"{v:.3g}" for v in sorted([*stops.exits, *stops.entries]))
+        self.notes.append(
+            f"the path leaves the heights the tool reaches at η1 = {where} m (it runs "
+            f"{stops.edges} over the ground, {HEIGHT_MARGIN * 1e3:g} mm inside the highest or "
+            "lowest found with the joints inside their limits less their margins): the output "
+            "stops there, on the path, and waits (a wheeled base moves in the plane only)"
+        )
+        return stops
 
     def _check_reach(self, base: np.ndarray, q: np.ndarray) -> None:
         """Refuse a path no point of which the tool can reach (ConfigError "path"): on a

@@ -16,7 +16,9 @@
     brakes exponentially onto η_target and stops there (the paper's "desired position").
   On an open path the end is always a target: η2ref = min(η2ref, k_stop (η_end − η1)), so
   the end is reached gracefully; with a negative speed (backwards) the start is:
-  η2ref = max(η2ref, −k_stop η1).
+  η2ref = max(η2ref, −k_stop η1). The same brake stops the output wherever its path leaves
+  the heights a wheeled base's tool reaches (:class:`Reference`'s ``exits`` and ``entries``,
+  from :func:`pathfollow.control.reach.height_stops`), in any mode.
 """
 
 from __future__ import annotations
@@ -100,6 +102,11 @@ class Reference(NamedTuple):
     target: float  # η1 to stop at [m]
     lap: float  # the loop's length when the target is a place on a closed path [m], else 0
     kind: int = 0  # FOLLOW_PATH, or TRACK_TRAJECTORY: the point σ(s(t)) (control/tracking.py)
+    #: η1 [m] where the output stops moving forward (backward: ``entries``), whatever the mode:
+    #: where its path leaves the heights the tool reaches on a wheeled base (control/reach.py)
+    exits: np.ndarray = np.zeros(0)
+    entries: np.ndarray = np.zeros(0)
+    period: float = 0.0  # a closed path's length [m], the stops' period; 0 on an open one
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -117,8 +124,46 @@ def speed_reference(t, prof_t, prof_v):
     return prof_v[i] + slope * (t - prof_t[i]), slope
 
 
+#: a stop up to this far [m] behind the output still counts as ahead (:func:`stop_gap`): the
+#: output that overshoots it a little is brought back, not sent on to the next
+STOP_SLACK = 0.05
+
+
 @nb.njit(cache=True, error_model="numpy")
 def tangential_reference(t, eta, eta_dot, reference, k_stop):
+    """η2ref and its time derivative for a :class:`Reference`: :func:`mode_reference`, then
+    the brake onto the nearest of its stops in the direction it runs (:func:`stop_gap`), the
+    same brake as onto an open path's end, where that asks less."""
+    ref, ref_dot = mode_reference(t, eta, eta_dot, reference, k_stop)
+    if ref > 0.0 and reference.exits.shape[0] > 0:
+        brake = k_stop * stop_gap(eta, reference.exits, reference.period, 1.0)
+        if brake < ref:
+            return brake, -k_stop * eta_dot
+    elif ref < 0.0 and reference.entries.shape[0] > 0:
+        brake = -k_stop * stop_gap(eta, reference.entries, reference.period, -1.0)
+        if brake > ref:
+            return brake, -k_stop * eta_dot
+    return ref, ref_dot
+
+
+@nb.njit(cache=True, error_model="numpy")
+def stop_gap(eta, stops, period, sign):
+    """The distance [m] along the path from η1 to the nearest of ``stops`` ahead of it
+    (``sign`` 1: η1 increasing; −1: decreasing), one up to :data:`STOP_SLACK` behind counting
+    as ahead (a negative gap); on a closed path (``period`` > 0) the stops repeat every lap.
+    +inf when there is none."""
+    best = np.inf
+    for s in stops:
+        gap = sign * (s - eta)
+        if period > 0.0:
+            gap -= period * np.floor((gap + STOP_SLACK) / period)
+        if gap >= -STOP_SLACK and gap < best:
+            best = gap
+    return best
+
+
+@nb.njit(cache=True, error_model="numpy")
+def mode_reference(t, eta, eta_dot, reference, k_stop):
     """η2ref and its time derivative for a :class:`Reference`, with the brake onto its target.
 
     With mode STOP_AT_TARGET (position mode) the reference is clip(k_stop(target − η1), ±v);

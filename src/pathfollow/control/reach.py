@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..path.spline import arc_length
+
 #: a path's nearest point must be farther than this [m] from every posture found to be
 #: refused
 TOLERANCE = 2e-3
@@ -35,6 +37,26 @@ TOLERANCE = 2e-3
 RANDOM_STARTS = 12
 #: path samples the distance is measured on before each local search refines λ
 SAMPLES = 400
+#: on a wheeled base the output stops where its path leaves the heights the tool reaches,
+#: this far [m] inside them (:func:`height_stops`): at the ends of that range the arm is often
+#: straight (a UR arm, limits ±2π, reaches its highest pointing up), where β loses rank and
+#: eq. (33)'s damping lets the path's rows go (the UR5 left its path by 9.5-18.9 mm there)
+HEIGHT_MARGIN = 0.01
+#: path samples the heights are compared on, each crossing then refined (brentq)
+STOP_SAMPLES = 4001
+#: random postures whose heights are looked at before any local search (:func:`_height_extreme`)
+HEIGHT_SAMPLES = 64
+
+
+class HeightStops(NamedTuple):
+    """Where a path leaves the heights the tool reaches on a wheeled base (:func:`height_stops`):
+    arc lengths η1 [m] at which the output stops moving forward (``exits``) and backward
+    (``entries``), and where the path goes: "above 1.41 m" (over the ground, HEIGHT_MARGIN
+    below the highest found), "below …", or both."""
+
+    exits: np.ndarray
+    entries: np.ndarray
+    edges: str
 
 
 class Reach(NamedTuple):
@@ -64,18 +86,90 @@ def nearest_reach(robot, path, base: np.ndarray, q_start: np.ndarray, lower: np.
     return _nearest_height(robot, lam, points, bounds, starts)
 
 
+def height_stops(robot, path, q_start: np.ndarray, lower: np.ndarray,
+                 upper: np.ndarray) -> HeightStops | None:  # fmt: skip
+    """Where a path leaves the heights the tool of ``robot`` (on a wheeled base) reaches with
+    every joint in [lower, upper], less :data:`HEIGHT_MARGIN`: the arc lengths η1 [m] at which
+    the output, moving forward, passes from heights it reaches to heights it does not
+    (``exits``), and those at which it does so moving backward (``entries``); None where the
+    whole path is in reach. The search (:func:`_height_extreme`) stops as soon as it finds a
+    posture past the path's highest (and lowest) point by the margin, so a path well inside
+    costs a few kinematics calls."""
+    lo_lam, hi_lam = path.lam_range
+    lam = np.linspace(lo_lam, hi_lam, STOP_SAMPLES)
+    z = np.asarray(path.point(lam))[:, 2]
+    bounds, starts = _starts(q_start, lower, upper)
+    top = _height_extreme(robot, bounds, starts, float(z.max()) + HEIGHT_MARGIN, 1.0)
+    bottom = _height_extreme(robot, bounds, starts, float(z.min()) - HEIGHT_MARGIN, -1.0)
+    high, low = top - HEIGHT_MARGIN, bottom + HEIGHT_MARGIN
+    inside = (z <= high) & (z >= low)
+    if inside.all() or not inside.any():  # (nowhere in reach: the reach check's to refuse)
+        return None
+    from scipy.optimize import brentq
+
+    def height_off(at: float, edge: float) -> float:
+        return float(np.asarray(path.point(at))[2]) - edge
+
+    exits: list[float] = []
+    entries: list[float] = []
+    for i in np.flatnonzero(inside[:-1] != inside[1:]):  # (a loop's ends are one point)
+        out = i + 1 if inside[i] else i  # the sample past the edge
+        edge = high if z[out] > high else low
+        crossing = brentq(height_off, lam[i], lam[i + 1], args=(edge,), xtol=1e-9)
+        eta = float(arc_length(path.spline.x, path.spline.coeffs, path.spline.arc,
+                               path.spline.period, crossing))  # fmt: skip
+        (exits if inside[i] else entries).append(eta)
+    edges = [f"above {high:.3g} m" if np.any(z > high) else "",
+             f"below {low:.3g} m" if np.any(z < low) else ""]  # fmt: skip
+    return HeightStops(np.array(exits), np.array(entries), " and ".join(e for e in edges if e))
+
+
+def _height_extreme(robot, bounds, starts, enough: float, sign: float) -> float:
+    """The highest (``sign`` 1) or lowest (−1) height [m] of the tool found over the postures
+    inside ``bounds``: from random postures first (:data:`HEIGHT_SAMPLES`), then local searches
+    from ``starts``; as soon as one is past ``enough`` it is returned."""
+    best = -np.inf
+    lo, hi = _box(starts[0], bounds)
+    rng = np.random.default_rng(1)
+    for q in [*starts, *(rng.uniform(lo, hi) for _ in range(HEIGHT_SAMPLES))]:
+        best = max(best, sign * float(robot.ee_in_base(q)[2]))
+        if best >= sign * enough:
+            return sign * best
+    from scipy.optimize import minimize
+
+    def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
+        position, jacobian = tool_in_base(robot, q)
+        return -sign * float(position[2]), -sign * jacobian[2]
+
+    for q0 in starts:
+        found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
+        best = max(best, -float(found.fun))
+        if best >= sign * enough:
+            break
+    return sign * best
+
+
 def _starts(q_start, lower, upper):
     """L-BFGS-B's bounds (None where a joint has none) and the start postures: the start,
     the middle of the limits, and :data:`RANDOM_STARTS` seeded draws (±π about the start
     where a joint is unbounded)."""
     q_start = np.clip(np.asarray(q_start, float), lower, upper)
-    lo = np.where(np.isfinite(lower), lower, q_start - np.pi)
-    hi = np.where(np.isfinite(upper), upper, q_start + np.pi)
     bounds = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None)
               for a, b in zip(lower, upper, strict=True)]  # fmt: skip
+    lo, hi = _box(q_start, bounds)
     rng = np.random.default_rng(0)
     starts = [q_start, 0.5 * (lo + hi), *(rng.uniform(lo, hi) for _ in range(RANDOM_STARTS))]
     return bounds, starts
+
+
+def _box(q_start: np.ndarray, bounds: list) -> tuple[np.ndarray, np.ndarray]:
+    """The box random postures are drawn from: the limits, ±π about ``q_start`` where a
+    joint has none."""
+    lo = np.array([q - np.pi if b[0] is None else b[0] for b, q in zip(bounds, q_start,
+                                                                       strict=True)])  # fmt: skip
+    hi = np.array([q + np.pi if b[1] is None else b[1] for b, q in zip(bounds, q_start,
+                                                                       strict=True)])  # fmt: skip
+    return lo, hi
 
 
 def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
