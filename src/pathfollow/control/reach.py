@@ -99,8 +99,9 @@ def height_stops(robot, path, q_start: np.ndarray, lower: np.ndarray,
     lam = np.linspace(lo_lam, hi_lam, STOP_SAMPLES)
     z = np.asarray(path.point(lam))[:, 2]
     bounds, starts = _starts(q_start, lower, upper)
-    top = _height_extreme(robot, bounds, starts, float(z.max()) + HEIGHT_MARGIN, 1.0)
-    bottom = _height_extreme(robot, bounds, starts, float(z.min()) - HEIGHT_MARGIN, -1.0)
+    box = _box(starts[0], lower, upper)
+    top = _height_extreme(robot, bounds, starts, box, float(z.max()) + HEIGHT_MARGIN, 1.0)
+    bottom = _height_extreme(robot, bounds, starts, box, float(z.min()) - HEIGHT_MARGIN, -1.0)
     high, low = top - HEIGHT_MARGIN, bottom + HEIGHT_MARGIN
     inside = (z <= high) & (z >= low)
     if inside.all() or not inside.any():  # (nowhere in reach: the reach check's to refuse)
@@ -124,17 +125,26 @@ def height_stops(robot, path, q_start: np.ndarray, lower: np.ndarray,
     return HeightStops(np.array(exits), np.array(entries), " and ".join(e for e in edges if e))
 
 
-def _height_extreme(robot, bounds, starts, enough: float, sign: float) -> float:
+def _height_extreme(robot, bounds, starts, box, enough: float, sign: float) -> float:
     """The highest (``sign`` 1) or lowest (−1) height [m] of the tool found over the postures
-    inside ``bounds``: from random postures first (:data:`HEIGHT_SAMPLES`), then local searches
-    from ``starts``; as soon as one is past ``enough`` it is returned."""
-    best = -np.inf
-    lo, hi = _box(starts[0], bounds)
+    inside ``bounds``: from random postures in ``box`` first (:data:`HEIGHT_SAMPLES`), then
+    :func:`_search_height` from ``starts``; as soon as one is past ``enough`` it is returned."""
     rng = np.random.default_rng(1)
-    for q in [*starts, *(rng.uniform(lo, hi) for _ in range(HEIGHT_SAMPLES))]:
-        best = max(best, sign * float(robot.ee_in_base(q)[2]))
+    best, q_best = -np.inf, starts[0]
+    for q in [*starts, *(rng.uniform(*box) for _ in range(HEIGHT_SAMPLES))]:
+        value = sign * float(robot.ee_in_base(q)[2])
+        if value > best:
+            best, q_best = value, q
         if best >= sign * enough:
             return sign * best
+    return _search_height(robot, bounds, starts, sign, enough, sign * best, q_best)[0]
+
+
+def _search_height(robot, bounds, starts, sign: float, enough: float, extreme: float,
+                   q_best: np.ndarray) -> tuple[float, np.ndarray]:  # fmt: skip
+    """Local searches (L-BFGS-B) from each of ``starts`` for the tool's highest height
+    (``sign`` 1) or lowest (−1) inside ``bounds``, until one is past ``enough`` [m]: the
+    extreme found and its posture, or ``extreme`` and ``q_best`` where none passes them."""
     from scipy.optimize import minimize
 
     def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
@@ -143,10 +153,12 @@ def _height_extreme(robot, bounds, starts, enough: float, sign: float) -> float:
 
     for q0 in starts:
         found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
-        best = max(best, -float(found.fun))
-        if best >= sign * enough:
+        value = -sign * float(found.fun)  # the height at found.x (signed back)
+        if sign * value > sign * extreme:
+            extreme, q_best = value, found.x
+        if sign * extreme >= sign * enough:
             break
-    return sign * best
+    return extreme, q_best
 
 
 def _starts(q_start, lower, upper):
@@ -156,20 +168,19 @@ def _starts(q_start, lower, upper):
     q_start = np.clip(np.asarray(q_start, float), lower, upper)
     bounds = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None)
               for a, b in zip(lower, upper, strict=True)]  # fmt: skip
-    lo, hi = _box(q_start, bounds)
+    lo, hi = _box(q_start, lower, upper)
     rng = np.random.default_rng(0)
     starts = [q_start, 0.5 * (lo + hi), *(rng.uniform(lo, hi) for _ in range(RANDOM_STARTS))]
     return bounds, starts
 
 
-def _box(q_start: np.ndarray, bounds: list) -> tuple[np.ndarray, np.ndarray]:
+def _box(
+    q_start: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The box random postures are drawn from: the limits, ±π about ``q_start`` where a
     joint has none."""
-    lo = np.array([q - np.pi if b[0] is None else b[0] for b, q in zip(bounds, q_start,
-                                                                       strict=True)])  # fmt: skip
-    hi = np.array([q + np.pi if b[1] is None else b[1] for b, q in zip(bounds, q_start,
-                                                                       strict=True)])  # fmt: skip
-    return lo, hi
+    return (np.where(np.isfinite(lower), lower, q_start - np.pi),
+            np.where(np.isfinite(upper), upper, q_start + np.pi))  # fmt: skip
 
 
 def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
@@ -185,23 +196,10 @@ def _nearest_height(robot, lam, points, bounds, starts) -> Reach:
     if bottom - TOLERANCE <= z0 <= top + TOLERANCE:  # some point of the path is at its height
         k = int(np.argmin(np.abs(z - z0)))
         return Reach(0.0, float(lam[k]), points[k], starts[0], z0, z0)
-    from scipy.optimize import minimize
-
     down = z0 > top  # the tool must come down to the path's top, or up to its bottom
-    sign = 1.0 if down else -1.0
-    extreme, q_best = z0, starts[0]
-
-    def signed(q: np.ndarray) -> tuple[float, np.ndarray]:
-        position, jacobian = tool_in_base(robot, q)
-        return sign * float(position[2]), sign * jacobian[2]
-
-    for q0 in starts:
-        found = minimize(signed, q0, jac=True, method="L-BFGS-B", bounds=bounds)
-        value = sign * float(found.fun)  # the height at found.x (signed back)
-        if sign * value < sign * extreme:
-            extreme, q_best = value, found.x
-        if (extreme <= top + TOLERANCE) if down else (extreme >= bottom - TOLERANCE):
-            break
+    enough = top + TOLERANCE if down else bottom - TOLERANCE
+    extreme, q_best = _search_height(robot, bounds, starts, -1.0 if down else 1.0, enough, z0,
+                                     starts[0])  # fmt: skip
     gap = max(0.0, extreme - top if down else bottom - extreme)
     k = int(np.argmax(z)) if down else int(np.argmin(z))
     lowest, highest = (extreme, z0) if down else (z0, extreme)
