@@ -528,6 +528,12 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ),
     (
         "numbers",
+        ["--set", "controller.W='inertial'"],
+        {},
+        'controller.W: got \'inertial\'; expected "inertia", "identity", a list',
+    ),
+    (
+        "numbers",
         ["--set", "controller.input_limits=['12', 12, 12, 12]"],
         {},
         "controller.input_limits[0]: got '12'",

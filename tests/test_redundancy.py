@@ -182,3 +182,82 @@ def test_steering_weight_rises_toward_the_limit():
     np.testing.assert_allclose(free, w_inv)
     assert near[2, 2] == pytest.approx(4.0 * (1 - 0.9**2))  # W⁻¹ shrinks: steering costs more
     np.testing.assert_allclose(near[:2, :2], w_inv[:2, :2])
+
+
+def test_the_inertia_weights_make_eq30_gauss_least_constraint():
+    """W's arm block M⁻¹ / s (:func:`inertia_weights`): eq. (30)'s minimum is the input whose
+    joint accelerations q̈ = M⁻¹(u_m − h) are nearest those of r in the kinetic-energy metric,
+    (q̈ − q̈_r)ᵀ M (q̈ − q̈_r) / s, plus the base's inputs' own squares, among those that meet
+    the path's rows (eq. 29)."""
+    from pathfollow.control.redundancy import inertia_weights
+
+    rng = np.random.default_rng(7)
+    n, db = 5, 2
+    for _ in range(10):
+        Q = rng.normal(size=(n, n))
+        M = Q @ Q.T + 0.1 * np.eye(n)
+        h, scale = rng.normal(size=n), rng.uniform(0.5, 5.0)
+        jacobian, base = rng.normal(size=(3, n)), rng.normal(size=(3, db))
+        beta = np.hstack((jacobian @ np.linalg.inv(M), base))  # ÿ = J q̈ + B u_b + ...
+        alpha, v, r = rng.normal(size=3), rng.normal(size=3), rng.normal(size=n + db)
+        upper = np.triu(M) + np.tril(rng.normal(size=(n, n)), -1)  # (crba's: the upper)
+        w_inv = inertia_weights(np.eye(n + db), upper, scale, np.empty((n + db, n + db)))
+        np.testing.assert_allclose(w_inv[:n, :n], scale * M)
+        np.testing.assert_allclose(w_inv[n:, n:], np.eye(db))
+        u = np.empty(n + db)
+        resolve(beta, alpha, v, r, w_inv, 0.0, redundancy_work(3, n + db), u)
+        np.testing.assert_allclose(beta @ u + alpha, v, atol=1e-9)  # eq. (29)
+
+        def gauss(x, r=r, M=M, h=h, scale=scale):
+            qdd, qdd_r = np.linalg.solve(M, x[:n] - h), np.linalg.solve(M, r[:n] - h)
+            e = qdd - qdd_r
+            return e @ M @ e / scale + (x[n:] - r[n:]) @ (x[n:] - r[n:])
+
+        found = minimize(gauss, np.zeros(n + db), method="SLSQP",
+                         constraints={"type": "eq",
+                                      "fun": lambda x, b=beta, a=alpha, v=v: b @ x + a - v},
+                         options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
+        np.testing.assert_allclose(u, found.x, rtol=1e-5, atol=1e-6)
+
+
+def test_w_follows_the_inertia_by_default_for_torque_arms_only(tmp_path):
+    """``controller.W``: "inertia" by default for a torque-driven arm (W's arm block M(q)⁻¹
+    times the median of M's diagonal at the middle posture); the paper's arm, driven by
+    voltages, keeps the constant identity; "identity" and numbers give a constant W (the
+    built-in scenarios give theirs)."""
+    import pinocchio as pin
+
+    from pathfollow.control import Controller, ControllerConfig
+    from pathfollow.errors import ConfigError
+    from pathfollow.scenarios import load_scenario
+
+    file = tmp_path / "ur5.toml"
+    file.write_text(
+        'name = "ur5"\n[robot]\narm = "ur5"\nee_frame = "tool0"\nbase = "omni"\n'
+        "mount = [0.2, 0.0, 0.4, 0.0]\n[path]\n"
+        "waypoints = [[1.0, 0.0, 0.8], [2.0, 0.0, 0.8], [3.0, 0.5, 0.8]]\n"
+    )
+
+    def controller(source, *overrides):
+        scenario = load_scenario(source, list(overrides))
+        robot = scenario.build_robot()
+        return robot, scenario.build_controller(robot, scenario.build_path())
+
+    robot, ur5 = controller(str(file))
+    arm = robot.arm
+    middle = 0.5 * (ur5.limits.q_min + ur5.limits.q_max)
+    mass = pin.crba(arm.model, arm.model.createData(), middle)
+    assert ur5.gains.inertia_weight == pytest.approx(1.0 / np.median(np.diag(mass)))
+    assert controller(str(file), "controller.W='inertia'")[1].gains == ur5.gains
+    for given in ("controller.W='identity'", f"controller.W={[1.0] * robot.n_inputs}",
+                  "controller.W.base=0.1"):  # fmt: skip
+        assert controller(str(file), given)[1].gains.inertia_weight == 0.0
+    assert controller("tiago")[1].gains.inertia_weight == 0.0  # (its W is given)
+    paper = tmp_path / "paper.toml"  # the paper's arm, its DC motors driven by voltages
+    paper.write_text(
+        'name = "paper"\n[robot]\nmodel = "paper"\noutput_dim = 3\n[path]\n'
+        "waypoints = [[1.0, 0.0, 0.6], [2.0, 0.0, 0.6], [3.0, 0.5, 0.6]]\n"
+    )
+    assert controller(str(paper))[1].gains.inertia_weight == 0.0
+    with pytest.raises(ConfigError, match="weights"):
+        Controller(robot, ur5.path, ControllerConfig(weights="inertial"))

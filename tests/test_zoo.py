@@ -114,7 +114,9 @@ def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_pa
     moves only as far as eq. (31)'s pull on the arm drags it, and falls behind: the tool
     drifts 0.73 m from h*, its place in the base frame at the preferred posture, the arm at
     the edge of its reach. The carry (a car-like base's default, carry_rate = 0.5) brings it
-    back within 0.06 m in about 11 s and keeps it there."""
+    back within 0.06 m in about 11 s and keeps it there. Both with the constant W = I these
+    figures were measured with: under the inertia-weighted W, the default for a torque arm
+    since, the carry holds the tool 0.11 m from h* (0.74 m without it; docs/controller.md)."""
 
     def drift(result):  # |h − h*|: the tool's distance from its place in the base frame
         x, y, th = result["base_x"], result["base_y"], result["base_theta"]
@@ -124,9 +126,10 @@ def test_a_car_like_base_carries_its_arm_instead_of_leaving_it_to_stretch(tmp_pa
         ey = -np.sin(th) * dx + np.cos(th) * dy - h[1]
         return np.hypot(ex, ey)
 
-    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0)
+    constant = "controller.W='identity'"
+    carried, s = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0, [constant])
     left, _ = _first_seconds(tmp_path, "xarm7", "car-like", "loop", 20.0,
-                             ["controller.carry_rate=0"])  # fmt: skip
+                             [constant, "controller.carry_rate=0"])  # fmt: skip
     assert carried.limits.carry_rate == 0.5 and left.limits.carry_rate == 0.0
     late = carried.t >= 12.0
     assert drift(left)[late].min() > 0.5  # the arm stretched, its base behind
@@ -145,6 +148,9 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
     from reaching the case."""
     from pathfollow.control.limits import STEERING_SPEED_SHARE
 
+    # (and with the constant W = I: under the inertia-weighted W, a torque arm's default, this
+    # S is taken without reaching full lock)
+
     def at_lock(result):  # the base's fastest speed with its steering at 95 % of its bound
         psi, gamma = np.abs(result["psi_1"]), np.abs(result["gamma_1"])
         lock = psi >= 0.95 * result.hard_limits.psi_max
@@ -155,10 +161,12 @@ def test_a_car_like_base_at_full_steering_lock_slows_instead_of_racing(tmp_path)
     # from the middle of its limits: from its SRDF home (the default) the S it is given there
     # is taken without reaching full lock
     middle = "controller.posture=middle"
+    constant = "controller.W='identity'"
+    racing = "limits.steering_speed_share=1"
     free, _ = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
-                             [paper, middle, "limits.steering_speed_share=1"])  # fmt: skip
+                             [paper, middle, constant, racing])  # fmt: skip
     held, s = _first_seconds(tmp_path, "kinova", "car-like", "s-curve", 18.0,
-                             [paper, middle, "settle_s=15"])  # fmt: skip
+                             [paper, middle, constant, "settle_s=15"])  # fmt: skip
     bound = float(held.hard_limits.gamma_max[0])
     assert at_lock(free) > 0.8 * bound  # the base raced at lock
     # the steering swings into lock faster than the base (2 m/s²) sheds its speed, which
@@ -378,6 +386,30 @@ def test_a_wheeled_arm_whose_path_climbs_out_of_its_reach_waits_on_it(tmp_path, 
     assert result["eta1"][-1] < 0.8 * result.path.length  # (short of the path's end)
     cross = np.hypot(result["xi1_1"][waiting], result["xi1_2"][waiting])
     assert cross.max() <= 1e-3, cross.max()  # on its path
+
+
+@pytest.mark.parametrize("arm", ["tiago_no_hand", "tiago_pro", "pr2"])
+def test_an_arm_with_light_wrists_rests_where_it_waits_at_the_edge_of_its_reach(tmp_path, arm):
+    """The rising path on an omni base: where the output waits at the edge of the reach,
+    the whole robot comes to rest. With a constant W = I (eq. 30) the light wrists' torque
+    was the cheapest input, and the null space it moved in was not one the posture's damping
+    brings to rest: over the last 10 s TIAGo's joints moved at up to 1.76 rad/s and its base
+    at 0.128 m/s, TIAGo Pro's joints at 2.25 rad/s, PR2's at 1.66 rad/s, their tools within
+    0.02-0.13 mm of the path. W's arm block follows M(q)⁻¹ now (``controller.W =
+    "inertia"``, the default for a torque-driven arm: docs/controller.md)."""
+    from pathfollow.run import run_scenario
+
+    result = run_scenario(_rising_path(tmp_path, arm, "omni"))
+    s = result.summary()
+    assert s["termination"] == "completed"
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+    waiting = result["t"] >= 30.0
+    assert np.abs(result.block("dq")[waiting]).max() <= 1e-2
+    assert np.abs(result.block("gamma")[waiting]).max() <= 1e-2
+    cross = np.hypot(result["xi1_1"][waiting], result["xi1_2"][waiting])
+    assert cross.max() <= 1e-4, cross.max()
 
 
 @pytest.mark.parametrize(("arm", "base"), [("ur5", "omni"), ("ur5", "diff-drive"),

@@ -34,7 +34,10 @@ EXPECTED = {
     "nonneg_each": "a number >= 0 (the same for every joint) or a list of them, one a joint",
     "rows": "a list of rows of finite numbers, [[x, y, z], ...]",
     "speed": "a speed [m/s] or a list of [t, v] rows",
-    "weights": "a list of positive numbers, a square matrix, or a table {arm = ..., base = ...}",
+    "weights": (
+        '"inertia", "identity", a list of positive numbers, a square matrix, or a table '
+        "{arm = ..., base = ...}"
+    ),
     "intervals": "a table joint_name = [lower, upper] [°]",
     "joint_values": "a table joint_name = a positive number",
 }

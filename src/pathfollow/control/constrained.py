@@ -316,12 +316,13 @@ def passes_limits(lim, check, q, dq, gamma_b, psi, m_chol, m_solved, gain, dampi
 
 
 @nb.njit(cache=True, error_model="numpy")
-def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi, m_chol,
-              m_solved, gain, damping, rho, dt, tracking, obstacles, obstacle_work,
+def constrain(lim, cw, check, beta, alpha, v, r, w_inv, w_varies, mu2, q, dq, gamma_b, psi,
+              m_chol, m_solved, gain, damping, rho, dt, tracking, obstacles, obstacle_work,
               has_obstacles, relaxed, waiting, u):  # fmt: skip
     """Keep the :class:`~pathfollow.control.limits.HardLimits` ``lim``, which eq. (33)'s
     solution in ``u`` passes (:func:`passes_limits`): ``u`` is replaced by the QP's.
-    ``m_chol`` and ``m_solved`` as for :func:`passes_limits`. ``tracking`` (a trajectory
+    ``m_chol`` and ``m_solved`` as for :func:`passes_limits`; ``w_varies``: ``w_inv`` is the
+    step's own (not the controller's constant W⁻¹), and W is its inverse. ``tracking`` (a trajectory
     tracker, :mod:`pathfollow.control.tracking`): no row is preferred when they give way; stage
     2 is skipped and stage 3 weighs every row alike (a least-squares servo). With
     ``has_obstacles``, the obstacles' barrier rows (:mod:`pathfollow.control.obstacles`, their
@@ -366,8 +367,9 @@ def constrain(lim, cw, check, beta, alpha, v, r, w_inv, mu2, q, dq, gamma_b, psi
         obstacle_rows(obstacles, obstacle_work, cw.minv, cw.fq, gain, n, db, effort, first, C,
                       d)  # fmt: skip
     mc = C.shape[0]
-    W = cw.W  # W (the constant one, unless the steering barrier scaled W⁻¹: then its inverse)
-    if psi.shape[0] > 0:
+    W = cw.W  # W: the constant one, or the inverse of the step's own W⁻¹ (``w_varies``: the
+    # steering barrier scaled it, or its arm block is the inertia's)
+    if w_varies:
         _cholesky(w_inv, ni, cw.W_chol)
         for c in range(ni):
             for j in range(ni):

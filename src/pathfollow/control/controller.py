@@ -80,7 +80,10 @@ class ControllerConfig:
         tangential_poles: the two poles of the PI speed loop [1/s] (PF2).
         stop_gain: k_stop [1/s] of the brake onto a target or an open path's end.
         rho: damping ρ of the dynamic extension (eq. 8), <= 0 [1/s].
-        weights: W of eq. (30): its diagonal (N + δb + δs,) or the full matrix.
+        weights: W of eq. (30): its diagonal (N + δb + δs,), the full matrix, "identity",
+            or "inertia" (the arm's block M(q)⁻¹ at every step, scaled; the base's the
+            identity: :func:`~pathfollow.control.redundancy.inertia_weights`); None:
+            "inertia" for torque inputs, the identity for voltage inputs (the paper's).
         joint_intervals: (N, 2) preferred joint intervals of eq. (31) [rad]; rows left None
             take the arm's limits.
         input_limits: u_max of eq. (31) per arm input (u_min = −u_max); default the
@@ -123,9 +126,11 @@ class ControllerConfig:
         0.5, "positive", "gain of the brake onto a target or an open end [1/s]"
     )
     rho: float = setting(-10.0, "number", "damping ρ <= 0 of the dynamic extension, eq. (8) [1/s]")
-    weights: npt.ArrayLike | None = setting(
-        None, "weights", "weights of eq. (30): diagonal, full matrix, or {arm, base}", key="W"
-    )
+    weights: npt.ArrayLike | str | None = setting(
+        None, "weights",
+        'weights of eq. (30): "inertia", "identity", diagonal, full matrix, or {arm, base}',
+        key="W",
+    )  # fmt: skip
     joint_intervals: list | None = setting(
         None, "intervals", "preferred interval per joint name [°], eq. (31)",
         key="joint_intervals_deg",
@@ -194,6 +199,8 @@ class ControllerConfig:
             _scalar(self.target_eta, "target_eta", "a finite arc length [m]", lambda v: True)
 
 
+#: W by name (:attr:`ControllerConfig.weights`)
+WEIGHT_NAMES = ("inertia", "identity")
 #: eq. (31)'s preferred posture by default (:attr:`ControllerConfig.posture`)
 POSTURES = ("reference", "middle")
 #: a middle posture this badly conditioned (σ_min / σ_max of the tool's position Jacobian) is
@@ -480,6 +487,8 @@ class Controller:
         q_min, q_max = _intervals(
             config.joint_intervals, robot, config.posture, effort, config.limits.position_margin
         )
+        if _inertia_weighted(config.weights, robot):
+            self.gains = self.gains._replace(inertia_weight=_inertia_scale(robot, q_min, q_max))
         if config.posture_damping is None:
             kd = _default_posture_damping(robot, q_min, q_max, u_max)
         else:
@@ -1145,9 +1154,34 @@ def speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
     return arr[:, 0].copy(), arr[:, 1].copy()
 
 
-def _weights(weights, n: int) -> np.ndarray:
+def _inertia_weighted(weights, robot: MobileManipulator) -> bool:
+    """Whether W's arm block follows the inertia (:attr:`ControllerConfig.weights`): asked
+    for by name, or by default for torque inputs (voltage inputs, the paper's DC motors, keep
+    the paper's constant W: their input is not a torque, and their back-EMF damps them)."""
     if weights is None:
+        return robot.arm.actuator.unit == "N·m"
+    return isinstance(weights, str) and weights == "inertia"
+
+
+def _inertia_scale(robot: MobileManipulator, q_min: np.ndarray, q_max: np.ndarray) -> float:
+    """1 / the median of M's diagonal at the middle posture [1/(kg·m²)]: W⁻¹'s arm block is
+    M(q) times this, so that a joint of typical inertia weighs about what a base input does
+    (W's base block is the identity), as with the constant W = I."""
+    import pinocchio as pin
+
+    arm = robot.arm
+    mass = pin.crba(arm.model, arm.model.createData(), 0.5 * (q_min + q_max))
+    return 1.0 / float(np.median(np.diag(mass)))
+
+
+def _weights(weights, n: int) -> np.ndarray:
+    """W as a matrix: the identity where it is given by name ("inertia"'s arm block is then
+    replaced at every step) or not at all."""
+    if weights is None or (isinstance(weights, str) and weights in WEIGHT_NAMES):
         return np.eye(n)
+    if isinstance(weights, str):
+        raise ConfigError("weights", weights, f"expected one of {', '.join(WEIGHT_NAMES)}, "
+                          "the diagonal of W or the full matrix")  # fmt: skip
     W = _array(weights, "weights")
     if W.ndim == 1:
         if W.shape != (n,):

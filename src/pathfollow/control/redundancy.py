@@ -279,6 +279,32 @@ def steering_weights(w_inv, psi, psi_max, out):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def inertia_weights(w_inv, mass, scale, out):
+    """W⁻¹ into ``out`` with its arm block M(q) · ``scale`` (``mass`` M (n, n) at the state, its
+    upper triangle read, as ``crba`` fills it; the base's and steering's entries as ``w_inv``
+    has them; ``out`` may be ``w_inv``).
+
+    With W's arm block M⁻¹ / ``scale``, eq. (30)'s cost ‖u − r‖²_W is (q̈ − q̈_r)ᵀ M (q̈ − q̈_r)
+    / ``scale`` for torque inputs (q̈ = M⁻¹(u − h), q̈_r the acceleration r would give): the
+    joint accelerations nearest eq. (31)'s in the kinetic-energy metric (Gauss's principle of
+    least constraint), so that the motion the path leaves free is the dynamically consistent
+    null space's (Khatib's operational space formulation), where the posture's damping −k_d q̇
+    takes kinetic energy out and nothing else puts it in. With W = I instead, the cheapest
+    input is a light wrist's torque, its null-space motion is not that one, and arms held at
+    a barrier kept it going: TIAGo's wrists swung at 1.6-1.8 rad/s and its base at 0.13 m/s
+    while its tool waited on its path at the edge of its reach (docs/controller.md)."""
+    ni = w_inv.shape[0]
+    for i in range(ni):
+        for j in range(ni):
+            out[i, j] = w_inv[i, j]
+    n = mass.shape[0]
+    for i in range(n):
+        for j in range(i, n):  # (M's upper triangle: crba fills no more)
+            out[i, j] = out[j, i] = mass[i, j] * scale
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy")
 def base_sigma_min(beta, n, gram):
     """Smallest singular value of β's base and steering columns (0 without a base): zero
     when the base alone cannot move the output in every direction it has, e.g. a car-like

@@ -60,6 +60,7 @@ from .redundancy import (
     Limits,
     base_sigma_min,
     carry,
+    inertia_weights,
     preferred_input,
     redundancy_work,
     resolve,
@@ -82,6 +83,9 @@ class Gains(NamedTuple):
     eps2: float  # ε² of the damped inverse
     approach_speed: float  # [m/s], 0 = off
     robust: RobustTerm
+    #: > 0: the arm's block of W⁻¹ is M(q) times this [1/(kg·m²)] at every step, the
+    #: inertia-weighted W (redundancy.inertia_weights); 0: W is the constant one
+    inertia_weight: float = 0.0
 
 
 class StateArrays(NamedTuple):
@@ -373,6 +377,8 @@ def control_law(plan, evaluation, q, dq, base, psi, dt, tracking, obstacles):
     w_inv = plan.w_inv
     if psi.shape[0] > 0:
         w_inv = steering_weights(plan.w_inv, psi, limits.steering_limit, w.redundancy.w_inv)
+    if g.inertia_weight > 0.0:
+        w_inv = inertia_weights(w_inv, plan.mass, g.inertia_weight, w.redundancy.w_inv)
     sigma_min, mu2 = resolve(w.beta, w.alpha, v, w.r, w_inv, g.eps2, w.redundancy, w.u)
 
     d[lay.lam] = ch[cl.lam]
@@ -437,7 +443,8 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
     :func:`control_law` would. Returns :data:`FINITE` or :data:`NOT_FINITE`."""
     state = plan.trial if evaluation else plan.state
     w, g, kin, robot = plan.work, plan.gains, plan.work.kinematics, plan.robot
-    w_inv = w.redundancy.w_inv if psi.shape[0] > 0 else plan.w_inv  # as control_law used it
+    varies = psi.shape[0] > 0 or g.inertia_weight > 0.0  # W⁻¹ is the step's own
+    w_inv = w.redundancy.w_inv if varies else plan.w_inv  # as control_law used it
     mu2 = w.diagnostics[plan.offsets.mu2]
     relaxed = plan.hard.wait and not evaluation and plan.check.relaxed_at[0] == state.t[0]
     if relaxed:  # (and not while the output moves away from the path: then it is not held)
@@ -449,8 +456,8 @@ def limited_law(plan, evaluation, q, dq, psi, dt):
         or (psi.shape[0] == 0 and _near(w.diagnostics, plan.offsets, w.v.shape[0] - 1))
     )
     stage, binding, active, shortfall = constrain(
-        plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, mu2, q, dq,
-        state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
+        plan.hard, plan.constrained, plan.check, w.beta, w.alpha, w.v, w.r, w_inv, varies, mu2,
+        q, dq, state.gamma_b, psi, kin.cholesky, kin.solved, robot.gain, robot.damping, g.rho, dt,
         plan.reference.kind == TRACK_TRAJECTORY, plan.obstacles, plan.obstacle_work,
         plan.has_obstacles, relaxed, waiting, w.u,
     )  # fmt: skip

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.controller import MIN_INTERVAL, Controller, ControllerConfig
+from ..control.controller import MIN_INTERVAL, WEIGHT_NAMES, Controller, ControllerConfig
 from ..control.limits import LimitsConfig
 from ..control.obstacles import Obstacle
 from ..errors import ConfigError, ScenarioError, shown
@@ -706,7 +706,10 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
                 fail()
             _check_rows(full, value, 2)
     elif kind == "weights":
-        if isinstance(value, dict):
+        if isinstance(value, str):
+            if value not in WEIGHT_NAMES:
+                fail()
+        elif isinstance(value, dict):
             for part, v in value.items():
                 if part not in ("arm", "base"):
                     raise ScenarioError(f"{full}.{part}: unknown key; valid keys are arm, base")
@@ -765,8 +768,9 @@ def _numbers(value: Any, name: str, count: int) -> list[float]:
 
 
 def _weights(value: Any, robot: MobileManipulator) -> Any:
-    """W as given, or from a table: ``arm`` (one number or N) and ``base`` (one number or
-    δb + δs), so that a scenario keeps its weights when its base changes."""
+    """W as given (numbers, or one of :data:`~pathfollow.control.controller.WEIGHT_NAMES`), or
+    from a table: ``arm`` (one number or N) and ``base`` (one number or δb + δs), so that a
+    scenario keeps its weights when its base changes."""
     if not isinstance(value, dict):
         return value
     unknown = set(value) - {"arm", "base"}
