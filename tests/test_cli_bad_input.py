@@ -534,6 +534,12 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
     ),
     (
         "numbers",
+        ["--set", "controller.W={arm = 'inertial'}"],
+        {},
+        "controller.W.arm: got 'inertial'; expected one of inertia, identity, a positive",
+    ),
+    (
+        "numbers",
         ["--set", "controller.input_limits=['12', 12, 12, 12]"],
         {},
         "controller.input_limits[0]: got '12'",

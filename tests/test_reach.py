@@ -148,6 +148,38 @@ def test_a_loop_that_rises_past_the_tools_highest_stops_where_it_crosses_that_he
     assert height_stops(robot, inside, middle, hard.q_lower, hard.q_upper) is None
 
 
+def test_a_loop_that_leaves_the_heights_twice_a_lap_has_two_stops_each_way():
+    """A loop whose height rises past the tool's highest twice round it: two exits, two
+    entries, in order round the loop, each at that height less the margin; the run's notes
+    name the exits and, for a run backward, the entries; the reference stops at the first
+    exit running forward, and at the last entry (a lap behind) running backward."""
+    from pathfollow.control.loops import stop_gap
+
+    robot, hard, middle = _robot_and_limits("ur5", "omni")
+    search = nearest_reach(robot, _circle(np.array([1.0, 0.0, 9.0]), through=False),
+                           np.zeros(3), middle, hard.q_lower, hard.q_upper)  # fmt: skip
+    highest = search.highest
+    t = np.linspace(0.0, 2.0 * np.pi, 25)
+    pts = np.c_[2.0 + np.cos(t), np.sin(t), highest - 0.2 + 0.3 * np.maximum(0, np.sin(2 * t))]
+    pts[-1] = pts[0]
+    path = Path.from_waypoints(pts, closed=True)
+    stops = height_stops(robot, path, middle, hard.q_lower, hard.q_upper)
+    assert stops is not None and len(stops.exits) == 2 and len(stops.entries) == 2
+    exits, entries = np.sort(stops.exits), np.sort(stops.entries)
+    assert 0.0 < exits[0] < entries[0] < exits[1] < entries[1] < path.length
+    for eta in (*exits, *entries):
+        z = float(path.point(path.project(_point_at(path, eta)))[2])
+        assert z == pytest.approx(highest - HEIGHT_MARGIN, abs=2e-3)
+    assert stop_gap(0.0, stops.exits, path.length, 1.0) == pytest.approx(exits[0])
+    assert stop_gap(0.0, stops.entries, path.length, -1.0) == pytest.approx(
+        path.length - entries[1]
+    )
+    controller = Controller(robot, path, ControllerConfig())
+    note = next(n for n in controller.notes if "leaves the heights" in n)
+    shown = ", ".join(f"{v:.3g}" for v in exits), ", ".join(f"{v:.3g}" for v in entries)
+    assert f"at η1 = {shown[0]} m (run backward, at {shown[1]} m)" in note, note
+
+
 def _point_at(path: Path, eta: float) -> np.ndarray:
     """The path's point at arc length η [m] (λ is arc length to within the spline's fit)."""
     lam = np.linspace(*path.lam_range, 20001)

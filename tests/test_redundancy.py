@@ -250,8 +250,11 @@ def test_w_follows_the_inertia_by_default_for_torque_arms_only(tmp_path):
     assert ur5.gains.inertia_weight == pytest.approx(1.0 / np.median(np.diag(mass)))
     assert controller(str(file), "controller.W='inertia'")[1].gains == ur5.gains
     for given in ("controller.W='identity'", f"controller.W={[1.0] * robot.n_inputs}",
-                  "controller.W.base=0.1"):  # fmt: skip
+                  "controller.W.arm=1.0", "controller.W.arm='identity'"):  # fmt: skip
         assert controller(str(file), given)[1].gains.inertia_weight == 0.0
+    base_only = controller(str(file), "controller.W.base=0.1")[1]  # (the arm's default kept)
+    assert base_only.gains == ur5.gains
+    np.testing.assert_allclose(np.diag(base_only.w_inv)[robot.n :], 10.0)
     assert controller("tiago")[1].gains.inertia_weight == 0.0  # (its W is given)
     paper = tmp_path / "paper.toml"  # the paper's arm, its DC motors driven by voltages
     paper.write_text(

@@ -82,7 +82,8 @@ class ControllerConfig:
         rho: damping ρ of the dynamic extension (eq. 8), <= 0 [1/s].
         weights: W of eq. (30): its diagonal (N + δb + δs,), the full matrix, "identity",
             or "inertia" (the arm's block M(q)⁻¹ at every step, scaled; the base's the
-            identity: :func:`~pathfollow.control.redundancy.inertia_weights`); None:
+            identity: :func:`~pathfollow.control.redundancy.inertia_weights`), or a table
+            {"arm": one of those names or None, "base": the base's diagonal}; None:
             "inertia" for torque inputs, the identity for voltage inputs (the paper's).
         joint_intervals: (N, 2) preferred joint intervals of eq. (31) [rad]; rows left None
             take the arm's limits.
@@ -586,7 +587,7 @@ class Controller:
                 )
         #: where the path leaves the heights the tool reaches (a wheeled base; None: nowhere)
         self.height_stops = self._stop_out_of_reach()
-        self.w_inv = np.linalg.inv(_weights(config.weights, ni))
+        self.w_inv = np.linalg.inv(_weights(config.weights, ni, n))
         self._work, output = step_work(robot.p, ni, robot.work(), base.delta_b)
         self._constrained = constrained_work(n, base.delta_b, base.delta_s, robot.p, self.w_inv,
                                              len(self._obstacle_work.h), holding)  # fmt: skip
@@ -788,9 +789,14 @@ class Controller:
         period = self.path.length if self.path.closed else 0.0
         self.reference = self.reference._replace(exits=stops.exits, entries=stops.entries,
                                                  period=period)  # fmt: skip
-        where = ", ".join(f"{v:.3g}" for v in sorted([*stops.exits, *stops.entries]))
+        ahead, behind = (", ".join(f"{v:.3g}" for v in sorted(at))
+                         for at in (stops.exits, stops.entries))  # fmt: skip
+        if ahead and behind:  # (each is where the output stops, running that way)
+            where = f"at η1 = {ahead} m (run backward, at {behind} m)"
+        else:
+            where = f"at η1 = {ahead} m" if ahead else f"run backward, at η1 = {behind} m"
         self.notes.append(
-            f"the path leaves the heights the tool reaches at η1 = {where} m (it runs "
+            f"the path leaves the heights the tool reaches {where} (it runs "
             f"{stops.edges} over the ground, {HEIGHT_MARGIN * 1e3:g} mm inside the highest or "
             "lowest found with the joints inside their limits less their margins): the output "
             "stops there, on the path, and waits (a wheeled base moves in the plane only)"
@@ -1158,6 +1164,8 @@ def _inertia_weighted(weights, robot: MobileManipulator) -> bool:
     """Whether W's arm block follows the inertia (:attr:`ControllerConfig.weights`): asked
     for by name, or by default for torque inputs (voltage inputs, the paper's DC motors, keep
     the paper's constant W: their input is not a torque, and their back-EMF damps them)."""
+    if isinstance(weights, dict):  # {"arm": a name or None, "base": [...]}
+        weights = weights.get("arm")
     if weights is None:
         return robot.arm.actuator.unit == "N·m"
     return isinstance(weights, str) and weights == "inertia"
@@ -1174,11 +1182,22 @@ def _inertia_scale(robot: MobileManipulator, q_min: np.ndarray, q_max: np.ndarra
     return 1.0 / float(np.median(np.diag(mass)))
 
 
-def _weights(weights, n: int) -> np.ndarray:
-    """W as a matrix: the identity where it is given by name ("inertia"'s arm block is then
-    replaced at every step) or not at all."""
+def _weights(weights, n: int, n_arm: int) -> np.ndarray:
+    """W as a matrix (n inputs, the first n_arm the arm's): the identity where it is given by
+    name ("inertia"'s arm block is then replaced at every step) or not at all; a table
+    ``{"arm": a name or None, "base": [...]}`` gives the base's diagonal."""
     if weights is None or (isinstance(weights, str) and weights in WEIGHT_NAMES):
         return np.eye(n)
+    if isinstance(weights, dict):
+        arm = weights.get("arm")
+        if not (arm is None or (isinstance(arm, str) and arm in WEIGHT_NAMES)):
+            raise ConfigError("weights", weights, f"expected the arm's weights as one of "
+                              f"{', '.join(WEIGHT_NAMES)} or None, in a table")  # fmt: skip
+        base = _array(weights.get("base", np.ones(n - n_arm)), "weights")
+        if base.shape != (n - n_arm,) or not np.all(base > 0.0):
+            raise ConfigError("weights", weights, f"expected {n - n_arm} positive base weights "
+                              "(u_b, γ_s) in the table")  # fmt: skip
+        return np.diag(np.r_[np.ones(n_arm), base])
     if isinstance(weights, str):
         raise ConfigError("weights", weights, f"expected one of {', '.join(WEIGHT_NAMES)}, "
                           "the diagonal of W or the full matrix")  # fmt: skip

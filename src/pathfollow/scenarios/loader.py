@@ -713,7 +713,11 @@ def _check_kind(kind: str, full: str, value: Any) -> None:
             for part, v in value.items():
                 if part not in ("arm", "base"):
                     raise ScenarioError(f"{full}.{part}: unknown key; valid keys are arm, base")
-                if not (is_number(v) and v > 0):
+                if part == "arm" and isinstance(v, str):
+                    if v not in WEIGHT_NAMES:
+                        fail(f"{full}.arm", v, f"one of {', '.join(WEIGHT_NAMES)}, a positive "
+                             "number or a list of them, one a joint")  # fmt: skip
+                elif not (is_number(v) and v > 0):
                     _check_kind("positives", f"{full}.{part}", v)
         elif isinstance(value, list) and value and all(isinstance(r, list) for r in value):
             _check_rows(full, value, len(value))
@@ -769,13 +773,22 @@ def _numbers(value: Any, name: str, count: int) -> list[float]:
 
 def _weights(value: Any, robot: MobileManipulator) -> Any:
     """W as given (numbers, or one of :data:`~pathfollow.control.controller.WEIGHT_NAMES`), or
-    from a table: ``arm`` (one number or N) and ``base`` (one number or δb + δs), so that a
-    scenario keeps its weights when its base changes."""
+    from a table: ``arm`` (one number or N, or a name; left out, the default's) and ``base``
+    (one number or δb + δs), so that a scenario keeps its weights when its base changes. A
+    table whose arm is named or left out stays a table ``{"arm": name or None, "base": [...]}``
+    (:attr:`~pathfollow.control.ControllerConfig.weights`): setting the base's weights alone
+    keeps the arm's default, the inertia's for a torque arm."""
     if not isinstance(value, dict):
         return value
     unknown = set(value) - {"arm", "base"}
     if unknown:
         raise ScenarioError(f"controller.W.{sorted(unknown)[0]}: unknown; valid keys are arm, base")
+    if value.get("arm") is None or isinstance(value["arm"], str):
+        count = robot.n_inputs - robot.n
+        base = value.get("base", 1.0)
+        if is_number(base):
+            base = [base] * count
+        return {"arm": value.get("arm"), "base": _numbers(base, "controller.W.base", count)}
     parts = []
     for key, count in (("arm", robot.n), ("base", robot.n_inputs - robot.n)):
         if count == 0:
