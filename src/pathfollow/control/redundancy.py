@@ -254,6 +254,16 @@ def _jacobi_smallest(S, k, A):
     return low
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _copy_square(source, out):
+    """``source`` (ni, ni) into ``out`` (the two may be one array); returns ni."""
+    ni = source.shape[0]
+    for i in range(ni):
+        for j in range(ni):
+            out[i, j] = source[i, j]
+    return ni
+
+
 @nb.njit(cache=True, error_model="numpy")
 def steering_weights(w_inv, psi, psi_max, out):
     """W⁻¹ into ``out`` with each steering rate's weight raised as its angle nears ±ψ_max: its
@@ -262,10 +272,7 @@ def steering_weights(w_inv, psi, psi_max, out):
     The paper's bias (eq. 31 applied to ψ) alone does not keep ψ inside its limits once the
     output needs steering; this barrier does (a test checks it on a car-like base).
     """
-    ni = w_inv.shape[0]
-    for i in range(ni):
-        for j in range(ni):
-            out[i, j] = w_inv[i, j]
+    ni = _copy_square(w_inv, out)
     ds = psi.shape[0]
     for i in range(ds):
         frac = psi[i] / psi_max
@@ -293,10 +300,7 @@ def inertia_weights(w_inv, mass, scale, out):
     input is a light wrist's torque, its null-space motion is not that one, and arms held at
     a barrier kept it going: TIAGo's wrists swung at 1.6-1.8 rad/s and its base at 0.13 m/s
     while its tool waited on its path at the edge of its reach (docs/controller.md)."""
-    ni = w_inv.shape[0]
-    for i in range(ni):
-        for j in range(ni):
-            out[i, j] = w_inv[i, j]
+    _copy_square(w_inv, out)
     n = mass.shape[0]
     for i in range(n):
         for j in range(i, n):  # (M's upper triangle: crba fills no more)
