@@ -348,6 +348,13 @@ def test_an_arm_whose_path_is_out_of_reach_waits_still_at_the_nearest_point_it_h
     assert np.ptp(result["eta1"][late]) <= 1e-3  # not running along the path
 
 
+def _assert_no_limit_passed(s):
+    """Every limit violation in the summary ``s`` is exactly 0 (the nominal plant)."""
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
+        assert s[key] == 0.0, (key, s[key])
+
+
 def _rising_path(tmp_path, arm, base):
     """A path from 0.2 m beside the tool that climbs out of the arm's reach: up by the arm's
     reach every 1.5 m along, for 3 m (a wheeled base moves in the plane only, so the output
@@ -378,9 +385,7 @@ def test_a_wheeled_arm_whose_path_climbs_out_of_its_reach_waits_on_it(tmp_path, 
     result = run_scenario(_rising_path(tmp_path, arm, base))
     s = result.summary()
     assert s["termination"] == "completed"
-    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
-                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
-        assert s[key] == 0.0, (key, s[key])
+    _assert_no_limit_passed(s)
     waiting = result["t"] >= 25.0
     assert np.ptp(result["eta1"][waiting]) <= 0.05  # it has stopped at the edge
     assert result["eta1"][-1] < 0.8 * result.path.length  # (short of the path's end)
@@ -402,9 +407,7 @@ def test_an_arm_with_light_wrists_rests_where_it_waits_at_the_edge_of_its_reach(
     result = run_scenario(_rising_path(tmp_path, arm, "omni"))
     s = result.summary()
     assert s["termination"] == "completed"
-    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
-                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
-        assert s[key] == 0.0, (key, s[key])
+    _assert_no_limit_passed(s)
     waiting = result["t"] >= 30.0
     assert np.abs(result.block("dq")[waiting]).max() <= 1e-2
     assert np.abs(result.block("gamma")[waiting]).max() <= 1e-2
@@ -432,9 +435,7 @@ def test_a_wheeled_arm_whose_path_climbs_past_its_highest_stops_on_it_as_it_arri
     result = run_scenario(scenario)
     s = result.summary()
     assert s["termination"] == "completed"
-    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
-                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
-        assert s[key] == 0.0, (key, s[key])
+    _assert_no_limit_passed(s)
     arriving = result["t"] >= 15.0  # settled onto the path; it arrives at about 20 s
     assert result["eta1"][arriving][0] < stops.exits[0] - 0.1  # (still short of it)
     cross = np.hypot(result["xi1_1"][arriving], result["xi1_2"][arriving])
