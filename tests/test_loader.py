@@ -57,6 +57,24 @@ def test_a_bad_key_is_one_line_naming_it(overrides, needle):
     assert needle in message and "\n" not in message
 
 
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("description=1e308", "description: got 1e+308; expected a string"),
+        ("limits.enabled=1e308", "limits.enabled: got 1e+308; expected true or false"),
+        ("path.frame=1e300", "path.frame: got 1e+300; expected a string"),
+    ],
+    ids=["string", "bool", "choice"],
+)
+def test_a_huge_number_where_no_number_belongs_is_refused_for_its_kind_not_its_size(
+    override, message
+):
+    """The magnitude bound is named only where a number is expected."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("example1", [override])
+    assert str(info.value) == message
+
+
 def test_a_library_error_has_fields_and_the_loader_gives_it_the_scenario_key():
     from pathfollow import Path
     from pathfollow.control import Controller, ControllerConfig

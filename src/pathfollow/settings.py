@@ -62,9 +62,15 @@ def too_large(v: Any) -> bool:
     return real and math.isfinite(v) and abs(v) > MAX_MAGNITUDE
 
 
+#: the kinds whose values are not numbers: a number given there is wrong whatever its size
+_NOT_NUMBERS = frozenset(EXPECTED[k] for k in ("bool", "string", "names"))
+
+
 def expected(what: str, value: Any) -> str:
     """``what`` a setting expects, as an error says it, with the magnitude bound named when
     ``value`` (or a number in it) is finite but beyond it."""
+    if what in _NOT_NUMBERS:
+        return what
     items = value if isinstance(value, list | tuple) else [value]
     if any(too_large(v) for v in items):
         return f"{what} (of magnitude at most {MAX_MAGNITUDE:g})"

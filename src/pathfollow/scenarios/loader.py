@@ -408,8 +408,8 @@ class Scenario:
         psi = np.zeros(ds)
         if ini["psi_deg"] is not None and ds == 0:
             raise ScenarioError(
-                f"initial.psi_deg: got {shown(ini['psi_deg'])}; a {robot.base.kind} base has no "
-                "steering (only car-like bases do): remove the key"
+                f"initial.psi_deg: got {shown(ini['psi_deg'])}; the {robot.base.kind} base has "
+                "no steering (only car-like bases do): remove the key"
             )
         if ini["psi_deg"] is not None:
             psi = np.radians(_numbers(ini["psi_deg"], "initial.psi_deg", ds))
