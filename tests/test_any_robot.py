@@ -407,6 +407,50 @@ def test_an_arm_of_one_joint_follows_on_an_omni_base(tmp_path, engine):
     assert summary["laps"] > 0.1  # it goes round
 
 
+_UPRIGHT_URDF = """<robot name="upright">
+  <link name="base_link"/>
+  <link name="l1"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="yaw" type="revolute"><parent link="base_link"/><child link="l1"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="50" velocity="2"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="50" velocity="2"/></joint>
+  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="50" velocity="2"/></joint>
+</robot>"""
+
+
+def test_an_arm_held_straight_up_at_the_centre_of_its_loop_goes_to_it(tmp_path):
+    """The default start: the middle of the limits (straight up, so that no joint moves the
+    tool, the elbow's own point, vertically) with the base at the origin, the centre of a
+    loop round it: its twelve waypoints given to 0.1 mm put the start just inside the chart's
+    tube (1 − κξ = 3e-4, the η row scaled by ~3500; given to 1 µm it is just outside, and the
+    run stops at once saying so). Eq. (33)'s damped inverse of rows 15
+    decades apart was NaN (exit 3 at t = 0) before the smallest eigenvalue and the damping's
+    factor were made to hold there (control/redundancy.py)."""
+    (tmp_path / "upright.urdf").write_text(_UPRIGHT_URDF)
+    loop = [[round(float(np.cos(a)), 4), round(float(np.sin(a)), 4), 0.7]
+            for a in np.linspace(0.0, 2.0 * np.pi, 13)]  # fmt: skip
+    _, summary = _simulated(
+        tmp_path,
+        f'duration = 12.0\n[robot]\nurdf = "upright.urdf"\nee_frame = "l3"\nbase = "omni"\n'
+        f"[path]\nwaypoints = {loop}\nclosed = true\n",
+    )
+    assert summary["termination"] == "completed"
+    assert summary["cross_track_max_ss"] < 1e-3, summary["cross_track_max_ss"]
+    assert summary["speed_error_rms_ss"] < 1e-3, summary["speed_error_rms_ss"]
+    for key in ("joint_limit_violation_max", "joint_velocity_violation_max",
+                "input_violation_max", "base_limit_violation_max"):  # fmt: skip
+        assert summary[key] == 0.0, key
+
+
 def test_a_limit_passed_under_a_weight_the_input_cannot_hold_says_so(tmp_path):
     """The lift carries 2.5 kg (24.5 N) on a 20 N actuator: no input holds it, it sinks
     through its barriers, and the diagnosis names the weight, not a joint moving too fast

@@ -400,7 +400,7 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         "refused",
         ["--set", "initial.psi_deg=[5.0]"],
         {},
-        "initial.psi_deg: got [5.0]; a diff-drive base has no steering",
+        "initial.psi_deg: got [5.0]; the diff-drive base has no steering",
     ),
     (
         "refused",

@@ -51,6 +51,37 @@ def test_damped_inverse_near_rank_loss_stays_finite_and_reports_it():
     assert np.all(np.isfinite(u)) and np.abs(u).max() < 1e3
 
 
+def test_smallest_eigenvalue_of_eigenvalues_decades_apart_matches_lapack():
+    """Rows of β scaled up near the chart's tube edge, another near zero: the cubic's closed
+    form was off by ~√ε times the spread there (1.0 for a λ_min of 0 and a spread of 3e8)."""
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        A = rng.normal(size=(3, 5)) * 10.0 ** rng.uniform(-6.0, 6.0, size=(3, 1))
+        if rng.uniform() < 0.5:
+            A[2] = 1e-9 * A[0] + 1e-3 * A[1]  # rank 2 to within rounding
+        S = A @ A.T
+        lam = np.linalg.eigvalsh(S)
+        got = smallest_eigenvalue(S, 3, np.empty((3, 3)))
+        assert abs(got - lam[0]) <= 1e-12 * lam[-1]
+
+
+def test_damped_inverse_of_rows_decades_apart_stays_finite():
+    """β of an arm held straight up at the centre of its loop (measured): its η row scaled by
+    1/(1 − κξ) = 3500, its height row zero to 1e-11; the step was NaN there."""
+    beta = np.array([
+        [0.0, -1.13984e4, 2.84960e4, -2.46965e3, 2.46965e3, 0.0],
+        [0.0, -3.26357, 8.15892, -7.07107e-1, -7.07107e-1, 0.0],
+        [0.0, -2.25798e-11, 5.64495e-11, -4.89229e-12, 4.89335e-12, 0.0],
+    ])  # fmt: skip
+    w_inv = np.eye(6)
+    w_inv[1:3, 1:3] = [[6.33333, 1.66667], [1.66667, 0.66667]]
+    v = np.array([0.5, -19.99941, -4.0])
+    u = np.empty(6)
+    sigma, mu2 = resolve(beta, np.zeros(3), v, np.zeros(6), w_inv, 1e-6, redundancy_work(3, 6), u)
+    assert np.all(np.isfinite(u)) and mu2 > 0.0 and sigma < 1e-3
+    np.testing.assert_allclose((beta @ u)[:2], v[:2], rtol=1e-6)  # the rows it can meet
+
+
 def test_preferred_input_of_eq31_and_32():
     q = np.array([0.0, 0.5, 1.0])
     r = np.empty(6)

@@ -189,10 +189,16 @@ def redundancy_work(p: int, ni: int) -> RedundancyWork:
                    np.zeros((3, 3)))  # fmt: skip
 
 
+#: the closed form's λ_min of a 3 × 3 matrix is used when at least this share of the spread
+#: of its eigenvalues (their standard deviation): below, Jacobi's rotations instead
+CUBIC_TRUSTED = 1e-4
+
+
 @nb.njit(cache=True, error_model="numpy")
 def smallest_eigenvalue(S, k, scratch):
-    """λ_min of the leading k × k block of a symmetric matrix: closed form for k <= 3, cyclic
-    Jacobi rotations otherwise (``scratch`` (≥k, ≥k) is overwritten)."""
+    """λ_min of the leading k × k block of a symmetric matrix: closed form for k <= 3 (for
+    k = 3 unless λ_min is below :data:`CUBIC_TRUSTED` of the spread), cyclic Jacobi
+    rotations otherwise (``scratch`` (≥k, ≥k) is overwritten)."""
     if k == 1:
         return S[0, 0]
     if k == 2:
@@ -213,7 +219,12 @@ def smallest_eigenvalue(S, k, scratch):
         det += b02 * (b01 * b12 - b11 * b02)
         half_det = min(max(0.5 * det, -1.0), 1.0)
         phi = np.arccos(half_det) / 3.0
-        return mean + 2.0 * spread * np.cos(phi + 2.0 * np.pi / 3.0)
+        low = mean + 2.0 * spread * np.cos(phi + 2.0 * np.pi / 3.0)
+        if low >= CUBIC_TRUSTED * spread:
+            return low
+        # near rank loss the cubic's roots are known only to about √ε times the spread (the
+        # arccos of a cosine near ±1): 1.0 for a β whose λ_min was 0 and whose spread was 3e8;
+        # Jacobi's rotations find it to about ε times the largest
     return _jacobi_smallest(S, k, scratch)
 
 
@@ -353,6 +364,7 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
     if not _cholesky(shifted, p, L):  # λ_min ≤ ε²: damp by what it lacks
         lam_min = smallest_eigenvalue(S, p, work.eig)
         mu2 = eps2 - lam_min if lam_min < eps2 else 0.0
+        mu2 = _factorable_shift(S, p, mu2, eps2, shifted, L)
     for i in range(p):
         S[i, i] += mu2
     cholesky_solve(S, rhs, L)  # rhs ← the Lagrange multipliers
@@ -364,6 +376,28 @@ def resolve(beta, alpha, v, r, w_inv, eps2, work, u):
     _times_transposed(beta, beta, S)  # ββᵀ, for σ_min(β)
     sig2 = smallest_eigenvalue(S, p, work.eig)
     return np.sqrt(max(sig2, 0.0)), mu2
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _factorable_shift(S, p, mu2, eps2, shifted, L):
+    """The least of μ², 2μ², 4μ² ... (from at least ε², and one part in 10¹⁵ of S's largest
+    diagonal entry, once μ² is found too small) for which S + μ²I has a Cholesky factor in
+    floating point. λ_min(S) is known only to about 1e-16 ‖S‖, and where S's entries span many
+    decades (a row of β scaled up near the chart's tube edge, another near zero: an arm held
+    straight up at the centre of its loop) S + μ²I with μ² from that λ_min is not positive
+    definite to the last bit: its factor was NaN, and so was the step."""
+    top = 0.0
+    for i in range(p):
+        top = max(top, S[i, i])
+    for _ in range(64):
+        for i in range(p):
+            for j in range(p):
+                shifted[i, j] = S[i, j]
+            shifted[i, i] += mu2
+        if _cholesky(shifted, p, L):
+            return mu2
+        mu2 = max(2.0 * mu2, eps2, 1e-15 * top)
+    return mu2
 
 
 @nb.njit(cache=True, error_model="numpy")
