@@ -261,6 +261,18 @@ CASES: list[tuple[str, list[str], dict[str, bytes | str], str]] = [
         {},
         "m from the arm's first joint, and the tool is never more than 1.09 m from that joint",
     ),
+    (  # the point as a list (numpy's repr was "[ 1.e+02 -2.e-15  8.e-01]")
+        "refused",
+        [
+            "panda-fixed",
+            "--set",
+            "path.waypoints=[[100, 0, 0.8], [101, 0, 0.8], [102, 1, 0.8]]",
+            "--set",
+            "path.closed=false",
+        ],
+        {},
+        "the nearest, at λ = 0 m ([100, 0, 0.8]), is 100 m from the arm's first joint",
+    ),
     # within the chain's length but not the joint limits' (control/reach.py): TIAGo's loop
     # 0.3 m under the floor, its tool no lower than 0.044 m (the output wandered 0.34-0.96 m
     # off it), and a circle 0.5 m under the fixed Panda's base

@@ -22,6 +22,16 @@ def shown(value: Any) -> str:
     return text if len(text) <= 120 else text[:100] + " ... " + text[-15:]
 
 
+def shown_point(point: Any, digits: int = 4) -> str:
+    """A point for a message, ``[100, 0, 0.8]``: each coordinate to ``digits`` significant
+    digits, those below 1e-9 of the largest shown as 0 (not numpy's ``[ 1.e+02 -2.e-15
+    8.e-01]``)."""
+    values = [float(v) for v in np.ravel(point)]
+    scale = max((abs(v) for v in values), default=0.0)
+    return "[" + ", ".join(f"{(0.0 if abs(v) <= 1e-9 * scale else v) + 0.0:.{digits}g}"
+                           for v in values) + "]"  # fmt: skip
+
+
 def float_vector(value: Any) -> np.ndarray:
     """``value`` as a contiguous float64 array (itself when it is one), or a TypeError or
     ValueError for text, a complex number or what numpy cannot read as real numbers: the

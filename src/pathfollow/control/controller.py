@@ -20,7 +20,14 @@ import numpy as np
 import numpy.typing as npt
 
 from ..compiled import bind
-from ..errors import ConfigError, PathfollowError, float_vector, is_duration, shown
+from ..errors import (
+    ConfigError,
+    PathfollowError,
+    float_vector,
+    is_duration,
+    shown,
+    shown_point,
+)
 from ..layout import size as record_size
 from ..layout import slices
 from ..linalg import subtract_symmetric_product
@@ -835,7 +842,7 @@ class Controller:
         raise ConfigError(
             "path", shown_value="",
             detail=f"no point of the path is in the arm's reach: the nearest, at λ = "
-            f"{lam[k]:.3g} m ({np.array2string(points[k], precision=3)}), is {where}, and the "
+            f"{lam[k]:.3g} m ({shown_point(points[k])}), is {where}, and the "
             f"tool is never more than {bound:.3g} m from that joint (the chain's segments "
             f"added up){'' if fixed else ' whatever the base does'}: move the path, or the "
             "arm's mount (robot.mount), or set limits.wait_out_of_reach = true to have the arm "
@@ -852,7 +859,7 @@ class Controller:
         found = nearest_reach(self.robot, self.path, base, q, hard.q_lower, hard.q_upper)
         if found.distance <= 0.0:
             return
-        point = np.array2string(found.point, precision=3)
+        point = shown_point(found.point)
         if self.robot.base.kind == "fixed":
             where = (f"no posture inside the joint limits (less their margins) found brings "
                      f"the tool closer than {found.distance:.3g} m to the path (at λ = "

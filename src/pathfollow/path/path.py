@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..compiled import bind
-from ..errors import PathError, shown
+from ..errors import PathError, shown, shown_point
 from ..layout import size, slices
 from .chart import CHART_FIELDS, ChartData, chart_kernel, chart_offsets, frame_kernel
 from .frames import FRAMES, FRENET, ROTATION_MINIMIZING, transported_normals
@@ -164,7 +164,7 @@ class Path:
                 "frame",
                 detail=f"'frenet' needs a framed curve (Assumption 3.1), but σ', …, σ^({p - 1})"
                 f" are dependent at λ = {at:.4g} m, near waypoint {near} "
-                f"{np.array2string(self.waypoints[near], precision=4)} (a straight stretch "
+                f"{shown_point(self.waypoints[near])} (a straight stretch "
                 f"or an inflection); use frame='rotation-minimizing'",
             )
 
