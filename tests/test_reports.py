@@ -216,3 +216,23 @@ def test_an_output_behind_an_open_paths_start_is_reported_off_it_until_it_is_on_
     ss = result.t >= s["settle_s"]
     assert s["cross_track_max_ss"] == pytest.approx(distance[ss].max(), rel=1e-6, abs=1e-9)
     assert distance[result.t >= 5.5].max() < 1e-4  # on the path from 5.5 s on
+
+
+def test_a_vertical_stroke_above_a_fixed_base_is_drawn_without_a_warning():
+    """Its path and base have no y extent: the 3-D view's box had a side of 0, and matplotlib
+    divided by it (a RuntimeWarning on the run's stderr); a flat path's frame figure too."""
+    import warnings
+
+    from pathfollow.plots.path_figure import path_figure
+    from pathfollow.plots.run_figures import view_3d
+
+    stroke = "path.waypoints=[[0.45, 0, 0.25], [0.45, 0, 0.3], [0.45, 0, 0.35]]"
+    scenario = load_scenario("panda-fixed", [stroke, "path.closed=false", "duration=0.5"])
+    result = run_scenario(scenario)
+    flat = load_scenario("panda-omni", []).build_path()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for figure in (view_3d(result), path_figure(flat)):
+            figure.canvas.draw()
+            aspect = figure.axes[0].get_box_aspect()
+            assert np.all(np.isfinite(aspect)) and aspect.min() >= 0.09 * aspect.max()

@@ -39,7 +39,8 @@ def path_figure(path: Path, frames: int = 24, title: str | None = None):
     ax.set_ylabel("y [m]")
     if three_d:
         ax.set_zlabel("z [m]")
-        ax.set_box_aspect(np.ptp(pts[:, :3], axis=0) + 1e-9)
+        extent = np.ptp(pts[:, :3], axis=0)
+        ax.set_box_aspect(np.maximum(extent, 0.1 * float(extent.max()) + 1e-9))  # (a flat path)
     else:
         ax.set_aspect("equal")
     ax.legend(loc="best", fontsize=8)

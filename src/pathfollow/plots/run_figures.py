@@ -94,7 +94,11 @@ def view_3d(result: Result, interval: float = 4.0) -> Any:
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     span = np.ptp(np.vstack((pts[:, :2], np.c_[result["base_x"], result["base_y"]])), axis=0)
-    ax.set_box_aspect((span[0], span[1], max(float(np.max(yz)), 0.5)))
+    height = max(float(np.max(yz)), 0.5)
+    # each side at least a tenth of the largest: a vertical stroke above a fixed base has no
+    # y extent, and matplotlib divided by it (a RuntimeWarning on stderr)
+    span = np.maximum(span, 0.1 * max(float(span.max()), height))
+    ax.set_box_aspect((span[0], span[1], height))
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(f"{result.name}: 3-D view, arm every {interval:g} s", fontsize=10)
     fig.tight_layout()
