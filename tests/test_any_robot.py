@@ -478,6 +478,9 @@ def test_a_limit_passed_under_a_weight_the_input_cannot_hold_says_so(tmp_path):
         ("zero effort", "robot.urdf: the model gives joint 'yaw' no effort limit (0), nor any "
                         "other revolute joint one to assume from; give input limits "
                         "(controller.input_limits"),
+        # it was "moves no inertia ... the links it carries have no mass or inertia"
+        ("zero axis", "robot.urdf: joint 'elbow' of three.urdf has a zero axis (<axis "
+                      'xyz="0 0 0">) on the chain to the end-effector: it moves nothing'),
         # the binding said only "The file ... does not contain a valid URDF model."
         ("no limit tag", "' (Joint [elbow] is of type REVOLUTE but it does not specify "
                          "limits)"),
@@ -492,11 +495,16 @@ def test_a_urdf_joint_that_cannot_be_driven_is_refused_by_name(tmp_path, kind, n
         "lower above upper": _three_joint_urdf(limits='lower="2.5" upper="-2.5"'),
         "massless": _three_joint_urdf(last_mass=0.0),
         "zero effort": _three_joint_urdf(effort=0.0, elbow_effort=0.0),
+        "zero axis": _three_joint_urdf().replace(
+            '<origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>',
+            '<origin xyz="0.4 0 0"/><axis xyz="0 0 0"/>',
+        ),
         "no limit tag": _three_joint_urdf().replace(
             '<limit lower="-2.5" upper="2.5" effort="30" velocity="2"/>', ""
         ),
     }[kind]
     assert kind != "no limit tag" or text.count("<limit") == 2
+    assert kind != "zero axis" or text.count('<axis xyz="0 0 0"/>') == 1
     (tmp_path / "three.urdf").write_text(text)
     (tmp_path / "three.toml").write_text(
         'duration = 1.0\n[robot]\nurdf = "three.urdf"\nee_frame = "tool"\nbase = "omni"\n'

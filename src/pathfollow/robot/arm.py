@@ -122,14 +122,14 @@ def _example_loader(name: str):
 
 
 def urdf_model(urdf: str | FilePath):
-    """The whole Pinocchio model of a URDF file and its ``<mimic>`` joints (joint → the joint
-    it mimics); a :class:`RobotError` naming ``urdf`` when the file is missing or the parser
-    refuses it (with the parser's own first reason)."""
+    """The whole Pinocchio model of a URDF file and its joints that cannot be driven (joint →
+    why, :func:`_check_urdf_xml`); a :class:`RobotError` naming ``urdf`` when the file is
+    missing or the parser refuses it (with the parser's own first reason)."""
     import pinocchio as pin
 
     if not FilePath(urdf).is_file():
         raise RobotError("urdf", detail=f"no file {str(urdf)!r}")
-    mimics = _check_urdf_xml(FilePath(urdf))
+    undriven = _check_urdf_xml(FilePath(urdf))
     printed: list[str] = []
     try:
         with native_stderr.captured(printed):  # urdfdom prints its own parse errors to fd 2
@@ -140,7 +140,7 @@ def urdf_model(urdf: str | FilePath):
         reasons = [line.split("Error:", 1)[1].strip() for line in printed if "Error:" in line]
         reason = reasons[0] if reasons and reasons[0] else str(exc)
         raise RobotError("urdf", detail=f"cannot load {str(urdf)!r} ({reason})") from None
-    return model, mimics
+    return model, undriven
 
 
 def example_robot(name: str):
@@ -225,17 +225,13 @@ class Arm:
         """The arm of a URDF file, reduced to the chain from its root to ``ee_frame``; the
         joints named in ``locked`` are held at their neutral position too. ``effort_limits``
         (one per joint [N·m or N]) bound the inputs where the model gives no effort limit."""
-        model, mimics = urdf_model(urdf)
+        model, undriven = urdf_model(urdf)
         where = FilePath(urdf).name
         chain = _chain_model(model, ee_frame, where, locked)
-        for j in range(1, chain.njoints):  # Pinocchio reads a <mimic> joint as a free one
+        for j in range(1, chain.njoints):  # (off the chain, or locked, they do no harm)
             name = chain.names[j].removesuffix(_UNIQUE)
-            if name in mimics:
-                raise RobotError(
-                    "urdf", detail=f"joint {name!r} of {where} mimics {mimics[name]!r} (<mimic>)"
-                    " on the chain to the end-effector; the controller would drive it as a joint "
-                    "of its own: lock it (robot.locked_joints) or remove the tag",
-                )  # fmt: skip
+            if name in undriven:
+                raise RobotError("urdf", detail=f"joint {name!r} of {where} {undriven[name]}")
         return cls(chain, ee_frame, actuator, effort_limits)
 
     @classmethod
@@ -561,7 +557,10 @@ class Arm:
 
 def _check_urdf_xml(file: FilePath) -> dict[str, str]:
     """A URDF must be an XML document whose root is <robot>: said in one line, before
-    urdfdom sees it. Returns its <mimic> joints: {joint: the joint it mimics}."""
+    urdfdom sees it. Returns its joints that cannot be driven, {joint: why}, refused when on
+    the chain to the end-effector and not locked: a <mimic> joint (Pinocchio reads it as a
+    free one, which the controller would drive as a joint of its own), and a moving joint
+    whose <axis> is zero (it moves nothing; the error had said its links had no inertia)."""
     import xml.etree.ElementTree as ET
 
     try:
@@ -574,12 +573,38 @@ def _check_urdf_xml(file: FilePath) -> dict[str, str]:
         raise RobotError(
             "urdf", detail=f"{str(file)!r} has root element <{root.tag}>; a URDF's is <robot>"
         )
-    mimics = {}
+    undriven = {}
     for joint in root.iter("joint"):
+        name = str(joint.get("name"))
         mimic = joint.find("mimic")
+        axis = joint.find("axis")
         if mimic is not None:
-            mimics[str(joint.get("name"))] = str(mimic.get("joint"))
-    return mimics
+            undriven[name] = (
+                f"mimics {str(mimic.get('joint'))!r} (<mimic>) on the chain to the end-effector; "
+                "the controller would drive it as a joint of its own: lock it "
+                "(robot.locked_joints) or remove the tag"
+            )
+        elif joint.get("type") in _MOVING and axis is not None and _zero_axis(axis.get("xyz")):
+            undriven[name] = (
+                f'has a zero axis (<axis xyz="{axis.get("xyz")}">) on the chain to the '
+                "end-effector: it moves nothing; give it a direction, or lock it "
+                "(robot.locked_joints)"
+            )
+    return undriven
+
+
+#: the URDF joint types that move along or about their <axis>
+_MOVING = ("revolute", "continuous", "prismatic")
+
+
+def _zero_axis(xyz: str | None) -> bool:
+    """True when an <axis xyz="..."> reads as three zeros (a text that does not read as
+    three numbers is left to urdfdom, which says so)."""
+    try:
+        values = [float(v) for v in (xyz or "").split()]
+    except ValueError:
+        return False
+    return len(values) == 3 and all(v == 0.0 for v in values)
 
 
 def _check_frame(model, ee_frame: str, where: str) -> None:
