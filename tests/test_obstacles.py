@@ -316,6 +316,11 @@ def test_a_start_inside_an_obstacle_and_a_path_through_one_are_refused():
         Obstacle("cylinder", (0, 0, 0), radius=-1.0, height=1.0)
     with pytest.raises(ValueError, match="shape"):
         Obstacle("cone", (0, 0, 0))
+    # a size its shape does not read was ignored: a box given a radius kept only its size
+    with pytest.raises(ValueError, match=r"^radius: got 0.3; a box takes size \[m\], not radius"):
+        Obstacle("box", (0, 0, 0), radius=0.3, size=(0.2, 0.2, 0.2))
+    with pytest.raises(ValueError, match=r"^height: got 1.0; a sphere takes radius \[m\]"):
+        Obstacle("sphere", (0, 0, 0), radius=0.3, height=1.0)
     assert RobotState  # (the state record the start is checked in)
 
 

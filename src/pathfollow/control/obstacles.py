@@ -108,6 +108,12 @@ class Obstacle:
             if getattr(self, key) is None:
                 what = " and ".join(needs[self.shape])
                 raise ConfigError(key, detail=f"missing; a {self.shape} needs {what} [m]")
+        for key in ("radius", "height", "size"):  # one its shape does not read: refused
+            value = getattr(self, key)
+            if value is not None and key not in needs[self.shape]:
+                takes = " and ".join(needs[self.shape])
+                raise ConfigError(key, value, f"a {self.shape} takes {takes} [m], not {key}: "
+                                  "remove it, or give the shape that has it")  # fmt: skip
         for key in ("radius", "height"):
             value = getattr(self, key)
             if key in needs[self.shape]:
