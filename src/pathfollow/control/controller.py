@@ -495,10 +495,13 @@ class Controller:
         q_min, q_max = _intervals(
             config.joint_intervals, robot, config.posture, effort, config.limits.position_margin
         )
-        if _inertia_weighted(config.weights, robot):
-            self.gains = self.gains._replace(inertia_weight=_inertia_scale(robot, q_min, q_max))
+        middle = _middle_inertia(robot, q_min, q_max)
+        if _inertia_weighted(config.weights, robot):  # W⁻¹'s arm block M(q) / median M_ii:
+            # a joint of typical inertia weighs about what a base input does (W's base block
+            # is the identity), as with the constant W = I
+            self.gains = self.gains._replace(inertia_weight=1.0 / float(np.median(middle)))
         if config.posture_damping is None:
-            kd = _default_posture_damping(robot, q_min, q_max, u_max)
+            kd = _default_posture_damping(robot, middle, q_min, q_max, u_max)
         else:
             kd = _vector(config.posture_damping, n, "posture_damping", nonneg=True)
         base = robot.base
@@ -1131,23 +1134,27 @@ def _per_joint(arm, values: dict[str, float], units: tuple[str, str], spec: str 
                      for name, value in values.items())  # fmt: skip
 
 
-def _default_posture_damping(robot, q_min, q_max, u_max) -> np.ndarray:
+def _middle_inertia(robot, q_min, q_max) -> np.ndarray:
+    """M's diagonal at the middle posture (N,) [kg·m² or kg]: what the default posture
+    damping and the inertia W's scale (1 / its median, :attr:`Gains.inertia_weight`) read."""
+    import pinocchio as pin
+
+    arm = robot.arm
+    return np.diag(pin.crba(arm.model, arm.model.createData(), 0.5 * (q_min + q_max))).copy()
+
+
+def _default_posture_damping(robot, middle_inertia, q_min, q_max, u_max) -> np.ndarray:
     """Critical damping of eq. (31)'s pull toward the preferred posture, for torque inputs.
 
     With torque inputs and no joint friction, eq. (31) alone acts in the null space as an
     undamped spring of stiffness k = 2 u_max / (q_max − q_min) (the paper's reference [9]
-    relies on viscous friction); k_d = 2 √(k M_ii) at the middle posture damps it. Voltage
-    inputs are damped by the motors' back-EMF already: 0 there.
+    relies on viscous friction); k_d = 2 √(k M_ii) at the middle posture (``middle_inertia``,
+    M_ii there) damps it. Voltage inputs are damped by the motors' back-EMF already: 0 there.
     """
-    act = robot.arm.actuator
-    if act.unit != "N·m":
+    if robot.arm.actuator.unit != "N·m":
         return np.zeros(robot.n)
-    import pinocchio as pin
-
-    arm = robot.arm
-    mass = pin.crba(arm.model, arm.model.createData(), 0.5 * (q_min + q_max))
     stiffness = 2.0 * u_max / (q_max - q_min)
-    return 2.0 * np.sqrt(stiffness * np.diag(mass))
+    return 2.0 * np.sqrt(stiffness * middle_inertia)
 
 
 def speed_profile(speed) -> tuple[np.ndarray, np.ndarray]:
@@ -1176,17 +1183,6 @@ def _inertia_weighted(weights, robot: MobileManipulator) -> bool:
     if weights is None:
         return robot.arm.actuator.unit == "N·m"
     return isinstance(weights, str) and weights == "inertia"
-
-
-def _inertia_scale(robot: MobileManipulator, q_min: np.ndarray, q_max: np.ndarray) -> float:
-    """1 / the median of M's diagonal at the middle posture [1/(kg·m²)]: W⁻¹'s arm block is
-    M(q) times this, so that a joint of typical inertia weighs about what a base input does
-    (W's base block is the identity), as with the constant W = I."""
-    import pinocchio as pin
-
-    arm = robot.arm
-    mass = pin.crba(arm.model, arm.model.createData(), 0.5 * (q_min + q_max))
-    return 1.0 / float(np.median(np.diag(mass)))
 
 
 def _weights(weights, n: int, n_arm: int) -> np.ndarray:
